@@ -1,0 +1,175 @@
+//! The one error type of the dynamics crate.
+
+use thiserror::Error;
+
+/// Everything that can go wrong when building a model or calling an algorithm on it.
+///
+/// Each variant names the offending link, joint or argument, what was given and what is allowed.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum DynamicsError {
+    /// The URDF text could not be read or parsed as XML/URDF.
+    #[error("malformed URDF: {reason}")]
+    MalformedUrdf {
+        /// What the parser reported.
+        reason: String,
+    },
+    /// A file could not be read.
+    #[error("cannot read '{path}': {reason}")]
+    Io {
+        /// The path.
+        path: String,
+        /// The OS error.
+        reason: String,
+    },
+    /// The joints do not form a tree: a link is reached twice (a cycle or a link with two parents).
+    #[error("the kinematic graph is not a tree: {reason}")]
+    NotATree {
+        /// Which link or joint closes the loop.
+        reason: String,
+    },
+    /// More than one link has no parent joint.
+    #[error("URDF has several root links ({roots}); exactly one link may have no parent joint")]
+    SeveralRoots {
+        /// The root links found, comma separated.
+        roots: String,
+    },
+    /// A joint refers to a link that does not exist.
+    #[error("joint '{joint}' refers to unknown link '{link}'")]
+    UnknownLink {
+        /// The joint.
+        joint: String,
+        /// The missing link.
+        link: String,
+    },
+    /// A joint type the toolkit does not model.
+    #[error("joint '{joint}' has type '{kind}'; allowed: revolute, continuous, prismatic, fixed")]
+    UnsupportedJoint {
+        /// The joint.
+        joint: String,
+        /// Its URDF type.
+        kind: String,
+    },
+    /// A joint axis of zero (or non-finite) length.
+    #[error("joint '{joint}' has axis {axis:?}; the axis must be a finite non-zero vector")]
+    BadAxis {
+        /// The joint.
+        joint: String,
+        /// The axis given.
+        axis: [f64; 3],
+    },
+    /// A negative, zero-with-inertia or non-finite mass.
+    #[error("link '{link}' has mass {mass}; the mass must be finite and >= 0")]
+    BadMass {
+        /// The link.
+        link: String,
+        /// The mass given.
+        mass: f64,
+    },
+    /// A rotational inertia that is not symmetric positive (semi)definite or breaks the triangle
+    /// inequality `I_a + I_b >= I_c` of its principal moments.
+    #[error("link '{link}' has an invalid inertia: {reason}")]
+    BadInertia {
+        /// The link.
+        link: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A number in the description that is NaN or infinite.
+    #[error("{what} of '{name}' is not finite ({value})")]
+    NotFinite {
+        /// Which quantity.
+        what: String,
+        /// Which link or joint.
+        name: String,
+        /// The value.
+        value: f64,
+    },
+    /// The model has no moving joint.
+    #[error("the model has no moving joint; at least one revolute, continuous or prismatic joint is needed")]
+    NoJoints,
+    /// An argument of the wrong length or shape.
+    #[error("{argument} has shape {actual}; expected {expected}")]
+    Shape {
+        /// Which argument.
+        argument: String,
+        /// The expected shape.
+        expected: String,
+        /// The actual shape.
+        actual: String,
+    },
+    /// An argument containing NaN or infinity.
+    #[error("{argument} contains a non-finite value at index {index} ({value}); all entries must be finite")]
+    NonFiniteInput {
+        /// Which argument.
+        argument: String,
+        /// The first offending index.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// The mass matrix is not positive definite (so forward dynamics has no solution).
+    #[error("the mass matrix is not positive definite at this configuration (pivot {pivot} is {value})")]
+    SingularMassMatrix {
+        /// The pivot index.
+        pivot: usize,
+        /// Its value.
+        value: f64,
+    },
+    /// A parameter out of its allowed range (options of an algorithm).
+    #[error("{name} = {value}; allowed: {allowed}")]
+    BadOption {
+        /// The option.
+        name: String,
+        /// What was given.
+        value: String,
+        /// What is allowed.
+        allowed: String,
+    },
+}
+
+/// Checks that `x` has length `n` and finite entries.
+///
+/// # Errors
+///
+/// [`DynamicsError::Shape`] or [`DynamicsError::NonFiniteInput`], naming `argument`.
+#[inline]
+pub fn check_vector(argument: &str, x: &[f64], n: usize) -> Result<(), DynamicsError> {
+    if x.len() != n {
+        return Err(DynamicsError::Shape {
+            argument: argument.to_string(),
+            expected: format!("({n},)"),
+            actual: format!("({},)", x.len()),
+        });
+    }
+    check_finite(argument, x)
+}
+
+/// Checks that every entry of `x` is finite.
+///
+/// # Errors
+///
+/// [`DynamicsError::NonFiniteInput`] with the first offending index.
+#[inline]
+pub fn check_finite(argument: &str, x: &[f64]) -> Result<(), DynamicsError> {
+    match x.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(index) => Err(DynamicsError::NonFiniteInput { argument: argument.to_string(), index, value: x[index] }),
+    }
+}
+
+/// Checks that an output matrix has shape `rows x cols`.
+///
+/// # Errors
+///
+/// [`DynamicsError::Shape`].
+#[inline]
+pub fn check_matrix(argument: &str, m: &nalgebra::DMatrix<f64>, rows: usize, cols: usize) -> Result<(), DynamicsError> {
+    if m.nrows() != rows || m.ncols() != cols {
+        return Err(DynamicsError::Shape {
+            argument: argument.to_string(),
+            expected: format!("({rows}, {cols})"),
+            actual: format!("({}, {})", m.nrows(), m.ncols()),
+        });
+    }
+    Ok(())
+}

@@ -1,0 +1,26 @@
+//! # adaptarm-dynamics
+//!
+//! Rigid-body dynamics of robot arms for adaptive control: any kinematic tree loaded from URDF, and
+//! the closed-form arms of the papers, behind one interface ([`Dynamics`]).
+//!
+//! * [`spatial`]: 6-D motion/force algebra.
+//! * [`model`]: the immutable kinematic tree and its parameter vector; [`urdf`]: loading one.
+//! * [`rnea`], [`crba`], [`coriolis`], [`forward_dynamics`], [`energy`]: the algorithms, one file each.
+//! * [`regressor`]: the Slotine-Li regressor and the pieces composite adaptation needs.
+//! * [`base_parameters`]: a numerical minimal parameter set and its regressor.
+//! * [`closed_form`]: the KCO89 and PT01 two-link arms.
+//!
+//! Every algorithm takes the model by shared reference and writes into a caller-owned
+//! [`Workspace`]; none allocates after set-up.
+
+pub mod error;
+pub mod spatial;
+pub mod model;
+pub mod workspace;
+pub mod dynamics;
+pub mod urdf;
+
+pub use dynamics::Dynamics;
+pub use error::DynamicsError;
+pub use model::{ExtraParameters, Joint, JointKind, Model};
+pub use workspace::Workspace;

@@ -1,0 +1,418 @@
+//! The kinematic tree of a robot arm: joints, bodies and their inertias (immutable after building).
+//!
+//! Body `i` hangs from joint `i`; bodies are numbered so that a parent comes before its children
+//! (`parent[i] < i`), which lets every recursion run as a plain forward or backward loop. The world
+//! (root link, fixed) has no index. Fixed joints do not appear: their child links are merged into the
+//! moving body they hang from, as Pinocchio does.
+//!
+//! # Parameters
+//!
+//! The standard parameter vector holds 10 numbers per body, in the order
+//! `[m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz]` (inertia about the body frame origin,
+//! in body coordinates; Pinocchio's `toDynamicParameters`), followed by the enabled per-joint blocks:
+//! rotor inertia `I_a` (torque `I_a q''`), viscous friction `F_v` (torque `F_v q'`) and Coulomb
+//! friction `F_c` (torque `F_c sign(q')`), each `n` long, in that order.
+
+use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+
+use crate::error::DynamicsError;
+use crate::spatial::{SpatialInertia, Transform};
+
+/// The kind of a moving joint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointKind {
+    /// Rotation about the axis (URDF `revolute` and `continuous`).
+    Revolute,
+    /// Translation along the axis (URDF `prismatic`).
+    Prismatic,
+}
+
+/// How a joint axis lies in its frame; the coordinate axes get cheaper transforms.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AxisKind {
+    /// `(1, 0, 0)`.
+    X,
+    /// `(0, 1, 0)`.
+    Y,
+    /// `(0, 0, 1)`.
+    Z,
+    /// Any other unit axis.
+    General,
+}
+
+/// A moving joint and the body that hangs from it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Joint {
+    /// The joint's name (URDF joint name).
+    pub name: String,
+    /// The name of the body (URDF child link) it carries.
+    pub body_name: String,
+    /// Revolute or prismatic.
+    pub kind: JointKind,
+    /// Index of the parent body, `None` for a joint on the fixed root.
+    pub parent: Option<usize>,
+    /// `^J X_parent`: from the parent body's frame to this joint's frame at `q = 0`.
+    pub x_tree: Transform,
+    /// Unit axis in the joint frame.
+    pub axis: Vector3<f64>,
+    /// Which coordinate axis `axis` is, if any.
+    pub axis_kind: AxisKind,
+    /// Inertia of the body (with merged fixed children) about the joint frame origin.
+    pub inertia: SpatialInertia,
+    /// Lower and upper position limits (`-inf, inf` where none).
+    pub limits: (f64, f64),
+    /// Effort limit (`inf` where none).
+    pub effort_limit: f64,
+    /// Velocity limit (`inf` where none).
+    pub velocity_limit: f64,
+}
+
+/// Which per-joint parameter blocks follow the 10 standard parameters per body.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct ExtraParameters {
+    /// Rotor (armature) inertia `I_a q''`.
+    pub rotor_inertia: bool,
+    /// Viscous friction `F_v q'`.
+    pub viscous: bool,
+    /// Coulomb friction `F_c sign(q')`.
+    pub coulomb: bool,
+}
+
+/// An immutable kinematic tree with inertias, gravity and per-joint rotor inertia and friction.
+///
+/// Build one with [`Model::new`] and [`Model::add_joint`], or load one with
+/// [`crate::urdf::model_from_urdf_str`]. All algorithms take the model by shared reference and write
+/// into a [`crate::Workspace`], so one model serves many threads.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Model {
+    /// A name for the model (URDF robot name).
+    pub name: String,
+    /// Name of the fixed root link.
+    pub root_name: String,
+    /// The joints, parents first.
+    pub joints: Vec<Joint>,
+    /// Gravity acceleration in world (root) coordinates.
+    pub gravity: Vector3<f64>,
+    /// Per-joint rotor inertia `I_a`.
+    pub rotor_inertia: Vec<f64>,
+    /// Per-joint viscous friction coefficient `F_v`.
+    pub viscous: Vec<f64>,
+    /// Per-joint Coulomb friction level `F_c`.
+    pub coulomb: Vec<f64>,
+    /// Which per-joint blocks are part of the parameter vector.
+    pub extras: ExtraParameters,
+    /// Joint names, in index order (kept for cheap borrowing).
+    pub joint_names: Vec<String>,
+    /// For each body, the bodies from the root down to it (inclusive), root first.
+    pub(crate) ancestors: Vec<Vec<usize>>,
+}
+
+/// Standard gravity, `9.81 m/s^2` down the world z axis.
+pub const STANDARD_GRAVITY: Vector3<f64> = Vector3::new(0.0, 0.0, -9.81);
+
+impl Model {
+    /// An empty model rooted at the link `root_name`, with standard gravity.
+    pub fn new(name: &str, root_name: &str) -> Self {
+        Model {
+            name: name.to_string(),
+            root_name: root_name.to_string(),
+            joints: Vec::new(),
+            gravity: STANDARD_GRAVITY,
+            rotor_inertia: Vec::new(),
+            viscous: Vec::new(),
+            coulomb: Vec::new(),
+            extras: ExtraParameters::default(),
+            joint_names: Vec::new(),
+            ancestors: Vec::new(),
+        }
+    }
+
+    /// Adds a moving joint and its body; returns the body index.
+    ///
+    /// `parent_from_joint` is the pose `(rotation, origin)` of the joint frame in the parent body's
+    /// frame (URDF `<origin>`); `axis` need not be unit length.
+    ///
+    /// # Errors
+    ///
+    /// [`DynamicsError::BadAxis`] for a zero or non-finite axis, [`DynamicsError::NotATree`] for an
+    /// unknown parent, [`DynamicsError::BadMass`] / [`DynamicsError::BadInertia`] /
+    /// [`DynamicsError::NotFinite`] for an invalid inertia.
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_joint(
+        &mut self,
+        name: &str,
+        body_name: &str,
+        kind: JointKind,
+        parent: Option<usize>,
+        parent_from_joint: (Matrix3<f64>, Vector3<f64>),
+        axis: Vector3<f64>,
+        inertia: SpatialInertia,
+    ) -> Result<usize, DynamicsError> {
+        if let Some(p) = parent {
+            if p >= self.joints.len() {
+                return Err(DynamicsError::NotATree {
+                    reason: format!("joint '{name}' names parent body {p}, but only {} bodies exist", self.joints.len()),
+                });
+            }
+        }
+        let norm = axis.norm();
+        if !norm.is_finite() || norm < 1e-12 {
+            return Err(DynamicsError::BadAxis { joint: name.to_string(), axis: [axis.x, axis.y, axis.z] });
+        }
+        let (rot, pos) = parent_from_joint;
+        for (what, v) in rot.iter().chain(pos.iter()).map(|v| ("joint origin", *v)) {
+            if !v.is_finite() {
+                return Err(DynamicsError::NotFinite { what: what.to_string(), name: name.to_string(), value: v });
+            }
+        }
+        validate_spatial_inertia(body_name, &inertia)?;
+        let axis = axis / norm;
+        let axis_kind = if axis == Vector3::x() {
+            AxisKind::X
+        } else if axis == Vector3::y() {
+            AxisKind::Y
+        } else if axis == Vector3::z() {
+            AxisKind::Z
+        } else {
+            AxisKind::General
+        };
+        let index = self.joints.len();
+        let mut anc = match parent {
+            Some(p) => self.ancestors[p].clone(),
+            None => Vec::new(),
+        };
+        anc.push(index);
+        self.ancestors.push(anc);
+        self.joints.push(Joint {
+            name: name.to_string(),
+            body_name: body_name.to_string(),
+            kind,
+            parent,
+            x_tree: Transform::from_pose(rot, pos),
+            axis,
+            axis_kind,
+            inertia,
+            limits: (f64::NEG_INFINITY, f64::INFINITY),
+            effort_limit: f64::INFINITY,
+            velocity_limit: f64::INFINITY,
+        });
+        self.joint_names.push(name.to_string());
+        self.rotor_inertia.push(0.0);
+        self.viscous.push(0.0);
+        self.coulomb.push(0.0);
+        Ok(index)
+    }
+
+    /// Number of moving joints `n`.
+    #[inline]
+    pub fn dof(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// Number of parameters: `10 n` plus `n` per enabled extra block.
+    pub fn num_parameters(&self) -> usize {
+        let n = self.dof();
+        let e = &self.extras;
+        10 * n + n * (e.rotor_inertia as usize + e.viscous as usize + e.coulomb as usize)
+    }
+
+    /// The bodies' indices from the root to `i` (inclusive), root first.
+    #[inline]
+    pub fn ancestors_of(&self, i: usize) -> &[usize] {
+        &self.ancestors[i]
+    }
+
+    /// Sets per-joint rotor inertia and enables its parameter block.
+    ///
+    /// # Errors
+    ///
+    /// [`DynamicsError::Shape`] for a wrong length, [`DynamicsError::BadOption`] for a negative or
+    /// non-finite value.
+    pub fn set_rotor_inertia(&mut self, values: &[f64]) -> Result<(), DynamicsError> {
+        self.rotor_inertia = self.checked_extra("rotor_inertia", values)?;
+        self.extras.rotor_inertia = true;
+        Ok(())
+    }
+
+    /// Sets per-joint viscous and Coulomb friction and enables their parameter blocks.
+    ///
+    /// # Errors
+    ///
+    /// As [`Model::set_rotor_inertia`].
+    pub fn set_friction(&mut self, viscous: &[f64], coulomb: &[f64]) -> Result<(), DynamicsError> {
+        let v = self.checked_extra("viscous", viscous)?;
+        let c = self.checked_extra("coulomb", coulomb)?;
+        self.viscous = v;
+        self.coulomb = c;
+        self.extras.viscous = true;
+        self.extras.coulomb = true;
+        Ok(())
+    }
+
+    fn checked_extra(&self, name: &str, values: &[f64]) -> Result<Vec<f64>, DynamicsError> {
+        crate::error::check_vector(name, values, self.dof())?;
+        if let Some(v) = values.iter().find(|v| **v < 0.0) {
+            return Err(DynamicsError::BadOption { name: name.to_string(), value: v.to_string(), allowed: ">= 0".into() });
+        }
+        Ok(values.to_vec())
+    }
+
+    /// The model's parameter vector (see the module documentation for the order).
+    pub fn parameters(&self) -> Vec<f64> {
+        let mut p = Vec::with_capacity(self.num_parameters());
+        for j in &self.joints {
+            p.extend_from_slice(&j.inertia.to_parameters());
+        }
+        if self.extras.rotor_inertia {
+            p.extend_from_slice(&self.rotor_inertia);
+        }
+        if self.extras.viscous {
+            p.extend_from_slice(&self.viscous);
+        }
+        if self.extras.coulomb {
+            p.extend_from_slice(&self.coulomb);
+        }
+        p
+    }
+
+    /// Names of the parameters, as `"<body>.m"`, `"<body>.mcx"`, ..., `"<joint>.rotor_inertia"`.
+    pub fn parameter_names(&self) -> Vec<String> {
+        const SUFFIX: [&str; 10] = ["m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz"];
+        let mut names = Vec::with_capacity(self.num_parameters());
+        for j in &self.joints {
+            names.extend(SUFFIX.iter().map(|s| format!("{}.{s}", j.body_name)));
+        }
+        for (on, what) in [
+            (self.extras.rotor_inertia, "rotor_inertia"),
+            (self.extras.viscous, "viscous"),
+            (self.extras.coulomb, "coulomb"),
+        ] {
+            if on {
+                names.extend(self.joint_names.iter().map(|n| format!("{n}.{what}")));
+            }
+        }
+        names
+    }
+
+    /// A copy of the model whose inertias and per-joint extras are taken from a parameter vector
+    /// in the order of [`Model::parameters`] (a model "with estimated parameters").
+    ///
+    /// # Errors
+    ///
+    /// [`DynamicsError::Shape`] for a wrong length; no physical-consistency check is made, since
+    /// estimates need not be physical.
+    pub fn with_parameters(&self, theta: &[f64]) -> Result<Model, DynamicsError> {
+        crate::error::check_vector("theta", theta, self.num_parameters())?;
+        let mut m = self.clone();
+        let n = self.dof();
+        for (i, j) in m.joints.iter_mut().enumerate() {
+            j.inertia = SpatialInertia::from_parameters(&theta[10 * i..10 * i + 10]);
+        }
+        let mut k = 10 * n;
+        if m.extras.rotor_inertia {
+            m.rotor_inertia.copy_from_slice(&theta[k..k + n]);
+            k += n;
+        }
+        if m.extras.viscous {
+            m.viscous.copy_from_slice(&theta[k..k + n]);
+            k += n;
+        }
+        if m.extras.coulomb {
+            m.coulomb.copy_from_slice(&theta[k..k + n]);
+        }
+        Ok(m)
+    }
+}
+
+/// Checks a rigid body's mass, centre of mass and inertia about the centre of mass: finite, mass
+/// `>= 0`, inertia symmetric positive semidefinite with principal moments obeying the triangle
+/// inequality `I_a + I_b >= I_c`.
+///
+/// # Errors
+///
+/// [`DynamicsError::NotFinite`], [`DynamicsError::BadMass`] or [`DynamicsError::BadInertia`] naming
+/// `link`.
+pub fn validate_rigid_body(link: &str, mass: f64, com: &Vector3<f64>, i_c: &Matrix3<f64>) -> Result<(), DynamicsError> {
+    if !mass.is_finite() {
+        return Err(DynamicsError::NotFinite { what: "mass".into(), name: link.to_string(), value: mass });
+    }
+    if mass < 0.0 {
+        return Err(DynamicsError::BadMass { link: link.to_string(), mass });
+    }
+    for v in com.iter() {
+        if !v.is_finite() {
+            return Err(DynamicsError::NotFinite { what: "centre of mass".into(), name: link.to_string(), value: *v });
+        }
+    }
+    for v in i_c.iter() {
+        if !v.is_finite() {
+            return Err(DynamicsError::NotFinite { what: "inertia".into(), name: link.to_string(), value: *v });
+        }
+    }
+    let scale = i_c.abs().max().max(1e-300);
+    if (i_c - i_c.transpose()).abs().max() > 1e-12 * scale {
+        return Err(DynamicsError::BadInertia { link: link.to_string(), reason: "the inertia matrix is not symmetric".into() });
+    }
+    let eig = SymmetricEigen::new(*i_c).eigenvalues;
+    let tol = 1e-9 * scale;
+    let (a, b, c) = (eig[0], eig[1], eig[2]);
+    if a < -tol || b < -tol || c < -tol {
+        return Err(DynamicsError::BadInertia {
+            link: link.to_string(),
+            reason: format!("principal moments {a:.6e}, {b:.6e}, {c:.6e}: the inertia is not positive semidefinite"),
+        });
+    }
+    if a + b < c - tol || a + c < b - tol || b + c < a - tol {
+        return Err(DynamicsError::BadInertia {
+            link: link.to_string(),
+            reason: format!(
+                "principal moments {a:.6e}, {b:.6e}, {c:.6e} break the triangle inequality (each must be <= the sum of the other two)"
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// [`validate_rigid_body`] for an inertia given about the frame origin.
+///
+/// # Errors
+///
+/// As [`validate_rigid_body`].
+pub fn validate_spatial_inertia(link: &str, inertia: &SpatialInertia) -> Result<(), DynamicsError> {
+    let m = inertia.mass;
+    let com = if m > 0.0 { inertia.h / m } else { Vector3::zeros() };
+    if m == 0.0 && inertia.h.norm() > 0.0 {
+        return Err(DynamicsError::BadMass { link: link.to_string(), mass: m });
+    }
+    let i_c = inertia.i_o - (Matrix3::identity() * com.norm_squared() - com * com.transpose()) * m;
+    validate_rigid_body(link, m, &com, &i_c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn triangle_inequality_is_enforced() {
+        let bad = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, 3.0));
+        let e = validate_rigid_body("l", 1.0, &Vector3::zeros(), &bad).unwrap_err();
+        assert!(matches!(e, DynamicsError::BadInertia { ref link, .. } if link == "l"), "{e}");
+        assert!(e.to_string().contains("triangle"));
+        let neg = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, -0.5));
+        let e = validate_rigid_body("l2", 1.0, &Vector3::zeros(), &neg).unwrap_err();
+        assert!(e.to_string().contains("positive semidefinite"), "{e}");
+        let e = validate_rigid_body("l3", -1.0, &Vector3::zeros(), &Matrix3::identity()).unwrap_err();
+        assert!(matches!(e, DynamicsError::BadMass { .. }));
+        validate_rigid_body("ok", 1.0, &Vector3::zeros(), &Matrix3::identity()).unwrap();
+    }
+
+    #[test]
+    fn zero_axis_and_unknown_parent_are_rejected() {
+        let mut m = Model::new("t", "base");
+        let pose = (Matrix3::identity(), Vector3::zeros());
+        let e = m.add_joint("j", "b", JointKind::Revolute, None, pose, Vector3::zeros(), SpatialInertia::ZERO).unwrap_err();
+        assert!(matches!(e, DynamicsError::BadAxis { ref joint, .. } if joint == "j"));
+        let e = m.add_joint("j", "b", JointKind::Revolute, Some(3), pose, Vector3::z(), SpatialInertia::ZERO).unwrap_err();
+        assert!(matches!(e, DynamicsError::NotATree { .. }));
+    }
+}
