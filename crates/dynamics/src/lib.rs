@@ -19,8 +19,18 @@ pub mod model;
 pub mod workspace;
 pub mod dynamics;
 pub mod urdf;
+pub mod rnea;
+pub mod crba;
+pub mod coriolis;
+pub mod forward_dynamics;
+pub mod energy;
+pub mod regressor;
+mod tree_dynamics;
+pub mod closed_form;
+pub mod base_parameters;
 
 pub use dynamics::Dynamics;
 pub use error::DynamicsError;
 pub use model::{ExtraParameters, Joint, JointKind, Model};
 pub use workspace::Workspace;
+pub use closed_form::{Kco89Arm, Pt01Arm};

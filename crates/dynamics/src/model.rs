@@ -16,7 +16,7 @@
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
 use crate::error::DynamicsError;
-use crate::spatial::{SpatialInertia, Transform};
+use crate::spatial::{axis_angle, Force, Motion, SpatialInertia, Transform};
 
 /// The kind of a moving joint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -65,6 +65,68 @@ pub struct Joint {
     pub effort_limit: f64,
     /// Velocity limit (`inf` where none).
     pub velocity_limit: f64,
+}
+
+impl Joint {
+    /// `^i X_parent(i)` at joint position `q`: the tree transform followed by the joint motion.
+    ///
+    /// # Math
+    ///
+    /// ```text
+    /// revolute:   E = Rot(a, q)^T E_T,   r = r_T
+    /// prismatic:  E = E_T,               r = r_T + E_T^T a q
+    /// ```
+    #[inline]
+    pub fn transform(&self, q: f64) -> Transform {
+        let t = &self.x_tree;
+        match self.kind {
+            JointKind::Revolute => {
+                let (s, c) = q.sin_cos();
+                let e = &t.rot;
+                let rot = match self.axis_kind {
+                    // Rot(x, q)^T = [[1, 0, 0], [0, c, s], [0, -s, c]]
+                    AxisKind::X => Matrix3::from_rows(&[
+                        e.row(0).into_owned(),
+                        e.row(1) * c + e.row(2) * s,
+                        e.row(2) * c - e.row(1) * s,
+                    ]),
+                    // Rot(y, q)^T = [[c, 0, -s], [0, 1, 0], [s, 0, c]]
+                    AxisKind::Y => Matrix3::from_rows(&[
+                        e.row(0) * c - e.row(2) * s,
+                        e.row(1).into_owned(),
+                        e.row(0) * s + e.row(2) * c,
+                    ]),
+                    // Rot(z, q)^T = [[c, s, 0], [-s, c, 0], [0, 0, 1]]
+                    AxisKind::Z => Matrix3::from_rows(&[
+                        e.row(0) * c + e.row(1) * s,
+                        e.row(1) * c - e.row(0) * s,
+                        e.row(2).into_owned(),
+                    ]),
+                    AxisKind::General => axis_angle(&self.axis, q).transpose() * e,
+                };
+                Transform { rot, trans: t.trans }
+            }
+            JointKind::Prismatic => Transform { rot: t.rot, trans: t.trans + t.rot.tr_mul(&(self.axis * q)) },
+        }
+    }
+
+    /// The joint's motion subspace `S` in body coordinates: `(a, 0)` revolute, `(0, a)` prismatic.
+    #[inline]
+    pub fn motion_subspace(&self) -> Motion {
+        match self.kind {
+            JointKind::Revolute => Motion::new(self.axis, Vector3::zeros()),
+            JointKind::Prismatic => Motion::new(Vector3::zeros(), self.axis),
+        }
+    }
+
+    /// `S^T f`: the component of a body force along the joint.
+    #[inline]
+    pub fn project(&self, f: &Force) -> f64 {
+        match self.kind {
+            JointKind::Revolute => self.axis.dot(&f.ang),
+            JointKind::Prismatic => self.axis.dot(&f.lin),
+        }
+    }
 }
 
 /// Which per-joint parameter blocks follow the 10 standard parameters per body.

@@ -33,6 +33,8 @@ pub struct Workspace {
     pub(crate) vec_a: Vec<f64>,
     pub(crate) vec_b: Vec<f64>,
     pub(crate) vec_c: Vec<f64>,
+    /// A full-size regressor, for wrappers that reduce it (base parameters).
+    pub(crate) y_full: DMatrix<f64>,
 }
 
 impl Workspace {
@@ -52,6 +54,7 @@ impl Workspace {
             vec_a: vec![0.0; n],
             vec_b: vec![0.0; n],
             vec_c: vec![0.0; n],
+            y_full: DMatrix::zeros(0, 0),
         }
     }
 

@@ -1,0 +1,101 @@
+//! Forward dynamics: joint accelerations from torques, by CRBA, RNEA and an in-place Cholesky
+//! factorisation of the mass matrix.
+//!
+//! # Math
+//!
+//! ```text
+//! b   = RNEA(q, q', 0) = C(q, q') q' + G(q) + F(q')
+//! H   = L L^T                                   (Cholesky, in the workspace)
+//! q'' = L^-T L^-1 (tau - b)
+//! ```
+//!
+//! # References
+//!
+//! Featherstone 2008, *Rigid Body Dynamics Algorithms*, ch. 6.1 (the "inertia-matrix method").
+
+use nalgebra::DMatrix;
+
+use crate::crba::mass_matrix_from_transforms;
+use crate::error::DynamicsError;
+use crate::model::Model;
+use crate::rnea::{rnea_into, Terms};
+use crate::workspace::Workspace;
+
+/// Factorises the symmetric positive definite `m` in place as `L L^T` (lower triangle holds `L`).
+///
+/// # Errors
+///
+/// [`DynamicsError::SingularMassMatrix`] when a pivot is not positive.
+pub fn cholesky_in_place(m: &mut DMatrix<f64>) -> Result<(), DynamicsError> {
+    let n = m.nrows();
+    for j in 0..n {
+        let mut d = m[(j, j)];
+        for k in 0..j {
+            d -= m[(j, k)] * m[(j, k)];
+        }
+        if !(d > 0.0) {
+            return Err(DynamicsError::SingularMassMatrix { pivot: j, value: d });
+        }
+        let d = d.sqrt();
+        m[(j, j)] = d;
+        for i in j + 1..n {
+            let mut s = m[(i, j)];
+            for k in 0..j {
+                s -= m[(i, k)] * m[(j, k)];
+            }
+            m[(i, j)] = s / d;
+        }
+    }
+    Ok(())
+}
+
+/// Solves `L L^T x = b` in place in `b`, with `L` the lower triangle of `l`.
+pub fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut [f64]) {
+    let n = l.nrows();
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[(i, k)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= l[(k, i)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+}
+
+/// `q'' = H^-1 (tau - C q' - G - F)` into `qdd` (no argument checks).
+///
+/// # Errors
+///
+/// [`DynamicsError::SingularMassMatrix`].
+pub(crate) fn forward_dynamics_into(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+    tau: &[f64],
+    qdd: &mut [f64],
+) -> Result<(), DynamicsError> {
+    let mut zero = std::mem::take(&mut ws.vec_a);
+    zero.iter_mut().for_each(|v| *v = 0.0);
+    // b = C q' + G + F  (into qdd)
+    rnea_into(model, ws, q, qd, &zero, Terms { gravity: true, joint_extras: true }, qdd);
+    ws.vec_a = zero;
+    let mut h = std::mem::replace(&mut ws.mat, DMatrix::zeros(0, 0));
+    // the RNEA left the transforms of q in the workspace
+    mass_matrix_from_transforms(model, ws, &mut h);
+    let result = cholesky_in_place(&mut h);
+    if result.is_ok() {
+        for (x, t) in qdd.iter_mut().zip(tau) {
+            *x = t - *x;
+        }
+        cholesky_solve_in_place(&h, qdd);
+    }
+    ws.mat = h;
+    result
+}
