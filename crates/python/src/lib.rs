@@ -1,0 +1,56 @@
+//! # adaptarm-python
+//!
+//! The Python bindings of adaptarm (module `adaptarm._core`): the one crate that knows Python.
+//! It converts arguments, calls the core crates and maps their errors to Python exceptions; it
+//! computes nothing itself.
+//!
+//! * [`robot`]: `Robot`, an arm model with its workspace.
+//! * [`base`]: `BaseParameters`.
+//! * [`errors`]: the exception classes and the mapping from the core error enum.
+//! * [`convert`]: numpy arrays in and out.
+
+use std::sync::Arc;
+
+use adaptarm_dynamics::closed_form::{Kco89Arm, Pt01Arm};
+use pyo3::prelude::*;
+
+pub mod base;
+pub mod convert;
+pub mod errors;
+pub mod robot;
+
+use robot::Robot;
+
+/// The 2-link arm of Kelly, Carelli & Ortega 1989, section 4.4, in absolute joint angles, moving in
+/// a horizontal plane: 4 parameters `theta = (0.15, 0.04, 0.03, 0.025)`, no gravity.
+///
+/// Returns
+/// -------
+/// Robot
+#[pyfunction]
+fn kco89_arm() -> Robot {
+    Robot::new("kco89_arm", Arc::new(Kco89Arm::paper()))
+}
+
+/// The 2-link direct-drive arm of Pagilla & Tomizuka 2001, in relative joint angles, moving in a
+/// horizontal plane: 3 parameters `p = (3.5, 0.3, 0.45)`, no gravity.
+///
+/// Returns
+/// -------
+/// Robot
+#[pyfunction]
+fn pt01_arm() -> Robot {
+    Robot::new("pt01_arm", Arc::new(Pt01Arm::paper()))
+}
+
+/// Rigid-body dynamics and regressors of robot arms for adaptive control (compiled core).
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_class::<Robot>()?;
+    m.add_class::<base::BaseParameters>()?;
+    m.add_function(wrap_pyfunction!(kco89_arm, m)?)?;
+    m.add_function(wrap_pyfunction!(pt01_arm, m)?)?;
+    errors::register(m)?;
+    Ok(())
+}

@@ -1,0 +1,45 @@
+"""adaptarm: adaptive motion control of robot manipulators.
+
+The dynamics of any serial or tree-shaped robot arm (from URDF, or one of the closed-form arms of
+the source papers), its Slotine-Li regressor and its base parameters, computed by a Rust core.
+
+Examples
+--------
+>>> import numpy as np, adaptarm
+>>> arm = adaptarm.robots.kco89_arm()
+>>> arm.dof, arm.num_parameters, arm.base_parameters().count
+(2, 4, 4)
+>>> h = arm.mass_matrix(np.array([0.0, 1.0]))
+>>> bool(np.allclose(h, h.T))
+True
+"""
+
+from . import robots
+from ._core import (
+    AdaptarmError,
+    BaseParameters,
+    DynamicsError,
+    ModelError,
+    NonFiniteError,
+    OptionError,
+    Robot,
+    ShapeError,
+    TreeError,
+    UrdfError,
+    __version__,
+)
+
+__all__ = [
+    "AdaptarmError",
+    "BaseParameters",
+    "DynamicsError",
+    "ModelError",
+    "NonFiniteError",
+    "OptionError",
+    "Robot",
+    "ShapeError",
+    "TreeError",
+    "UrdfError",
+    "__version__",
+    "robots",
+]
