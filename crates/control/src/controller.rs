@@ -1,0 +1,130 @@
+//! The controller interface of the KCO89 structure, and the torque it produces.
+//!
+//! A controller supplies the three signals `f1, f2, f3` of KCO89 eq. 3.2 and the gain `K_D`, plus
+//! the passivity output `v` that drives an adaptation law (for Slotine-Li `v = s = q' - f2`; for the
+//! KCO89 law `v` is its filter output). Error convention: `e = q - q_d` throughout.
+//!
+//! # Math
+//!
+//! ```text
+//! tau = Phi(q, q', f1, f2) theta^ - K_D f3,     Phi = Y(q, q', f2, f1)
+//! error model (KCO89 eq. 3.11):  H (q'' - f1) + C (q' - f2) = Phi theta~ - K_D f3,  theta~ = theta^ - theta
+//! ```
+//!
+//! # References
+//!
+//! Kelly, Carelli & Ortega 1989, eq. 3.2 and 3.11, Fig. 3.
+
+use adaptarm_dynamics::{Dynamics, Workspace};
+use nalgebra::DMatrix;
+
+use crate::error::ControlError;
+
+/// What the controller measures at time `t`: positions and the velocity it is given (measured, or
+/// estimated by an observer when only positions are measured).
+#[derive(Clone, Copy, Debug)]
+pub struct Measurement<'a> {
+    /// Time (s).
+    pub t: f64,
+    /// Joint positions.
+    pub q: &'a [f64],
+    /// Joint velocities as the controller knows them.
+    pub qd: &'a [f64],
+}
+
+/// The desired motion at time `t`.
+#[derive(Clone, Copy, Debug)]
+pub struct Reference<'a> {
+    /// `q_d`.
+    pub q_d: &'a [f64],
+    /// `q'_d`.
+    pub qd_d: &'a [f64],
+    /// `q''_d`.
+    pub qdd_d: &'a [f64],
+}
+
+/// The signals a controller produces at one instant; allocated once, `n` long each.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Signals {
+    /// `f1`, the reference acceleration.
+    pub f1: Vec<f64>,
+    /// `f2`, the reference velocity.
+    pub f2: Vec<f64>,
+    /// `f3`, the signal multiplied by `-K_D`.
+    pub f3: Vec<f64>,
+    /// `v`, the passivity output of the error system (input of the adaptation law).
+    pub v: Vec<f64>,
+}
+
+impl Signals {
+    /// Zeroed signals for `n` joints.
+    pub fn new(n: usize) -> Self {
+        Signals { f1: vec![0.0; n], f2: vec![0.0; n], f3: vec![0.0; n], v: vec![0.0; n] }
+    }
+}
+
+/// A controller of the KCO89 structure `tau = Phi(q, q', f1, f2) theta^ - K_D f3`.
+///
+/// Implementations document at the top: inputs, outputs, state, update law, and what happens at
+/// `t = 0` in sampled use. A user supplies their own `f1, f2, f3` by implementing this trait.
+/// No method may allocate.
+pub trait Controller: Send + Sync + std::fmt::Debug {
+    /// A short name (`"slotine_li"`, ...).
+    fn name(&self) -> &str;
+
+    /// Number of joints.
+    fn dof(&self) -> usize;
+
+    /// Length of the controller's own state (filters, integrators); 0 for a static law.
+    fn state_dim(&self) -> usize;
+
+    /// The state at `t = 0` given the first measurement and reference.
+    fn initial_state(&self, m: &Measurement, r: &Reference, x0: &mut [f64]);
+
+    /// `f1, f2, f3` and `v` at this instant, from the measurement, reference and state.
+    fn signals(&self, m: &Measurement, r: &Reference, x: &[f64], out: &mut Signals);
+
+    /// The state derivative `x'`.
+    fn state_derivative(&self, m: &Measurement, r: &Reference, x: &[f64], dx: &mut [f64]);
+
+    /// The diagonal of `K_D` (zeros where the structure has `K_D = 0`).
+    fn k_d(&self) -> &[f64];
+
+    /// Whether `v` is a passivity output an adaptation law may use (false for computed torque and
+    /// PD plus gravity, whose error systems have no such output without acceleration).
+    fn is_adaptive(&self) -> bool;
+}
+
+/// `tau = Phi(q, q', f1, f2) theta^ - K_D f3`, with `Phi` written into `phi` (n x p).
+///
+/// # Errors
+///
+/// Any [`adaptarm_dynamics::DynamicsError`] of the regressor, or a shape mismatch of `theta_hat`.
+#[allow(clippy::too_many_arguments)]
+pub fn kco89_torque(
+    arm: &dyn Dynamics,
+    ws: &mut Workspace,
+    m: &Measurement,
+    s: &Signals,
+    k_d: &[f64],
+    theta_hat: &[f64],
+    phi: &mut DMatrix<f64>,
+    tau: &mut [f64],
+) -> Result<(), ControlError> {
+    arm.regressor(ws, m.q, m.qd, &s.f2, &s.f1, phi)?;
+    if theta_hat.len() != phi.ncols() {
+        return Err(ControlError::Shape {
+            argument: "theta_hat".into(),
+            expected: format!("({},)", phi.ncols()),
+            actual: format!("({},)", theta_hat.len()),
+        });
+    }
+    for (i, t) in tau.iter_mut().enumerate() {
+        let mut acc = 0.0;
+        for (j, th) in theta_hat.iter().enumerate() {
+            acc += phi[(i, j)] * th;
+        }
+        *t = acc - k_d[i] * s.f3[i];
+    }
+    Ok(())
+}
