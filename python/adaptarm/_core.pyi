@@ -9,6 +9,22 @@ import numpy.typing as npt
 _Vector = npt.ArrayLike
 _F64Array = npt.NDArray[np.float64]
 
+__all__ = [
+    "__version__",
+    "Robot",
+    "BaseParameters",
+    "kco89_arm",
+    "pt01_arm",
+    "AdaptarmError",
+    "ShapeError",
+    "NonFiniteError",
+    "UrdfError",
+    "TreeError",
+    "ModelError",
+    "DynamicsError",
+    "OptionError",
+]
+
 __version__: str
 
 class AdaptarmError(ValueError):

@@ -155,7 +155,7 @@ def check_identities(robot: Robot, *, samples: int = 20, seed: int = 0, step: fl
         hq = h @ qd
         checks["momentum"].update(_max_abs(robot.momentum_regressor(q, qd) @ theta - hq), _max_abs(hq))
         ke = robot.kinetic_energy(q, qd)
-        checks["kinetic"].update(abs(ke - 0.5 * qd @ hq), abs(ke))
+        checks["kinetic"].update(abs(ke - 0.5 * float(qd @ hq)), abs(ke))
         grad = np.array(
             [
                 (robot.potential_energy(q + step * e) - robot.potential_energy(q - step * e)) / (2.0 * step)

@@ -61,3 +61,15 @@ pub fn vector_out(py: Python<'_>, v: Vec<f64>) -> Bound<'_, PyArray1<f64>> {
 pub fn matrix_out<'py>(py: Python<'py>, m: &DMatrix<f64>) -> Bound<'py, PyArray2<f64>> {
     Array2::from_shape_fn((m.nrows(), m.ncols()), |(i, j)| m[(i, j)]).into_pyarray(py)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::shape_string;
+
+    #[test]
+    fn shapes_print_as_numpy_prints_them() {
+        assert_eq!(shape_string(&[]), "()");
+        assert_eq!(shape_string(&[7]), "(7,)");
+        assert_eq!(shape_string(&[2, 3]), "(2, 3)");
+    }
+}
