@@ -56,7 +56,8 @@ use crate::spatial::{rpy, SpatialInertia, Transform};
 /// * [`DynamicsError::SeveralRoots`]: more than one link is no joint's child.
 /// * [`DynamicsError::UnsupportedJoint`]: a floating, planar or spherical joint.
 /// * [`DynamicsError::BadAxis`]: a moving joint's axis is zero or not finite.
-/// * [`DynamicsError::NotFinite`]: NaN or infinity in an origin, mass, inertia or limit.
+/// * [`DynamicsError::NotFinite`]: NaN or infinity in an origin, mass or inertia; NaN in a limit, a
+///   lower position limit of `+inf` or an upper one of `-inf` (other infinite limits mean "none").
 /// * [`DynamicsError::BadMass`], [`DynamicsError::BadInertia`]: a link's mass is negative, or its
 ///   inertia is not positive semidefinite or breaks the triangle inequality.
 /// * [`DynamicsError::NoJoints`]: no revolute, continuous or prismatic joint.
@@ -120,7 +121,9 @@ fn model_from_robot(robot: &urdf_rs::Robot) -> Result<Model, DynamicsError> {
     let mut link_index: HashMap<&str, usize> = HashMap::with_capacity(links.len());
     for (i, link) in links.iter().enumerate() {
         if link_index.insert(link.name.as_str(), i).is_some() {
-            return Err(DynamicsError::MalformedUrdf { reason: format!("link '{}' is defined more than once", link.name) });
+            return Err(DynamicsError::MalformedUrdf {
+                reason: format!("link '{}' is defined more than once", link.name),
+            });
         }
     }
     let mut joint_names: HashMap<&str, usize> = HashMap::with_capacity(joints.len());
@@ -141,17 +144,20 @@ fn model_from_robot(robot: &urdf_rs::Robot) -> Result<Model, DynamicsError> {
     let mut ends: Vec<(usize, usize)> = Vec::with_capacity(joints.len());
     for (j, joint) in joints.iter().enumerate() {
         let find = |name: &str| {
-            link_index.get(name).copied().ok_or_else(|| DynamicsError::UnknownLink {
-                joint: joint.name.clone(),
-                link: name.to_string(),
-            })
+            link_index
+                .get(name)
+                .copied()
+                .ok_or_else(|| DynamicsError::UnknownLink { joint: joint.name.clone(), link: name.to_string() })
         };
         let parent = find(&joint.parent.link)?;
         let child = find(&joint.child.link)?;
         if let Some(other) = parent_joint.get(child).copied().flatten() {
             let other_name = joints.get(other).map_or("", |o| o.name.as_str());
             return Err(DynamicsError::NotATree {
-                reason: format!("link '{}' is the child of both joint '{other_name}' and joint '{}'", joint.child.link, joint.name),
+                reason: format!(
+                    "link '{}' is the child of both joint '{other_name}' and joint '{}'",
+                    joint.child.link, joint.name
+                ),
             });
         }
         if let Some(slot) = parent_joint.get_mut(child) {
@@ -170,7 +176,9 @@ fn model_from_robot(robot: &urdf_rs::Robot) -> Result<Model, DynamicsError> {
         [] => {
             let first = joints.first().map_or("", |j| j.name.as_str());
             return Err(DynamicsError::NotATree {
-                reason: format!("every link is the child of a joint, so the joints form a cycle (for example through joint '{first}')"),
+                reason: format!(
+                    "every link is the child of a joint, so the joints form a cycle (for example through joint '{first}')"
+                ),
             });
         }
         several => {
@@ -203,7 +211,9 @@ fn model_from_robot(robot: &urdf_rs::Robot) -> Result<Model, DynamicsError> {
         let link = links.get(l).map_or("", |x| x.name.as_str());
         let joint = parent_joint.get(l).copied().flatten().and_then(|j| joints.get(j)).map_or("", |j| j.name.as_str());
         return Err(DynamicsError::NotATree {
-            reason: format!("link '{link}' (child of joint '{joint}') is not reachable from the root: the joints form a cycle"),
+            reason: format!(
+                "link '{link}' (child of joint '{joint}') is not reachable from the root: the joints form a cycle"
+            ),
         });
     }
 
@@ -214,7 +224,8 @@ fn model_from_robot(robot: &urdf_rs::Robot) -> Result<Model, DynamicsError> {
         let Some(link) = links.get(l) else { continue };
         if let Some(joint) = parent_joint.get(l).copied().flatten().and_then(|j| joints.get(j)) {
             let parent = link_index.get(joint.parent.link.as_str()).copied().unwrap_or(root);
-            let (body, (r_p, p_p)) = frame.get(parent).copied().unwrap_or((None, (Matrix3::identity(), Vector3::zeros())));
+            let (body, (r_p, p_p)) =
+                frame.get(parent).copied().unwrap_or((None, (Matrix3::identity(), Vector3::zeros())));
             let (r_o, p_o) = origin_pose(&joint.origin, "joint origin", &joint.name)?;
             let pose = (r_p * r_o, p_p + r_p * p_o);
             let kind = match joint.joint_type {
@@ -288,6 +299,7 @@ fn model_from_robot(robot: &urdf_rs::Robot) -> Result<Model, DynamicsError> {
     Ok(model)
 }
 
+/// [`DynamicsError::UnsupportedJoint`] for `joint` of URDF type `kind`.
 fn unsupported(joint: &str, kind: &str) -> DynamicsError {
     DynamicsError::UnsupportedJoint { joint: joint.to_string(), kind: kind.to_string() }
 }
@@ -323,13 +335,18 @@ fn link_inertia(link: &urdf_rs::Link) -> Result<SpatialInertia, DynamicsError> {
 }
 
 /// `((lower, upper), effort, velocity)` of a moving joint's `<limit>`.
-fn joint_limits(limit: &urdf_rs::JointLimit, continuous: bool, joint: &str) -> Result<((f64, f64), f64, f64), DynamicsError> {
+fn joint_limits(
+    limit: &urdf_rs::JointLimit,
+    continuous: bool,
+    joint: &str,
+) -> Result<((f64, f64), f64, f64), DynamicsError> {
     let none = ((f64::NEG_INFINITY, f64::INFINITY), f64::INFINITY, f64::INFINITY);
     let absent = limit.lower == 0.0 && limit.upper == 0.0 && limit.effort == 0.0 && limit.velocity == 0.0;
     if absent {
         return Ok(none);
     }
-    let not_finite = |what: &str, value: f64| DynamicsError::NotFinite { what: what.into(), name: joint.to_string(), value };
+    let not_finite =
+        |what: &str, value: f64| DynamicsError::NotFinite { what: what.into(), name: joint.to_string(), value };
     let malformed = |reason: String| DynamicsError::MalformedUrdf { reason: format!("joint '{joint}': {reason}") };
     for (what, v) in [("effort limit", limit.effort), ("velocity limit", limit.velocity)] {
         if v.is_nan() {
