@@ -11,6 +11,8 @@
 
 use nalgebra::DMatrix;
 
+use crate::error::ControlError;
+
 /// What a law is driven by at one instant.
 #[derive(Clone, Copy, Debug)]
 pub struct AdaptationInputs<'a> {
@@ -54,4 +56,50 @@ pub trait AdaptationLaw: Send + Sync + std::fmt::Debug {
 
     /// The state derivative `x'`.
     fn state_derivative(&mut self, x: &[f64], inputs: &AdaptationInputs, dx: &mut [f64]);
+
+    /// Completes the state at `t = 0` from the first inputs; call it once, after
+    /// [`AdaptationLaw::initial_state`], with `y_p`, `y_g` and `tau` filled when
+    /// [`AdaptationLaw::needs_filter_inputs`] is true. A law that filters the motion (composite
+    /// adaptation) starts its filters here so that the filtered identity holds from `t = 0`
+    /// (`Z(0) = -omega Y_p(0)`); the default does nothing.
+    fn initialise_filters(&self, _inputs: &AdaptationInputs, _x0: &mut [f64]) {}
+
+    /// Checks once, before a run, that `inputs` fits the law: `phi` has `p = num_parameters()`
+    /// columns, `v` one entry per row of `phi`, and, when [`AdaptationLaw::needs_filter_inputs`]
+    /// is true, `y_p` and `y_g` the shape of `phi` and `tau` one entry per row. The per-call
+    /// methods only assert this.
+    ///
+    /// # Errors
+    ///
+    /// [`ControlError::Shape`] naming the first argument that does not fit.
+    fn check_inputs(&self, inputs: &AdaptationInputs) -> Result<(), ControlError> {
+        check_adaptation_inputs(self.num_parameters(), self.needs_filter_inputs(), inputs)
+    }
+}
+
+/// The shape checks of [`AdaptationLaw::check_inputs`] for a law with `p` parameters.
+///
+/// # Errors
+///
+/// [`ControlError::Shape`] naming `phi`, `v`, `y_p`, `y_g` or `tau`.
+pub fn check_adaptation_inputs(p: usize, filters: bool, inputs: &AdaptationInputs) -> Result<(), ControlError> {
+    let n = inputs.phi.nrows();
+    let shape = |argument: &str, m: &DMatrix<f64>, rows: usize| -> Result<(), ControlError> {
+        if m.nrows() != rows || m.ncols() != p {
+            return Err(ControlError::Shape {
+                argument: argument.to_string(),
+                expected: format!("({rows}, {p})"),
+                actual: format!("({}, {})", m.nrows(), m.ncols()),
+            });
+        }
+        Ok(())
+    };
+    shape("phi", inputs.phi, n)?;
+    crate::checks::length("v", inputs.v.len(), n)?;
+    if filters {
+        shape("y_p", inputs.y_p, n)?;
+        shape("y_g", inputs.y_g, n)?;
+        crate::checks::length("tau", inputs.tau.len(), n)?;
+    }
+    Ok(())
 }

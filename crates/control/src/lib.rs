@@ -14,12 +14,64 @@
 //! the simulator decides whether it is integrated with the plant or executed every `T` seconds with
 //! a zero-order hold.
 
+//!
+//! * Controllers ([`Controller`]): [`SlotineLi`], [`SadeghHorowitz`], [`Kco89Controller`],
+//!   [`ComputedTorque`], [`PdGravity`], [`PassivityBased`]; a user's own is any `impl Controller`.
+//! * Adaptation laws ([`AdaptationLaw`]): [`Gradient`], [`ProportionalIntegral`], [`Composite`],
+//!   each with the [`Robust`] modifications (sigma, switching sigma, e-modification, projection,
+//!   dead zone); gains are [`GainMatrix`] (diagonal or full SPD).
+//! * Trajectories ([`Trajectory`]): [`Quintic`] (and [`kco89_reference`]), [`ViaPoints`],
+//!   [`Sinusoid`], [`Table`].
+
+// index loops read as the equations they implement (`f1[i] = qdd_d[i] - lambda[i] e'[i]`)
+#![allow(clippy::needless_range_loop)]
+
 pub mod error;
 pub mod controller;
 pub mod adaptation;
 pub mod trajectory;
 
-pub use adaptation::{AdaptationInputs, AdaptationLaw};
+mod checks;
+mod spline;
+pub mod gain_matrix;
+
+pub mod slotine_li;
+pub mod passivity_based;
+pub mod sadegh_horowitz;
+pub mod kco89;
+pub mod computed_torque;
+pub mod pd_gravity;
+
+pub mod gradient;
+pub mod proportional_integral;
+pub mod composite;
+pub mod robust;
+
+pub mod quintic;
+pub mod via_points;
+pub mod sinusoid;
+pub mod table;
+
+pub use adaptation::{check_adaptation_inputs, AdaptationInputs, AdaptationLaw};
 pub use controller::{kco89_torque, Controller, Measurement, Reference, Signals};
 pub use error::ControlError;
 pub use trajectory::Trajectory;
+
+pub use gain_matrix::GainMatrix;
+
+pub use computed_torque::ComputedTorque;
+pub use kco89::{FilterStart, Kco89Controller};
+pub use passivity_based::PassivityBased;
+pub use pd_gravity::PdGravity;
+pub use sadegh_horowitz::SadeghHorowitz;
+pub use slotine_li::SlotineLi;
+
+pub use composite::Composite;
+pub use gradient::Gradient;
+pub use proportional_integral::ProportionalIntegral;
+pub use robust::{Leakage, Robust};
+
+pub use quintic::{kco89_reference, Quintic};
+pub use sinusoid::Sinusoid;
+pub use table::Table;
+pub use via_points::ViaPoints;

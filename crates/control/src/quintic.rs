@@ -1,0 +1,84 @@
+//! Quintic rest-to-rest point-to-point motion: `q_d(t) = q0 + (q1 - q0) s(tau)`,
+//! `s = 10 tau^3 - 15 tau^4 + 6 tau^5`, `tau = (t - t0) / (t1 - t0)`, holding `q0` before `t0` and
+//! `q1` after `t1`; and the KCO89 reference motion.
+//!
+//! # Math
+//!
+//! ```text
+//! s(0) = 0, s(1) = 1, s'(0) = s'(1) = s''(0) = s''(1) = 0
+//! q'_d  = (q1 - q0) (30 tau^2 - 60 tau^3 + 30 tau^4) / T
+//! q''_d = (q1 - q0) (60 tau - 180 tau^2 + 120 tau^3) / T^2,      T = t1 - t0
+//! peak speed 15/8 |q1 - q0| / T at tau = 1/2;  peak acceleration 10 / sqrt(3) |q1 - q0| / T^2
+//! ```
+//!
+//! Position, velocity and acceleration are continuous everywhere, the holds included.
+//!
+//! # References
+//!
+//! Biagiotti & Melchiorri 2008, section 2.1.7; Kelly, Carelli & Ortega 1989, section 4.4
+//! (SPEC.md section 2 fixes the endpoints the paper's figure does not show).
+
+use crate::checks::{self, Sign};
+use crate::error::ControlError;
+use crate::trajectory::Trajectory;
+
+/// A quintic rest-to-rest move from `q0` at `t0` to `q1` at `t1`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Quintic {
+    q0: Vec<f64>,
+    q1: Vec<f64>,
+    t0: f64,
+    t1: f64,
+}
+
+impl Quintic {
+    /// The move from `q0` (held for `t <= t0`) to `q1` (held for `t >= t1`).
+    ///
+    /// # Errors
+    ///
+    /// [`ControlError::Shape`] if `q0` and `q1` differ in length or are empty;
+    /// [`ControlError::BadOption`] naming `q0[i]`, `q1[i]` or `t0` for a non-finite value, or `t1`
+    /// unless `t1 > t0`.
+    pub fn new(q0: &[f64], q1: &[f64], t0: f64, t1: f64) -> Result<Self, ControlError> {
+        let q0 = checks::vector("q0", q0, None, Sign::Finite)?;
+        let q1 = checks::vector("q1", q1, Some(q0.len()), Sign::Finite)?;
+        let t0 = checks::scalar("t0", t0, Sign::Finite)?;
+        if !(t1 > t0 && t1.is_finite()) {
+            return Err(ControlError::BadOption { name: "t1".into(), value: format!("{t1}"), allowed: format!("a finite time > t0 = {t0}") });
+        }
+        Ok(Quintic { q0, q1, t0, t1 })
+    }
+
+    /// The start and end times `(t0, t1)`.
+    pub fn times(&self) -> (f64, f64) {
+        (self.t0, self.t1)
+    }
+}
+
+/// The KCO89 reference motion (SPEC.md section 2): joint 1 moves by a quintic from 0 to 1 rad over
+/// `0 <= t <= 0.5` s and then holds; joint 2 stays at 1.745 rad.
+pub fn kco89_reference() -> Quintic {
+    Quintic::new(&[0.0, 1.745], &[1.0, 1.745], 0.0, 0.5).expect("the KCO89 reference is valid")
+}
+
+impl Trajectory for Quintic {
+    fn dof(&self) -> usize {
+        self.q0.len()
+    }
+
+    fn evaluate(&self, t: f64, q_d: &mut [f64], qd_d: &mut [f64], qdd_d: &mut [f64]) {
+        let big_t = self.t1 - self.t0;
+        let tau = ((t - self.t0) / big_t).clamp(0.0, 1.0);
+        let (t2, t3) = (tau * tau, tau * tau * tau);
+        // s = 10 tau^3 - 15 tau^4 + 6 tau^5 and its time derivatives
+        let s = t3 * (10.0 - 15.0 * tau + 6.0 * t2);
+        let sd = 30.0 * t2 * (1.0 - 2.0 * tau + t2) / big_t;
+        let sdd = 60.0 * tau * (1.0 - 3.0 * tau + 2.0 * t2) / (big_t * big_t);
+        for i in 0..self.q0.len() {
+            let dq = self.q1[i] - self.q0[i];
+            q_d[i] = self.q0[i] + dq * s;
+            qd_d[i] = dq * sd;
+            qdd_d[i] = dq * sdd;
+        }
+    }
+}
