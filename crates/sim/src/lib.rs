@@ -1,0 +1,40 @@
+//! # adaptarm-sim
+//!
+//! Closed-loop simulation of adaptive robot-arm control: the plant (any [`adaptarm_dynamics::Dynamics`]
+//! with unmodelled friction, a payload change, a bounded disturbance), a controller of the KCO89
+//! structure with its adaptation law ([`adaptarm_control`]), run in continuous time or as a
+//! sampled-data loop with sensors and actuators; logs of named arrays, metrics, passivity and
+//! Lyapunov certificates, scenario files, batches over all cores, and a portable run file.
+//!
+//! * [`ode`], [`rk4`], [`dop853`]: integrators on a flat state vector.
+//! * [`plant`], [`disturbance`], [`actuator`], [`sensor`], [`velocity`]: the blocks around the
+//!   controller.
+//! * [`closed_loop`]: the engine ([`ClosedLoop::run`]).
+//! * [`log`], [`metrics`], [`passivity`], [`lyapunov`]: what a run returns.
+//! * [`scenario`], [`runner`]: scenario files, one call per scenario, batches.
+//! * [`npz`]: saving a run.
+
+pub mod error;
+pub mod ode;
+pub mod rk4;
+pub mod dop853;
+pub mod disturbance;
+pub mod plant;
+pub mod actuator;
+pub mod sensor;
+pub mod velocity;
+pub mod log;
+pub mod metrics;
+pub mod lyapunov;
+pub mod passivity;
+pub mod closed_loop;
+
+pub use closed_loop::{ClosedLoop, InitialState, Integrator, Mode, Settings};
+pub use dop853::{Dop853, Tolerances};
+pub use error::{Mistake, SimError, StepError};
+pub use log::{Run, RunInfo, RunLog, RunStatus, Series};
+pub use metrics::{compute_metrics, Metrics, MetricsOptions};
+pub use ode::{FnSystem, OdeSystem};
+pub use passivity::{certify, Certificate, Inequality, MonitorConfig, StrictPassivity};
+pub use plant::{Friction, PayloadChange, Plant};
+pub use rk4::Rk4;

@@ -1,0 +1,210 @@
+//! What a run returns: named arrays with time along the first axis, and facts about the run.
+//!
+//! # Arrays of a closed-loop run
+//!
+//! `N` rows (logged instants: every `decimation`-th control step and the final instant), `n`
+//! joints, `p` parameters. Row `k` holds the values at time `t[k]`; in sampled mode `tau` is the
+//! torque held from `t[k]` to the next sample.
+//!
+//! | name | shape | meaning |
+//! |---|---|---|
+//! | `t` | (N,) | time (s) |
+//! | `q`, `qd` | (N, n) | the plant's true positions and velocities |
+//! | `q_ref`, `qd_ref`, `qdd_ref` | (N, n) | the desired motion `q_d`, `q'_d`, `q''_d` |
+//! | `q_meas` | (N, n) | the position the controller saw (after sensors) |
+//! | `qd_hat` | (N, n) | the velocity the controller used (measured, finite difference or observer) |
+//! | `tau` | (N, n) | torque applied to the arm (after actuator models) |
+//! | `tau_cmd` | (N, n) | torque commanded by the controller |
+//! | `v` | (N, n) | the passivity output driving the adaptation law |
+//! | `theta_hat` | (N, p) | the estimate used in the torque |
+//! | `controller_state`, `adaptation_state`, `observer_state` | (N, .) | the blocks' own states |
+//! | `h2_supply` | (N,) | `<Phi theta~, v>_T = int_0^T v^T Phi theta~ dt` |
+//! | `h1_supply` | (N,) | `<-v, Phi theta~>_T = -h2_supply` |
+//! | `v_norm2` | (N,) | `||v||^2_T = int_0^T v^T v dt` |
+//! | `h_min_eig` | (N,) | smallest eigenvalue of the plant's `H(q(t))` |
+//! | `lyapunov` | (N,) | `V = v^T H(q) v / 2 + theta~^T Gamma^-1 theta~ / 2` |
+//!
+//! The monitor arrays exist when the true parameters are known in the controller's
+//! parameterisation (and `lyapunov` when the adaptation gain is known).
+
+use serde::Serialize;
+
+/// One named array: `rows x width` values, row-major; `scalar` arrays have shape `(rows,)`.
+#[derive(Clone, PartialEq, Serialize)]
+pub struct Series {
+    /// Its name (`"q"`, `"theta_hat"`).
+    pub name: String,
+    /// Values per row.
+    pub width: usize,
+    /// Whether the array is one-dimensional (`width == 1`, shape `(rows,)`).
+    pub scalar: bool,
+    /// The values, row after row.
+    pub data: Vec<f64>,
+}
+
+impl Series {
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.data.len().checked_div(self.width).unwrap_or(0)
+    }
+
+    /// The shape as numpy would give it.
+    pub fn shape(&self) -> Vec<usize> {
+        if self.scalar {
+            vec![self.rows()]
+        } else {
+            vec![self.rows(), self.width]
+        }
+    }
+
+    /// Row `k`.
+    pub fn row(&self, k: usize) -> &[f64] {
+        &self.data[k * self.width..(k + 1) * self.width]
+    }
+
+    /// Column `j` as a vector.
+    pub fn column(&self, j: usize) -> Vec<f64> {
+        self.data.iter().skip(j).step_by(self.width.max(1)).copied().collect()
+    }
+
+    /// The last row, if any.
+    pub fn last(&self) -> Option<&[f64]> {
+        let r = self.rows();
+        (r > 0).then(|| self.row(r - 1))
+    }
+}
+
+impl std::fmt::Debug for Series {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}{:?}", self.name, self.shape())
+    }
+}
+
+/// The named arrays of a run, all with the same number of rows.
+#[derive(Clone, Default, PartialEq, Serialize)]
+pub struct RunLog {
+    /// The arrays, `t` first.
+    pub series: Vec<Series>,
+}
+
+impl std::fmt::Debug for RunLog {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list().entries(&self.series).finish()
+    }
+}
+
+impl RunLog {
+    /// An empty log with the given `(name, width, scalar)` arrays, room for `rows` rows.
+    pub fn with_layout(layout: &[(&str, usize, bool)], rows: usize) -> Self {
+        RunLog {
+            series: layout
+                .iter()
+                .map(|(name, width, scalar)| Series { name: name.to_string(), width: *width, scalar: *scalar, data: Vec::with_capacity(rows * width) })
+                .collect(),
+        }
+    }
+
+    /// Number of rows logged.
+    pub fn len(&self) -> usize {
+        self.series.first().map_or(0, |s| s.rows())
+    }
+
+    /// Whether nothing was logged.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The array called `name`.
+    pub fn get(&self, name: &str) -> Option<&Series> {
+        self.series.iter().find(|s| s.name == name)
+    }
+
+    /// The names of the arrays, in order.
+    pub fn names(&self) -> Vec<&str> {
+        self.series.iter().map(|s| s.name.as_str()).collect()
+    }
+
+    /// The time array (empty if there is none).
+    pub fn t(&self) -> &[f64] {
+        self.get("t").map_or(&[], |s| &s.data)
+    }
+
+    /// Appends `values` to array number `index` (no allocation while within the capacity given
+    /// at construction).
+    #[inline]
+    pub fn push(&mut self, index: usize, values: &[f64]) {
+        self.series[index].data.extend_from_slice(values);
+    }
+
+    /// Appends one value to array number `index`.
+    #[inline]
+    pub fn push_value(&mut self, index: usize, value: f64) {
+        self.series[index].data.push(value);
+    }
+}
+
+/// How a run ended.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub enum RunStatus {
+    /// It reached its final time.
+    Completed,
+    /// It stopped early at `t`, for `reason` (the error it returned says more).
+    Stopped {
+        /// Time (s).
+        t: f64,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// Facts about a run besides its arrays.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunInfo {
+    /// The scenario's name (empty when built from Rust).
+    pub name: String,
+    /// Joint names.
+    pub joint_names: Vec<String>,
+    /// Parameter names of the controller's parameterisation.
+    pub parameter_names: Vec<String>,
+    /// True parameters at the start, in the controller's parameterisation, where known.
+    pub theta_true: Option<Vec<f64>>,
+    /// True parameters at the end (after a payload change), where known.
+    pub theta_true_final: Option<Vec<f64>>,
+    /// `"continuous"` or `"sampled"`.
+    pub mode: String,
+    /// Control period (sampled) or integration step (continuous) (s).
+    pub period: f64,
+    /// Plant sub-steps per period.
+    pub substeps: usize,
+    /// `"rk4"` or `"dop853"`.
+    pub integrator: String,
+    /// The controller's, the law's and the velocity source's names.
+    pub controller: String,
+    /// The adaptation law (`"none"` for fixed estimates).
+    pub adaptation: String,
+    /// The velocity source.
+    pub velocity_source: String,
+    /// The seed of the run's randomness.
+    pub seed: u64,
+    /// How it ended.
+    pub status: RunStatus,
+    /// Control steps taken (samples in sampled mode, periods in continuous mode).
+    pub control_steps: u64,
+    /// Plant integration steps taken (RK4 steps or accepted adaptive steps).
+    pub plant_steps: u64,
+    /// Right-hand-side evaluations.
+    pub evaluations: u64,
+}
+
+/// A run: its arrays, facts, and (when computed) metrics and passivity certificate.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Run {
+    /// Facts about the run.
+    pub info: RunInfo,
+    /// The named arrays.
+    pub log: RunLog,
+    /// Tracking metrics, when computed.
+    pub metrics: Option<crate::metrics::Metrics>,
+    /// The passivity and Lyapunov certificate, when computed.
+    pub certificate: Option<crate::passivity::Certificate>,
+}

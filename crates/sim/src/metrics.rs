@@ -1,0 +1,161 @@
+//! Tracking metrics of a run, per joint: RMS and peak position error (overall and after a given
+//! time), settling time within a band, RMS and peak torque, velocity-estimation error, and the
+//! final parameter error where the true parameters are known.
+//!
+//! # Math
+//!
+//! ```text
+//! e = q - q_d,   rms(x) = sqrt( (1 / (t_N - t_0)) int x^2 dt )      (trapezoidal rule on the logged rows)
+//! peak(x) = max |x|,   settling time t_s = min { t_k : |e(t_j)| <= band for all logged t_j >= t_k }
+//! parameter error = |theta^(T) - theta(T)|  (Euclidean; and per parameter)
+//! ```
+
+use serde::Serialize;
+
+use crate::error::SimError;
+use crate::log::{Run, Series};
+
+/// Options of [`compute_metrics`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct MetricsOptions {
+    /// The "after" metrics use the rows with `t >= after` (s).
+    pub after: f64,
+    /// Settling band on `|e_i|` (rad or m).
+    pub band: f64,
+}
+
+impl Default for MetricsOptions {
+    /// `after = 0.5 s`, `band = 1e-3`.
+    fn default() -> Self {
+        MetricsOptions { after: 0.5, band: 1e-3 }
+    }
+}
+
+/// Metrics of one run; every vector has one entry per joint.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Metrics {
+    /// The options used.
+    pub options: MetricsOptions,
+    /// RMS of `e_i` over the run.
+    pub rms_error: Vec<f64>,
+    /// Peak of `|e_i|` over the run.
+    pub peak_error: Vec<f64>,
+    /// RMS of `e_i` over `t >= after` (NaN when no row is that late).
+    pub rms_error_after: Vec<f64>,
+    /// Peak of `|e_i|` over `t >= after`.
+    pub peak_error_after: Vec<f64>,
+    /// RMS of the velocity error `e'_i = q'_i - q'_d,i`.
+    pub rms_velocity_error: Vec<f64>,
+    /// Settling time of joint `i` within the band (`None`: outside it at the last row).
+    pub settling_time: Vec<Option<f64>>,
+    /// RMS of the applied torque.
+    pub torque_rms: Vec<f64>,
+    /// Peak of the applied torque.
+    pub torque_peak: Vec<f64>,
+    /// RMS of the velocity-estimation error `qd_hat - qd` over `t >= after`.
+    pub velocity_estimation_rms_after: Vec<f64>,
+    /// Peak of `|qd_hat - qd|` over `t >= after`.
+    pub velocity_estimation_peak_after: Vec<f64>,
+    /// `|theta^(T) - theta(T)|`, where the true parameters are known.
+    pub parameter_error: Option<f64>,
+    /// `|theta^_j(T) - theta_j(T)|` per parameter, where known.
+    pub parameter_error_each: Option<Vec<f64>>,
+    /// `parameter_error / |theta(T)|`, where known and `theta != 0`.
+    pub parameter_error_relative: Option<f64>,
+}
+
+fn need<'a>(run: &'a Run, name: &str) -> Result<&'a Series, SimError> {
+    run.log.get(name).ok_or_else(|| SimError::BadOption { name: "log".into(), value: format!("a log without '{name}'"), allowed: "a closed-loop run's log".into() })
+}
+
+/// RMS over rows `from..` of `x(k)` by the trapezoidal rule in `t` (the sample RMS for one row).
+fn rms(t: &[f64], from: usize, x: impl Fn(usize) -> f64) -> f64 {
+    let rows = t.len();
+    if from >= rows {
+        return f64::NAN;
+    }
+    if rows - from == 1 {
+        return x(from).abs();
+    }
+    let mut acc = 0.0;
+    for k in from..rows - 1 {
+        let (a, b) = (x(k), x(k + 1));
+        acc += 0.5 * (a * a + b * b) * (t[k + 1] - t[k]);
+    }
+    let span = t[rows - 1] - t[from];
+    if span > 0.0 {
+        (acc / span).sqrt()
+    } else {
+        x(from).abs()
+    }
+}
+
+fn peak(rows: usize, from: usize, x: impl Fn(usize) -> f64) -> f64 {
+    if from >= rows {
+        return f64::NAN;
+    }
+    (from..rows).map(|k| x(k).abs()).fold(0.0, f64::max)
+}
+
+/// The metrics of `run` (a closed-loop run's log with `t`, `q`, `q_ref`, `qd`, `qd_ref`, `tau`,
+/// `qd_hat`, `theta_hat`).
+///
+/// # Errors
+///
+/// [`SimError::BadOption`] when the log lacks one of those arrays.
+pub fn compute_metrics(run: &Run, options: MetricsOptions) -> Result<Metrics, SimError> {
+    let t = need(run, "t")?.data.as_slice();
+    let (q, q_ref, qd, qd_ref, tau, qd_hat, theta_hat) = (
+        need(run, "q")?,
+        need(run, "q_ref")?,
+        need(run, "qd")?,
+        need(run, "qd_ref")?,
+        need(run, "tau")?,
+        need(run, "qd_hat")?,
+        need(run, "theta_hat")?,
+    );
+    let n = q.width;
+    let rows = t.len();
+    let from = t.iter().position(|&tk| tk >= options.after).unwrap_or(rows);
+    let e = |i: usize| move |k: usize| q.data[k * n + i] - q_ref.data[k * n + i];
+    let ed = |i: usize| move |k: usize| qd.data[k * n + i] - qd_ref.data[k * n + i];
+    let vh = |i: usize| move |k: usize| qd_hat.data[k * n + i] - qd.data[k * n + i];
+    let tq = |i: usize| move |k: usize| tau.data[k * n + i];
+    let mut m = Metrics {
+        options,
+        rms_error: (0..n).map(|i| rms(t, 0, e(i))).collect(),
+        peak_error: (0..n).map(|i| peak(rows, 0, e(i))).collect(),
+        rms_error_after: (0..n).map(|i| rms(t, from, e(i))).collect(),
+        peak_error_after: (0..n).map(|i| peak(rows, from, e(i))).collect(),
+        rms_velocity_error: (0..n).map(|i| rms(t, 0, ed(i))).collect(),
+        settling_time: Vec::with_capacity(n),
+        torque_rms: (0..n).map(|i| rms(t, 0, tq(i))).collect(),
+        torque_peak: (0..n).map(|i| peak(rows, 0, tq(i))).collect(),
+        velocity_estimation_rms_after: (0..n).map(|i| rms(t, from, vh(i))).collect(),
+        velocity_estimation_peak_after: (0..n).map(|i| peak(rows, from, vh(i))).collect(),
+        parameter_error: None,
+        parameter_error_each: None,
+        parameter_error_relative: None,
+    };
+    for i in 0..n {
+        let ei = e(i);
+        // the last row outside the band decides
+        let settled = match (0..rows).rev().find(|&k| !(ei(k).abs() <= options.band)) {
+            None => t.first().copied(),
+            Some(k) if k + 1 < rows => Some(t[k + 1]),
+            Some(_) => None,
+        };
+        m.settling_time.push(settled);
+    }
+    if let (Some(theta), Some(last)) = (run.info.theta_true_final.as_ref(), theta_hat.last()) {
+        if theta.len() == last.len() {
+            let each: Vec<f64> = last.iter().zip(theta).map(|(a, b)| (a - b).abs()).collect();
+            let norm = each.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let scale = theta.iter().map(|x| x * x).sum::<f64>().sqrt();
+            m.parameter_error = Some(norm);
+            m.parameter_error_relative = (scale > 0.0).then(|| norm / scale);
+            m.parameter_error_each = Some(each);
+        }
+    }
+    Ok(m)
+}
