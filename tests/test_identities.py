@@ -262,3 +262,24 @@ def test_base_parameters_map_and_project():
     assert again.independent == bp.independent
     np.testing.assert_array_equal(again.map, bp.map)
     assert "BaseParameters(count=" in repr(bp)
+
+
+@pytest.mark.parametrize("which", ["demo", "kco89"])
+def test_base_form_has_the_same_dynamics_with_r_parameters(which, rng):
+    arm = adaptarm.robots.demo_arm() if which == "demo" else adaptarm.robots.kco89_arm()
+    bp = arm.base_parameters()
+    base = arm.base_form()
+    assert base.dof == arm.dof and base.joint_names == arm.joint_names
+    assert base.num_parameters == bp.count == len(base.parameter_names)
+    np.testing.assert_allclose(base.parameters(), bp.values)
+    assert base.parameter_names == bp.names
+    for q, qd, qdd, qd_r, qdd_r, _ in random_states(arm.dof, rng, 4):
+        np.testing.assert_array_equal(base.rnea(q, qd, qdd), arm.rnea(q, qd, qdd))
+        y = base.regressor(q, qd, qd_r, qdd_r)
+        assert y.shape == (arm.dof, bp.count)
+        np.testing.assert_array_equal(y, bp.regressor(arm, q, qd, qd_r, qdd_r))
+        np.testing.assert_allclose(y @ base.parameters(), arm.regressor(q, qd, qd_r, qdd_r) @ arm.parameters(), atol=1e-11)
+        yp = base.momentum_regressor(q, qd)
+        np.testing.assert_allclose(yp @ base.parameters(), arm.mass_matrix(q) @ qd, atol=1e-11)
+        yg = base.gravity_coriolis_transpose_regressor(q, qd)
+        np.testing.assert_allclose(yg @ base.parameters(), arm.gravity_coriolis_transpose_regressor(q, qd) @ arm.parameters(), atol=1e-11)

@@ -90,15 +90,18 @@ def test_module_functions_match():
 
 
 @pytest.mark.skipif(importlib.util.find_spec("mypy") is None, reason="mypy not installed")
-def test_mypy_stubtest():
+def test_mypy_stubtest(tmp_path):
     out = subprocess.run(
-        [sys.executable, "-m", "mypy.stubtest", "adaptarm._core"], capture_output=True, text=True, timeout=600
+        [sys.executable, "-m", "mypy.stubtest", "adaptarm._core"], capture_output=True, text=True, timeout=600, cwd=tmp_path
     )
     assert out.returncode == 0, out.stdout + out.stderr
 
 
 @pytest.mark.skipif(importlib.util.find_spec("mypy") is None, reason="mypy not installed")
-def test_package_type_checks():
-    package = Path(adaptarm.__file__).parent
-    out = subprocess.run([sys.executable, "-m", "mypy", str(package)], capture_output=True, text=True, timeout=600)
+def test_package_type_checks(tmp_path):
+    # by package name, as a user's type checker sees the installed package (py.typed, _core.pyi)
+    out = subprocess.run(
+        [sys.executable, "-m", "mypy", "--cache-dir", str(tmp_path / "cache"), "-p", "adaptarm"],
+        capture_output=True, text=True, timeout=600, cwd=tmp_path,
+    )
     assert out.returncode == 0, out.stdout + out.stderr

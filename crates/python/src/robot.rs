@@ -443,6 +443,37 @@ impl Robot {
         Ok(BaseParameters::new(bp, self.p()))
     }
 
+    /// The same arm parameterised by its base parameters: identical dynamics, but `parameters()`
+    /// are the base values and every regressor has `r = base_parameters().count` columns.
+    ///
+    /// This is the form adaptation runs on for a URDF arm (only identifiable combinations are
+    /// estimated).
+    ///
+    /// Parameters
+    /// ----------
+    /// tol : float, optional
+    ///     Relative rank tolerance (as `base_parameters`).
+    /// seed : int, optional
+    ///     Seed of the random states (as `base_parameters`).
+    ///
+    /// Returns
+    /// -------
+    /// Robot
+    ///
+    /// Examples
+    /// --------
+    /// >>> arm = adaptarm.robots.demo_arm()
+    /// >>> base = arm.base_form()
+    /// >>> base.num_parameters == arm.base_parameters().count
+    /// True
+    #[pyo3(signature = (*, tol = 1e-8, seed = 0))]
+    fn base_form(&self, py: Python<'_>, tol: f64, seed: u64) -> PyResult<Robot> {
+        let base = adaptarm_dynamics::base_parameters::base_parameters(self.dynamics.as_ref(), tol, seed)
+            .map_err(|e| to_py_err(py, e))?;
+        let arm = adaptarm_dynamics::base_parameters::BaseParameterArm { inner: Arc::clone(&self.dynamics), base };
+        Ok(Robot::new(&format!("{} (base parameters)", self.name), Arc::new(arm)))
+    }
+
     fn __repr__(&self) -> String {
         format!("Robot(name={:?}, dof={}, num_parameters={})", self.name, self.n(), self.p())
     }
