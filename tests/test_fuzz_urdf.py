@@ -11,6 +11,7 @@ dynamics are exercised on it under the same rule.
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 
@@ -34,6 +35,8 @@ def _sources() -> dict[str, str]:
 
 
 SOURCES = _sources()
+# More examples for a long hunt: ADAPTARM_FUZZ_EXAMPLES=100000 pytest tests/test_fuzz_urdf.py
+EXAMPLES = int(os.environ.get("ADAPTARM_FUZZ_EXAMPLES", "1000"))
 NUMBER = re.compile(r"-?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?")
 WORDS = [
     "revolute", "continuous", "prismatic", "fixed", "floating", "planar", "parent", "child", "link",
@@ -117,7 +120,7 @@ def test_sources_load_unmutated():
         assert adaptarm.Robot.from_urdf_string(text).dof >= 2, name
 
 
-@settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(data=mutants())
 def test_loader_only_raises_value_errors(fuzz_dir, data):
     path = fuzz_dir / "mutant.urdf"
@@ -133,7 +136,7 @@ def test_loader_only_raises_value_errors(fuzz_dir, data):
     exercise(arm)
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@settings(max_examples=max(1, EXAMPLES // 6), deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(data=mutants())
 def test_string_loader_only_raises_value_errors(data):
     text = data.decode("utf-8", errors="replace")
