@@ -386,6 +386,77 @@ impl Model {
     }
 }
 
+impl Model {
+    /// A reduced model with the named joints locked at the given positions: each locked joint's body
+    /// is merged into its parent (as a fixed joint would be) and its children hang from that parent.
+    /// This is how the Panda's finger joints are fixed (Pinocchio's `buildReducedModel`).
+    ///
+    /// # Errors
+    ///
+    /// [`DynamicsError::BadOption`] for a name that is no joint of the model or a non-finite
+    /// position; [`DynamicsError::NoJoints`] if every joint is locked.
+    pub fn locked(&self, joints: &[(&str, f64)]) -> Result<Model, DynamicsError> {
+        for (name, value) in joints {
+            if !self.joint_names.iter().any(|n| n == name) {
+                return Err(DynamicsError::BadOption {
+                    name: "locked joint".into(),
+                    value: (*name).to_string(),
+                    allowed: format!("a joint of the model: {}", self.joint_names.join(", ")),
+                });
+            }
+            if !value.is_finite() {
+                return Err(DynamicsError::BadOption { name: format!("position of locked joint '{name}'"), value: value.to_string(), allowed: "a finite number".into() });
+            }
+        }
+        /// Where an old body went: kept as a new index, or merged into a new body (None: the root)
+        /// with `^old X_new-frame`.
+        enum Placed {
+            Kept(usize),
+            Merged(Option<usize>, Transform),
+        }
+        let mut out = Model::new(&self.name, &self.root_name);
+        out.gravity = self.gravity;
+        out.extras = self.extras;
+        let mut placed: Vec<Placed> = Vec::with_capacity(self.dof());
+        for (i, joint) in self.joints.iter().enumerate() {
+            // the new parent and ^parent_old X_new_parent
+            let (parent, x_old_parent) = match joint.parent {
+                None => (None, Transform::IDENTITY),
+                Some(p) => match &placed[p] {
+                    Placed::Kept(k) => (Some(*k), Transform::IDENTITY),
+                    Placed::Merged(k, x) => (*k, *x),
+                },
+            };
+            let x_tree = joint.x_tree.compose(&x_old_parent);
+            match joints.iter().find(|(name, _)| *name == joint.name) {
+                Some((_, q_lock)) => {
+                    let x_body = joint.transform(*q_lock).compose(&x_old_parent);
+                    if let Some(k) = parent {
+                        let merged = joint.inertia.transform_to_parent(&x_body);
+                        out.joints[k].inertia += merged;
+                    }
+                    placed.push(Placed::Merged(parent, x_body));
+                }
+                None => {
+                    let k = out.add_joint(&joint.name, &joint.body_name, joint.kind, parent, x_tree.pose(), joint.axis, joint.inertia)?;
+                    let new = &mut out.joints[k];
+                    new.limits = joint.limits;
+                    new.effort_limit = joint.effort_limit;
+                    new.velocity_limit = joint.velocity_limit;
+                    out.rotor_inertia[k] = self.rotor_inertia[i];
+                    out.viscous[k] = self.viscous[i];
+                    out.coulomb[k] = self.coulomb[i];
+                    placed.push(Placed::Kept(k));
+                }
+            }
+        }
+        if out.dof() == 0 {
+            return Err(DynamicsError::NoJoints);
+        }
+        Ok(out)
+    }
+}
+
 /// Checks a rigid body's mass, centre of mass and inertia about the centre of mass: finite, mass
 /// `>= 0`, inertia symmetric positive semidefinite with principal moments obeying the triangle
 /// inequality `I_a + I_b >= I_c`.

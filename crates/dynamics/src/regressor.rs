@@ -27,50 +27,124 @@
 //! (modified Newton-Euler); Atkeson, An & Hollerbach 1986 (the linear form of the body dynamics);
 //! Kelly, Carelli & Ortega 1989, Property 3 and eq. 4.6 (filtered regressor without acceleration).
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use crate::coriolis::update_velocities;
 use crate::model::Model;
 use crate::rnea::{gravity_motion, sign, update_transforms, update_world_transforms};
-use crate::spatial::{momentum_regressor, Force, Motion};
+use crate::spatial::{Motion, Transform};
 use crate::workspace::Workspace;
 
-/// `(v x* K(w) + w x* K(v)) / 2 + K(a)` column by column.
+/// One body's 6 x 10 regressor block, by columns `[m, h_x, h_y, h_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz]`:
+/// the moments `n` of all ten columns and the forces `f` of the first four (the six rotational
+/// inertia columns have no force part in any of the blocks used here).
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Block {
+    pub(crate) n: [Vector3<f64>; 10],
+    pub(crate) f: [Vector3<f64>; 4],
+}
+
+/// `D_p x` for the six rotational-inertia parameters: the columns of `I_o x` with respect to
+/// `(I_xx, I_xy, I_yy, I_xz, I_yz, I_zz)`.
 #[inline]
-fn slotine_li_block(a: &Motion, v: &Motion, w: &Motion) -> [Force; 10] {
-    let ka = momentum_regressor(a);
-    let kv = momentum_regressor(v);
-    let kw = momentum_regressor(w);
-    let mut out = [Force::ZERO; 10];
-    for c in 0..10 {
-        let g = v.cross_force(&kw[c]) + w.cross_force(&kv[c]);
-        out[c] = Force::new(ka[c].ang + g.ang * 0.5, ka[c].lin + g.lin * 0.5);
+fn inertia_columns(x: &Vector3<f64>) -> [Vector3<f64>; 6] {
+    [
+        Vector3::new(x.x, 0.0, 0.0),
+        Vector3::new(x.y, x.x, 0.0),
+        Vector3::new(0.0, x.y, 0.0),
+        Vector3::new(x.z, 0.0, x.x),
+        Vector3::new(0.0, x.z, x.y),
+        Vector3::new(0.0, 0.0, x.z),
+    ]
+}
+
+/// The block of `I a + (v x* I w + w x* I v) / 2` in body coordinates (the Slotine-Li block; with
+/// `v = w = 0` it is `K(a)`, the block of `I a`).
+///
+/// # Math
+///
+/// With `m = (w, u)` motions and `[x]` the cross-product matrix, `a x (h x b) = h (a.b) - b (a.h)`
+/// reduces the three terms column by column to
+///
+/// ```text
+/// mass:        n = 0,              f = f_m = a_u + (v_w x w_u + w_w x v_u) / 2
+/// h (3 cols):  n = h x f_m,        f = ([a_w] - (v_w . w_w) 1 + (w_w v_w^T + v_w w_w^T) / 2) h
+/// I_o (6):     n = D a_w + (v_w x D w_w + w_w x D v_w) / 2,   f = 0
+/// ```
+#[inline]
+fn slotine_li_block(a: &Motion, v: &Motion, w: &Motion) -> Block {
+    let mut b = Block::default();
+    b.f[0] = a.lin + (v.ang.cross(&w.lin) + w.ang.cross(&v.lin)) * 0.5;
+    let sym = (w.ang * v.ang.transpose() + v.ang * w.ang.transpose()) * 0.5;
+    let m_f = sym - Matrix3::identity() * v.ang.dot(&w.ang) + crate::spatial::skew(&a.ang);
+    for k in 0..3 {
+        let e = Vector3::ith(k, 1.0);
+        b.n[1 + k] = e.cross(&b.f[0]);
+        b.f[1 + k] = m_f.column(k).into_owned();
+    }
+    let da = inertia_columns(&a.ang);
+    let dw = inertia_columns(&w.ang);
+    let dv = inertia_columns(&v.ang);
+    for k in 0..6 {
+        b.n[4 + k] = da[k] + (v.ang.cross(&dw[k]) + w.ang.cross(&dv[k])) * 0.5;
+    }
+    b
+}
+
+/// The block of `K(m)`, `I m = K(m) pi` (momentum, or gravity with `m = a^g`).
+#[inline]
+fn inertia_block(m: &Motion) -> Block {
+    let mut b = Block::default();
+    b.f[0] = m.lin;
+    for k in 0..3 {
+        let e = Vector3::ith(k, 1.0);
+        // h x u and -h x w, column h_k
+        b.n[1 + k] = e.cross(&m.lin);
+        b.f[1 + k] = m.ang.cross(&e);
+    }
+    let d = inertia_columns(&m.ang);
+    b.n[4..10].copy_from_slice(&d);
+    b
+}
+
+/// `A^0 = (^i X_0)^T A`: a body-coordinate block in world coordinates,
+/// `n^0 = E^T n + r x E^T f`, `f^0 = E^T f`.
+#[inline]
+fn block_to_world(x: &Transform, b: &Block) -> Block {
+    let mut out = Block::default();
+    for c in 0..4 {
+        let f0 = x.rot.tr_mul(&b.f[c]);
+        out.f[c] = f0;
+        out.n[c] = x.rot.tr_mul(&b.n[c]) + x.trans.cross(&f0);
+    }
+    for c in 4..10 {
+        out.n[c] = x.rot.tr_mul(&b.n[c]);
     }
     out
 }
 
-/// Moves body-coordinate blocks into world coordinates: `A^0 = (^i X_0)^T A`.
-#[inline]
-fn block_to_world(ws: &mut Workspace, i: usize, block: &[Force; 10]) {
-    let x = ws.x_world[i];
-    for (dst, src) in ws.blocks[i].iter_mut().zip(block.iter()) {
-        *dst = x.inv_apply_force(src);
-    }
-}
-
 /// `y[j, 10 i + c] (+)= scale * P_j . A_i[c]` for every ancestor `j` of every body `i`.
 fn fill_blocks(model: &Model, ws: &Workspace, y: &mut DMatrix<f64>, scale: f64, accumulate: bool) {
-    for i in 0..model.dof() {
+    let n = model.dof();
+    let data = y.as_mut_slice();
+    for i in 0..n {
         let block = &ws.blocks[i];
+        let cols = &mut data[10 * i * n..10 * (i + 1) * n];
         for &j in model.ancestors_of(i) {
             let p = &ws.proj[j];
-            for (c, col) in block.iter().enumerate() {
-                let value = scale * p.dot(col);
-                let entry = &mut y[(j, 10 * i + c)];
+            let mut values = [0.0; 10];
+            for c in 0..4 {
+                values[c] = p.ang.dot(&block.n[c]) + p.lin.dot(&block.f[c]);
+            }
+            for c in 4..10 {
+                values[c] = p.ang.dot(&block.n[c]);
+            }
+            for (c, value) in values.iter().enumerate() {
+                let entry = &mut cols[c * n + j];
                 if accumulate {
-                    *entry += value;
+                    *entry += scale * value;
                 } else {
-                    *entry = value;
+                    *entry = scale * value;
                 }
             }
         }
@@ -128,8 +202,7 @@ pub(crate) fn slotine_li_into(model: &Model, ws: &mut Workspace, q: &[f64], qd: 
         ws.w[i] = w;
         ws.a[i] = a;
         // A_i = K(a_i) + (v_i x* K(w_i) + w_i x* K(v_i)) / 2
-        let block = slotine_li_block(&a, &v, &w);
-        block_to_world(ws, i, &block);
+        ws.blocks[i] = block_to_world(&ws.x_world[i], &slotine_li_block(&a, &v, &w));
     }
     project_on_axes(model, ws);
     y.fill(0.0);
@@ -144,8 +217,7 @@ pub(crate) fn momentum_into(model: &Model, ws: &mut Workspace, q: &[f64], qd: &[
     update_velocities(model, ws, qd);
     for i in 0..model.dof() {
         // A_i = K(v_i)
-        let block = momentum_regressor(&ws.v[i]);
-        block_to_world(ws, i, &block);
+        ws.blocks[i] = block_to_world(&ws.x_world[i], &inertia_block(&ws.v[i]));
     }
     project_on_axes(model, ws);
     y.fill(0.0);
@@ -166,16 +238,14 @@ pub(crate) fn gravity_coriolis_transpose_into(model: &Model, ws: &mut Workspace,
             None => ws.x_up[i].apply_motion(&a_root),
         };
         ws.a[i] = a;
-        let block = momentum_regressor(&a);
-        block_to_world(ws, i, &block);
+        ws.blocks[i] = block_to_world(&ws.x_world[i], &inertia_block(&a));
     }
     project_on_axes(model, ws);
     y.fill(0.0);
     fill_blocks(model, ws, y, 1.0, false);
     // - C^T q' = - dT/dq:  A_i = K(v_i),  P_j = v_j x S_j
     for (i, joint) in model.joints.iter().enumerate() {
-        let block = momentum_regressor(&ws.v[i]);
-        block_to_world(ws, i, &block);
+        ws.blocks[i] = block_to_world(&ws.x_world[i], &inertia_block(&ws.v[i]));
         ws.proj[i] = ws.x_world[i].inv_apply_motion(&ws.v[i].cross_motion(&joint.motion_subspace()));
     }
     fill_blocks(model, ws, y, -1.0, true);
@@ -196,6 +266,40 @@ pub(crate) fn gravity_coriolis_transpose_into(model: &Model, ws: &mut Workspace,
     if model.extras.coulomb {
         for j in 0..n {
             y[(j, col + j)] = sign(qd[j]);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spatial::{momentum_regressor, Force};
+
+    fn motion(a: [f64; 6]) -> Motion {
+        Motion::new(Vector3::new(a[0], a[1], a[2]), Vector3::new(a[3], a[4], a[5]))
+    }
+
+    /// The reduced closed forms equal `K(a) + (v x* K(w) + w x* K(v)) / 2` computed column by
+    /// column with the generic spatial operations.
+    #[test]
+    fn slotine_li_block_matches_generic_formula() {
+        let a = motion([0.3, -1.2, 0.7, 2.0, -0.4, 9.8]);
+        let v = motion([0.5, 0.2, -0.9, 0.1, 0.8, -0.3]);
+        let w = motion([-0.4, 0.6, 0.3, -0.7, 0.2, 0.5]);
+        let b = slotine_li_block(&a, &v, &w);
+        let (ka, kv, kw) = (momentum_regressor(&a), momentum_regressor(&v), momentum_regressor(&w));
+        for c in 0..10 {
+            let g = v.cross_force(&kw[c]) + w.cross_force(&kv[c]);
+            let expect = ka[c] + Force::new(g.ang * 0.5, g.lin * 0.5);
+            assert!((b.n[c] - expect.ang).norm() < 1e-14, "moment of column {c}");
+            let f = if c < 4 { b.f[c] } else { Vector3::zeros() };
+            assert!((f - expect.lin).norm() < 1e-14, "force of column {c}");
+        }
+        let k = inertia_block(&a);
+        for c in 0..10 {
+            assert!((k.n[c] - ka[c].ang).norm() < 1e-15);
+            let f = if c < 4 { k.f[c] } else { Vector3::zeros() };
+            assert!((f - ka[c].lin).norm() < 1e-15);
         }
     }
 }

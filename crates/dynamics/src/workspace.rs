@@ -23,8 +23,8 @@ pub struct Workspace {
     pub(crate) f: Vec<Force>,
     /// Composite inertias.
     pub(crate) ic: Vec<SpatialInertia>,
-    /// Regressor blocks `A_i` (6 x 10, as 10 force columns), world coordinates.
-    pub(crate) blocks: Vec<[Force; 10]>,
+    /// Regressor blocks `A_i` (6 x 10), world coordinates.
+    pub(crate) blocks: Vec<crate::regressor::Block>,
     /// Joint projection vectors in world coordinates (`S_j`, or `v_j x S_j`).
     pub(crate) proj: Vec<Motion>,
     /// An n x n scratch matrix (mass matrix, its factor).
@@ -48,7 +48,7 @@ impl Workspace {
             a: vec![Motion::ZERO; n],
             f: vec![Force::ZERO; n],
             ic: vec![SpatialInertia::ZERO; n],
-            blocks: vec![[Force::ZERO; 10]; n],
+            blocks: vec![crate::regressor::Block::default(); n],
             proj: vec![Motion::ZERO; n],
             mat: DMatrix::zeros(n, n),
             vec_a: vec![0.0; n],
