@@ -186,3 +186,15 @@ def test_base_parameters_reproduce_the_dynamics(pair, rng):
     for q, qd, qdd, qd_r, qdd_r in states(pair, rng, 5):
         close(bp.regressor(r, q, qd, qd_r, qdd_r) @ bp.values, r.regressor(q, qd, qd_r, qdd_r) @ r.parameters(), "Y_b theta_b")
         close(bp.regressor(r, q, qd, qd, qdd) @ bp.values, r.rnea(q, qd, qdd), "Y_b theta_b = rnea")
+
+
+def test_base_parameter_count_is_the_rank_of_pinocchios_regressor(pair):
+    """The base-parameter count equals the numerical rank (SVD) of Pinocchio's joint-torque
+    regressors stacked at random states: an independent computation of the same number."""
+    rng = np.random.default_rng(11)
+    m, d = pair.model, pair.data
+    w = np.vstack(
+        [pin.computeJointTorqueRegressor(m, d, rng.uniform(-3, 3, m.nq), rng.uniform(-3, 3, m.nv), rng.uniform(-3, 3, m.nv)) for _ in range(60)]
+    )
+    s = np.linalg.svd(w, compute_uv=False)
+    assert pair.robot.base_parameters().count == int(np.sum(s > 1e-9 * s[0]))
