@@ -23,6 +23,7 @@
 //! * Trajectories ([`Trajectory`]): [`Quintic`] (and [`kco89_reference`]), [`ViaPoints`],
 //!   [`Sinusoid`], [`Table`].
 
+#![warn(missing_docs)]
 // index loops read as the equations they implement (`f1[i] = qdd_d[i] - lambda[i] e'[i]`)
 #![allow(clippy::needless_range_loop)]
 

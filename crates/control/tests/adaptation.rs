@@ -188,7 +188,20 @@ fn composite_prediction_error_alone_identifies_the_kco89_arm() {
 }
 
 /// A composite state and inputs for unit checks: n = 2, p = 3.
-fn composite_case() -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, Vec<f64>, Vec<f64>, DMatrix<f64>, DMatrix<f64>, Vec<f64>, Vec<f64>) {
+struct CompositeCase {
+    phi: DMatrix<f64>,
+    y_p: DMatrix<f64>,
+    y_g: DMatrix<f64>,
+    tau: Vec<f64>,
+    theta_hat: Vec<f64>,
+    pm: DMatrix<f64>,
+    z: DMatrix<f64>,
+    tau_f: Vec<f64>,
+    /// `(theta_hat, P, Z, tau_f)` stacked.
+    x: Vec<f64>,
+}
+
+fn composite_case() -> CompositeCase {
     let phi = phi_23();
     let y_p = DMatrix::from_row_slice(2, 3, &[0.2, -0.1, 0.4, 0.3, 0.5, -0.2]);
     let y_g = DMatrix::from_row_slice(2, 3, &[1.0, 0.0, -0.5, 0.2, 0.1, 0.3]);
@@ -201,12 +214,12 @@ fn composite_case() -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, Vec<f64>, Vec<
     x.extend_from_slice(pm.as_slice());
     x.extend_from_slice(z.as_slice());
     x.extend_from_slice(&tau_f);
-    (phi, y_p, y_g, tau, theta_hat, pm, z, tau_f, x)
+    CompositeCase { phi, y_p, y_g, tau, theta_hat, pm, z, tau_f, x }
 }
 
 #[test]
 fn composite_update_by_dense_formulas() {
-    let (phi, y_p, y_g, tau, theta_hat, pm, z, tau_f, x) = composite_case();
+    let CompositeCase { phi, y_p, y_g, tau, theta_hat, pm, z, tau_f, x } = composite_case();
     let omega = 4.0;
     let inp = AdaptationInputs { t: 0.0, phi: &phi, v: &V, y_p: &y_p, y_g: &y_g, tau: &tau };
     for lambda_f in [0.0, 0.3] {
@@ -241,7 +254,7 @@ fn composite_update_by_dense_formulas() {
 
 #[test]
 fn composite_p_bounds_stop_each_term() {
-    let (phi, y_p, y_g, tau, _, pm, _, _, x) = composite_case();
+    let CompositeCase { phi, y_p, y_g, tau, pm, x, .. } = composite_case();
     let inp = AdaptationInputs { t: 0.0, phi: &phi, v: &V, y_p: &y_p, y_g: &y_g, tau: &tau };
     let trace = pm.trace(); // 3.5
     let base = Composite::new(2, GainMatrix::scalar("p0", 1.0, 3).unwrap(), 4.0).unwrap().with_forgetting(0.5).unwrap();

@@ -93,8 +93,11 @@ pub fn mat_vec(m: &DMatrix<f64>, x: &[f64]) -> Vec<f64> {
     (0..m.nrows()).map(|i| (0..m.ncols()).map(|j| m[(i, j)] * x[j]).sum()).collect()
 }
 
+/// A right-hand side `f(t, x, dx)` of `x' = f(t, x)`.
+pub type Rhs<'a> = dyn FnMut(f64, &[f64], &mut [f64]) + 'a;
+
 /// One classical RK4 step of `x' = f(t, x)`.
-pub fn rk4_step(f: &mut dyn FnMut(f64, &[f64], &mut [f64]), t: f64, x: &mut [f64], h: f64) {
+pub fn rk4_step(f: &mut Rhs, t: f64, x: &mut [f64], h: f64) {
     let n = x.len();
     let (mut k1, mut k2, mut k3, mut k4, mut y) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     f(t, x, &mut k1);
