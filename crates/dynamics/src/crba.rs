@@ -28,7 +28,7 @@ pub(crate) fn mass_matrix_into(model: &Model, ws: &mut Workspace, q: &[f64], h: 
 pub(crate) fn mass_matrix_from_transforms(model: &Model, ws: &mut Workspace, h: &mut DMatrix<f64>) {
     let n = model.dof();
     // entries between bodies on different branches stay zero
-    h.fill(0.0);
+    h.as_mut_slice().fill(0.0);
     for (i, joint) in model.joints.iter().enumerate() {
         ws.ic[i] = joint.inertia;
     }

@@ -27,7 +27,7 @@
 //! (modified Newton-Euler); Atkeson, An & Hollerbach 1986 (the linear form of the body dynamics);
 //! Kelly, Carelli & Ortega 1989, Property 3 and eq. 4.6 (filtered regressor without acceleration).
 
-use nalgebra::{DMatrix, Matrix3, Vector3};
+use nalgebra::{DMatrix, Vector3};
 
 use crate::coriolis::update_velocities;
 use crate::model::Model;
@@ -44,87 +44,74 @@ pub(crate) struct Block {
     pub(crate) f: [Vector3<f64>; 4],
 }
 
-/// `D_p x` for the six rotational-inertia parameters: the columns of `I_o x` with respect to
-/// `(I_xx, I_xy, I_yy, I_xz, I_yz, I_zz)`.
-#[inline]
-fn inertia_columns(x: &Vector3<f64>) -> [Vector3<f64>; 6] {
-    [
-        Vector3::new(x.x, 0.0, 0.0),
-        Vector3::new(x.y, x.x, 0.0),
-        Vector3::new(0.0, x.y, 0.0),
-        Vector3::new(x.z, 0.0, x.x),
-        Vector3::new(0.0, x.z, x.y),
-        Vector3::new(0.0, 0.0, x.z),
-    ]
-}
-
 /// The block of `I a + (v x* I w + w x* I v) / 2` in body coordinates (the Slotine-Li block; with
 /// `v = w = 0` it is `K(a)`, the block of `I a`).
 ///
 /// # Math
 ///
-/// With `m = (w, u)` motions and `[x]` the cross-product matrix, `a x (h x b) = h (a.b) - b (a.h)`
-/// reduces the three terms column by column to
+/// With motions `m = (m_w, m_u)`, `[x]` the cross-product matrix and `a x (h x b) = h (a.b) - b (a.h)`,
+/// the three terms reduce column by column to
 ///
 /// ```text
-/// mass:        n = 0,              f = f_m = a_u + (v_w x w_u + w_w x v_u) / 2
-/// h (3 cols):  n = h x f_m,        f = ([a_w] - (v_w . w_w) 1 + (w_w v_w^T + v_w w_w^T) / 2) h
-/// I_o (6):     n = D a_w + (v_w x D w_w + w_w x D v_w) / 2,   f = 0
+/// mass:        n = 0,           f = f_m = a_u + (v_w x w_u + w_w x v_u) / 2
+/// h (3 cols):  n = e_k x f_m,   f = M e_k,   M = [a_w] + S - tr(S) 1,   S = (v_w w_w^T + w_w v_w^T) / 2
+/// I_o (6):     n = D_p a_w + (v_w x D_p w_w + w_w x D_p v_w) / 2,   f = 0
 /// ```
+///
+/// where `D_p` is the derivative of `I_o` by parameter `p`; written out, e.g. for `I_xy`:
+/// `n = (a_2 - S_13, a_1 + S_23, S_11 - S_22)`. Writing the columns out avoids multiplying the
+/// many structural zeros, which floating point cannot fold away.
 #[inline]
-fn slotine_li_block(a: &Motion, v: &Motion, w: &Motion) -> Block {
-    let mut b = Block::default();
-    b.f[0] = a.lin + (v.ang.cross(&w.lin) + w.ang.cross(&v.lin)) * 0.5;
-    let sym = (w.ang * v.ang.transpose() + v.ang * w.ang.transpose()) * 0.5;
-    let m_f = sym - Matrix3::identity() * v.ang.dot(&w.ang) + crate::spatial::skew(&a.ang);
-    for k in 0..3 {
-        let e = Vector3::ith(k, 1.0);
-        b.n[1 + k] = e.cross(&b.f[0]);
-        b.f[1 + k] = m_f.column(k).into_owned();
-    }
-    let da = inertia_columns(&a.ang);
-    let dw = inertia_columns(&w.ang);
-    let dv = inertia_columns(&v.ang);
-    for k in 0..6 {
-        b.n[4 + k] = da[k] + (v.ang.cross(&dw[k]) + w.ang.cross(&dv[k])) * 0.5;
-    }
-    b
+fn slotine_li_block(a: &Motion, v: &Motion, w: &Motion, out: &mut Block) {
+    let f_m = a.lin + (v.ang.cross(&w.lin) + w.ang.cross(&v.lin)) * 0.5;
+    let (v1, v2, v3) = (v.ang.x, v.ang.y, v.ang.z);
+    let (w1, w2, w3) = (w.ang.x, w.ang.y, w.ang.z);
+    let (a1, a2, a3) = (a.ang.x, a.ang.y, a.ang.z);
+    let (s11, s22, s33) = (v1 * w1, v2 * w2, v3 * w3);
+    let s12 = 0.5 * (v1 * w2 + v2 * w1);
+    let s13 = 0.5 * (v1 * w3 + v3 * w1);
+    let s23 = 0.5 * (v2 * w3 + v3 * w2);
+    let tr = s11 + s22 + s33;
+    out.f[0] = f_m;
+    out.n[0] = Vector3::zeros();
+    // h columns: n = e_k x f_m, f = M e_k
+    out.n[1] = Vector3::new(0.0, -f_m.z, f_m.y);
+    out.n[2] = Vector3::new(f_m.z, 0.0, -f_m.x);
+    out.n[3] = Vector3::new(-f_m.y, f_m.x, 0.0);
+    out.f[1] = Vector3::new(s11 - tr, s12 + a3, s13 - a2);
+    out.f[2] = Vector3::new(s12 - a3, s22 - tr, s23 + a1);
+    out.f[3] = Vector3::new(s13 + a2, s23 - a1, s33 - tr);
+    // I_o columns (xx, xy, yy, xz, yz, zz)
+    out.n[4] = Vector3::new(a1, s13, -s12);
+    out.n[5] = Vector3::new(a2 - s13, a1 + s23, s11 - s22);
+    out.n[6] = Vector3::new(-s23, a2, s12);
+    out.n[7] = Vector3::new(a3 + s12, s33 - s11, a1 - s23);
+    out.n[8] = Vector3::new(s22 - s33, a3 - s12, a2 + s13);
+    out.n[9] = Vector3::new(s23, -s13, a3);
 }
 
 /// The block of `K(m)`, `I m = K(m) pi` (momentum, or gravity with `m = a^g`).
 #[inline]
-fn inertia_block(m: &Motion) -> Block {
-    let mut b = Block::default();
-    b.f[0] = m.lin;
-    for k in 0..3 {
-        let e = Vector3::ith(k, 1.0);
-        // h x u and -h x w, column h_k
-        b.n[1 + k] = e.cross(&m.lin);
-        b.f[1 + k] = m.ang.cross(&e);
-    }
-    let d = inertia_columns(&m.ang);
-    b.n[4..10].copy_from_slice(&d);
-    b
+fn inertia_block(m: &Motion, out: &mut Block) {
+    slotine_li_block(m, &Motion::ZERO, &Motion::ZERO, out);
 }
 
-/// `A^0 = (^i X_0)^T A`: a body-coordinate block in world coordinates,
+/// `A^0 = (^i X_0)^T A` in place: a body-coordinate block moved to world coordinates,
 /// `n^0 = E^T n + r x E^T f`, `f^0 = E^T f`.
 #[inline]
-fn block_to_world(x: &Transform, b: &Block) -> Block {
-    let mut out = Block::default();
+fn block_to_world(x: &Transform, b: &mut Block) {
     for c in 0..4 {
         let f0 = x.rot.tr_mul(&b.f[c]);
-        out.f[c] = f0;
-        out.n[c] = x.rot.tr_mul(&b.n[c]) + x.trans.cross(&f0);
+        b.f[c] = f0;
+        b.n[c] = x.rot.tr_mul(&b.n[c]) + x.trans.cross(&f0);
     }
     for c in 4..10 {
-        out.n[c] = x.rot.tr_mul(&b.n[c]);
+        b.n[c] = x.rot.tr_mul(&b.n[c]);
     }
-    out
 }
 
 /// `y[j, 10 i + c] (+)= scale * P_j . A_i[c]` for every ancestor `j` of every body `i`.
-fn fill_blocks(model: &Model, ws: &Workspace, y: &mut DMatrix<f64>, scale: f64, accumulate: bool) {
+fn fill_blocks<const ACCUMULATE: bool>(model: &Model, ws: &Workspace, y: &mut DMatrix<f64>, scale: f64) {
     let n = model.dof();
     let data = y.as_mut_slice();
     for i in 0..n {
@@ -141,7 +128,7 @@ fn fill_blocks(model: &Model, ws: &Workspace, y: &mut DMatrix<f64>, scale: f64, 
             }
             for (c, value) in values.iter().enumerate() {
                 let entry = &mut cols[c * n + j];
-                if accumulate {
+                if ACCUMULATE {
                     *entry += scale * value;
                 } else {
                     *entry = scale * value;
@@ -202,11 +189,12 @@ pub(crate) fn slotine_li_into(model: &Model, ws: &mut Workspace, q: &[f64], qd: 
         ws.w[i] = w;
         ws.a[i] = a;
         // A_i = K(a_i) + (v_i x* K(w_i) + w_i x* K(v_i)) / 2
-        ws.blocks[i] = block_to_world(&ws.x_world[i], &slotine_li_block(&a, &v, &w));
+        slotine_li_block(&a, &v, &w, &mut ws.blocks[i]);
+        block_to_world(&ws.x_world[i], &mut ws.blocks[i]);
     }
     project_on_axes(model, ws);
-    y.fill(0.0);
-    fill_blocks(model, ws, y, 1.0, false);
+    y.as_mut_slice().fill(0.0);
+    fill_blocks::<false>(model, ws, y, 1.0);
     fill_joint_columns(model, y, Some(qdd_r), Some(qd_r));
 }
 
@@ -217,11 +205,12 @@ pub(crate) fn momentum_into(model: &Model, ws: &mut Workspace, q: &[f64], qd: &[
     update_velocities(model, ws, qd);
     for i in 0..model.dof() {
         // A_i = K(v_i)
-        ws.blocks[i] = block_to_world(&ws.x_world[i], &inertia_block(&ws.v[i]));
+        inertia_block(&ws.v[i], &mut ws.blocks[i]);
+        block_to_world(&ws.x_world[i], &mut ws.blocks[i]);
     }
     project_on_axes(model, ws);
-    y.fill(0.0);
-    fill_blocks(model, ws, y, 1.0, false);
+    y.as_mut_slice().fill(0.0);
+    fill_blocks::<false>(model, ws, y, 1.0);
     fill_joint_columns(model, y, Some(qd), None);
 }
 
@@ -238,17 +227,19 @@ pub(crate) fn gravity_coriolis_transpose_into(model: &Model, ws: &mut Workspace,
             None => ws.x_up[i].apply_motion(&a_root),
         };
         ws.a[i] = a;
-        ws.blocks[i] = block_to_world(&ws.x_world[i], &inertia_block(&a));
+        inertia_block(&a, &mut ws.blocks[i]);
+        block_to_world(&ws.x_world[i], &mut ws.blocks[i]);
     }
     project_on_axes(model, ws);
-    y.fill(0.0);
-    fill_blocks(model, ws, y, 1.0, false);
+    y.as_mut_slice().fill(0.0);
+    fill_blocks::<false>(model, ws, y, 1.0);
     // - C^T q' = - dT/dq:  A_i = K(v_i),  P_j = v_j x S_j
     for (i, joint) in model.joints.iter().enumerate() {
-        ws.blocks[i] = block_to_world(&ws.x_world[i], &inertia_block(&ws.v[i]));
+        inertia_block(&ws.v[i], &mut ws.blocks[i]);
+        block_to_world(&ws.x_world[i], &mut ws.blocks[i]);
         ws.proj[i] = ws.x_world[i].inv_apply_motion(&ws.v[i].cross_motion(&joint.motion_subspace()));
     }
-    fill_blocks(model, ws, y, -1.0, true);
+    fill_blocks::<true>(model, ws, y, -1.0);
     // F(q'): rotor inertia has no share here (it sits in the momentum)
     let n = model.dof();
     if model.extras.rotor_inertia {
@@ -286,7 +277,8 @@ mod tests {
         let a = motion([0.3, -1.2, 0.7, 2.0, -0.4, 9.8]);
         let v = motion([0.5, 0.2, -0.9, 0.1, 0.8, -0.3]);
         let w = motion([-0.4, 0.6, 0.3, -0.7, 0.2, 0.5]);
-        let b = slotine_li_block(&a, &v, &w);
+        let mut b = Block::default();
+        slotine_li_block(&a, &v, &w, &mut b);
         let (ka, kv, kw) = (momentum_regressor(&a), momentum_regressor(&v), momentum_regressor(&w));
         for c in 0..10 {
             let g = v.cross_force(&kw[c]) + w.cross_force(&kv[c]);
@@ -295,7 +287,8 @@ mod tests {
             let f = if c < 4 { b.f[c] } else { Vector3::zeros() };
             assert!((f - expect.lin).norm() < 1e-14, "force of column {c}");
         }
-        let k = inertia_block(&a);
+        let mut k = Block::default();
+        inertia_block(&a, &mut k);
         for c in 0..10 {
             assert!((k.n[c] - ka[c].ang).norm() < 1e-15);
             let f = if c < 4 { k.f[c] } else { Vector3::zeros() };
