@@ -552,6 +552,12 @@ impl Core {
         self.controller_outputs(t, xc, xa)?;
         self.tau.copy_from_slice(&self.tau_cmd);
         self.actuator.apply(if first { 0.0 } else { period }, &mut self.tau);
+        if first {
+            if let Some(law) = &self.law {
+                let inputs = AdaptationInputs { t, phi: &self.phi, v: &self.signals.v, y_p: &self.y_p, y_g: &self.y_g, tau: &self.tau };
+                law.initialise_filters(&inputs, xa);
+            }
+        }
         let mut side_dx = std::mem::take(&mut self.side_dx);
         self.side_derivatives(t, side, &mut side_dx);
         self.side_dx = side_dx;
@@ -560,7 +566,7 @@ impl Core {
     }
 
     /// Initial controller-side states for continuous mode, from the true `q(0), q'(0)`.
-    fn initial_continuous(&mut self, x: &mut [f64]) {
+    fn initial_continuous(&mut self, x: &mut [f64]) -> Result<(), StepError> {
         let n = self.n;
         self.reference(0.0);
         self.q_meas.copy_from_slice(&x[..n]);
@@ -584,6 +590,15 @@ impl Core {
             law.initial_state(&self.theta0, xa);
         }
         xm.fill(0.0);
+        self.controller_outputs(0.0, xc, xa)?;
+        self.tau.copy_from_slice(&self.tau_cmd);
+        self.actuator.apply(0.0, &mut self.tau);
+        if let Some(law) = &self.law {
+            let inputs = AdaptationInputs { t: 0.0, phi: &self.phi, v: &self.signals.v, y_p: &self.y_p, y_g: &self.y_g, tau: &self.tau };
+            law.initialise_filters(&inputs, xa);
+        }
+        self.tau_prev.copy_from_slice(&self.tau);
+        Ok(())
     }
 }
 
@@ -745,6 +760,10 @@ impl Engine {
             h_mat: DMatrix::zeros(n, n),
             evaluations: 0,
         };
+        if let Some(law) = &core.law {
+            let inputs = AdaptationInputs { t: 0.0, phi: &core.phi, v: &core.signals.v, y_p: &core.y_p, y_g: &core.y_g, tau: &core.tau };
+            law.check_inputs(&inputs)?;
+        }
         core.actuator.reset();
         core.position_sensor.reset(cl.settings.seed);
         core.velocity_sensor.reset(cl.settings.seed.wrapping_add(1));
@@ -1005,7 +1024,9 @@ impl Engine {
         let rk4_fixed = matches!(s.integrator, Integrator::Rk4 { .. });
         if s.mode == Mode::Continuous {
             self.core.eval = Eval::Full;
-            self.core.initial_continuous(&mut self.x);
+            if let Err(e) = self.core.initial_continuous(&mut self.x) {
+                return Err(self.stop_with(0.0, e));
+            }
         } else {
             self.core.eval = Eval::PlantOnly;
         }

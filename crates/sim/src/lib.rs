@@ -13,6 +13,7 @@
 //! * [`log`], [`metrics`], [`passivity`], [`lyapunov`]: what a run returns.
 //! * [`scenario`], [`runner`]: scenario files, one call per scenario, batches.
 //! * [`npz`]: saving a run.
+//! * [`robot`], [`toml_reader`]: building a scenario's arms; reading TOML with every mistake collected.
 
 pub mod error;
 pub mod ode;
@@ -28,6 +29,11 @@ pub mod metrics;
 pub mod lyapunov;
 pub mod passivity;
 pub mod closed_loop;
+pub mod toml_reader;
+pub mod scenario;
+pub mod robot;
+pub mod runner;
+pub mod npz;
 
 pub use closed_loop::{ClosedLoop, InitialState, Integrator, Mode, Settings};
 pub use dop853::{Dop853, Tolerances};
@@ -38,3 +44,6 @@ pub use ode::{FnSystem, OdeSystem};
 pub use passivity::{certify, Certificate, Inequality, MonitorConfig, StrictPassivity};
 pub use plant::{Friction, PayloadChange, Plant};
 pub use rk4::Rk4;
+pub use runner::{build_loop, run_batch, run_many, run_scenario, run_scenario_and_save, sweep};
+pub use scenario::{load_scenario, Scenario};
+pub use npz::{read_npz, save_run};

@@ -1,0 +1,252 @@
+//! Saving a run to a portable file: NumPy's `.npz`, a zip archive (stored, uncompressed) of one
+//! `.npy` array per logged series, written by hand.
+//!
+//! # Format
+//!
+//! * `<name>.npy` for every array of the run's log (`t`, `q`, `qd`, `q_ref`, ...; see
+//!   [`crate::log`]): little-endian `float64` (`'<f8'`), C order, shape `(N,)` or `(N, width)`.
+//! * `metadata.npy`: `uint8` bytes of a UTF-8 JSON object `{"format": "adaptarm-run", "version": 1,
+//!   "info": ..., "metrics": ..., "certificate": ...}` ([`crate::log::RunInfo`],
+//!   [`crate::metrics::Metrics`], [`crate::passivity::Certificate`]).
+//! * `scenario.npy` (when given): `uint8` bytes of the scenario's TOML text.
+//!
+//! Reading it in Python:
+//!
+//! ```text
+//! import json, numpy as np
+//! run = np.load("run.npz")
+//! t, q = run["t"], run["q"]                      # (N,), (N, n)
+//! meta = json.loads(run["metadata"].tobytes())
+//! ```
+//!
+//! Each `.npy` is format version 1.0: the magic `\x93NUMPY`, version `1 0`, a little-endian
+//! `u16` header length, and a Python-literal header dict padded with spaces to a multiple of 64
+//! bytes and ended by a newline. The archive has no zip64 records, so each array must stay below
+//! 4 GiB.
+//!
+//! # References
+//!
+//! NumPy Enhancement Proposal 1, "A simple file format for NumPy arrays"
+//! (`numpy.lib.format`); PKWARE, *APPNOTE.TXT - .ZIP File Format Specification* 6.3, sections
+//! 4.3.7 (local file header), 4.3.12 (central directory), 4.3.16 (end of central directory),
+//! 4.4.7 (CRC-32, polynomial 0xEDB88320).
+
+use std::io::Write;
+use std::path::Path;
+
+use crate::error::SimError;
+use crate::log::Run;
+
+/// The CRC-32 (IEEE 802.3, reflected polynomial `0xEDB88320`) of `data`.
+pub fn crc32(data: &[u8]) -> u32 {
+    static TABLE: std::sync::OnceLock<[u32; 256]> = std::sync::OnceLock::new();
+    let table = TABLE.get_or_init(|| {
+        let mut t = [0u32; 256];
+        for (i, e) in t.iter_mut().enumerate() {
+            let mut c = i as u32;
+            for _ in 0..8 {
+                c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+            }
+            *e = c;
+        }
+        t
+    });
+    let mut c = 0xFFFF_FFFFu32;
+    for &b in data {
+        c = table[((c ^ b as u32) & 0xFF) as usize] ^ (c >> 8);
+    }
+    c ^ 0xFFFF_FFFF
+}
+
+/// An `.npy` file (version 1.0) holding `shape` with dtype `descr` and raw little-endian `data`.
+fn npy(descr: &str, shape: &[usize], data: &[u8]) -> Vec<u8> {
+    let shape_text = match shape {
+        [n] => format!("({n},)"),
+        dims => format!("({})", dims.iter().map(|d| d.to_string()).collect::<Vec<_>>().join(", ")),
+    };
+    let mut header = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape_text}, }}");
+    // magic (6) + version (2) + length (2) + header + '\n' is a multiple of 64
+    let total = 10 + header.len() + 1;
+    header.push_str(&" ".repeat((64 - total % 64) % 64));
+    header.push('\n');
+    let mut out = Vec::with_capacity(10 + header.len() + data.len());
+    out.extend_from_slice(b"\x93NUMPY\x01\x00");
+    out.extend_from_slice(&(header.len() as u16).to_le_bytes());
+    out.extend_from_slice(header.as_bytes());
+    out.extend_from_slice(data);
+    out
+}
+
+/// An `.npy` file of `float64` values.
+pub fn npy_f64(shape: &[usize], values: &[f64]) -> Vec<u8> {
+    let mut data = Vec::with_capacity(values.len() * 8);
+    for v in values {
+        data.extend_from_slice(&v.to_le_bytes());
+    }
+    npy("<f8", shape, &data)
+}
+
+/// An `.npy` file of bytes (`uint8`, shape `(len,)`).
+pub fn npy_bytes(bytes: &[u8]) -> Vec<u8> {
+    npy("|u1", &[bytes.len()], bytes)
+}
+
+/// A zip archive (stored entries) of `(name, contents)`.
+///
+/// # Errors
+///
+/// [`SimError::BadOption`] for an entry or archive of 4 GiB or more.
+pub fn zip_stored(entries: &[(String, Vec<u8>)]) -> Result<Vec<u8>, SimError> {
+    let too_big = |what: &str| SimError::BadOption { name: "npz entry".into(), value: what.into(), allowed: "entries and archives below 4 GiB (no zip64)".into() };
+    let mut out = Vec::new();
+    let mut central = Vec::new();
+    // 1980-01-01 00:00, the zip epoch
+    let (time, date) = (0u16, 0x21u16);
+    for (name, data) in entries {
+        let size = u32::try_from(data.len()).map_err(|_| too_big(name))?;
+        let offset = u32::try_from(out.len()).map_err(|_| too_big("archive"))?;
+        let crc = crc32(data);
+        let name_len = name.len() as u16;
+        // local file header (APPNOTE 4.3.7)
+        out.extend_from_slice(&0x0403_4b50u32.to_le_bytes());
+        out.extend_from_slice(&20u16.to_le_bytes());
+        out.extend_from_slice(&0u16.to_le_bytes());
+        out.extend_from_slice(&0u16.to_le_bytes());
+        out.extend_from_slice(&time.to_le_bytes());
+        out.extend_from_slice(&date.to_le_bytes());
+        out.extend_from_slice(&crc.to_le_bytes());
+        out.extend_from_slice(&size.to_le_bytes());
+        out.extend_from_slice(&size.to_le_bytes());
+        out.extend_from_slice(&name_len.to_le_bytes());
+        out.extend_from_slice(&0u16.to_le_bytes());
+        out.extend_from_slice(name.as_bytes());
+        out.extend_from_slice(data);
+        // central directory entry (APPNOTE 4.3.12)
+        central.extend_from_slice(&0x0201_4b50u32.to_le_bytes());
+        central.extend_from_slice(&20u16.to_le_bytes());
+        central.extend_from_slice(&20u16.to_le_bytes());
+        central.extend_from_slice(&0u16.to_le_bytes());
+        central.extend_from_slice(&0u16.to_le_bytes());
+        central.extend_from_slice(&time.to_le_bytes());
+        central.extend_from_slice(&date.to_le_bytes());
+        central.extend_from_slice(&crc.to_le_bytes());
+        central.extend_from_slice(&size.to_le_bytes());
+        central.extend_from_slice(&size.to_le_bytes());
+        central.extend_from_slice(&name_len.to_le_bytes());
+        central.extend_from_slice(&[0u8; 8]); // extra, comment, disk number, internal attributes
+        central.extend_from_slice(&0u32.to_le_bytes()); // external attributes
+        central.extend_from_slice(&offset.to_le_bytes());
+        central.extend_from_slice(name.as_bytes());
+    }
+    let cd_offset = u32::try_from(out.len()).map_err(|_| too_big("archive"))?;
+    let cd_size = central.len() as u32;
+    out.extend_from_slice(&central);
+    // end of central directory (APPNOTE 4.3.16)
+    let count = entries.len() as u16;
+    out.extend_from_slice(&0x0605_4b50u32.to_le_bytes());
+    out.extend_from_slice(&0u16.to_le_bytes());
+    out.extend_from_slice(&0u16.to_le_bytes());
+    out.extend_from_slice(&count.to_le_bytes());
+    out.extend_from_slice(&count.to_le_bytes());
+    out.extend_from_slice(&cd_size.to_le_bytes());
+    out.extend_from_slice(&cd_offset.to_le_bytes());
+    out.extend_from_slice(&0u16.to_le_bytes());
+    Ok(out)
+}
+
+/// The `.npz` bytes of `run` (and of the scenario text, when given).
+///
+/// # Errors
+///
+/// As [`zip_stored`].
+pub fn run_to_npz(run: &Run, scenario_toml: Option<&str>) -> Result<Vec<u8>, SimError> {
+    let mut entries: Vec<(String, Vec<u8>)> = run.log.series.iter().map(|s| (format!("{}.npy", s.name), npy_f64(&s.shape(), &s.data))).collect();
+    let meta = serde_json::json!({
+        "format": "adaptarm-run",
+        "version": 1,
+        "info": run.info,
+        "metrics": run.metrics,
+        "certificate": run.certificate,
+    });
+    entries.push(("metadata.npy".into(), npy_bytes(meta.to_string().as_bytes())));
+    if let Some(text) = scenario_toml {
+        entries.push(("scenario.npy".into(), npy_bytes(text.as_bytes())));
+    }
+    zip_stored(&entries)
+}
+
+/// Writes `run` to `path` as `.npz` (parent directories are created).
+///
+/// # Errors
+///
+/// [`SimError::Io`] when the file cannot be written; as [`zip_stored`].
+pub fn save_run(path: &Path, run: &Run, scenario_toml: Option<&str>) -> Result<(), SimError> {
+    let bytes = run_to_npz(run, scenario_toml)?;
+    let io = |e: std::io::Error| SimError::Io { path: path.display().to_string(), reason: e.to_string() };
+    if let Some(dir) = path.parent() {
+        if !dir.as_os_str().is_empty() {
+            std::fs::create_dir_all(dir).map_err(io)?;
+        }
+    }
+    let mut f = std::fs::File::create(path).map_err(io)?;
+    f.write_all(&bytes).map_err(io)?;
+    Ok(())
+}
+
+/// One array read back from an `.npz`: name, shape, dtype text and raw data bytes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NpyArray {
+    /// The entry name without `.npy`.
+    pub name: String,
+    /// The shape.
+    pub shape: Vec<usize>,
+    /// The dtype descriptor (`"<f8"`, `"|u1"`).
+    pub descr: String,
+    /// The raw little-endian data.
+    pub data: Vec<u8>,
+}
+
+impl NpyArray {
+    /// The data as `float64` values (for `'<f8'` arrays).
+    pub fn to_f64(&self) -> Vec<f64> {
+        self.data.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect()
+    }
+}
+
+/// Reads the stored (uncompressed) `.npz` files this module writes, walking the local headers.
+///
+/// # Errors
+///
+/// [`SimError::BadOption`] for bytes that are not such an archive.
+pub fn read_npz(bytes: &[u8]) -> Result<Vec<NpyArray>, SimError> {
+    let bad = |why: &str| SimError::BadOption { name: "npz".into(), value: why.into(), allowed: "a stored .npz written by adaptarm".into() };
+    let u16_at = |i: usize| -> Result<u16, SimError> { bytes.get(i..i + 2).map(|b| u16::from_le_bytes([b[0], b[1]])).ok_or_else(|| bad("truncated")) };
+    let u32_at = |i: usize| -> Result<u32, SimError> { bytes.get(i..i + 4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])).ok_or_else(|| bad("truncated")) };
+    let mut out = Vec::new();
+    let mut i = 0;
+    while u32_at(i)? == 0x0403_4b50 {
+        if u16_at(i + 8)? != 0 {
+            return Err(bad("a compressed entry"));
+        }
+        let size = u32_at(i + 18)? as usize;
+        let name_len = u16_at(i + 26)? as usize;
+        let extra = u16_at(i + 28)? as usize;
+        let name = String::from_utf8_lossy(bytes.get(i + 30..i + 30 + name_len).ok_or_else(|| bad("truncated"))?).to_string();
+        let start = i + 30 + name_len + extra;
+        let data = bytes.get(start..start + size).ok_or_else(|| bad("truncated"))?;
+        if crc32(data) != u32_at(i + 14)? {
+            return Err(bad("a CRC mismatch"));
+        }
+        if data.get(..6) != Some(b"\x93NUMPY".as_slice()) {
+            return Err(bad("an entry that is not .npy"));
+        }
+        let hlen = u16::from_le_bytes([data[8], data[9]]) as usize;
+        let header = String::from_utf8_lossy(&data[10..10 + hlen]).to_string();
+        let descr = header.split("'descr': '").nth(1).and_then(|s| s.split('\'').next()).unwrap_or_default().to_string();
+        let shape_text = header.split("'shape': (").nth(1).and_then(|s| s.split(')').next()).unwrap_or_default();
+        let shape = shape_text.split(',').filter(|s| !s.trim().is_empty()).map(|s| s.trim().parse().unwrap_or(0)).collect();
+        out.push(NpyArray { name: name.trim_end_matches(".npy").to_string(), shape, descr, data: data[10 + hlen..].to_vec() });
+        i = start + size;
+    }
+    Ok(out)
+}

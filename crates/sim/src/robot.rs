@@ -1,0 +1,179 @@
+//! Building the arms of a scenario: the plant (true parameters, and after a payload change), the
+//! controller's model (standard or base parameterisation, parameters scaled or given), and the
+//! true parameters in the model's parameterisation.
+//!
+//! # Math
+//!
+//! ```text
+//! payload on the last body:  I_n <- I_n + I(m, c, I_c)                  (spatial inertias add)
+//! scaled model:              theta_model = s theta_plant                (e.g. s = 1.3: 30 % off)
+//! base parameterisation:     theta_b = K theta,  true theta_b = K theta_plant   (K from the model's
+//!                            kinematics; the same map for plant and model)
+//! ```
+//!
+//! # References
+//!
+//! Featherstone 2008, section 2.13 (adding inertias); Gautier 1991 (base parameters).
+
+use std::sync::Arc;
+
+use adaptarm_dynamics::base_parameters::BaseParameterArm;
+use adaptarm_dynamics::spatial::SpatialInertia;
+use adaptarm_dynamics::{Dynamics, Kco89Arm, Model, Pt01Arm};
+use nalgebra::{Matrix3, Vector3};
+
+use crate::error::Mistake;
+use crate::scenario::Scenario;
+
+/// The arms of a scenario.
+#[derive(Clone, Debug)]
+pub struct BuiltRobot {
+    /// The plant's true dynamics.
+    pub plant: Arc<dyn Dynamics>,
+    /// The plant after the payload change.
+    pub plant_after: Option<Arc<dyn Dynamics>>,
+    /// The controller's model.
+    pub model: Arc<dyn Dynamics>,
+    /// True parameters in the model's parameterisation.
+    pub theta_true: Option<Vec<f64>>,
+    /// True parameters after the payload change, in the model's parameterisation.
+    pub theta_true_after: Option<Vec<f64>>,
+}
+
+fn mistake(path: &str, given: impl Into<String>, allowed: impl Into<String>) -> Mistake {
+    Mistake { path: path.into(), given: given.into(), allowed: allowed.into() }
+}
+
+fn fixed<const N: usize>(path: &str, v: &[f64], what: &str) -> Result<[f64; N], Mistake> {
+    v.try_into().map_err(|_| mistake(path, format!("{} numbers", v.len()), format!("{N} numbers ({what})")))
+}
+
+/// A standard-parameterisation arm of either family, so the model can be re-parameterised.
+enum Arm {
+    Kco89(Kco89Arm),
+    Pt01(Pt01Arm),
+    Tree(Model),
+}
+
+impl Arm {
+    fn dynamics(self) -> Arc<dyn Dynamics> {
+        match self {
+            Arm::Kco89(a) => Arc::new(a),
+            Arm::Pt01(a) => Arc::new(a),
+            Arm::Tree(m) => Arc::new(m),
+        }
+    }
+
+    fn parameters(&self) -> Vec<f64> {
+        match self {
+            Arm::Kco89(a) => a.theta.to_vec(),
+            Arm::Pt01(a) => a.p.to_vec(),
+            Arm::Tree(m) => m.parameters(),
+        }
+    }
+
+    /// The same arm with other standard parameters (lengths checked by the caller).
+    fn with_parameters(&self, theta: &[f64]) -> Result<Arm, Mistake> {
+        Ok(match self {
+            Arm::Kco89(_) => Arm::Kco89(Kco89Arm::new(fixed("model.parameters", theta, "theta1..theta4")?)),
+            Arm::Pt01(a) => Arm::Pt01(Pt01Arm::new(fixed("model.parameters", theta, "p1..p3")?, a.link_lengths)),
+            Arm::Tree(m) => Arm::Tree(m.with_parameters(theta).map_err(|e| mistake("model.parameters", format!("{} numbers", theta.len()), e.to_string()))?),
+        })
+    }
+}
+
+/// The plant (before and after a payload change) of a scenario.
+fn plant_arms(s: &Scenario) -> Result<(Arm, Option<Arm>), Vec<Mistake>> {
+    let r = &s.robot;
+    let mut errors = Vec::new();
+    let plant = match r.kind.as_str() {
+        "kco89" => match &r.parameters {
+            None => Some(Arm::Kco89(Kco89Arm::paper())),
+            Some(p) => fixed::<4>("robot.parameters", p, "theta1..theta4 of the KCO89 arm").map(|a| Arm::Kco89(Kco89Arm::new(a))).map_err(|m| errors.push(m)).ok(),
+        },
+        "pt01" => match &r.parameters {
+            None => Some(Arm::Pt01(Pt01Arm::paper())),
+            Some(p) => fixed::<3>("robot.parameters", p, "p1..p3 of the PT01 arm").map(|a| Arm::Pt01(Pt01Arm::new(a, Pt01Arm::paper().link_lengths))).map_err(|m| errors.push(m)).ok(),
+        },
+        _ => {
+            let path = s.urdf_path().unwrap_or_default();
+            match adaptarm_dynamics::urdf::model_from_urdf_file(&path) {
+                Err(e) => {
+                    errors.push(mistake("robot.urdf", format!("\"{}\"", path.display()), format!("a readable, valid URDF file ({e})")));
+                    None
+                }
+                Ok(mut m) => {
+                    if !r.fixed_joints.is_empty() {
+                        let positions = r.fixed_positions.clone().unwrap_or_else(|| vec![0.0; r.fixed_joints.len()]);
+                        let pairs: Vec<(&str, f64)> = r.fixed_joints.iter().map(String::as_str).zip(positions).collect();
+                        match m.locked(&pairs) {
+                            Ok(reduced) => m = reduced,
+                            Err(e) => errors.push(mistake("robot.fixed_joints", format!("{:?}", r.fixed_joints), format!("joints of the URDF's moving joints {:?} ({e})", m.joint_names))),
+                        }
+                    }
+                    if let Some(g) = &r.gravity {
+                        if g.len() == 3 {
+                            m.gravity = Vector3::new(g[0], g[1], g[2]);
+                        }
+                    }
+                    Some(Arm::Tree(m))
+                }
+            }
+        }
+    };
+    let Some(plant) = plant else {
+        return Err(errors);
+    };
+    let after = match &s.plant.payload {
+        None => None,
+        Some(pl) => match &plant {
+            Arm::Tree(m) => pl.mass.map(|mass| {
+                let com = pl.com.as_ref().filter(|c| c.len() == 3).map_or(Vector3::zeros(), |c| Vector3::new(c[0], c[1], c[2]));
+                let i_c = pl.inertia.as_ref().filter(|i| i.len() == 6).map_or(Matrix3::zeros(), |i| Matrix3::new(i[0], i[1], i[3], i[1], i[2], i[4], i[3], i[4], i[5]));
+                let mut m2 = m.clone();
+                if let Some(last) = m2.joints.last_mut() {
+                    last.inertia += SpatialInertia::from_com(mass, com, i_c);
+                }
+                Arm::Tree(m2)
+            }),
+            other => pl.parameters.as_ref().and_then(|p| other.with_parameters(p).map_err(|mut m| {
+                m.path = "plant.payload.parameters".into();
+                errors.push(m)
+            }).ok()),
+        },
+    };
+    if errors.is_empty() {
+        Ok((plant, after))
+    } else {
+        Err(errors)
+    }
+}
+
+/// Builds the plant, the plant after a payload change, the controller's model and the true
+/// parameters in the model's parameterisation.
+///
+/// # Errors
+///
+/// The mistakes found: an unreadable or invalid URDF, unknown fixed joints, parameter lists of
+/// the wrong length, a base parameter set that cannot be computed.
+pub fn build_robot(s: &Scenario) -> Result<BuiltRobot, Vec<Mistake>> {
+    let (plant, after) = plant_arms(s)?;
+    let theta_plant = plant.parameters();
+    let theta_after = after.as_ref().map(Arm::parameters);
+    let model_theta: Vec<f64> = match &s.model.parameters {
+        Some(p) if p.len() == theta_plant.len() => p.clone(),
+        Some(_) => theta_plant.clone(),
+        None => theta_plant.iter().map(|x| x * s.model.parameter_scale).collect(),
+    };
+    let model_arm = plant.with_parameters(&model_theta).map_err(|m| vec![m])?;
+    let model_std = model_arm.dynamics();
+    let (model, theta_true, theta_true_after): (Arc<dyn Dynamics>, _, _) = if s.model.parameterisation == "base" {
+        let base = BaseParameterArm::new(model_std).map_err(|e| vec![mistake("model.parameterisation", "\"base\"", format!("a robot whose base parameters can be computed ({e})"))])?;
+        let tt = base.base.project(&theta_plant).ok();
+        let ta = theta_after.as_ref().and_then(|t| base.base.project(t).ok());
+        (Arc::new(base), tt, ta)
+    } else {
+        (model_std, Some(theta_plant), theta_after)
+    };
+    Ok(BuiltRobot { plant: plant.dynamics(), plant_after: after.map(Arm::dynamics), model, theta_true, theta_true_after })
+}

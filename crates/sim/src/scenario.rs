@@ -1,0 +1,1257 @@
+//! Scenario files: one TOML file describes a whole simulation (robot, plant effects, the
+//! controller's model, controller, adaptation law, observer, sensors, actuators, trajectory,
+//! sampling, duration, initial state and outputs), validated with one clear message per mistake.
+//!
+//! # Format
+//!
+//! ```toml
+//! name = "kco89"                  # optional
+//! description = "..."             # optional
+//! duration = 2.0                  # s, required
+//! seed = 0                        # randomness of sensor noise
+//!
+//! [robot]                         # required
+//! kind = "kco89"                  # "kco89" | "pt01" | "urdf"
+//! # parameters = [...]            # closed-form arms: the true parameters (default: the paper's)
+//! # urdf = "arm.urdf"             # kind = "urdf": path, relative to the scenario file
+//! # fixed_joints = ["finger1"]    # urdf: joints locked (at fixed_positions, default 0)
+//! # fixed_positions = [0.0]
+//! # gravity = [0, 0, -9.81]       # urdf: override the gravity vector
+//!
+//! [plant]                         # effects on the simulated arm only
+//! # viscous = 0.1                 # unmodelled friction per joint (one number or a list)
+//! # coulomb = 0.05
+//! # coulomb_smoothing = 0.0       # velocity scale of tanh(q'/eps); 0: exact sign
+//! # [plant.payload]               # true parameters change at `time`
+//! # time = 1.0
+//! # mass = 0.5                    # urdf: a point mass (plus optional inertia) on the last body
+//! # com = [0, 0, 0.1]             #       in its frame; inertia = [Ixx, Ixy, Iyy, Ixz, Iyz, Izz]
+//! # parameters = [...]            # closed-form arms: the true parameters after the change
+//! # [plant.disturbance]           # d_i(t) = constant_i + amplitude_i sin(2 pi frequency_i t + phase_i)
+//! # constant = 0.0
+//! # amplitude = 0.5
+//! # frequency = 1.0
+//! # phase = 0.0
+//! # start = 0.0                   # s; end = ... optional
+//!
+//! [model]                         # the controller's model of the arm
+//! # parameterisation = "standard" # | "base" (a numerical minimal set; true values projected)
+//! # parameter_scale = 1.3         # multiply the true parameters (e.g. 30 % off); default 1
+//! # parameters = [...]            # or give them (standard parameterisation of the robot)
+//!
+//! [controller]                    # required
+//! kind = "kco89"                  # "slotine_li" (lambda, kd) | "sadegh_horowitz" (kv, kp, ki, kd)
+//! kv = [40, 60]                   # | "kco89" (kv, kp, lambda, filter_start) | "computed_torque" (kv, kp)
+//! kp = [400, 900]                 # | "pd_gravity" (kp, kd) | "passivity_based" (lambda, kd)
+//! lambda = 30
+//! # filter_start = "zero_output"  # kco89: | "zero_state"
+//!
+//! [adaptation]
+//! kind = "gradient"               # "none" | "gradient" (gamma) | "pi" (k_i, k) | "composite" (p0, omega,
+//! gamma = 0.2                     #   forgetting, p_min, p_max); gains: number, list or matrix
+//! # [adaptation.robust]
+//! # leakage = "sigma"             # "none" | "sigma" (sigma) | "switching_sigma" (sigma0, m0) | "e_modification" (nu)
+//! # center = [...]                # the leakage pulls towards it (default 0)
+//! # lower = [...]                 # projection onto lower <= theta^ <= upper
+//! # upper = [...]
+//! # dead_zone = 0.01              # no adaptation while |v| < dead_zone
+//!
+//! [observer]                      # where the controller's velocity comes from
+//! kind = "none"                   # "none" (measured) | "finite_difference" (sampled) | "dirty_derivative"
+//!                                 # (bandwidth) | "pt01" (l1, l2; arrives with issue 4)
+//! [sensor]                        # sampled mode only
+//! # quantisation = 9.5874e-5      # encoder resolution per joint
+//! # noise_std = 1e-4              # seeded Gaussian position noise
+//! # velocity_noise_std = 0.0
+//! # delay = 0                     # in samples
+//!
+//! [actuator]
+//! # saturation = 10.0             # |tau_i| <= saturation_i
+//! # rate_limit = 1000.0           # sampled mode: |tau_i[k] - tau_i[k-1]| <= rate_limit_i T
+//!
+//! [trajectory]                    # required
+//! kind = "kco89"                  # "kco89" | "quintic" (start, goal, t0, t1) | "via_points" (times,
+//!                                 # points) | "sinusoid" (offset, amplitude, frequency, phase) |
+//!                                 # "table" (t, q, qd, qdd)
+//! [sampling]
+//! mode = "continuous"             # | "sampled"
+//! period = 0.001                  # s: integration step (continuous) or control period T (sampled)
+//! substeps = 1                    # RK4 steps per period
+//! integrator = "rk4"              # | "dop853" (rtol, atol)
+//!
+//! [initial]
+//! # q = [0, 1.745]                # default: q_d(0)
+//! # qd = [0, 0]                   # default: q'_d(0)
+//! theta_hat = [0, 0, 0, 0]        # default: the controller model's parameters
+//!
+//! [output]
+//! decimation = 1                  # log every k-th period
+//! # file = "out/kco89.npz"        # where run_scenario_and_save writes the run
+//! monitors = true                 # passivity and Lyapunov monitors
+//! metrics_after = 0.5             # s: the "after" metrics start here
+//! settling_band = 1e-3            # rad: the settling-time band
+//! divergence_bound = 1e6          # stop when |q| or |q'| exceeds it
+//! ```
+//!
+//! # Validation
+//!
+//! Parsing collects every mistake before failing: a value of the wrong type or out of range, a
+//! choice not on the list, a missing required field, an unknown field, a field the chosen kind
+//! does not use, a list whose length does not match the robot's joints or the model's parameters,
+//! a combination the mode does not allow. Each [`Mistake`] names the dotted path of the field,
+//! what was given and what is allowed; [`SimError::Invalid`] holds them all.
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::error::{Mistake, SimError};
+use crate::robot::build_robot;
+use crate::toml_reader::{join, Check, GainSpec, PerJoint, Rule, Section};
+
+/// The robot: a closed-form arm of the papers or a URDF file.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RobotSpec {
+    /// `"kco89"`, `"pt01"` or `"urdf"`.
+    pub kind: String,
+    /// The URDF path (kind `"urdf"`), relative to the scenario file.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub urdf: Option<String>,
+    /// Joints locked (URDF).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub fixed_joints: Vec<String>,
+    /// Their positions (default 0).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fixed_positions: Option<Vec<f64>>,
+    /// True parameters of a closed-form arm.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub parameters: Option<Vec<f64>>,
+    /// Gravity override (URDF).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gravity: Option<Vec<f64>>,
+}
+
+/// A payload change.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PayloadSpec {
+    /// When (s).
+    pub time: f64,
+    /// Mass added to the last body (URDF).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mass: Option<f64>,
+    /// Its centre of mass in the last body's frame.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub com: Option<Vec<f64>>,
+    /// Its inertia about its centre of mass, `[Ixx, Ixy, Iyy, Ixz, Iyz, Izz]`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub inertia: Option<Vec<f64>>,
+    /// The true parameters after the change (closed-form arms).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub parameters: Option<Vec<f64>>,
+}
+
+/// A bounded torque disturbance.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct DisturbanceSpec {
+    /// Constants.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub constant: Option<PerJoint>,
+    /// Amplitudes.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub amplitude: Option<PerJoint>,
+    /// Frequencies (Hz).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub frequency: Option<PerJoint>,
+    /// Phases (rad).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phase: Option<PerJoint>,
+    /// Start time (s).
+    pub start: f64,
+    /// End time (s).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub end: Option<f64>,
+}
+
+/// Effects on the simulated arm only.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct PlantSpec {
+    /// Viscous friction.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub viscous: Option<PerJoint>,
+    /// Coulomb friction.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub coulomb: Option<PerJoint>,
+    /// Smoothing velocity of the Coulomb sign.
+    pub coulomb_smoothing: f64,
+    /// Payload change.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub payload: Option<PayloadSpec>,
+    /// Disturbance.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub disturbance: Option<DisturbanceSpec>,
+}
+
+/// The controller's model of the arm.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ModelSpec {
+    /// `"standard"` or `"base"`.
+    pub parameterisation: String,
+    /// Factor on the true parameters.
+    pub parameter_scale: f64,
+    /// Explicit standard parameters.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub parameters: Option<Vec<f64>>,
+}
+
+impl Default for ModelSpec {
+    fn default() -> Self {
+        ModelSpec { parameterisation: "standard".into(), parameter_scale: 1.0, parameters: None }
+    }
+}
+
+/// The controller and its gains.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ControllerSpec {
+    /// Its kind.
+    pub kind: String,
+    /// `Lambda` (slotine_li, passivity_based) or the filter pole (kco89).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lambda: Option<PerJoint>,
+    /// `K_D`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kd: Option<PerJoint>,
+    /// `K_v`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kv: Option<PerJoint>,
+    /// `K_p`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kp: Option<PerJoint>,
+    /// `K_i`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ki: Option<PerJoint>,
+    /// KCO89 filter start.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub filter_start: Option<String>,
+}
+
+/// Robust modifications of the adaptation law.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RobustSpec {
+    /// `"none"`, `"sigma"`, `"switching_sigma"`, `"e_modification"`.
+    pub leakage: String,
+    /// Fixed sigma.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sigma: Option<f64>,
+    /// Switching sigma's `sigma0`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sigma0: Option<f64>,
+    /// Switching sigma's `M0`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub m0: Option<f64>,
+    /// e-modification's `nu`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nu: Option<f64>,
+    /// The leakage centre.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub center: Option<Vec<f64>>,
+    /// Projection lower bounds.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lower: Option<PerJoint>,
+    /// Projection upper bounds.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub upper: Option<PerJoint>,
+    /// Dead-zone width on `|v|`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dead_zone: Option<f64>,
+}
+
+/// The adaptation law and its gains.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct AdaptationSpec {
+    /// `"none"`, `"gradient"`, `"pi"`, `"composite"`.
+    pub kind: String,
+    /// Gradient `Gamma`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gamma: Option<GainSpec>,
+    /// PI integral gain.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub k_i: Option<GainSpec>,
+    /// PI proportional gain.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub k: Option<GainSpec>,
+    /// Composite `P(0)`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub p0: Option<GainSpec>,
+    /// Composite filter bandwidth.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub omega: Option<f64>,
+    /// Composite forgetting factor.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub forgetting: Option<f64>,
+    /// Composite lower bound on `P`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub p_min: Option<f64>,
+    /// Composite upper bound on `P`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub p_max: Option<f64>,
+    /// Robust modifications.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub robust: Option<RobustSpec>,
+}
+
+impl Default for AdaptationSpec {
+    fn default() -> Self {
+        AdaptationSpec { kind: "none".into(), gamma: None, k_i: None, k: None, p0: None, omega: None, forgetting: None, p_min: None, p_max: None, robust: None }
+    }
+}
+
+/// The velocity source.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ObserverSpec {
+    /// `"none"`, `"finite_difference"`, `"dirty_derivative"`, `"pt01"`.
+    pub kind: String,
+    /// Dirty-derivative bandwidth (rad/s).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bandwidth: Option<PerJoint>,
+    /// PT01 gain `L1`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub l1: Option<PerJoint>,
+    /// PT01 gain `L2`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub l2: Option<PerJoint>,
+}
+
+impl Default for ObserverSpec {
+    fn default() -> Self {
+        ObserverSpec { kind: "none".into(), bandwidth: None, l1: None, l2: None }
+    }
+}
+
+/// Sensor models.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct SensorSpec {
+    /// Encoder resolution.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub quantisation: Option<PerJoint>,
+    /// Position noise deviation.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub noise_std: Option<PerJoint>,
+    /// Velocity noise deviation.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub velocity_noise_std: Option<PerJoint>,
+    /// Delay in samples.
+    pub delay: usize,
+}
+
+/// Actuator models.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct ActuatorSpec {
+    /// Torque limits.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub saturation: Option<PerJoint>,
+    /// Rate limits.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rate_limit: Option<PerJoint>,
+}
+
+/// The desired motion.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TrajectorySpec {
+    /// `"kco89"`, `"quintic"`, `"via_points"`, `"sinusoid"`, `"table"`.
+    pub kind: String,
+    /// Quintic start.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub start: Option<Vec<f64>>,
+    /// Quintic goal.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub goal: Option<Vec<f64>>,
+    /// Quintic start time.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub t0: Option<f64>,
+    /// Quintic end time.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub t1: Option<f64>,
+    /// Via-point times.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub times: Option<Vec<f64>>,
+    /// Via points, one row per time.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub points: Option<Vec<Vec<f64>>>,
+    /// Sinusoid offset.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub offset: Option<PerJoint>,
+    /// Sinusoid amplitude.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub amplitude: Option<PerJoint>,
+    /// Sinusoid frequency (Hz).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub frequency: Option<PerJoint>,
+    /// Sinusoid phase (rad).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phase: Option<PerJoint>,
+    /// Table times.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub t: Option<Vec<f64>>,
+    /// Table positions, one row per time.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub q: Option<Vec<Vec<f64>>>,
+    /// Table velocities.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub qd: Option<Vec<Vec<f64>>>,
+    /// Table accelerations.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub qdd: Option<Vec<Vec<f64>>>,
+}
+
+/// Sampling and integration.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SamplingSpec {
+    /// `"continuous"` or `"sampled"`.
+    pub mode: String,
+    /// Period (s).
+    pub period: f64,
+    /// RK4 steps per period (default 1).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub substeps: Option<usize>,
+    /// `"rk4"` or `"dop853"`.
+    pub integrator: String,
+    /// DOP853 relative tolerance (default `1e-10`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rtol: Option<f64>,
+    /// DOP853 absolute tolerance (default `1e-12`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub atol: Option<f64>,
+}
+
+impl Default for SamplingSpec {
+    fn default() -> Self {
+        SamplingSpec { mode: "continuous".into(), period: 1e-3, substeps: None, integrator: "rk4".into(), rtol: None, atol: None }
+    }
+}
+
+/// The initial state.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct InitialSpec {
+    /// `q(0)` (default `q_d(0)`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub q: Option<Vec<f64>>,
+    /// `q'(0)` (default `q'_d(0)`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub qd: Option<Vec<f64>>,
+    /// `theta^(0)` (default the model's parameters).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub theta_hat: Option<Vec<f64>>,
+}
+
+/// Outputs.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct OutputSpec {
+    /// Log every k-th period.
+    pub decimation: usize,
+    /// Where to save the run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub file: Option<String>,
+    /// Monitors on.
+    pub monitors: bool,
+    /// Start of the "after" metrics (s).
+    pub metrics_after: f64,
+    /// Settling band.
+    pub settling_band: f64,
+    /// Divergence bound.
+    pub divergence_bound: f64,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        OutputSpec { decimation: 1, file: None, monitors: true, metrics_after: 0.5, settling_band: 1e-3, divergence_bound: 1e6 }
+    }
+}
+
+/// A whole simulation, as read from a scenario file (see the module documentation).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Scenario {
+    /// A name for the run.
+    pub name: String,
+    /// Free text.
+    pub description: String,
+    /// Final time (s).
+    pub duration: f64,
+    /// Seed of the run's randomness.
+    pub seed: u64,
+    /// The robot.
+    pub robot: RobotSpec,
+    /// Plant effects.
+    pub plant: PlantSpec,
+    /// The controller's model.
+    pub model: ModelSpec,
+    /// The controller.
+    pub controller: ControllerSpec,
+    /// The adaptation law.
+    pub adaptation: AdaptationSpec,
+    /// The velocity source.
+    pub observer: ObserverSpec,
+    /// Sensors.
+    pub sensor: SensorSpec,
+    /// Actuators.
+    pub actuator: ActuatorSpec,
+    /// The desired motion.
+    pub trajectory: TrajectorySpec,
+    /// Sampling and integration.
+    pub sampling: SamplingSpec,
+    /// The initial state.
+    pub initial: InitialSpec,
+    /// Outputs.
+    pub output: OutputSpec,
+    /// The directory relative paths are resolved against (the scenario file's).
+    #[serde(skip)]
+    pub base_dir: PathBuf,
+}
+
+/// The controller kinds and the gains each uses.
+const CONTROLLERS: [(&str, &[&str]); 6] = [
+    ("slotine_li", &["lambda", "kd"]),
+    ("sadegh_horowitz", &["kv", "kp", "ki", "kd"]),
+    ("kco89", &["kv", "kp", "lambda"]),
+    ("computed_torque", &["kv", "kp"]),
+    ("pd_gravity", &["kp", "kd"]),
+    ("passivity_based", &["lambda", "kd"]),
+];
+
+/// The adaptation kinds and the fields each uses.
+const LAWS: [(&str, &[&str]); 4] = [
+    ("none", &[]),
+    ("gradient", &["gamma"]),
+    ("pi", &["k_i", "k"]),
+    ("composite", &["p0", "omega"]),
+];
+
+/// Whether a controller kind is adaptive.
+pub fn controller_is_adaptive(kind: &str) -> bool {
+    matches!(kind, "slotine_li" | "sadegh_horowitz" | "kco89")
+}
+
+impl Scenario {
+    /// Reads and validates a scenario from TOML text; relative paths are resolved against
+    /// `base_dir`.
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::Parse`] for text that is not TOML; [`SimError::Invalid`] with every mistake
+    /// found.
+    pub fn from_toml_str(text: &str, base_dir: &Path) -> Result<Scenario, SimError> {
+        Self::from_toml_str_named(text, base_dir, "<string>")
+    }
+
+    fn from_toml_str_named(text: &str, base_dir: &Path, source: &str) -> Result<Scenario, SimError> {
+        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| SimError::Parse { path: source.to_string(), reason: e.to_string().trim().to_string() })?;
+        Self::from_table(&table, base_dir)
+    }
+
+    /// Reads and validates the scenario file at `path`.
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::Io`] when it cannot be read; otherwise as [`Scenario::from_toml_str`].
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Scenario, SimError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| SimError::Io { path: path.display().to_string(), reason: e.to_string() })?;
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Self::from_toml_str_named(&text, &dir, &path.display().to_string())
+    }
+
+    /// Reads and validates a scenario from a parsed TOML table.
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::Invalid`] with every mistake found.
+    pub fn from_table(table: &toml::Table, base_dir: &Path) -> Result<Scenario, SimError> {
+        let mut c = Check::default();
+        let s = parse(&mut c, table, base_dir);
+        if let Some(s) = &s {
+            check_dimensions(&mut c, s);
+        }
+        match s {
+            Some(s) if c.mistakes.is_empty() => Ok(s),
+            _ => Err(SimError::Invalid { mistakes: c.mistakes }),
+        }
+    }
+
+    /// The scenario as a TOML table (the same structure the file has).
+    pub fn to_table(&self) -> toml::Table {
+        toml::Table::try_from(self).expect("a scenario serialises to a TOML table")
+    }
+
+    /// The scenario as TOML text that [`Scenario::from_toml_str`] reads back to an equal scenario.
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).expect("a scenario serialises to TOML")
+    }
+
+    /// A copy with the field at the dotted `path` (e.g. `"controller.kp"`, `"adaptation.gamma"`)
+    /// set to `value`, validated again.
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::Invalid`] when the result has mistakes (or `path` crosses a non-table).
+    pub fn with_value(&self, path: &str, value: toml::Value) -> Result<Scenario, SimError> {
+        let mut table = self.to_table();
+        let parts: Vec<&str> = path.split('.').collect();
+        let mut cur = &mut table;
+        for (i, part) in parts.iter().enumerate() {
+            if i + 1 == parts.len() {
+                cur.insert(part.to_string(), value.clone());
+                break;
+            }
+            let entry = cur.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            match entry {
+                toml::Value::Table(t) => cur = t,
+                other => {
+                    return Err(SimError::Invalid {
+                        mistakes: vec![Mistake { path: parts[..=i].join("."), given: crate::toml_reader::show(other), allowed: format!("a table, to set '{path}'") }],
+                    })
+                }
+            }
+        }
+        Scenario::from_table(&table, &self.base_dir)
+    }
+
+    /// The URDF path resolved against the scenario's directory.
+    pub fn urdf_path(&self) -> Option<PathBuf> {
+        self.robot.urdf.as_ref().map(|u| {
+            let p = Path::new(u);
+            if p.is_absolute() {
+                p.to_path_buf()
+            } else {
+                self.base_dir.join(p)
+            }
+        })
+    }
+}
+
+/// Reads and validates the scenario file at `path` ([`Scenario::from_file`]).
+///
+/// # Errors
+///
+/// As [`Scenario::from_file`].
+pub fn load_scenario(path: impl AsRef<Path>) -> Result<Scenario, SimError> {
+    Scenario::from_file(path)
+}
+
+/// The first pass: types, ranges, choices, required and unknown fields, and the combinations
+/// that do not need the robot.
+fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path) -> Option<Scenario> {
+    let top = Section::new("", table);
+    top.unknown(
+        c,
+        &["name", "description", "duration", "seed", "robot", "plant", "model", "controller", "adaptation", "observer", "sensor", "actuator", "trajectory", "sampling", "initial", "output"],
+    );
+    let name = top.string(c, "name").unwrap_or_default();
+    let description = top.string(c, "description").unwrap_or_default();
+    let duration = top.required_number(c, "duration", Rule::Positive);
+    let seed = top.integer(c, "seed", 0).unwrap_or(0) as u64;
+
+    let robot = section(c, &top, "robot", true).and_then(|t| parse_robot(c, Section::new("robot", t)));
+    let plant = match section(c, &top, "plant", false) {
+        Some(t) => parse_plant(c, Section::new("plant", t)),
+        None => PlantSpec::default(),
+    };
+    let model = match section(c, &top, "model", false) {
+        Some(t) => parse_model(c, Section::new("model", t)),
+        None => ModelSpec::default(),
+    };
+    let controller = section(c, &top, "controller", true).and_then(|t| parse_controller(c, Section::new("controller", t)));
+    let adaptation = match section(c, &top, "adaptation", false) {
+        Some(t) => parse_adaptation(c, Section::new("adaptation", t)),
+        None => Some(AdaptationSpec::default()),
+    };
+    let observer = match section(c, &top, "observer", false) {
+        Some(t) => parse_observer(c, Section::new("observer", t)),
+        None => ObserverSpec::default(),
+    };
+    let sensor = match section(c, &top, "sensor", false) {
+        Some(t) => parse_sensor(c, Section::new("sensor", t)),
+        None => SensorSpec::default(),
+    };
+    let actuator = match section(c, &top, "actuator", false) {
+        Some(t) => parse_actuator(c, Section::new("actuator", t)),
+        None => ActuatorSpec::default(),
+    };
+    let trajectory = section(c, &top, "trajectory", true).and_then(|t| parse_trajectory(c, Section::new("trajectory", t)));
+    let sampling = match section(c, &top, "sampling", false) {
+        Some(t) => parse_sampling(c, Section::new("sampling", t)),
+        None => SamplingSpec::default(),
+    };
+    let initial = match section(c, &top, "initial", false) {
+        Some(t) => parse_initial(c, Section::new("initial", t)),
+        None => InitialSpec::default(),
+    };
+    let output = match section(c, &top, "output", false) {
+        Some(t) => parse_output(c, Section::new("output", t)),
+        None => OutputSpec::default(),
+    };
+
+    // combinations that need no robot
+    if let (Some(ctrl), Some(law)) = (&controller, &adaptation) {
+        if !controller_is_adaptive(&ctrl.kind) && law.kind != "none" {
+            c.push("adaptation.kind", format!("\"{}\"", law.kind), format!("\"none\" with the non-adaptive controller \"{}\" (adaptive ones: slotine_li, sadegh_horowitz, kco89)", ctrl.kind));
+        }
+    }
+    if sampling.mode == "continuous" {
+        if observer.kind == "finite_difference" {
+            c.push("observer.kind", "\"finite_difference\"", "\"none\", \"dirty_derivative\" or \"pt01\" in continuous mode (finite differences need sampling.mode = \"sampled\")");
+        }
+        for (key, v) in [("quantisation", &sensor.quantisation), ("noise_std", &sensor.noise_std), ("velocity_noise_std", &sensor.velocity_noise_std)] {
+            if v.is_some() {
+                c.push(&format!("sensor.{key}"), "a sensor model", "sensor models only with sampling.mode = \"sampled\"");
+            }
+        }
+        if sensor.delay > 0 {
+            c.push("sensor.delay", sensor.delay.to_string(), "0 in continuous mode (a delay in samples needs sampling.mode = \"sampled\")");
+        }
+        if actuator.rate_limit.is_some() {
+            c.push("actuator.rate_limit", "a rate limit", "rate limits only with sampling.mode = \"sampled\"");
+        }
+    }
+    if observer.kind != "none" && sensor.velocity_noise_std.is_some() {
+        c.push("sensor.velocity_noise_std", "a velocity noise", format!("velocity noise only with a measured velocity (observer.kind = \"none\", not \"{}\")", observer.kind));
+    }
+    if let (Some(d), Some(p)) = (duration, &plant.payload) {
+        if p.time >= d {
+            c.push("plant.payload.time", p.time.to_string(), format!("a time > 0 and < duration = {d}"));
+        }
+    }
+    if let Some(d) = duration {
+        if sampling.period > d {
+            c.push("sampling.period", sampling.period.to_string(), format!("a period <= duration = {d}"));
+        }
+        if output.metrics_after > d {
+            c.push("output.metrics_after", output.metrics_after.to_string(), format!("a time <= duration = {d}"));
+        }
+    }
+
+    Some(Scenario {
+        name,
+        description,
+        duration: duration?,
+        seed,
+        robot: robot?,
+        plant,
+        model,
+        controller: controller?,
+        adaptation: adaptation?,
+        observer,
+        sensor,
+        actuator,
+        trajectory: trajectory?,
+        sampling,
+        initial,
+        output,
+        base_dir: base_dir.to_path_buf(),
+    })
+}
+
+fn section<'a>(c: &mut Check, top: &Section<'a>, key: &str, required: bool) -> Option<&'a toml::Table> {
+    if required && !top.has(key) {
+        c.push(key, "nothing", format!("a [{key}] section (required)"));
+        return None;
+    }
+    top.table(c, key)
+}
+
+fn parse_robot(c: &mut Check, s: Section) -> Option<RobotSpec> {
+    s.unknown(c, &["kind", "urdf", "fixed_joints", "fixed_positions", "parameters", "gravity"]);
+    if !s.has("kind") {
+        c.push(&s.at("kind"), "nothing", "one of \"kco89\", \"pt01\", \"urdf\" (required)");
+    }
+    let kind = s.choice(c, "kind", &["kco89", "pt01", "urdf"]);
+    let urdf = s.string(c, "urdf");
+    let fixed_joints = s.strings(c, "fixed_joints").unwrap_or_default();
+    let fixed_positions = s.numbers(c, "fixed_positions", Rule::Finite);
+    let parameters = s.numbers(c, "parameters", Rule::Finite);
+    let gravity = s.numbers(c, "gravity", Rule::Finite);
+    let kind = kind?;
+    if kind == "urdf" {
+        if urdf.is_none() && !s.has("urdf") {
+            c.push(&s.at("urdf"), "nothing", "the path of a URDF file (required for kind = \"urdf\")");
+        }
+        if parameters.is_some() {
+            c.push(&s.at("parameters"), "a parameter list", "no parameters for kind = \"urdf\" (the URDF gives them)");
+        }
+    } else {
+        for (key, present) in [("urdf", s.has("urdf")), ("fixed_joints", s.has("fixed_joints")), ("fixed_positions", s.has("fixed_positions")), ("gravity", s.has("gravity"))] {
+            if present {
+                c.push(&s.at(key), "a value", format!("nothing for the closed-form arm \"{kind}\" (used with kind = \"urdf\")"));
+            }
+        }
+    }
+    if let Some(g) = &gravity {
+        if g.len() != 3 {
+            c.push(&s.at("gravity"), format!("{} numbers", g.len()), "3 numbers (x, y, z in m/s^2)");
+        }
+    }
+    if let Some(p) = &fixed_positions {
+        if p.len() != fixed_joints.len() {
+            c.push(&s.at("fixed_positions"), format!("{} numbers", p.len()), format!("{} numbers, one per fixed joint", fixed_joints.len()));
+        }
+    }
+    Some(RobotSpec { kind, urdf, fixed_joints, fixed_positions, parameters, gravity })
+}
+
+fn parse_plant(c: &mut Check, s: Section) -> PlantSpec {
+    s.unknown(c, &["viscous", "coulomb", "coulomb_smoothing", "payload", "disturbance"]);
+    let viscous = s.per_joint(c, "viscous", Rule::NonNegative);
+    let coulomb = s.per_joint(c, "coulomb", Rule::NonNegative);
+    let coulomb_smoothing = s.number(c, "coulomb_smoothing", Rule::NonNegative).unwrap_or(0.0);
+    let path_payload = join(s.path, "payload");
+    let payload = s.table(c, "payload").and_then(|t| {
+        let p = Section::new(&path_payload, t);
+        p.unknown(c, &["time", "mass", "com", "inertia", "parameters"]);
+        let time = p.required_number(c, "time", Rule::Positive);
+        let mass = p.number(c, "mass", Rule::NonNegative);
+        let com = p.numbers(c, "com", Rule::Finite);
+        let inertia = p.numbers(c, "inertia", Rule::Finite);
+        let parameters = p.numbers(c, "parameters", Rule::Finite);
+        if let Some(v) = &com {
+            if v.len() != 3 {
+                c.push(&p.at("com"), format!("{} numbers", v.len()), "3 numbers (x, y, z in the last body's frame, m)");
+            }
+        }
+        if let Some(v) = &inertia {
+            if v.len() != 6 {
+                c.push(&p.at("inertia"), format!("{} numbers", v.len()), "6 numbers [Ixx, Ixy, Iyy, Ixz, Iyz, Izz] about the payload's centre of mass");
+            }
+        }
+        if mass.is_none() && parameters.is_none() && !p.has("mass") && !p.has("parameters") {
+            c.push(&p.at("mass"), "nothing", "a mass (URDF robots) or plant.payload.parameters (closed-form arms)");
+        }
+        Some(PayloadSpec { time: time?, mass, com, inertia, parameters })
+    });
+    let path_dist = join(s.path, "disturbance");
+    let disturbance = s.table(c, "disturbance").map(|t| {
+        let d = Section::new(&path_dist, t);
+        d.unknown(c, &["constant", "amplitude", "frequency", "phase", "start", "end"]);
+        let spec = DisturbanceSpec {
+            constant: d.per_joint(c, "constant", Rule::Finite),
+            amplitude: d.per_joint(c, "amplitude", Rule::Finite),
+            frequency: d.per_joint(c, "frequency", Rule::NonNegative),
+            phase: d.per_joint(c, "phase", Rule::Finite),
+            start: d.number(c, "start", Rule::NonNegative).unwrap_or(0.0),
+            end: d.number(c, "end", Rule::Positive),
+        };
+        if let Some(e) = spec.end {
+            if e <= spec.start {
+                c.push(&d.at("end"), e.to_string(), format!("a time > start = {}", spec.start));
+            }
+        }
+        spec
+    });
+    PlantSpec { viscous, coulomb, coulomb_smoothing, payload, disturbance }
+}
+
+fn parse_model(c: &mut Check, s: Section) -> ModelSpec {
+    s.unknown(c, &["parameterisation", "parameter_scale", "parameters"]);
+    let parameterisation = s.choice(c, "parameterisation", &["standard", "base"]).unwrap_or_else(|| "standard".into());
+    let parameter_scale = s.number(c, "parameter_scale", Rule::Finite).unwrap_or(1.0);
+    let parameters = s.numbers(c, "parameters", Rule::Finite);
+    if parameters.is_some() && s.has("parameter_scale") {
+        c.push(&s.at("parameter_scale"), parameter_scale.to_string(), "nothing when model.parameters are given (one or the other)");
+    }
+    ModelSpec { parameterisation, parameter_scale, parameters }
+}
+
+fn parse_controller(c: &mut Check, s: Section) -> Option<ControllerSpec> {
+    let all = ["kind", "lambda", "kd", "kv", "kp", "ki", "filter_start"];
+    s.unknown(c, &all);
+    let kinds: Vec<&str> = CONTROLLERS.iter().map(|(k, _)| *k).collect();
+    if !s.has("kind") {
+        c.push(&s.at("kind"), "nothing", format!("one of {} (required)", kinds.iter().map(|k| format!("\"{k}\"")).collect::<Vec<_>>().join(", ")));
+    }
+    let kind = s.choice(c, "kind", &kinds);
+    let spec = ControllerSpec {
+        kind: kind.clone().unwrap_or_default(),
+        lambda: s.per_joint(c, "lambda", Rule::Positive),
+        kd: s.per_joint(c, "kd", Rule::Positive),
+        kv: s.per_joint(c, "kv", Rule::Positive),
+        kp: s.per_joint(c, "kp", Rule::Positive),
+        ki: s.per_joint(c, "ki", Rule::Positive),
+        filter_start: s.choice(c, "filter_start", &["zero_output", "zero_state"]),
+    };
+    let kind = kind?;
+    let (_, uses) = CONTROLLERS.iter().find(|(k, _)| *k == kind).expect("kind is on the list");
+    let mut uses: Vec<&str> = uses.to_vec();
+    if kind == "kco89" {
+        uses.push("filter_start");
+    }
+    for key in &uses {
+        if !s.has(key) && *key != "filter_start" {
+            c.push(&s.at(key), "nothing", format!("the gain {key} (required by kind = \"{kind}\")"));
+        }
+    }
+    for key in &all[1..] {
+        if s.has(key) && !uses.contains(key) {
+            c.push(&s.at(key), crate::toml_reader::show(s.get(key).expect("present")), format!("nothing: kind = \"{kind}\" uses {}", uses.join(", ")));
+        }
+    }
+    if kind == "kco89" {
+        if let Some(PerJoint::Each(v)) = &spec.lambda {
+            c.push(&s.at("lambda"), format!("{} numbers", v.len()), "one number: the KCO89 filter pole is a scalar (Proposition 5)");
+        }
+    }
+    Some(spec)
+}
+
+fn parse_robust(c: &mut Check, s: Section) -> RobustSpec {
+    s.unknown(c, &["leakage", "sigma", "sigma0", "m0", "nu", "center", "lower", "upper", "dead_zone"]);
+    let leakage = s.choice(c, "leakage", &["none", "sigma", "switching_sigma", "e_modification"]).unwrap_or_else(|| "none".into());
+    let spec = RobustSpec {
+        leakage: leakage.clone(),
+        sigma: s.number(c, "sigma", Rule::Positive),
+        sigma0: s.number(c, "sigma0", Rule::Positive),
+        m0: s.number(c, "m0", Rule::Positive),
+        nu: s.number(c, "nu", Rule::Positive),
+        center: s.numbers(c, "center", Rule::Finite),
+        lower: s.per_joint(c, "lower", Rule::Finite),
+        upper: s.per_joint(c, "upper", Rule::Finite),
+        dead_zone: s.number(c, "dead_zone", Rule::Positive),
+    };
+    let needs: &[&str] = match leakage.as_str() {
+        "sigma" => &["sigma"],
+        "switching_sigma" => &["sigma0", "m0"],
+        "e_modification" => &["nu"],
+        _ => &[],
+    };
+    for key in needs {
+        if !s.has(key) {
+            c.push(&s.at(key), "nothing", format!("a number > 0 (required by leakage = \"{leakage}\")"));
+        }
+    }
+    for key in ["sigma", "sigma0", "m0", "nu"] {
+        if s.has(key) && !needs.contains(&key) {
+            c.push(&s.at(key), crate::toml_reader::show(s.get(key).expect("present")), format!("nothing with leakage = \"{leakage}\""));
+        }
+    }
+    if s.has("center") && leakage == "none" {
+        c.push(&s.at("center"), "a centre", "a centre only with a leakage (sigma, switching_sigma, e_modification)");
+    }
+    if s.has("lower") != s.has("upper") {
+        let missing = if s.has("lower") { "upper" } else { "lower" };
+        c.push(&s.at(missing), "nothing", "both lower and upper for a projection");
+    }
+    spec
+}
+
+fn parse_adaptation(c: &mut Check, s: Section) -> Option<AdaptationSpec> {
+    let all = ["kind", "gamma", "k_i", "k", "p0", "omega", "forgetting", "p_min", "p_max", "robust"];
+    s.unknown(c, &all);
+    let kinds: Vec<&str> = LAWS.iter().map(|(k, _)| *k).collect();
+    let kind = if s.has("kind") { s.choice(c, "kind", &kinds) } else { Some("none".into()) };
+    let path_robust = join(s.path, "robust");
+    let robust = s.table(c, "robust").map(|t| parse_robust(c, Section::new(&path_robust, t)));
+    let spec = AdaptationSpec {
+        kind: kind.clone().unwrap_or_default(),
+        gamma: s.gain(c, "gamma"),
+        k_i: s.gain(c, "k_i"),
+        k: s.gain(c, "k"),
+        p0: s.gain(c, "p0"),
+        omega: s.number(c, "omega", Rule::Positive),
+        forgetting: s.number(c, "forgetting", Rule::NonNegative),
+        p_min: s.number(c, "p_min", Rule::NonNegative),
+        p_max: s.number(c, "p_max", Rule::Positive),
+        robust,
+    };
+    let kind = kind?;
+    let (_, uses) = LAWS.iter().find(|(k, _)| *k == kind).expect("kind is on the list");
+    let mut optional: Vec<&str> = vec!["robust"];
+    if kind == "composite" {
+        optional.extend(["forgetting", "p_min", "p_max"]);
+    }
+    for key in uses.iter() {
+        if !s.has(key) {
+            c.push(&s.at(key), "nothing", format!("a gain (required by kind = \"{kind}\")"));
+        }
+    }
+    for key in &all[1..] {
+        if s.has(key) && !uses.contains(key) && !optional.contains(key) {
+            c.push(&s.at(key), crate::toml_reader::show(s.get(key).expect("present")), format!("nothing: kind = \"{kind}\" uses {}", if uses.is_empty() { "no gain".to_string() } else { uses.join(", ") }));
+        }
+    }
+    if kind == "none" && s.has("robust") {
+        c.push(&s.at("robust"), "a table", "no robust modification when kind = \"none\"");
+    }
+    if let (Some(lo), Some(hi)) = (spec.p_min, spec.p_max) {
+        if lo > hi {
+            c.push(&s.at("p_min"), lo.to_string(), format!("a bound <= p_max = {hi}"));
+        }
+    }
+    Some(spec)
+}
+
+fn parse_observer(c: &mut Check, s: Section) -> ObserverSpec {
+    s.unknown(c, &["kind", "bandwidth", "l1", "l2"]);
+    let kind = s.choice(c, "kind", &["none", "finite_difference", "dirty_derivative", "pt01"]).unwrap_or_else(|| "none".into());
+    let spec = ObserverSpec { kind: kind.clone(), bandwidth: s.per_joint(c, "bandwidth", Rule::Positive), l1: s.per_joint(c, "l1", Rule::Positive), l2: s.per_joint(c, "l2", Rule::Positive) };
+    let uses: &[&str] = match kind.as_str() {
+        "dirty_derivative" => &["bandwidth"],
+        "pt01" => &["l1", "l2"],
+        _ => &[],
+    };
+    for key in uses {
+        if !s.has(key) {
+            c.push(&s.at(key), "nothing", format!("a gain > 0 (required by kind = \"{kind}\")"));
+        }
+    }
+    for key in ["bandwidth", "l1", "l2"] {
+        if s.has(key) && !uses.contains(&key) {
+            c.push(&s.at(key), crate::toml_reader::show(s.get(key).expect("present")), format!("nothing with kind = \"{kind}\""));
+        }
+    }
+    spec
+}
+
+fn parse_sensor(c: &mut Check, s: Section) -> SensorSpec {
+    s.unknown(c, &["quantisation", "noise_std", "velocity_noise_std", "delay"]);
+    SensorSpec {
+        quantisation: s.per_joint(c, "quantisation", Rule::Positive),
+        noise_std: s.per_joint(c, "noise_std", Rule::NonNegative),
+        velocity_noise_std: s.per_joint(c, "velocity_noise_std", Rule::NonNegative),
+        delay: s.integer(c, "delay", 0).unwrap_or(0) as usize,
+    }
+}
+
+fn parse_actuator(c: &mut Check, s: Section) -> ActuatorSpec {
+    s.unknown(c, &["saturation", "rate_limit"]);
+    ActuatorSpec { saturation: s.per_joint(c, "saturation", Rule::PositiveOrInf), rate_limit: s.per_joint(c, "rate_limit", Rule::PositiveOrInf) }
+}
+
+fn parse_trajectory(c: &mut Check, s: Section) -> Option<TrajectorySpec> {
+    let all = ["kind", "start", "goal", "t0", "t1", "times", "points", "offset", "amplitude", "frequency", "phase", "t", "q", "qd", "qdd"];
+    s.unknown(c, &all);
+    let kinds = ["kco89", "quintic", "via_points", "sinusoid", "table"];
+    if !s.has("kind") {
+        c.push(&s.at("kind"), "nothing", "one of \"kco89\", \"quintic\", \"via_points\", \"sinusoid\", \"table\" (required)");
+    }
+    let kind = s.choice(c, "kind", &kinds);
+    let spec = TrajectorySpec {
+        kind: kind.clone().unwrap_or_default(),
+        start: s.numbers(c, "start", Rule::Finite),
+        goal: s.numbers(c, "goal", Rule::Finite),
+        t0: s.number(c, "t0", Rule::NonNegative),
+        t1: s.number(c, "t1", Rule::Positive),
+        times: s.numbers(c, "times", Rule::NonNegative),
+        points: s.matrix(c, "points", Rule::Finite),
+        offset: s.per_joint(c, "offset", Rule::Finite),
+        amplitude: s.per_joint(c, "amplitude", Rule::Finite),
+        frequency: s.per_joint(c, "frequency", Rule::NonNegative),
+        phase: s.per_joint(c, "phase", Rule::Finite),
+        t: s.numbers(c, "t", Rule::NonNegative),
+        q: s.matrix(c, "q", Rule::Finite),
+        qd: s.matrix(c, "qd", Rule::Finite),
+        qdd: s.matrix(c, "qdd", Rule::Finite),
+    };
+    let kind = kind?;
+    let (required, optional): (&[&str], &[&str]) = match kind.as_str() {
+        "quintic" => (&["start", "goal", "t1"], &["t0"]),
+        "via_points" => (&["times", "points"], &[]),
+        "sinusoid" => (&["offset", "amplitude", "frequency"], &["phase"]),
+        "table" => (&["t", "q"], &["qd", "qdd"]),
+        _ => (&[], &[]),
+    };
+    for key in required {
+        if !s.has(key) {
+            c.push(&s.at(key), "nothing", format!("a value (required by kind = \"{kind}\")"));
+        }
+    }
+    for key in &all[1..] {
+        if s.has(key) && !required.contains(key) && !optional.contains(key) {
+            let uses: Vec<&str> = required.iter().chain(optional.iter()).copied().collect();
+            c.push(&s.at(key), crate::toml_reader::show(s.get(key).expect("present")), format!("nothing: kind = \"{kind}\" uses {}", if uses.is_empty() { "no field".to_string() } else { uses.join(", ") }));
+        }
+    }
+    if let (Some(t0), Some(t1)) = (spec.t0, spec.t1) {
+        if t1 <= t0 {
+            c.push(&s.at("t1"), t1.to_string(), format!("a time > t0 = {t0}"));
+        }
+    }
+    for (key, times) in [("times", &spec.times), ("t", &spec.t)] {
+        if let Some(ts) = times {
+            if ts.len() < 2 {
+                c.push(&s.at(key), format!("{} times", ts.len()), "at least 2 times");
+            } else if let Some(k) = (1..ts.len()).find(|&k| ts[k] <= ts[k - 1]) {
+                c.push(&format!("{}[{k}]", s.at(key)), ts[k].to_string(), format!("a time > {} (times strictly increasing)", ts[k - 1]));
+            }
+        }
+    }
+    for (rows_key, times, m) in [("points", &spec.times, &spec.points), ("q", &spec.t, &spec.q), ("qd", &spec.t, &spec.qd), ("qdd", &spec.t, &spec.qdd)] {
+        if let (Some(ts), Some(m)) = (times, m) {
+            if m.len() != ts.len() {
+                c.push(&s.at(rows_key), format!("{} rows", m.len()), format!("{} rows, one per time", ts.len()));
+            }
+        }
+    }
+    if spec.qdd.is_some() && spec.qd.is_none() && kind == "table" {
+        c.push(&s.at("qdd"), "accelerations without velocities", "qdd only together with qd");
+    }
+    Some(spec)
+}
+
+fn parse_sampling(c: &mut Check, s: Section) -> SamplingSpec {
+    s.unknown(c, &["mode", "period", "substeps", "integrator", "rtol", "atol"]);
+    let d = SamplingSpec::default();
+    let spec = SamplingSpec {
+        mode: s.choice(c, "mode", &["continuous", "sampled"]).unwrap_or(d.mode),
+        period: s.number(c, "period", Rule::Positive).unwrap_or(d.period),
+        substeps: s.integer(c, "substeps", 1).map(|x| x as usize),
+        integrator: s.choice(c, "integrator", &["rk4", "dop853"]).unwrap_or(d.integrator),
+        rtol: s.number(c, "rtol", Rule::Positive),
+        atol: s.number(c, "atol", Rule::Positive),
+    };
+    if spec.integrator == "dop853" && s.has("substeps") {
+        c.push(&s.at("substeps"), crate::toml_reader::show(s.get("substeps").expect("present")), "nothing with integrator = \"dop853\" (it chooses its own steps)");
+    }
+    if spec.integrator == "rk4" {
+        for key in ["rtol", "atol"] {
+            if s.has(key) {
+                c.push(&s.at(key), crate::toml_reader::show(s.get(key).expect("present")), "nothing with integrator = \"rk4\" (tolerances are for \"dop853\")");
+            }
+        }
+    }
+    spec
+}
+
+fn parse_initial(c: &mut Check, s: Section) -> InitialSpec {
+    s.unknown(c, &["q", "qd", "theta_hat"]);
+    InitialSpec { q: s.numbers(c, "q", Rule::Finite), qd: s.numbers(c, "qd", Rule::Finite), theta_hat: s.numbers(c, "theta_hat", Rule::Finite) }
+}
+
+fn parse_output(c: &mut Check, s: Section) -> OutputSpec {
+    s.unknown(c, &["decimation", "file", "monitors", "metrics_after", "settling_band", "divergence_bound"]);
+    let d = OutputSpec::default();
+    OutputSpec {
+        decimation: s.integer(c, "decimation", 1).map(|x| x as usize).unwrap_or(d.decimation),
+        file: s.string(c, "file"),
+        monitors: s.boolean(c, "monitors").unwrap_or(d.monitors),
+        metrics_after: s.number(c, "metrics_after", Rule::NonNegative).unwrap_or(d.metrics_after),
+        settling_band: s.number(c, "settling_band", Rule::Positive).unwrap_or(d.settling_band),
+        divergence_bound: s.number(c, "divergence_bound", Rule::Positive).unwrap_or(d.divergence_bound),
+    }
+}
+
+fn len_check(c: &mut Check, path: &str, v: &Option<PerJoint>, n: usize, what: &str) {
+    if let Some(v) = v {
+        if v.resolve(n).is_none() {
+            c.push(path, v.given_len(), format!("one number or {n} numbers ({what})"));
+        }
+    }
+}
+
+fn vec_check(c: &mut Check, path: &str, v: &Option<Vec<f64>>, n: usize, what: &str) {
+    if let Some(v) = v {
+        if v.len() != n {
+            c.push(path, format!("{} numbers", v.len()), format!("{n} numbers ({what})"));
+        }
+    }
+}
+
+fn gain_check(c: &mut Check, path: &str, g: &Option<GainSpec>, p: usize) {
+    match g {
+        Some(GainSpec::Diagonal(d)) if d.len() != p => c.push(path, format!("{} numbers", d.len()), format!("one number, {p} numbers (a diagonal) or a {p} x {p} matrix, one per model parameter")),
+        Some(GainSpec::Full(m)) => {
+            if m.len() != p || m.iter().any(|r| r.len() != p) {
+                c.push(path, format!("a {} x {} matrix", m.len(), m.first().map_or(0, |r| r.len())), format!("a {p} x {p} symmetric positive definite matrix"));
+            } else {
+                let dm = nalgebra::DMatrix::from_fn(p, p, |i, j| m[i][j]);
+                let sym = (dm.clone() - dm.transpose()).abs().max() <= 1e-12 * dm.abs().max();
+                if !sym || dm.cholesky().is_none() {
+                    c.push(path, "a matrix that is not symmetric positive definite", "a symmetric positive definite matrix");
+                }
+            }
+        }
+        _ => {}
+    }
+}
+
+fn columns_check(c: &mut Check, path: &str, m: &Option<Vec<Vec<f64>>>, n: usize) {
+    if let Some(m) = m {
+        if let Some(r) = m.first() {
+            if r.len() != n {
+                c.push(path, format!("rows of {} numbers", r.len()), format!("rows of {n} numbers, one per joint"));
+            }
+        }
+    }
+}
+
+/// The second pass: loads the robot and checks every length against its joints and the model's
+/// parameters.
+fn check_dimensions(c: &mut Check, s: &Scenario) {
+    let built = match build_robot(s) {
+        Ok(b) => b,
+        Err(e) => {
+            c.mistakes.extend(e);
+            return;
+        }
+    };
+    let n = built.plant.dof();
+    let p_std = built.plant.num_parameters();
+    let p = built.model.num_parameters();
+    let joints = "one per joint";
+    len_check(c, "plant.viscous", &s.plant.viscous, n, joints);
+    len_check(c, "plant.coulomb", &s.plant.coulomb, n, joints);
+    if let Some(d) = &s.plant.disturbance {
+        for (key, v) in [("constant", &d.constant), ("amplitude", &d.amplitude), ("frequency", &d.frequency), ("phase", &d.phase)] {
+            len_check(c, &format!("plant.disturbance.{key}"), v, n, joints);
+        }
+    }
+    for (key, v) in [("lambda", &s.controller.lambda), ("kd", &s.controller.kd), ("kv", &s.controller.kv), ("kp", &s.controller.kp), ("ki", &s.controller.ki)] {
+        len_check(c, &format!("controller.{key}"), v, n, joints);
+    }
+    let a = &s.adaptation;
+    for (key, g) in [("gamma", &a.gamma), ("k_i", &a.k_i), ("k", &a.k), ("p0", &a.p0)] {
+        gain_check(c, &format!("adaptation.{key}"), g, p);
+    }
+    if let Some(r) = &a.robust {
+        vec_check(c, "adaptation.robust.center", &r.center, p, "one per model parameter");
+        len_check(c, "adaptation.robust.lower", &r.lower, p, "one per model parameter");
+        len_check(c, "adaptation.robust.upper", &r.upper, p, "one per model parameter");
+        if let (Some(lo), Some(hi)) = (r.lower.as_ref().and_then(|l| l.resolve(p)), r.upper.as_ref().and_then(|u| u.resolve(p))) {
+            if let Some(j) = (0..p).find(|&j| lo[j] > hi[j]) {
+                c.push(&format!("adaptation.robust.lower[{j}]"), lo[j].to_string(), format!("a bound <= upper[{j}] = {}", hi[j]));
+            }
+        }
+    }
+    for (key, v) in [("bandwidth", &s.observer.bandwidth), ("l1", &s.observer.l1), ("l2", &s.observer.l2)] {
+        len_check(c, &format!("observer.{key}"), v, n, joints);
+    }
+    for (key, v) in [("quantisation", &s.sensor.quantisation), ("noise_std", &s.sensor.noise_std), ("velocity_noise_std", &s.sensor.velocity_noise_std)] {
+        len_check(c, &format!("sensor.{key}"), v, n, joints);
+    }
+    len_check(c, "actuator.saturation", &s.actuator.saturation, n, joints);
+    len_check(c, "actuator.rate_limit", &s.actuator.rate_limit, n, joints);
+    let t = &s.trajectory;
+    vec_check(c, "trajectory.start", &t.start, n, joints);
+    vec_check(c, "trajectory.goal", &t.goal, n, joints);
+    for (key, v) in [("offset", &t.offset), ("amplitude", &t.amplitude), ("frequency", &t.frequency), ("phase", &t.phase)] {
+        len_check(c, &format!("trajectory.{key}"), v, n, joints);
+    }
+    columns_check(c, "trajectory.points", &t.points, n);
+    for (key, m) in [("q", &t.q), ("qd", &t.qd), ("qdd", &t.qdd)] {
+        columns_check(c, &format!("trajectory.{key}"), m, n);
+    }
+    vec_check(c, "initial.q", &s.initial.q, n, joints);
+    vec_check(c, "initial.qd", &s.initial.qd, n, joints);
+    vec_check(c, "initial.theta_hat", &s.initial.theta_hat, p, "one per model parameter");
+    vec_check(c, "model.parameters", &s.model.parameters, p_std, "the robot's standard parameters");
+    if let Some(pl) = &s.plant.payload {
+        if s.robot.kind == "urdf" {
+            if pl.parameters.is_some() {
+                c.push("plant.payload.parameters", "a parameter list", "mass, com and inertia for a URDF robot");
+            }
+        } else {
+            if pl.mass.is_some() || pl.com.is_some() || pl.inertia.is_some() {
+                c.push("plant.payload.mass", "a mass", format!("plant.payload.parameters ({p_std} numbers) for the closed-form arm \"{}\"", s.robot.kind));
+            }
+            vec_check(c, "plant.payload.parameters", &pl.parameters, p_std, "the arm's true parameters after the change");
+        }
+    }
+    if s.observer.kind == "pt01" {
+        c.push("observer.kind", "\"pt01\"", "\"none\", \"finite_difference\" or \"dirty_derivative\" (the PT01 observer arrives with issue 4)");
+    }
+}

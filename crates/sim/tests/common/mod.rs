@@ -1,0 +1,30 @@
+//! Loops and systems shared by the simulator tests.
+#![allow(dead_code)]
+
+use std::sync::Arc;
+
+use adaptarm_control::{kco89_reference, Gradient, Kco89Controller};
+use adaptarm_dynamics::{Dynamics, Kco89Arm};
+use adaptarm_sim::{ClosedLoop, Integrator, Mode, Plant, Settings, StrictPassivity};
+
+/// `Gamma^-1` of `Gamma = g I` (p x p), row-major.
+pub fn diag_inverse(g: f64, p: usize) -> Vec<f64> {
+    let mut m = vec![0.0; p * p];
+    for i in 0..p {
+        m[i * p + i] = 1.0 / g;
+    }
+    m
+}
+
+/// The KCO89-sim reference case (SPEC.md section 2) as a closed loop: continuous time, RK4 at
+/// 1 kHz, gradient law with Gamma = 0.2 I, theta^(0) = 0.
+pub fn kco89_loop() -> ClosedLoop {
+    let arm: Arc<dyn Dynamics> = Arc::new(Kco89Arm::paper());
+    let mut cl = ClosedLoop::new(Plant::new(arm.clone()), arm, Arc::new(Kco89Controller::paper()), Arc::new(kco89_reference()))
+        .with_adaptation(Box::new(Gradient::diagonal(&[0.2; 4]).unwrap()));
+    cl.initial.theta_hat = Some(vec![0.0; 4]);
+    cl.monitors.gain_inverse = Some(diag_inverse(0.2, 4));
+    cl.monitors.strict = StrictPassivity::FilterPole { lambda: 30.0 };
+    cl.settings = Settings { duration: 2.0, mode: Mode::Continuous, period: 1e-3, integrator: Integrator::Rk4 { substeps: 1 }, ..Settings::default() };
+    cl
+}
