@@ -33,6 +33,8 @@ pub fn cholesky_in_place(m: &mut DMatrix<f64>) -> Result<(), DynamicsError> {
         for k in 0..j {
             d -= m[(j, k)] * m[(j, k)];
         }
+        // `!(d > 0)` also catches NaN
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
         if !(d > 0.0) {
             return Err(DynamicsError::SingularMassMatrix { pivot: j, value: d });
         }

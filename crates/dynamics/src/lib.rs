@@ -13,6 +13,9 @@
 //! Every algorithm takes the model by shared reference and writes into a caller-owned
 //! [`Workspace`]; none allocates after set-up.
 
+// Index loops read like the equations they implement.
+#![allow(clippy::needless_range_loop)]
+
 pub mod error;
 pub mod spatial;
 pub mod model;
