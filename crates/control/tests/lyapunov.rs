@@ -1,5 +1,6 @@
 //! Closed-loop Lyapunov facts checked pointwise at random states, with the plant's acceleration
-//! from forward dynamics and `H'` by finite differences (independent of the `C` used inside).
+//! from forward dynamics, and `H'` and the passivity output's rate `v'` by finite differences along
+//! the motion (independent of the `C` used inside and of the controller's own `f1`).
 //!
 //! With `theta~ = theta^ - theta`:
 //!
@@ -54,12 +55,18 @@ fn closed_loop(arm: &dyn Dynamics, controller: &dyn Controller, theta_hat: &[f64
     arm.forward_dynamics(&mut ws, &q, &qd, &tau, &mut qdd).unwrap();
     let mut dxc = vec![0.0; controller.state_dim()];
     controller.state_derivative(&m, &rf, &xc, &mut dxc);
-    // Slotine-Li: v = q' - f2 with f2' = f1;  KCO89: v = w + e'
-    let v_dot: Vec<f64> = match controller.name() {
-        "slotine_li" => (0..n).map(|i| qdd[i] - s.f1[i]).collect(),
-        "kco89" => (0..n).map(|i| dxc[i] + qdd[i] - qdd_d[i]).collect(),
-        other => panic!("no v' for {other}"),
+    // v' by a central difference along the closed-loop motion (q, q', q_d, q'_d, x_c move with
+    // their derivatives), so that it does not rely on what the controller says f1 is
+    let step = 1e-6;
+    let v_at = |sign: f64| {
+        let mv = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x + sign * step * y).collect::<Vec<f64>>();
+        let (q1, qd1, qdes1, qddes1, xc1) = (mv(&q, &qd), mv(&qd, &qdd), mv(&q_d, &qd_d), mv(&qd_d, &qdd_d), mv(&xc, &dxc));
+        let mut s1 = Signals::new(n);
+        controller.signals(&Measurement { t: 0.0, q: &q1, qd: &qd1 }, &Reference { q_d: &qdes1, qd_d: &qddes1, qdd_d: &qdd_d }, &xc1, &mut s1);
+        s1.v
     };
+    let (vp, vm) = (v_at(1.0), v_at(-1.0));
+    let v_dot: Vec<f64> = (0..n).map(|i| (vp[i] - vm[i]) / (2.0 * step)).collect();
     let h = mass_matrix(arm, &q);
     let h_dot = mass_matrix_rate(arm, &q, &qd);
     let energy_rate = quad(&s.v, &h, &v_dot) + 0.5 * quad(&s.v, &h_dot, &s.v);

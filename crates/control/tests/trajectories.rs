@@ -218,6 +218,11 @@ fn every_documented_trajectory_error() {
     bad(ViaPoints::new(&[0.0, f64::NAN, 2.0], &p), "times[1]");
     bad(ViaPoints::new(&[0.0, 1.0, 2.0], &DMatrix::from_row_slice(3, 1, &[0.0, f64::NAN, 2.0])), "points[1, 0]");
     shape(Table::new(&[0.0, 1.0, 2.0], &DMatrix::zeros(3, 0), None, None), "q");
+    shape(Table::new(&[0.0], &DMatrix::zeros(1, 1), None, None), "t");
+    shape(Table::new(&[0.0, 1.0], &p, None, None), "q");
+    bad(Table::new(&[0.0, f64::INFINITY, 2.0], &p, None, None), "t[1]");
+    bad(Table::new(&[0.0, 1.0, 2.0], &DMatrix::from_row_slice(3, 1, &[0.0, 1.0, f64::NAN]), None, None), "q[2, 0]");
+    shape(Sinusoid::new(&[], &[], &[], &[]), "offset");
     bad(Table::new(&[0.0, 2.0, 1.0], &p, None, None), "t[2]");
     shape(Table::new(&[0.0, 1.0, 2.0], &p, Some(&DMatrix::zeros(3, 2)), None), "qd");
     shape(Table::new(&[0.0, 1.0, 2.0], &p, Some(&p), Some(&DMatrix::zeros(2, 1))), "qdd");
