@@ -593,21 +593,33 @@ impl Scenario {
     ///
     /// [`SimError::Invalid`] when the result has mistakes (or `path` crosses a non-table).
     pub fn with_value(&self, path: &str, value: toml::Value) -> Result<Scenario, SimError> {
+        self.with_values(&[(path, value)])
+    }
+
+    /// A copy with several fields set (dotted paths), validated once at the end, so that fields
+    /// that only make sense together (a new trajectory kind and its fields) can change together.
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::Invalid`] when the result has mistakes (or a path crosses a non-table).
+    pub fn with_values(&self, changes: &[(&str, toml::Value)]) -> Result<Scenario, SimError> {
         let mut table = self.to_table();
-        let parts: Vec<&str> = path.split('.').collect();
-        let mut cur = &mut table;
-        for (i, part) in parts.iter().enumerate() {
-            if i + 1 == parts.len() {
-                cur.insert(part.to_string(), value.clone());
-                break;
-            }
-            let entry = cur.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
-            match entry {
-                toml::Value::Table(t) => cur = t,
-                other => {
-                    return Err(SimError::Invalid {
-                        mistakes: vec![Mistake { path: parts[..=i].join("."), given: crate::toml_reader::show(other), allowed: format!("a table, to set '{path}'") }],
-                    })
+        for (path, value) in changes {
+            let parts: Vec<&str> = path.split('.').collect();
+            let mut cur = &mut table;
+            for (i, part) in parts.iter().enumerate() {
+                if i + 1 == parts.len() {
+                    cur.insert(part.to_string(), value.clone());
+                    break;
+                }
+                let entry = cur.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+                match entry {
+                    toml::Value::Table(t) => cur = t,
+                    other => {
+                        return Err(SimError::Invalid {
+                            mistakes: vec![Mistake { path: parts[..=i].join("."), given: crate::toml_reader::show(other), allowed: format!("a table, to set '{path}'") }],
+                        })
+                    }
                 }
             }
         }

@@ -28,3 +28,48 @@ pub fn kco89_loop() -> ClosedLoop {
     cl.settings = Settings { duration: 2.0, mode: Mode::Continuous, period: 1e-3, integrator: Integrator::Rk4 { substeps: 1 }, ..Settings::default() };
     cl
 }
+
+use adaptarm_dynamics::spatial::{rpy, SpatialInertia};
+use adaptarm_dynamics::{JointKind, Model};
+use nalgebra::{Matrix3, Vector3};
+
+/// The Panda's joint origins (xyz, rpy), all axes z.
+const PANDA_ORIGINS: [([f64; 3], [f64; 3]); 7] = [
+    ([0.0, 0.0, 0.333], [0.0, 0.0, 0.0]),
+    ([0.0, 0.0, 0.0], [-std::f64::consts::FRAC_PI_2, 0.0, 0.0]),
+    ([0.0, -0.316, 0.0], [std::f64::consts::FRAC_PI_2, 0.0, 0.0]),
+    ([0.0825, 0.0, 0.0], [std::f64::consts::FRAC_PI_2, 0.0, 0.0]),
+    ([-0.0825, 0.384, 0.0], [-std::f64::consts::FRAC_PI_2, 0.0, 0.0]),
+    ([0.0, 0.0, 0.0], [std::f64::consts::FRAC_PI_2, 0.0, 0.0]),
+    ([0.088, 0.0, 0.0], [std::f64::consts::FRAC_PI_2, 0.0, 0.0]),
+];
+
+/// A 7-joint chain with the Panda's kinematics and made-up inertias, gravity on.
+pub fn panda_like() -> Model {
+    let mut m = Model::new("panda_like", "world");
+    for (i, (xyz, r)) in PANDA_ORIGINS.iter().enumerate() {
+        let inertia = SpatialInertia::from_com(
+            2.0 - 0.2 * i as f64,
+            Vector3::new(0.01, -0.02, 0.03),
+            Matrix3::new(0.02, 0.001, 0.0, 0.001, 0.03, 0.002, 0.0, 0.002, 0.025),
+        );
+        let parent = if i == 0 { None } else { Some(i - 1) };
+        let pose = (rpy(r[0], r[1], r[2]), Vector3::new(xyz[0], xyz[1], xyz[2]));
+        m.add_joint(&format!("joint{}", i + 1), &format!("link{}", i + 1), JointKind::Revolute, parent, pose, Vector3::z(), inertia).unwrap();
+    }
+    m
+}
+
+/// The Panda URDF of example-robot-data: `ADAPTARM_PANDA_URDF`, or found through python3.
+pub fn panda_urdf_path() -> Option<std::path::PathBuf> {
+    if let Ok(p) = std::env::var("ADAPTARM_PANDA_URDF") {
+        let p = std::path::PathBuf::from(p);
+        return p.exists().then_some(p);
+    }
+    let out = std::process::Command::new("python3")
+        .args(["-c", "import sysconfig, os; print(os.path.join(sysconfig.get_paths()['purelib'], 'cmeel.prefix', 'share', 'example-robot-data', 'robots', 'panda_description', 'urdf', 'panda.urdf'))"])
+        .output()
+        .ok()?;
+    let p = std::path::PathBuf::from(String::from_utf8_lossy(&out.stdout).trim().to_string());
+    p.exists().then_some(p)
+}
