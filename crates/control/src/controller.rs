@@ -93,9 +93,30 @@ pub trait Controller: Send + Sync + std::fmt::Debug {
     /// Whether `v` is a passivity output an adaptation law may use (false for computed torque and
     /// PD plus gravity, whose error systems have no such output without acceleration).
     fn is_adaptive(&self) -> bool;
+
+    /// Where `Phi` is evaluated: `false` (the KCO89 structure) at the measurement,
+    /// `Phi = Y(q, q', f2, f1)`; `true` (desired compensation) on the desired motion,
+    /// `Phi = Y_d = Y(q_d, q'_d, q'_d, q''_d)`, which needs no measured velocity (PT01,
+    /// Sadegh & Horowitz 1990). Such a controller sets `f1 = q''_d`, `f2 = q'_d`.
+    fn regressor_at_reference(&self) -> bool {
+        false
+    }
 }
 
-/// `tau = Phi(q, q', f1, f2) theta^ - K_D f3`, with `Phi` written into `phi` (n x p).
+/// The point `(q, q')` at which `Phi` is evaluated for controller `c`: the measurement, or the
+/// desired motion for a desired-compensation controller.
+#[inline]
+pub fn regressor_point<'a>(c: &dyn Controller, m: &Measurement<'a>, r: &Reference<'a>) -> (&'a [f64], &'a [f64]) {
+    if c.regressor_at_reference() {
+        (r.q_d, r.qd_d)
+    } else {
+        (m.q, m.qd)
+    }
+}
+
+/// `tau = Phi(q, q', f1, f2) theta^ - K_D f3`, with `Phi` written into `phi` (n x p), for a
+/// controller whose `Phi` is evaluated at the measurement (for a desired-compensation controller
+/// evaluate it at [`regressor_point`]).
 ///
 /// # Errors
 ///

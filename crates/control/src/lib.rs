@@ -16,7 +16,10 @@
 
 //!
 //! * Controllers ([`Controller`]): [`SlotineLi`], [`SadeghHorowitz`], [`Kco89Controller`],
-//!   [`ComputedTorque`], [`PdGravity`], [`PassivityBased`]; a user's own is any `impl Controller`.
+//!   [`ComputedTorque`], [`PdGravity`], [`PassivityBased`], and the position-only
+//!   [`Pt01Controller`] (desired compensation); a user's own is any `impl Controller`.
+//! * Velocity observers ([`Observer`]): [`DirtyDerivative`], [`Pt01Observer`] (one-step finite
+//!   differences are a property of the sampled loop, in the simulator).
 //! * Adaptation laws ([`AdaptationLaw`]): [`Gradient`], [`ProportionalIntegral`], [`Composite`],
 //!   each with the [`Robust`] modifications (sigma, switching sigma, e-modification, projection,
 //!   dead zone); gains are [`GainMatrix`] (diagonal or full SPD).
@@ -42,6 +45,11 @@ pub mod sadegh_horowitz;
 pub mod kco89;
 pub mod computed_torque;
 pub mod pd_gravity;
+pub mod pt01;
+
+pub mod observer;
+pub mod dirty_derivative;
+pub mod pt01_observer;
 
 pub mod gradient;
 pub mod proportional_integral;
@@ -54,7 +62,7 @@ pub mod sinusoid;
 pub mod table;
 
 pub use adaptation::{check_adaptation_inputs, AdaptationInputs, AdaptationLaw};
-pub use controller::{kco89_torque, Controller, Measurement, Reference, Signals};
+pub use controller::{kco89_torque, regressor_point, Controller, Measurement, Reference, Signals};
 pub use error::ControlError;
 pub use trajectory::Trajectory;
 
@@ -64,6 +72,10 @@ pub use computed_torque::ComputedTorque;
 pub use kco89::{FilterStart, Kco89Controller};
 pub use passivity_based::PassivityBased;
 pub use pd_gravity::PdGravity;
+pub use pt01::Pt01Controller;
+pub use observer::{Observer, ObserverInputs};
+pub use dirty_derivative::DirtyDerivative;
+pub use pt01_observer::Pt01Observer;
 pub use sadegh_horowitz::SadeghHorowitz;
 pub use slotine_li::SlotineLi;
 
