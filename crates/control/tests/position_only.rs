@@ -7,7 +7,7 @@ use adaptarm_control::{
 };
 use nalgebra::{Matrix2, Vector2};
 
-fn rk4<F: Fn(f64, &[f64], &mut [f64])>(f: F, x: &mut Vec<f64>, t0: f64, t1: f64, steps: usize) {
+fn rk4<F: Fn(f64, &[f64], &mut [f64])>(f: F, x: &mut [f64], t0: f64, t1: f64, steps: usize) {
     let h = (t1 - t0) / steps as f64;
     let n = x.len();
     let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
