@@ -1,0 +1,90 @@
+//! The hot path allocates nothing: a run of twice the length makes exactly as many heap
+//! allocations as a short one (everything is allocated at set-up, the log with its full
+//! capacity), in continuous and sampled mode, with RK4 and DOP853.
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use adaptarm_sim::{Dop853, FnSystem, Integrator, Mode, Rk4, Tolerances};
+
+/// Counts allocations made by the test thread that asked for counting.
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.with(|c| c.get()) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if COUNTING.with(|c| c.get()) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn count<T>(f: impl FnOnce() -> T) -> (usize, T) {
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    COUNTING.with(|c| c.set(true));
+    let out = f();
+    COUNTING.with(|c| c.set(false));
+    (ALLOCATIONS.load(Ordering::Relaxed) - before, out)
+}
+
+#[test]
+fn integrator_steps_do_not_allocate() {
+    let mut sys = FnSystem::new(2, |_t, x: &[f64], dx: &mut [f64]| {
+        dx[0] = x[1];
+        dx[1] = -x[0];
+    });
+    let mut rk4 = Rk4::new(2);
+    let mut dop = Dop853::new(2, Tolerances { rtol: 1e-10, atol: 1e-10 });
+    let mut x = [1.0, 0.0];
+    let (n, _) = count(|| rk4.integrate(&mut sys, 0.0, 1.0, 1000, &mut x).unwrap());
+    assert_eq!(n, 0, "RK4");
+    let (n, _) = count(|| dop.integrate(&mut sys, 0.0, 10.0, &mut x).unwrap());
+    assert_eq!(n, 0, "DOP853 {:?}", dop.stats);
+}
+
+#[test]
+fn a_closed_loop_run_allocates_only_at_set_up() {
+    type Configure = fn(&mut adaptarm_sim::ClosedLoop);
+    let cases: [(&str, Configure); 3] = [
+        ("continuous rk4", |_| {}),
+        ("continuous dop853", |cl| cl.settings.integrator = Integrator::Dop853 { tol: Tolerances { rtol: 1e-9, atol: 1e-9 } }),
+        ("sampled rk4", |cl| {
+            cl.settings.mode = Mode::Sampled;
+            cl.settings.integrator = Integrator::Rk4 { substeps: 3 };
+        }),
+    ];
+    for (name, configure) in cases {
+        let allocations = |duration: f64| {
+            let mut cl = common::kco89_loop();
+            cl.settings.duration = duration;
+            configure(&mut cl);
+            cl.monitors.enabled = true;
+            let (n, run) = count(move || cl.run().map(|r| r.log.len()));
+            (n, run.unwrap())
+        };
+        let (short, rows_short) = allocations(0.5);
+        let (long, rows_long) = allocations(1.0);
+        assert!(rows_long > rows_short);
+        assert_eq!(short, long, "{name}: a run twice as long made {long} allocations instead of {short}");
+    }
+}
