@@ -5,7 +5,7 @@
 //! computes nothing itself.
 //!
 //! * [`robot`]: `Robot`, an arm model with its workspace.
-//! * [`base`]: `BaseParameters`.
+//! * [`base`]: `BaseParameters`, a minimal parameter set.
 //! * [`errors`]: the exception classes and the mapping from the core error enum.
 //! * [`convert`]: numpy arrays in and out.
 
