@@ -1,1 +1,118 @@
-fn main() {}
+//! Criterion benchmarks of the closed loop:
+//!
+//! * `kco89_2s_rk4_1khz`: the KCO89-sim case (2 s, continuous time, RK4 at 1 kHz, monitors on,
+//!   every row logged), set-up included; and the same with monitors off.
+//! * `panda_slotine_li_1khz`: a Panda (URDF, fingers fixed) Slotine-Li closed loop with gradient
+//!   adaptation on the base parameters, 1 kHz, one RK4 plant step per control step; reported per
+//!   control step (criterion's throughput: 1000 steps per iteration).
+//! * `batch_10000_kco89`: 10,000 KCO89 runs with varied gains over all cores (2e7 plant steps).
+//!
+//! The Panda is loaded from `ADAPTARM_PANDA_URDF` when set, else from example-robot-data's copy
+//! found through `python3`; where neither exists the Panda bench is skipped, and says so.
+
+use std::hint::black_box;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use adaptarm_control::{kco89_reference, Gradient, Kco89Controller, SlotineLi, Sinusoid};
+use adaptarm_dynamics::base_parameters::BaseParameterArm;
+use adaptarm_dynamics::{Dynamics, Kco89Arm};
+use adaptarm_sim::{run_many, ClosedLoop, Integrator, Mode, Plant, Settings, StrictPassivity};
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+
+fn kco89_loop(k1: f64, k2: f64, monitors: bool) -> ClosedLoop {
+    let arm: Arc<dyn Dynamics> = Arc::new(Kco89Arm::paper());
+    let ctrl = Kco89Controller::new(&[2.0 * k1, 2.0 * k2], &[k1 * k1, k2 * k2], 30.0).expect("valid gains");
+    let mut cl = ClosedLoop::new(Plant::new(arm.clone()), arm, Arc::new(ctrl), Arc::new(kco89_reference()))
+        .with_adaptation(Box::new(Gradient::diagonal(&[0.2; 4]).expect("valid gain")));
+    cl.initial.theta_hat = Some(vec![0.0; 4]);
+    let mut g = vec![0.0; 16];
+    (0..4).for_each(|i| g[i * 5] = 5.0);
+    cl.monitors.gain_inverse = Some(g);
+    cl.monitors.strict = StrictPassivity::FilterPole { lambda: 30.0 };
+    cl.monitors.enabled = monitors;
+    cl.settings = Settings { duration: 2.0, mode: Mode::Continuous, period: 1e-3, integrator: Integrator::Rk4 { substeps: 1 }, ..Settings::default() };
+    cl
+}
+
+fn panda_urdf_path() -> Option<PathBuf> {
+    if let Ok(p) = std::env::var("ADAPTARM_PANDA_URDF") {
+        return Some(PathBuf::from(p));
+    }
+    let out = std::process::Command::new("python3")
+        .args(["-c", "import sysconfig, os; print(os.path.join(sysconfig.get_paths()['purelib'], 'cmeel.prefix', 'share', 'example-robot-data', 'robots', 'panda_description', 'urdf', 'panda.urdf'))"])
+        .output()
+        .ok()?;
+    let p = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim().to_string());
+    p.exists().then_some(p)
+}
+
+fn panda_loop(plant: Arc<dyn Dynamics>, model: Arc<dyn Dynamics>, steps: usize) -> ClosedLoop {
+    let n = plant.dof();
+    let p = model.num_parameters();
+    let traj = Sinusoid::new(&[0.0, -0.4, 0.0, -2.0, 0.0, 1.6, 0.8], &[0.3; 7], &[0.5; 7], &[std::f64::consts::FRAC_PI_2; 7]).expect("valid sinusoid");
+    let ctrl = SlotineLi::new(&[10.0; 7], &[20.0, 20.0, 10.0, 10.0, 2.0, 2.0, 0.5]).expect("valid gains");
+    let mut cl = ClosedLoop::new(Plant::new(plant), model.clone(), Arc::new(ctrl), Arc::new(traj))
+        .with_adaptation(Box::new(Gradient::diagonal(&vec![0.5; p]).expect("valid gain")));
+    cl.initial.theta_hat = Some(model.parameters().iter().map(|x| 1.3 * x).collect());
+    cl.monitors.enabled = false;
+    cl.settings = Settings { duration: steps as f64 * 1e-3, period: 1e-3, integrator: Integrator::Rk4 { substeps: 1 }, decimation: 10, ..Settings::default() };
+    assert_eq!(n, 7);
+    cl
+}
+
+fn bench_kco89(c: &mut Criterion) {
+    c.bench_function("kco89_2s_rk4_1khz", |b| b.iter(|| black_box(kco89_loop(20.0, 30.0, true).run().expect("the run completes"))));
+    c.bench_function("kco89_2s_rk4_1khz_no_monitors", |b| b.iter(|| black_box(kco89_loop(20.0, 30.0, false).run().expect("the run completes"))));
+}
+
+fn bench_panda(c: &mut Criterion) {
+    let Some(path) = panda_urdf_path() else {
+        eprintln!("panda.urdf not found (set ADAPTARM_PANDA_URDF); skipping the Panda benchmark");
+        return;
+    };
+    let model = adaptarm_dynamics::urdf::model_from_urdf_file(&path)
+        .and_then(|m| m.locked(&[("panda_finger_joint1", 0.0), ("panda_finger_joint2", 0.0)]))
+        .expect("panda.urdf loads");
+    let plant: Arc<dyn Dynamics> = Arc::new(model);
+    let base: Arc<dyn Dynamics> = Arc::new(BaseParameterArm::new(plant.clone()).expect("base parameters"));
+    let steps = 1000;
+    let mut group = c.benchmark_group("panda_slotine_li_1khz");
+    group.throughput(Throughput::Elements(steps as u64));
+    group.sample_size(20);
+    group.bench_function("base_parameters_per_control_step", |b| b.iter(|| black_box(panda_loop(plant.clone(), base.clone(), steps).run().expect("the run completes"))));
+    group.bench_function("standard_parameters_per_control_step", |b| b.iter(|| black_box(panda_loop(plant.clone(), plant.clone(), steps).run().expect("the run completes"))));
+    // the deployable loop: the controller once per step (zero-order hold), one RK4 plant step
+    group.bench_function("sampled_base_parameters_per_control_step", |b| {
+        b.iter(|| {
+            let mut cl = panda_loop(plant.clone(), base.clone(), steps);
+            cl.settings.mode = Mode::Sampled;
+            black_box(cl.run().expect("the run completes"))
+        })
+    });
+    group.finish();
+}
+
+fn bench_batch(c: &mut Criterion) {
+    let runs = 10_000;
+    let mut group = c.benchmark_group("batch_10000_kco89");
+    group.throughput(Throughput::Elements(runs as u64 * 2000));
+    group.sample_size(10);
+    group.bench_function("plant_steps", |b| {
+        b.iter(|| {
+            let finals = run_many(runs, |i| {
+                let k1 = 15.0 + 10.0 * (i % 100) as f64 / 100.0;
+                let k2 = 25.0 + 10.0 * (i / 100) as f64 / 100.0;
+                let mut cl = kco89_loop(k1, k2, false);
+                cl.settings.decimation = 100;
+                let run = cl.run().expect("the run completes");
+                run.log.get("q").and_then(|q| q.last().map(|r| r[0])).unwrap_or(f64::NAN)
+            });
+            black_box(finals)
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_kco89, bench_panda, bench_batch);
+criterion_main!(benches);

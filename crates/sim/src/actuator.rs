@@ -34,7 +34,7 @@ pub trait Actuator: Send + Sync + std::fmt::Debug {
 }
 
 fn check_limits(name: &str, v: &[f64]) -> Result<(), SimError> {
-    match v.iter().find(|x| !(**x > 0.0) || x.is_nan()) {
+    match v.iter().find(|x| x.is_nan() || **x <= 0.0) {
         Some(x) => Err(SimError::BadOption { name: name.into(), value: x.to_string(), allowed: "numbers > 0 (inf for no limit)".into() }),
         None => Ok(()),
     }

@@ -301,11 +301,11 @@ impl ClosedLoop {
         if s.decimation == 0 {
             return Err(bad("output.decimation", "0".into(), "an integer >= 1"));
         }
-        if !(s.divergence_bound > 0.0) {
+        if s.divergence_bound.is_nan() || s.divergence_bound <= 0.0 {
             return Err(bad("divergence_bound", s.divergence_bound.to_string(), "a number > 0"));
         }
         match s.integrator {
-            Integrator::Rk4 { substeps } if substeps == 0 => return Err(bad("sampling.substeps", "0".into(), "an integer >= 1")),
+            Integrator::Rk4 { substeps: 0 } => return Err(bad("sampling.substeps", "0".into(), "an integer >= 1")),
             Integrator::Dop853 { tol } if !(tol.rtol > 0.0 && tol.atol > 0.0) => {
                 return Err(bad("sampling.rtol/atol", format!("{}/{}", tol.rtol, tol.atol), "numbers > 0"))
             }
@@ -393,8 +393,9 @@ struct Core {
     tau_cmd: Vec<f64>,
     tau: Vec<f64>,
     tau_prev: Vec<f64>,
+    /// Whether `tau_prev` is needed (laws with filter inputs, observers).
+    keep_previous_torque: bool,
     tau_plant: Vec<f64>,
-    qdd: Vec<f64>,
     side_dx: Vec<f64>,
     h_mat: DMatrix<f64>,
     evaluations: u64,
@@ -411,19 +412,18 @@ impl Core {
         self.trajectory.evaluate(t, &mut self.q_d, &mut self.qd_d, &mut self.qdd_d);
     }
 
-    /// Signals, `Phi`, `theta^` and `tau_cmd = Phi theta^ - K_D f3` from `q_meas`, `qd_c`, the
-    /// reference and the controller and law states.
+    /// Signals, `Phi`, `theta^` and `tau_cmd = Phi theta^ - K_D f3` (also copied into `tau`)
+    /// from the measured `q`, the controller's velocity `qd`, the reference and the controller
+    /// and law states.
     #[inline]
-    fn controller_outputs(&mut self, t: f64, xc: &[f64], xa: &[f64]) -> Result<(), StepError> {
-        let m = Measurement { t, q: &self.q_meas, qd: &self.qd_c };
+    fn controller_outputs(&mut self, t: f64, q: &[f64], qd: &[f64], xc: &[f64], xa: &[f64]) -> Result<(), StepError> {
+        let m = Measurement { t, q, qd };
         let r = Reference { q_d: &self.q_d, qd_d: &self.qd_d, qdd_d: &self.qdd_d };
         self.controller.signals(&m, &r, xc, &mut self.signals);
-        self.model
-            .regressor(&mut self.model_ws, &self.q_meas, &self.qd_c, &self.signals.f2, &self.signals.f1, &mut self.phi)
-            .map_err(step_error)?;
+        self.model.regressor(&mut self.model_ws, q, qd, &self.signals.f2, &self.signals.f1, &mut self.phi).map_err(step_error)?;
         if self.needs_filter {
-            self.model.momentum_regressor(&mut self.model_ws, &self.q_meas, &self.qd_c, &mut self.y_p).map_err(step_error)?;
-            self.model.gravity_coriolis_transpose_regressor(&mut self.model_ws, &self.q_meas, &self.qd_c, &mut self.y_g).map_err(step_error)?;
+            self.model.momentum_regressor(&mut self.model_ws, q, qd, &mut self.y_p).map_err(step_error)?;
+            self.model.gravity_coriolis_transpose_regressor(&mut self.model_ws, q, qd, &mut self.y_g).map_err(step_error)?;
         }
         match &self.law {
             Some(law) => {
@@ -432,36 +432,45 @@ impl Core {
             }
             None => self.theta_hat.copy_from_slice(&self.theta0),
         }
-        let (n, p) = (self.n, self.p);
-        let phi = self.phi.as_slice();
+        // tau = Phi theta^ - K_D f3, column by column (Phi is column-major)
+        let n = self.n;
         for i in 0..n {
-            let mut acc = 0.0;
-            for j in 0..p {
-                acc += phi[j * n + i] * self.theta_hat[j];
+            self.tau_cmd[i] = -self.k_d[i] * self.signals.f3[i];
+        }
+        for (col, th) in self.phi.as_slice().chunks_exact(n).zip(&self.theta_hat) {
+            for i in 0..n {
+                self.tau_cmd[i] += col[i] * th;
             }
-            self.tau_cmd[i] = acc - self.k_d[i] * self.signals.f3[i];
+        }
+        for i in 0..n {
+            self.tau[i] = self.tau_cmd[i];
         }
         Ok(())
     }
 
-    /// `q''` of the current plant segment under `tau + d(t) - F(q')`.
+    /// `q''` of the current plant segment under `tau + d(t) - F(q')`, into `qdd`.
     #[inline]
-    fn plant_acceleration(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<(), StepError> {
-        self.tau_plant.copy_from_slice(&self.tau);
-        if let Some(d) = &self.disturbance {
-            d.add_torque(t, q, qd, &mut self.tau_plant);
-        }
-        if let Some(f) = &self.friction {
-            f.subtract_torque(qd, &mut self.tau_plant);
-        }
+    fn plant_acceleration(&mut self, t: f64, q: &[f64], qd: &[f64], qdd: &mut [f64]) -> Result<(), StepError> {
+        let tau: &[f64] = if self.disturbance.is_none() && self.friction.is_none() {
+            &self.tau
+        } else {
+            self.tau_plant.copy_from_slice(&self.tau);
+            if let Some(d) = &self.disturbance {
+                d.add_torque(t, q, qd, &mut self.tau_plant);
+            }
+            if let Some(f) = &self.friction {
+                f.subtract_torque(qd, &mut self.tau_plant);
+            }
+            &self.tau_plant
+        };
         let s = self.segment;
-        self.plants[s].forward_dynamics(&mut self.plant_ws[s], q, qd, &self.tau_plant, &mut self.qdd).map_err(step_error)
+        self.plants[s].forward_dynamics(&mut self.plant_ws[s], q, qd, tau, qdd).map_err(step_error)
     }
 
     /// Derivatives of the controller, law and observer states and the monitor rates, into
-    /// `out` (same layout as `side`).
+    /// `out` (same layout as `side`), for the measured `q` and the controller's velocity `qd`.
     #[inline]
-    fn side_derivatives(&mut self, t: f64, side: &[f64], out: &mut [f64]) {
+    fn side_derivatives(&mut self, t: f64, q: &[f64], qd: &[f64], side: &[f64], out: &mut [f64]) {
         let (nc, na, no) = (self.nc, self.na, self.no);
         let (xc, rest) = side.split_at(nc);
         let (xa, rest) = rest.split_at(na);
@@ -469,7 +478,7 @@ impl Core {
         let (dc, rest) = out.split_at_mut(nc);
         let (da, rest) = rest.split_at_mut(na);
         let (dobs, dm) = rest.split_at_mut(no);
-        let m = Measurement { t, q: &self.q_meas, qd: &self.qd_c };
+        let m = Measurement { t, q, qd };
         let r = Reference { q_d: &self.q_d, qd_d: &self.qd_d, qdd_d: &self.qdd_d };
         self.controller.state_derivative(&m, &r, xc, dc);
         if let Some(law) = &mut self.law {
@@ -477,7 +486,7 @@ impl Core {
             law.state_derivative(xa, &inputs, da);
         }
         if let VelocitySource::Observer(o) = &self.velocity {
-            let inputs = ObserverInputs { t, q: &self.q_meas, tau: &self.tau, reference: &r };
+            let inputs = ObserverInputs { t, q, tau: &self.tau, reference: &r };
             o.state_derivative(xo, &inputs, dobs);
         }
         if self.monitors {
@@ -485,18 +494,18 @@ impl Core {
             for j in 0..self.p {
                 self.theta_tilde[j] = self.theta_hat[j] - theta[j];
             }
-            let (n, p) = (self.n, self.p);
-            let phi = self.phi.as_slice();
+            let n = self.n;
+            self.phi_theta_tilde.fill(0.0);
+            for (col, tt) in self.phi.as_slice().chunks_exact(n).zip(&self.theta_tilde) {
+                for i in 0..n {
+                    self.phi_theta_tilde[i] += col[i] * tt;
+                }
+            }
             let mut supply = 0.0;
             let mut vv = 0.0;
             for i in 0..n {
-                let mut acc = 0.0;
-                for j in 0..p {
-                    acc += phi[j * n + i] * self.theta_tilde[j];
-                }
-                self.phi_theta_tilde[i] = acc;
                 let vi = self.signals.v[i];
-                supply += vi * acc;
+                supply += vi * self.phi_theta_tilde[i];
                 vv += vi * vi;
             }
             dm[0] = supply;
@@ -509,8 +518,76 @@ impl Core {
     fn sample(&mut self, t: f64, period: f64, first: bool, x: &mut [f64]) -> Result<(), StepError> {
         let n = self.n;
         self.reference(t);
-        self.q_meas.copy_from_slice(&x[..n]);
-        self.position_sensor.measure(&mut self.q_meas);
+        let mut qm = std::mem::take(&mut self.q_meas);
+        let mut qc = std::mem::take(&mut self.qd_c);
+        let mut side_dx = std::mem::take(&mut self.side_dx);
+        qm.copy_from_slice(&x[..n]);
+        self.position_sensor.measure(&mut qm);
+        let (nc, na, no) = (self.nc, self.na, self.no);
+        let (plant, side) = x.split_at_mut(2 * n);
+        {
+            let (xc, rest) = side.split_at_mut(nc);
+            let (xa, rest) = rest.split_at_mut(na);
+            let (xo, xm) = rest.split_at_mut(no);
+            let r = Reference { q_d: &self.q_d, qd_d: &self.qd_d, qdd_d: &self.qdd_d };
+            match &self.velocity {
+                VelocitySource::Measured => {
+                    qc.copy_from_slice(&plant[n..]);
+                    self.velocity_sensor.measure(&mut qc);
+                }
+                VelocitySource::FiniteDifference => {
+                    if first {
+                        self.q_prev.copy_from_slice(&qm);
+                    }
+                    for i in 0..n {
+                        qc[i] = (qm[i] - self.q_prev[i]) / period;
+                    }
+                    self.q_prev.copy_from_slice(&qm);
+                }
+                VelocitySource::Observer(o) => {
+                    if first {
+                        o.initial_state(&qm, xo);
+                    }
+                    let inputs = ObserverInputs { t, q: &qm, tau: &self.tau_prev, reference: &r };
+                    o.estimate(xo, &inputs, &mut qc);
+                }
+            }
+            if first {
+                let m = Measurement { t, q: &qm, qd: &qc };
+                self.controller.initial_state(&m, &r, xc);
+                if let Some(law) = &self.law {
+                    law.initial_state(&self.theta0, xa);
+                }
+                xm.fill(0.0);
+            }
+        }
+        let (xc, rest) = side.split_at_mut(nc);
+        let (xa, _) = rest.split_at_mut(na);
+        let result = self.controller_outputs(t, &qm, &qc, xc, xa);
+        if result.is_ok() {
+            self.actuator.apply(if first { 0.0 } else { period }, &mut self.tau);
+            if first {
+                if let Some(law) = &self.law {
+                    let inputs = AdaptationInputs { t, phi: &self.phi, v: &self.signals.v, y_p: &self.y_p, y_g: &self.y_g, tau: &self.tau };
+                    law.initialise_filters(&inputs, xa);
+                }
+            }
+            self.side_derivatives(t, &qm, &qc, side, &mut side_dx);
+            self.tau_prev.copy_from_slice(&self.tau);
+        }
+        self.q_meas = qm;
+        self.qd_c = qc;
+        self.side_dx = side_dx;
+        result
+    }
+
+    /// Initial controller-side states for continuous mode, from the true `q(0), q'(0)`.
+    fn initial_continuous(&mut self, x: &mut [f64]) -> Result<(), StepError> {
+        let n = self.n;
+        self.reference(0.0);
+        let mut qm = std::mem::take(&mut self.q_meas);
+        let mut qc = std::mem::take(&mut self.qd_c);
+        qm.copy_from_slice(&x[..n]);
         let (nc, na, no) = (self.nc, self.na, self.no);
         let (plant, side) = x.split_at_mut(2 * n);
         let (xc, rest) = side.split_at_mut(nc);
@@ -519,86 +596,32 @@ impl Core {
         {
             let r = Reference { q_d: &self.q_d, qd_d: &self.qd_d, qdd_d: &self.qdd_d };
             match &self.velocity {
-                VelocitySource::Measured => {
-                    self.qd_c.copy_from_slice(&plant[n..]);
-                    self.velocity_sensor.measure(&mut self.qd_c);
-                }
-                VelocitySource::FiniteDifference => {
-                    if first {
-                        self.q_prev.copy_from_slice(&self.q_meas);
-                    }
-                    for i in 0..n {
-                        self.qd_c[i] = (self.q_meas[i] - self.q_prev[i]) / period;
-                    }
-                    self.q_prev.copy_from_slice(&self.q_meas);
-                }
                 VelocitySource::Observer(o) => {
-                    if first {
-                        o.initial_state(&self.q_meas, xo);
-                    }
-                    let inputs = ObserverInputs { t, q: &self.q_meas, tau: &self.tau_prev, reference: &r };
-                    o.estimate(xo, &inputs, &mut self.qd_c);
+                    o.initial_state(&qm, xo);
+                    let inputs = ObserverInputs { t: 0.0, q: &qm, tau: &self.tau_prev, reference: &r };
+                    o.estimate(xo, &inputs, &mut qc);
                 }
+                _ => qc.copy_from_slice(&plant[n..]),
             }
-            if first {
-                let m = Measurement { t, q: &self.q_meas, qd: &self.qd_c };
-                self.controller.initial_state(&m, &r, xc);
-                if let Some(law) = &self.law {
-                    law.initial_state(&self.theta0, xa);
-                }
-                xm.fill(0.0);
-            }
+            let m = Measurement { t: 0.0, q: &qm, qd: &qc };
+            self.controller.initial_state(&m, &r, xc);
         }
-        self.controller_outputs(t, xc, xa)?;
-        self.tau.copy_from_slice(&self.tau_cmd);
-        self.actuator.apply(if first { 0.0 } else { period }, &mut self.tau);
-        if first {
-            if let Some(law) = &self.law {
-                let inputs = AdaptationInputs { t, phi: &self.phi, v: &self.signals.v, y_p: &self.y_p, y_g: &self.y_g, tau: &self.tau };
-                law.initialise_filters(&inputs, xa);
-            }
-        }
-        let mut side_dx = std::mem::take(&mut self.side_dx);
-        self.side_derivatives(t, side, &mut side_dx);
-        self.side_dx = side_dx;
-        self.tau_prev.copy_from_slice(&self.tau);
-        Ok(())
-    }
-
-    /// Initial controller-side states for continuous mode, from the true `q(0), q'(0)`.
-    fn initial_continuous(&mut self, x: &mut [f64]) -> Result<(), StepError> {
-        let n = self.n;
-        self.reference(0.0);
-        self.q_meas.copy_from_slice(&x[..n]);
-        let (nc, na, no) = (self.nc, self.na, self.no);
-        let (plant, side) = x.split_at_mut(2 * n);
-        let (xc, rest) = side.split_at_mut(nc);
-        let (xa, rest) = rest.split_at_mut(na);
-        let (xo, xm) = rest.split_at_mut(no);
-        let r = Reference { q_d: &self.q_d, qd_d: &self.qd_d, qdd_d: &self.qdd_d };
-        match &self.velocity {
-            VelocitySource::Observer(o) => {
-                o.initial_state(&self.q_meas, xo);
-                let inputs = ObserverInputs { t: 0.0, q: &self.q_meas, tau: &self.tau_prev, reference: &r };
-                o.estimate(xo, &inputs, &mut self.qd_c);
-            }
-            _ => self.qd_c.copy_from_slice(&plant[n..]),
-        }
-        let m = Measurement { t: 0.0, q: &self.q_meas, qd: &self.qd_c };
-        self.controller.initial_state(&m, &r, xc);
         if let Some(law) = &self.law {
             law.initial_state(&self.theta0, xa);
         }
         xm.fill(0.0);
-        self.controller_outputs(0.0, xc, xa)?;
-        self.tau.copy_from_slice(&self.tau_cmd);
-        self.actuator.apply(0.0, &mut self.tau);
-        if let Some(law) = &self.law {
-            let inputs = AdaptationInputs { t: 0.0, phi: &self.phi, v: &self.signals.v, y_p: &self.y_p, y_g: &self.y_g, tau: &self.tau };
-            law.initialise_filters(&inputs, xa);
+        let result = self.controller_outputs(0.0, &qm, &qc, xc, xa);
+        if result.is_ok() {
+            self.actuator.apply(0.0, &mut self.tau);
+            if let Some(law) = &self.law {
+                let inputs = AdaptationInputs { t: 0.0, phi: &self.phi, v: &self.signals.v, y_p: &self.y_p, y_g: &self.y_g, tau: &self.tau };
+                law.initialise_filters(&inputs, xa);
+            }
+            self.tau_prev.copy_from_slice(&self.tau);
         }
-        self.tau_prev.copy_from_slice(&self.tau);
-        Ok(())
+        self.q_meas = qm;
+        self.qd_c = qc;
+        result
     }
 }
 
@@ -615,35 +638,43 @@ impl OdeSystem for Core {
         let n = self.n;
         let (q, rest) = x.split_at(n);
         let (qd, side) = rest.split_at(n);
+        let (dq, rest) = dx.split_at_mut(n);
+        let (dqd, dside) = rest.split_at_mut(n);
         if self.eval == Eval::PlantOnly {
-            self.plant_acceleration(t, q, qd)?;
-            dx[..n].copy_from_slice(qd);
-            dx[n..2 * n].copy_from_slice(&self.qdd);
+            self.plant_acceleration(t, q, qd, dqd)?;
+            dq.copy_from_slice(qd);
             return Ok(());
         }
         self.reference(t);
-        self.q_meas.copy_from_slice(q);
         let (nc, na, no) = (self.nc, self.na, self.no);
-        match &self.velocity {
+        // the controller's velocity: the state's own, or the observer's estimate
+        let observed = match &self.velocity {
             VelocitySource::Observer(o) => {
+                let mut qc = std::mem::take(&mut self.qd_c);
                 let r = Reference { q_d: &self.q_d, qd_d: &self.qd_d, qdd_d: &self.qdd_d };
-                let xo = &side[nc + na..nc + na + no];
-                let inputs = ObserverInputs { t, q: &self.q_meas, tau: &self.tau_prev, reference: &r };
-                o.estimate(xo, &inputs, &mut self.qd_c);
+                let inputs = ObserverInputs { t, q, tau: &self.tau_prev, reference: &r };
+                o.estimate(&side[nc + na..nc + na + no], &inputs, &mut qc);
+                Some(qc)
             }
-            _ => self.qd_c.copy_from_slice(qd),
+            _ => None,
+        };
+        let qd_ctrl: &[f64] = observed.as_deref().unwrap_or(qd);
+        let mut result = self.controller_outputs(t, q, qd_ctrl, &side[..nc], &side[nc..nc + na]);
+        if result.is_ok() {
+            self.actuator.apply(0.0, &mut self.tau);
+            result = self.plant_acceleration(t, q, qd, dqd);
         }
-        self.controller_outputs(t, &side[..nc], &side[nc..nc + na])?;
-        self.tau.copy_from_slice(&self.tau_cmd);
-        self.actuator.apply(0.0, &mut self.tau);
-        self.plant_acceleration(t, q, qd)?;
-        let (dq, rest) = dx.split_at_mut(n);
-        let (dqd, dside) = rest.split_at_mut(n);
-        dq.copy_from_slice(qd);
-        dqd.copy_from_slice(&self.qdd);
-        self.side_derivatives(t, side, dside);
-        self.tau_prev.copy_from_slice(&self.tau);
-        Ok(())
+        if result.is_ok() {
+            dq.copy_from_slice(qd);
+            self.side_derivatives(t, q, qd_ctrl, side, dside);
+            if self.keep_previous_torque {
+                self.tau_prev.copy_from_slice(&self.tau);
+            }
+        }
+        if let Some(qc) = observed {
+            self.qd_c = qc;
+        }
+        result
     }
 }
 
@@ -711,6 +742,7 @@ impl Engine {
         let dim = 2 * n + nc + na + no + if monitors { 2 } else { 0 };
         let gain_inverse = cl.monitors.gain_inverse.clone().filter(|g| g.len() == p * p);
         let k_d = cl.controller.k_d().to_vec();
+        let observer_velocity = matches!(cl.velocity, VelocitySource::Observer(_));
         let mut core = Core {
             n,
             p,
@@ -754,8 +786,8 @@ impl Engine {
             tau_cmd: vec![0.0; n],
             tau: vec![0.0; n],
             tau_prev: vec![0.0; n],
+            keep_previous_torque: needs_filter || observer_velocity,
             tau_plant: vec![0.0; n],
-            qdd: vec![0.0; n],
             side_dx: vec![0.0; dim - 2 * n],
             h_mat: DMatrix::zeros(n, n),
             evaluations: 0,
@@ -900,8 +932,17 @@ impl Engine {
         log.push(ix.q_ref, &c.q_d);
         log.push(ix.qd_ref, &c.qd_d);
         log.push(ix.qdd_ref, &c.qdd_d);
-        log.push(ix.q_meas, &c.q_meas);
-        log.push(ix.qd_hat, &c.qd_c);
+        if self.settings.mode == Mode::Continuous {
+            // the controller saw the state itself (and an observer's estimate, if any)
+            log.push(ix.q_meas, &x[..n]);
+            match c.velocity {
+                VelocitySource::Observer(_) => log.push(ix.qd_hat, &c.qd_c),
+                _ => log.push(ix.qd_hat, &x[n..2 * n]),
+            }
+        } else {
+            log.push(ix.q_meas, &c.q_meas);
+            log.push(ix.qd_hat, &c.qd_c);
+        }
         log.push(ix.tau, &c.tau);
         log.push(ix.tau_cmd, &c.tau_cmd);
         log.push(ix.v, &c.signals.v);

@@ -25,6 +25,9 @@
 //! II.10 (DOP853, its error estimator and the coefficients of its published code `dop853.f`),
 //! section II.4 (starting step size).
 
+// the coefficients are typed as published (30 digits); Rust rounds each to the nearest f64
+#![allow(clippy::excessive_precision)]
+
 use crate::error::StepError;
 use crate::ode::OdeSystem;
 

@@ -15,6 +15,10 @@
 //! * [`npz`]: saving a run.
 //! * [`robot`], [`toml_reader`]: building a scenario's arms; reading TOML with every mistake collected.
 
+// index loops read as the equations they implement (`x[i] += h/6 (k1[i] + 2 k2[i] + ...)`)
+#![allow(clippy::needless_range_loop)]
+#![warn(missing_docs)]
+
 pub mod error;
 pub mod ode;
 pub mod rk4;

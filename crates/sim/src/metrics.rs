@@ -140,7 +140,7 @@ pub fn compute_metrics(run: &Run, options: MetricsOptions) -> Result<Metrics, Si
     for i in 0..n {
         let ei = e(i);
         // the last row outside the band decides
-        let settled = match (0..rows).rev().find(|&k| !(ei(k).abs() <= options.band)) {
+        let settled = match (0..rows).rev().find(|&k| ei(k).abs().is_nan() || ei(k).abs() > options.band) {
             None => t.first().copied(),
             Some(k) if k + 1 < rows => Some(t[k + 1]),
             Some(_) => None,

@@ -131,7 +131,7 @@ fn worst(t: &[f64], margin: impl Fn(usize) -> f64) -> (f64, f64) {
     let mut at = 0.0;
     for (k, &tk) in t.iter().enumerate() {
         let m = margin(k);
-        if !(m >= w) {
+        if m < w || m.is_nan() {
             w = m;
             at = tk;
         }

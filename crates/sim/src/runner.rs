@@ -111,7 +111,10 @@ fn controller(s: &Scenario, n: usize) -> Result<(Arc<dyn Controller>, StrictPass
 }
 
 /// The law and the `Gamma^-1` of its Lyapunov function (where the theory gives one).
-fn adaptation(s: &Scenario, n: usize, p: usize) -> Result<(Option<Box<dyn AdaptationLaw>>, Option<Vec<f64>>), SimError> {
+/// A law (or none) and the `Gamma^-1` of its Lyapunov function.
+type LawAndGain = (Option<Box<dyn AdaptationLaw>>, Option<Vec<f64>>);
+
+fn adaptation(s: &Scenario, n: usize, p: usize) -> Result<LawAndGain, SimError> {
     let a = &s.adaptation;
     let r = robust(s, p)?;
     // the passivity constant beta1 holds with projection but not with leakage or a dead zone
