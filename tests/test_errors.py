@@ -264,8 +264,14 @@ def test_inertia_breaking_the_triangle_inequality_names_the_link(tmp_path):
 
 @pytest.mark.parametrize("value", ["nan", "inf"])
 def test_non_finite_numbers_in_the_description(value, tmp_path):
-    with pytest.raises(adaptarm.UrdfError):
+    with pytest.raises(adaptarm.ModelError) as info:
         load(chain(2, l1=Link("l1", mass=value)), tmp_path)
+    assert (info.value.what, info.value.name) == ("mass", "l1")
+    links = [Link("base", inertia=None), Link("a")]
+    with pytest.raises(adaptarm.ModelError) as info:
+        load(urdf("nan_origin", links, [Joint("j", "base", "a", xyz=(value, "0", "0"))]), tmp_path)
+    assert info.value.name == "j"
+    assert "origin" in str(info.value)
 
 
 def test_unsupported_joint_type_names_the_joint(tmp_path):

@@ -121,7 +121,9 @@ pub fn to_py_err(py: Python<'_>, e: CoreError) -> PyErr {
         CoreError::BadMass { link, .. } | CoreError::BadInertia { link, .. } => {
             with_attrs(py, ModelError::new_err(msg), &[("link", s(py, &link))])
         }
-        CoreError::NotFinite { name, .. } => with_attrs(py, ModelError::new_err(msg), &[("name", s(py, &name))]),
+        CoreError::NotFinite { what, name, .. } => {
+            with_attrs(py, ModelError::new_err(msg), &[("what", s(py, &what)), ("name", s(py, &name))])
+        }
         CoreError::SingularMassMatrix { .. } => DynamicsError::new_err(msg),
         CoreError::BadOption { name, value, allowed } => with_attrs(
             py,
