@@ -63,7 +63,7 @@ def test_class_members_and_signatures_match():
         if issubclass(runtime_cls, BaseException):
             assert runtime_cls.__mro__[1].__name__ == cls.bases[0].id, name  # type: ignore[attr-defined]
             continue
-        stub_members = {n.name: n for n in cls.body if isinstance(n, ast.FunctionDef)}
+        stub_members = {n.name: n for n in cls.body if isinstance(n, ast.FunctionDef) and public(n.name)}
         runtime_members = {m for m in vars(runtime_cls) if public(m)}
         assert set(stub_members) == runtime_members, name
         for mname, fn in stub_members.items():
@@ -86,7 +86,8 @@ def test_class_members_and_signatures_match():
 def test_module_functions_match():
     for node in stub_tree().body:
         if isinstance(node, ast.FunctionDef):
-            assert [a.arg for a in node.args.args] == list(inspect.signature(getattr(_core, node.name)).parameters)
+            stub_params = [a.arg for a in node.args.posonlyargs + node.args.args + node.args.kwonlyargs]
+            assert stub_params == list(inspect.signature(getattr(_core, node.name)).parameters), node.name
 
 
 @pytest.mark.skipif(importlib.util.find_spec("mypy") is None, reason="mypy not installed")

@@ -14,32 +14,51 @@ Examples
 True
 """
 
-from . import robots
+from . import robots, scenarios
 from ._core import (
     AdaptarmError,
     BaseParameters,
     DynamicsError,
+    Mistake,
     ModelError,
     NonFiniteError,
     OptionError,
     Robot,
+    Run,
+    Scenario,
+    ScenarioError,
     ShapeError,
+    SimulationError,
     TreeError,
     UrdfError,
     __version__,
+    load_run,
+    load_scenario,
+    simulate,
+    simulate_batch,
 )
 
 __all__ = [
     "AdaptarmError",
     "BaseParameters",
     "DynamicsError",
+    "Mistake",
     "ModelError",
     "NonFiniteError",
     "OptionError",
     "Robot",
+    "Run",
+    "Scenario",
+    "ScenarioError",
     "ShapeError",
+    "SimulationError",
     "TreeError",
     "UrdfError",
     "__version__",
+    "load_run",
+    "load_scenario",
     "robots",
+    "scenarios",
+    "simulate",
+    "simulate_batch",
 ]

@@ -8,6 +8,7 @@
 //! * [`base`]: `BaseParameters`, a minimal parameter set.
 //! * [`errors`]: the exception classes and the mapping from the core error enum.
 //! * [`convert`]: numpy arrays in and out.
+//! * [`sim`]: `Scenario`, `Run`, `simulate`, `simulate_batch`, `load_run` (the closed-loop simulator).
 
 use std::sync::Arc;
 
@@ -18,6 +19,7 @@ pub mod base;
 pub mod convert;
 pub mod errors;
 pub mod robot;
+pub mod sim;
 
 use robot::Robot;
 
@@ -52,5 +54,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(kco89_arm, m)?)?;
     m.add_function(wrap_pyfunction!(pt01_arm, m)?)?;
     errors::register(m)?;
+    sim::register(m)?;
     Ok(())
 }
