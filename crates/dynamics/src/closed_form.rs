@@ -24,6 +24,9 @@ trait TwoLinkClosedForm: Send + Sync + std::fmt::Debug {
     fn h(&self, q: &[f64]) -> Matrix2<f64>;
     /// `C(q, q')` (Christoffel).
     fn c(&self, q: &[f64], qd: &[f64]) -> Matrix2<f64>;
+    /// `H(q)` and `C(q, q') q'` together, the trigonometry evaluated once (the hot path of
+    /// forward dynamics).
+    fn h_and_coriolis(&self, q: &[f64], qd: &[f64]) -> (Matrix2<f64>, Vector2<f64>);
     /// Row `r` of the regressor of `H z + C(q, x) y` into `out`.
     fn regressor_rows(&self, q: &[f64], x: &[f64], y: &[f64], z: &[f64], out: &mut DMatrix<f64>);
     /// Rows of the regressor of `-C(q, q')^T q'` (`G = 0`).
@@ -80,7 +83,8 @@ impl<T: TwoLinkClosedForm> Dynamics for T {
     fn rnea(&self, _ws: &mut Workspace, q: &[f64], qd: &[f64], qdd: &[f64], tau: &mut [f64]) -> Result<(), DynamicsError> {
         check2(&[("q", q), ("qd", qd), ("qdd", qdd)])?;
         check_out("tau", tau)?;
-        let t = self.h(q) * Vector2::new(qdd[0], qdd[1]) + self.c(q, qd) * Vector2::new(qd[0], qd[1]);
+        let (h, cqd) = self.h_and_coriolis(q, qd);
+        let t = h * Vector2::new(qdd[0], qdd[1]) + cqd;
         tau.copy_from_slice(t.as_slice());
         Ok(())
     }
@@ -109,8 +113,8 @@ impl<T: TwoLinkClosedForm> Dynamics for T {
     fn forward_dynamics(&self, _ws: &mut Workspace, q: &[f64], qd: &[f64], tau: &[f64], qdd: &mut [f64]) -> Result<(), DynamicsError> {
         check2(&[("q", q), ("qd", qd), ("tau", tau)])?;
         check_out("qdd", qdd)?;
-        let h = self.h(q);
-        let rhs = Vector2::new(tau[0], tau[1]) - self.c(q, qd) * Vector2::new(qd[0], qd[1]);
+        let (h, cqd) = self.h_and_coriolis(q, qd);
+        let rhs = Vector2::new(tau[0], tau[1]) - cqd;
         let det = h[(0, 0)] * h[(1, 1)] - h[(0, 1)] * h[(1, 0)];
         if !(det > 0.0 && h[(0, 0)] > 0.0) {
             return Err(DynamicsError::SingularMassMatrix { pivot: if h[(0, 0)] > 0.0 { 1 } else { 0 }, value: det });
@@ -214,6 +218,14 @@ impl TwoLinkClosedForm for Kco89Arm {
         let d = -t3 * s + t4 * c;
         Matrix2::new(0.0, d * qd[1], -d * qd[0], 0.0)
     }
+    fn h_and_coriolis(&self, q: &[f64], qd: &[f64]) -> (Matrix2<f64>, Vector2<f64>) {
+        let [t1, t2, t3, t4] = self.theta;
+        let (s, c) = (q[1] - q[0]).sin_cos();
+        let m12 = t3 * c + t4 * s;
+        // C q' = (D q2'^2, -D q1'^2)
+        let d = -t3 * s + t4 * c;
+        (Matrix2::new(t1, m12, m12, t2), Vector2::new(d * qd[1] * qd[1], -d * qd[0] * qd[0]))
+    }
     fn regressor_rows(&self, q: &[f64], x: &[f64], y: &[f64], z: &[f64], out: &mut DMatrix<f64>) {
         let (s, c) = (q[1] - q[0]).sin_cos();
         let row0 = [z[0], 0.0, c * z[1] - s * x[1] * y[1], s * z[1] + c * x[1] * y[1]];
@@ -290,6 +302,14 @@ impl TwoLinkClosedForm for Pt01Arm {
         let p3 = self.p[2];
         let s2 = q[1].sin();
         Matrix2::new(-p3 * qd[1] * s2, -p3 * (qd[0] + qd[1]) * s2, p3 * qd[0] * s2, 0.0)
+    }
+    fn h_and_coriolis(&self, q: &[f64], qd: &[f64]) -> (Matrix2<f64>, Vector2<f64>) {
+        let [p1, p2, p3] = self.p;
+        let (s2, c2) = q[1].sin_cos();
+        let m12 = p2 + p3 * c2;
+        // C q' = (-p3 s2 (2 q1' q2' + q2'^2), p3 s2 q1'^2)
+        let cqd = Vector2::new(-p3 * s2 * (2.0 * qd[0] * qd[1] + qd[1] * qd[1]), p3 * s2 * qd[0] * qd[0]);
+        (Matrix2::new(p1 + 2.0 * p3 * c2, m12, m12, p2), cqd)
     }
     fn regressor_rows(&self, q: &[f64], x: &[f64], y: &[f64], z: &[f64], out: &mut DMatrix<f64>) {
         let (s2, c2) = q[1].sin_cos();

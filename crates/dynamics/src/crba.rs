@@ -39,19 +39,20 @@ pub(crate) fn mass_matrix_from_transforms(model: &Model, ws: &mut Workspace, h: 
             ws.ic[p] += up;
         }
     }
+    let data = h.as_mut_slice();
     for i in 0..n {
         let joint = &model.joints[i];
         // F = I^c_i S_i;  H_ii = S_i^T F + I_a,i
         let mut f = ws.ic[i].mul_motion(&joint.motion_subspace());
-        h[(i, i)] = joint.project(&f) + model.rotor_inertia[i];
+        data[i * n + i] = joint.project(&f) + model.rotor_inertia[i];
         let mut j = i;
         while let Some(p) = model.joints[j].parent {
             // F = X_j^T F;  H_pi = H_ip = S_p^T F
             f = ws.x_up[j].inv_apply_force(&f);
             j = p;
             let hji = model.joints[j].project(&f);
-            h[(j, i)] = hji;
-            h[(i, j)] = hji;
+            data[i * n + j] = hji;
+            data[j * n + i] = hji;
         }
     }
 }

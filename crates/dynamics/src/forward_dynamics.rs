@@ -28,10 +28,12 @@ use crate::workspace::Workspace;
 /// [`DynamicsError::SingularMassMatrix`] when a pivot is not positive.
 pub fn cholesky_in_place(m: &mut DMatrix<f64>) -> Result<(), DynamicsError> {
     let n = m.nrows();
+    let a = m.as_mut_slice();
+    // column-major: entry (r, c) at c * n + r
     for j in 0..n {
-        let mut d = m[(j, j)];
+        let mut d = a[j * n + j];
         for k in 0..j {
-            d -= m[(j, k)] * m[(j, k)];
+            d -= a[k * n + j] * a[k * n + j];
         }
         // `!(d > 0)` also catches NaN
         #[allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -39,13 +41,13 @@ pub fn cholesky_in_place(m: &mut DMatrix<f64>) -> Result<(), DynamicsError> {
             return Err(DynamicsError::SingularMassMatrix { pivot: j, value: d });
         }
         let d = d.sqrt();
-        m[(j, j)] = d;
+        a[j * n + j] = d;
         for i in j + 1..n {
-            let mut s = m[(i, j)];
+            let mut s = a[j * n + i];
             for k in 0..j {
-                s -= m[(i, k)] * m[(j, k)];
+                s -= a[k * n + i] * a[k * n + j];
             }
-            m[(i, j)] = s / d;
+            a[j * n + i] = s / d;
         }
     }
     Ok(())
@@ -54,19 +56,20 @@ pub fn cholesky_in_place(m: &mut DMatrix<f64>) -> Result<(), DynamicsError> {
 /// Solves `L L^T x = b` in place in `b`, with `L` the lower triangle of `l`.
 pub fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut [f64]) {
     let n = l.nrows();
+    let a = l.as_slice();
     for i in 0..n {
         let mut s = b[i];
         for k in 0..i {
-            s -= l[(i, k)] * b[k];
+            s -= a[k * n + i] * b[k];
         }
-        b[i] = s / l[(i, i)];
+        b[i] = s / a[i * n + i];
     }
     for i in (0..n).rev() {
         let mut s = b[i];
         for k in i + 1..n {
-            s -= l[(k, i)] * b[k];
+            s -= a[i * n + k] * b[k];
         }
-        b[i] = s / l[(i, i)];
+        b[i] = s / a[i * n + i];
     }
 }
 

@@ -279,11 +279,28 @@ impl SpatialInertia {
         let e = &x.rot;
         let r = &x.trans;
         let h_rot = e.tr_mul(&self.h);
-        let i_rot = e.transpose() * self.i_o * e;
-        let rh = r.dot(&h_rot);
-        let cross_terms = Matrix3::identity() * (2.0 * rh) - h_rot * r.transpose() - r * h_rot.transpose();
-        let shift = (Matrix3::identity() * r.norm_squared() - r * r.transpose()) * self.mass;
-        SpatialInertia { mass: self.mass, h: h_rot + r * self.mass, i_o: i_rot + cross_terms + shift }
+        // E^T I_o E, symmetric: the lower triangle from the upper
+        let ie = self.i_o * e;
+        let mut i_a = Matrix3::zeros();
+        for a in 0..3 {
+            for b in a..3 {
+                let v = e[(0, a)] * ie[(0, b)] + e[(1, a)] * ie[(1, b)] + e[(2, a)] * ie[(2, b)];
+                i_a[(a, b)] = v;
+                i_a[(b, a)] = v;
+            }
+        }
+        // + 2 (r . h') 1 - h' r^T - r h'^T + m (|r|^2 1 - r r^T)
+        let diag = 2.0 * r.dot(&h_rot) + self.mass * r.norm_squared();
+        for a in 0..3 {
+            for b in a..3 {
+                let v = -(h_rot[a] * r[b] + r[a] * h_rot[b]) - self.mass * r[a] * r[b] + if a == b { diag } else { 0.0 };
+                i_a[(a, b)] += v;
+                if a != b {
+                    i_a[(b, a)] += v;
+                }
+            }
+        }
+        SpatialInertia { mass: self.mass, h: h_rot + r * self.mass, i_o: i_a }
     }
 }
 
