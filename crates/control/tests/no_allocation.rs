@@ -1,8 +1,9 @@
 //! The per-call methods of every controller, adaptation law (with robust modifications on) and
 //! trajectory allocate nothing after construction: checked with a counting global allocator.
-//! One test in this file, so no other test thread allocates meanwhile.
+//! Only the measuring thread counts, so the test harness's own threads cannot disturb it.
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use adaptarm_control::{
@@ -15,16 +16,26 @@ struct Counting;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+fn count_one() {
+    if COUNTING.try_with(|c| c.get()).unwrap_or(false) {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+    }
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count_one();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count_one();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -33,11 +44,14 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 fn count(mut f: impl FnMut()) -> usize {
+    COUNTING.with(|c| c.set(true));
     let before = ALLOCATIONS.load(Ordering::SeqCst);
     for _ in 0..100 {
         f();
     }
-    ALLOCATIONS.load(Ordering::SeqCst) - before
+    let n = ALLOCATIONS.load(Ordering::SeqCst) - before;
+    COUNTING.with(|c| c.set(false));
+    n
 }
 
 #[test]
