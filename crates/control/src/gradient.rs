@@ -26,7 +26,7 @@
 use nalgebra::DMatrix;
 
 use crate::adaptation::{AdaptationInputs, AdaptationLaw};
-use crate::checks::phi_transpose_times;
+use crate::checks::{dot, phi_transpose_times};
 use crate::error::ControlError;
 use crate::gain_matrix::GainMatrix;
 use crate::robust::Robust;
@@ -116,9 +116,23 @@ impl AdaptationLaw for Gradient {
     fn state_derivative(&mut self, x: &[f64], inputs: &AdaptationInputs, dx: &mut [f64]) {
         assert_eq!(inputs.phi.ncols(), self.gamma.dim(), "Phi has {} columns; the gradient law has p = {}", inputs.phi.ncols(), self.gamma.dim());
         // theta^' = -Gamma Phi^T v
-        phi_transpose_times(inputs.phi, inputs.v, dx);
-        self.gamma.apply_in_place(dx);
-        dx.iter_mut().for_each(|d| *d = -*d);
+        let n = inputs.v.len();
+        let phi = inputs.phi.as_slice();
+        match &self.gamma {
+            GainMatrix::Diagonal(d) => {
+                for (j, (o, g)) in dx.iter_mut().zip(d).enumerate() {
+                    *o = -g * dot(&phi[j * n..(j + 1) * n], inputs.v);
+                }
+            }
+            GainMatrix::Full { .. } => {
+                phi_transpose_times(inputs.phi, inputs.v, dx);
+                self.gamma.apply_in_place(dx);
+                dx.iter_mut().for_each(|d| *d = -*d);
+            }
+        }
+        if self.robust.is_none() {
+            return;
+        }
         // robust modifications, leakage through the same Gamma
         let gamma = &self.gamma;
         self.robust.modify(

@@ -90,6 +90,11 @@ impl Robust {
         Robust::default()
     }
 
+    /// Whether no modification is set (the law's update is left as it is).
+    pub fn is_none(&self) -> bool {
+        self.leakage == Leakage::None && self.bounds.is_none() && self.dead_zone.is_none()
+    }
+
     fn set_leakage(mut self, leakage: Leakage) -> Result<Self, ControlError> {
         if self.leakage != Leakage::None {
             return Err(ControlError::BadOption {
