@@ -11,7 +11,10 @@ import pytest
 
 import adaptarm
 import adaptarm.cli
+import adaptarm.plots
+import adaptarm.report
 import adaptarm.robots
+import adaptarm.scenarios
 from adaptarm import _core
 
 GLOBS = {"np": np, "adaptarm": adaptarm}
@@ -29,7 +32,9 @@ def core_docstrings():
                     yield f"{name}.{member}", getattr(value, "__doc__", "") or ""
 
 
-@pytest.mark.parametrize("module", [adaptarm, adaptarm.robots, adaptarm.cli])
+@pytest.mark.parametrize(
+    "module", [adaptarm, adaptarm.robots, adaptarm.cli, adaptarm.scenarios, adaptarm.plots, adaptarm.report]
+)
 def test_python_module_examples(module):
     result = doctest.testmod(module, extraglobs=GLOBS, optionflags=FLAGS, verbose=False)
     assert result.failed == 0
@@ -50,6 +55,6 @@ def test_compiled_module_examples():
 def test_every_public_item_has_a_docstring():
     for name, doc in core_docstrings():
         assert doc.strip(), f"{name} has no docstring"
-    for module in (adaptarm.robots, adaptarm.cli):
+    for module in (adaptarm.robots, adaptarm.cli, adaptarm.scenarios, adaptarm.plots, adaptarm.report):
         for name in module.__all__:
             assert (getattr(module, name).__doc__ or "").strip(), f"{module.__name__}.{name}"
