@@ -1,0 +1,318 @@
+"""adaptarm against its peers, side by side in one process, printing ratios (issue 3, part 7).
+
+(a) The KCO89 2-s case (SPEC.md section 2) with RK4 at 1 kHz: adaptarm (`adaptarm.simulate` of
+    the scenario file, everything logged, monitors and metrics on) against the same closed loop
+    as a plain numpy RK4 loop (``tests/kco89_reference.simulate_rk4``), and against scipy's
+    ``solve_ivp`` (default RK45, output on the same 1 ms grid) with its ``rtol`` tuned so that its
+    final-state error against the DOP853 reference (rtol = atol = 1e-12) matches adaptarm RK4's.
+(b) A Panda (example-robot-data, fingers locked) Slotine-Li closed loop at 1 kHz with one RK4
+    plant step per control step (controller sampled with a zero-order hold): adaptarm's time per
+    control step, against a loop written here with Pinocchio and numpy: the Slotine-Li torque
+    ``H^ qdd_r + C^ qd_r + G^ - K_D s`` from ``pin.crba``, ``pin.computeCoriolisMatrix`` and
+    ``pin.computeGeneralizedGravity`` on the 30 %-off model, the plant by ``pin.aba`` under RK4.
+    The peer does not adapt (Pinocchio has no Slotine-Li regressor); adaptarm is timed both
+    adapting (gradient law on the base parameters) and with the same fixed-parameter law
+    (``passivity_based``), and the latter's trajectory is checked against the peer's.
+(c) A batch of 10,000 KCO89 runs with varied gains over all cores (``simulate_batch``): plant
+    steps per second.
+
+Every figure is the best of ``--repeat`` repetitions (the machine is shared).
+
+    python3 benches/compare_peers.py [--repeat 5] [--quick] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "tests"))
+
+import adaptarm  # noqa: E402
+import kco89_reference as ref  # noqa: E402
+from sim_cases import PANDA_FINGERS, PANDA_KD, panda_scenario  # noqa: E402
+
+TARGETS = {"numpy": 1000.0, "solve_ivp": 200.0, "panda_us": 5.0, "batch_steps_per_s": 2e7}
+
+
+def best_of(f: Callable[[], Any], repeat: int, inner: int = 1) -> tuple[float, Any]:
+    """The best wall time of `repeat` repetitions of `inner` calls (per call), and the last result."""
+    best, out = float("inf"), None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        for _ in range(inner):
+            out = f()
+        best = min(best, (time.perf_counter() - t) / inner)
+    return best, out
+
+
+def machine() -> dict[str, Any]:
+    cpu = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import scipy
+
+    try:
+        import pinocchio
+
+        pin_version = pinocchio.__version__
+    except ImportError:
+        pin_version = "not installed"
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "load_average": os.getloadavg(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "pinocchio": pin_version,
+        "adaptarm": adaptarm.__version__,
+        "platform": platform.platform(),
+    }
+
+
+# ---------------------------------------------------------------------------------------------
+# (a) KCO89 case
+
+
+def kco89_case(repeat: int) -> dict[str, Any]:
+    from scipy.integrate import solve_ivp
+
+    s = adaptarm.scenarios.load("kco89")
+    t_ad, run = best_of(lambda: adaptarm.simulate(s), repeat, inner=20)
+    s_lean = s.with_values({"output.monitors": False, "output.decimation": 2000})
+    t_lean, _ = best_of(lambda: adaptarm.simulate(s_lean), repeat, inner=20)
+    t_np, (_, x_np) = best_of(ref.simulate_rk4, max(2, repeat // 2))
+
+    grid = run.t
+    x_ref = ref.reference(grid)
+    x_ad = np.hstack([run.q, run.qd, run.controller_state, run.theta_hat])
+    err_ad = float(np.abs(x_ad[-1] - x_ref[-1]).max())
+    err_ad_all = float(np.abs(x_ad - x_ref).max())
+    err_np = float(np.abs(x_np[-1] - x_ref[-1]).max())
+
+    def ivp(rtol: float) -> Any:
+        return solve_ivp(ref.rhs, (0.0, ref.DURATION), ref.initial_state(), rtol=rtol, atol=rtol * 1e-3, t_eval=grid)
+
+    # the largest rtol (on a 1/4-decade grid) whose final-state error is at most adaptarm's
+    chosen, err_ivp = None, None
+    for rtol in 10.0 ** -np.arange(3.0, 13.01, 0.25):
+        sol = ivp(rtol)
+        e = float(np.abs(sol.y[:, -1] - x_ref[-1]).max())
+        if sol.success and e <= err_ad:
+            chosen, err_ivp = float(rtol), e
+            break
+    if chosen is None:
+        raise RuntimeError("solve_ivp did not reach adaptarm's accuracy")
+    t_ivp, sol = best_of(lambda: ivp(chosen), max(2, repeat // 2))
+    return {
+        "adaptarm_s": t_ad,
+        "adaptarm_lean_s": t_lean,
+        "numpy_rk4_s": t_np,
+        "solve_ivp_s": t_ivp,
+        "solve_ivp_rtol": chosen,
+        "solve_ivp_nfev": int(sol.nfev),
+        "final_error_adaptarm": err_ad,
+        "max_error_adaptarm": err_ad_all,
+        "final_error_numpy": err_np,
+        "final_error_solve_ivp": err_ivp,
+        "ratio_numpy": t_np / t_ad,
+        "ratio_solve_ivp": t_ivp / t_ad,
+        "rk4_steps": int(run.info["plant_steps"]),
+        "evaluations": int(run.info["evaluations"]),
+    }
+
+
+# ---------------------------------------------------------------------------------------------
+# (b) Panda Slotine-Li at 1 kHz
+
+
+def pinocchio_loop(urdf: Path, steps: int, dt: float = 1e-3, scale: float = 1.3) -> tuple[np.ndarray, np.ndarray]:
+    """The Slotine-Li law with fixed (scaled) parameters on the Panda, plant by pin.aba under RK4,
+    controller sampled every `dt` with a zero-order hold. Returns the logged q and tau."""
+    import pinocchio as pin
+
+    full = pin.buildModelFromUrdf(str(urdf))
+    lock = [full.getJointId(name) for name in PANDA_FINGERS]
+    model = pin.buildReducedModel(full, lock, pin.neutral(full))
+    model_hat = model.copy()
+    for i in range(1, model_hat.njoints):
+        y = model_hat.inertias[i]
+        model_hat.inertias[i] = pin.Inertia(scale * y.mass, y.lever.copy(), scale * y.inertia)
+    data, data_hat = model.createData(), model_hat.createData()
+    n = model.nv
+    lam = np.full(n, 10.0)
+    kd = np.array(PANDA_KD)
+    from sim_cases import PANDA_AMPLITUDE, PANDA_FREQUENCY, PANDA_OFFSET, PANDA_PHASE
+
+    off, amp = np.array(PANDA_OFFSET), np.array(PANDA_AMPLITUDE)
+    w = 2 * np.pi * PANDA_FREQUENCY
+
+    def desired(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        a = w * t + PANDA_PHASE
+        return off + amp * np.sin(a), amp * w * np.cos(a), -amp * w * w * np.sin(a)
+
+    q, qd, _ = desired(0.0)
+    q, qd = q.copy(), qd.copy()
+    q_log = np.empty((steps + 1, n))
+    tau_log = np.empty((steps + 1, n))
+    for k in range(steps + 1):
+        t = k * dt
+        q_d, qd_d, qdd_d = desired(t)
+        e, ed = q - q_d, qd - qd_d
+        qd_r = qd_d - lam * e
+        qdd_r = qdd_d - lam * ed
+        s = qd - qd_r
+        m = pin.crba(model_hat, data_hat, q)
+        m = np.triu(m) + np.triu(m, 1).T
+        c = pin.computeCoriolisMatrix(model_hat, data_hat, q, qd)
+        g = pin.computeGeneralizedGravity(model_hat, data_hat, q)
+        tau = m @ qdd_r + c @ qd_r + g - kd * s
+        q_log[k], tau_log[k] = q, tau
+        if k == steps:
+            break
+        k1q, k1v = qd, pin.aba(model, data, q, qd, tau)
+        k2q, k2v = qd + 0.5 * dt * k1v, pin.aba(model, data, q + 0.5 * dt * k1q, qd + 0.5 * dt * k1v, tau)
+        k3q, k3v = qd + 0.5 * dt * k2v, pin.aba(model, data, q + 0.5 * dt * k2q, qd + 0.5 * dt * k2v, tau)
+        k4q, k4v = qd + dt * k3v, pin.aba(model, data, q + dt * k3q, qd + dt * k3v, tau)
+        q = q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+        qd = qd + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+    return q_log, tau_log
+
+
+def panda_case(repeat: int, duration: float) -> dict[str, Any] | None:
+    try:
+        import pinocchio  # noqa: F401
+        from conftest import robots_dir
+    except ImportError:
+        return None
+    urdf = robots_dir() / "panda_description" / "urdf" / "panda.urdf"
+    steps = int(round(duration / 1e-3))
+    lean = {"output": {"decimation": 1, "monitors": False, "metrics_after": 0.0}, "sampling": {"mode": "sampled"}}
+    adaptive = adaptarm.Scenario.from_dict(panda_scenario(urdf, "slotine_li", duration=duration, **lean))
+    fixed = adaptarm.Scenario.from_dict(panda_scenario(urdf, "passivity_based", duration=duration, **lean))
+    continuous = adaptive.with_values({"sampling.mode": "continuous"})
+    out: dict[str, Any] = {"steps": steps}
+    for key, sc in (("adaptive", adaptive), ("fixed", fixed), ("adaptive_continuous", continuous)):
+        # per control step: the cost of the steps alone (a run of 10 steps gives the set-up:
+        # loading nothing, but building the controller's base-parameter model and the log)
+        short = sc.with_values({"duration": 0.01})
+        t_short, _ = best_of(lambda short=short: adaptarm.simulate(short), repeat)
+        t, run = best_of(lambda sc=sc: adaptarm.simulate(sc), repeat)
+        out[f"adaptarm_{key}_setup_ms"] = t_short * 1e3
+        out[f"adaptarm_{key}_us_per_step"] = (t - t_short) / (run.info["control_steps"] - 10) * 1e6
+        out[f"adaptarm_{key}_us_per_step_with_setup"] = t / run.info["control_steps"] * 1e6
+        out[f"run_{key}"] = run
+    t_pin, (q_pin, tau_pin) = best_of(lambda: pinocchio_loop(urdf, steps), max(2, repeat // 2))
+    out["pinocchio_us_per_step"] = t_pin / steps * 1e6
+    run = out.pop("run_fixed")
+    out["agreement_q"] = float(np.abs(run.q - q_pin).max())
+    out["agreement_tau"] = float(np.abs(run.tau - tau_pin).max())
+    out.pop("run_adaptive")
+    out.pop("run_adaptive_continuous")
+    out["ratio_adaptive"] = out["pinocchio_us_per_step"] / out["adaptarm_adaptive_us_per_step"]
+    out["ratio_fixed"] = out["pinocchio_us_per_step"] / out["adaptarm_fixed_us_per_step"]
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# (c) batch
+
+
+def batch_case(repeat: int, runs: int) -> dict[str, Any]:
+    base = adaptarm.scenarios.load("kco89").with_values({"output.monitors": False, "output.decimation": 2000})
+    side = int(np.ceil(np.sqrt(runs)))
+    t0 = time.perf_counter()
+    scenarios = []
+    for i in range(runs):
+        k1 = 15.0 + 10.0 * (i % side) / side
+        k2 = 25.0 + 10.0 * (i // side) / side
+        scenarios.append(base.with_values({"controller.kv": [2 * k1, 2 * k2], "controller.kp": [k1 * k1, k2 * k2]}))
+    setup = time.perf_counter() - t0
+    t, results = best_of(lambda: adaptarm.simulate_batch(scenarios), repeat)
+    steps = sum(r.info["plant_steps"] for r in results)
+    finals = np.array([r.q[-1] for r in results])
+    return {
+        "runs": runs,
+        "plant_steps": steps,
+        "wall_s": t,
+        "plant_steps_per_s": steps / t,
+        "runs_per_s": runs / t,
+        "scenario_setup_s": setup,
+        "all_completed": all(r.status == "completed" for r in results),
+        "final_q_spread": float(np.ptp(finals[:, 0])),
+    }
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+def verdict(ok: bool) -> str:
+    return "meets target" if ok else "MISSES target"
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--repeat", type=int, default=5, help="repetitions of each timing (best taken)")
+    p.add_argument("--quick", action="store_true", help="fewer repetitions, a 1,000-run batch, a 0.5-s Panda run")
+    p.add_argument("--json", type=Path, default=None, help="also write the figures as JSON")
+    args = p.parse_args(argv)
+    repeat = 2 if args.quick else args.repeat
+    info = machine()
+    print(f"machine: {info['cpu']}, {info['cores']} cores, load average {info['load_average'][0]:.2f} at start; {info['platform']}")
+    print(f"python {info['python']}, numpy {info['numpy']}, scipy {info['scipy']}, pinocchio {info['pinocchio']}, adaptarm {info['adaptarm']}")
+    print(f"every figure: best of {repeat} repetitions\n")
+
+    a = kco89_case(repeat)
+    print("(a) KCO89 2-s case, RK4 at 1 kHz (2000 steps, 8000 right-hand sides)")
+    print(f"    adaptarm.simulate (scenario file: all rows, monitors, metrics)  {a['adaptarm_s'] * 1e3:9.3f} ms   final-state error {a['final_error_adaptarm']:.1e} (max over the run {a['max_error_adaptarm']:.1e})")
+    print(f"    adaptarm.simulate (monitors off, final row only)                {a['adaptarm_lean_s'] * 1e3:9.3f} ms")
+    print(f"    plain numpy RK4 loop                                            {a['numpy_rk4_s'] * 1e3:9.3f} ms   final-state error {a['final_error_numpy']:.1e}")
+    print(f"    scipy solve_ivp RK45, rtol {a['solve_ivp_rtol']:.1e} ({a['solve_ivp_nfev']} evaluations)      {a['solve_ivp_s'] * 1e3:9.3f} ms   final-state error {a['final_error_solve_ivp']:.1e}")
+    print(f"    ratio numpy / adaptarm      {a['ratio_numpy']:8.0f} x   (target >= {TARGETS['numpy']:.0f} x: {verdict(a['ratio_numpy'] >= TARGETS['numpy'])})")
+    print(f"    ratio solve_ivp / adaptarm  {a['ratio_solve_ivp']:8.0f} x   (target >= {TARGETS['solve_ivp']:.0f} x: {verdict(a['ratio_solve_ivp'] >= TARGETS['solve_ivp'])})\n")
+
+    b = panda_case(repeat, 0.5 if args.quick else 2.0)
+    if b is None:
+        print("(b) skipped: pinocchio / example-robot-data not installed\n")
+    else:
+        print(f"(b) Panda Slotine-Li at 1 kHz, one RK4 plant step per control step ({b['steps']} steps)")
+        for key, what in (
+            ("adaptive", "adapting (gradient, base parameters), sampled"),
+            ("fixed", "fixed parameters (passivity_based), sampled"),
+            ("adaptive_continuous", "adapting, controller inside RK4 (continuous)"),
+        ):
+            print(
+                f"    adaptarm, {what:<46} {b[f'adaptarm_{key}_us_per_step']:8.2f} us per control step"
+                f" ({b[f'adaptarm_{key}_us_per_step_with_setup']:.2f} with the {b[f'adaptarm_{key}_setup_ms']:.1f}-ms set-up spread over the run)"
+            )
+        print(f"    Pinocchio + numpy loop, fixed parameters                      {b['pinocchio_us_per_step']:8.2f} us per control step")
+        print(f"    ratio Pinocchio loop / adaptarm: {b['ratio_adaptive']:.1f} x adapting, {b['ratio_fixed']:.1f} x fixed; same law, same trajectory: max |q diff| {b['agreement_q']:.1e}, max |tau diff| {b['agreement_tau']:.1e}")
+        print(f"    target <= {TARGETS['panda_us']:.0f} us per step: {verdict(b['adaptarm_adaptive_us_per_step'] <= TARGETS['panda_us'])}\n")
+
+    c = batch_case(repeat if not args.quick else 1, 1000 if args.quick else 10_000)
+    print(f"(c) batch of {c['runs']} KCO89 runs with varied gains over {info['cores']} cores ({c['plant_steps']:.2e} plant steps)")
+    print(f"    simulate_batch {c['wall_s']:.3f} s: {c['plant_steps_per_s']:.3e} plant steps per second, {c['runs_per_s']:.0f} runs per second (all completed: {c['all_completed']})")
+    print(f"    target >= {TARGETS['batch_steps_per_s']:.0e} plant steps per second: {verdict(c['plant_steps_per_s'] >= TARGETS['batch_steps_per_s'])}")
+    print(f"\nload average at the end {os.getloadavg()[0]:.2f}")
+    if args.json is not None:
+        args.json.write_text(json.dumps({"machine": info, "kco89": a, "panda": b, "batch": c, "targets": TARGETS}, indent=2, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
