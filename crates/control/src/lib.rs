@@ -24,7 +24,8 @@
 //!   each with the [`Robust`] modifications (sigma, switching sigma, e-modification, projection,
 //!   dead zone); gains are [`GainMatrix`] (diagonal or full SPD).
 //! * Trajectories ([`Trajectory`]): [`Quintic`] (and [`kco89_reference`]), [`ViaPoints`],
-//!   [`Sinusoid`], [`Table`].
+//!   [`Sinusoid`], [`Table`], [`PlanarCircle`] (an end-point circle of a planar two-link arm by
+//!   inverse kinematics, PT01's experiment).
 
 #![warn(missing_docs)]
 // index loops read as the equations they implement (`f1[i] = qdd_d[i] - lambda[i] e'[i]`)
@@ -60,6 +61,7 @@ pub mod quintic;
 pub mod via_points;
 pub mod sinusoid;
 pub mod table;
+pub mod circle;
 
 pub use adaptation::{check_adaptation_inputs, AdaptationInputs, AdaptationLaw};
 pub use controller::{kco89_torque, regressor_point, Controller, Measurement, Reference, Signals};
@@ -87,4 +89,5 @@ pub use robust::{Leakage, Robust};
 pub use quintic::{kco89_reference, Quintic};
 pub use sinusoid::Sinusoid;
 pub use table::Table;
+pub use circle::{Elbow, PlanarCircle};
 pub use via_points::ViaPoints;
