@@ -42,6 +42,7 @@ pub struct Pt01Controller {
     k_v: Vec<f64>,
     k_p: Vec<f64>,
     a: f64,
+    bounded: bool,
 }
 
 impl Pt01Controller {
@@ -56,13 +57,42 @@ impl Pt01Controller {
         let k_v = checks::vector("k_v", k_v, None, Sign::Positive)?;
         let k_p = checks::vector("k_p", k_p, Some(k_v.len()), Sign::Positive)?;
         let a = checks::scalar("a", a, Sign::Positive)?;
-        Ok(Pt01Controller { k_v, k_p, a })
+        Ok(Pt01Controller { k_v, k_p, a, bounded: true })
     }
 
     /// The project's reference gains for the PT01 arm: `K_v = diag(60, 8)`, `K_p = diag(200, 30)`,
     /// `a = 20`.
     pub fn paper() -> Self {
-        Pt01Controller { k_v: vec![60.0, 8.0], k_p: vec![200.0, 30.0], a: 20.0 }
+        Pt01Controller { k_v: vec![60.0, 8.0], k_p: vec![200.0, 30.0], a: 20.0, bounded: true }
+    }
+
+    /// The same controller with the plain error `e` in place of `e_A` (`Lambda(e) = I`):
+    /// `e_T^ = (qd_hat - q'_d) + a e`, `tau = Y_d theta^ - K_v e_T^ - K_p e`. Not PT01's
+    /// controller: the ablation that shows what the bound buys (its position feedback grows
+    /// without bound with `e`, while PT01's stays below `K_p + a K_v` per joint).
+    pub fn with_unbounded_error(mut self) -> Self {
+        self.bounded = false;
+        self
+    }
+
+    /// Whether the position error is bounded (`e_A`, PT01) or plain (`e`, the ablation).
+    pub fn is_bounded(&self) -> bool {
+        self.bounded
+    }
+
+    /// `K_v` (diagonal).
+    pub fn k_v(&self) -> &[f64] {
+        &self.k_v
+    }
+
+    /// `K_p` (diagonal).
+    pub fn k_p(&self) -> &[f64] {
+        &self.k_p
+    }
+
+    /// The bounded-error weight `a`.
+    pub fn a(&self) -> f64 {
+        self.a
     }
 
     /// `e_A,i = e_i / (1 + |e_i|)`.
@@ -86,7 +116,8 @@ impl Controller for Pt01Controller {
     fn signals(&self, m: &Measurement, r: &Reference, _x: &[f64], out: &mut Signals) {
         for i in 0..self.k_v.len() {
             // e_A = e / (1 + |e|);  e_T^ = (qd_hat - q'_d) + a e_A
-            let e_a = Self::bounded_error(m.q[i] - r.q_d[i]);
+            let e = m.q[i] - r.q_d[i];
+            let e_a = if self.bounded { Self::bounded_error(e) } else { e };
             let e_t = (m.qd[i] - r.qd_d[i]) + self.a * e_a;
             out.f1[i] = r.qdd_d[i];
             out.f2[i] = r.qd_d[i];

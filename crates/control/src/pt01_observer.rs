@@ -21,15 +21,39 @@
 //! [e~1; e~2]' = [[-L1, 1], [-L2, 0]] [e~1; e~2] + [0; x_d'' - q'']
 //! ```
 //!
-//! a stable linear system (characteristic polynomial `s^2 + L1 s + L2`, Hurwitz for `L1, L2 > 0`;
-//! `L2 = L1^2 / 4` places a double pole at `-L1/2`) driven by the acceleration tracking error
-//! `x_d'' - q''`. Along the closed loop of [`crate::Pt01Controller`] that input is bounded by the
-//! bounded position error `e_A` and the estimation and parameter errors, and PT01's Lyapunov
-//! function (tracking, observer and parameter errors together) gives semi-global asymptotic
-//! stability: for any ball of initial errors, large enough `L1, L2` and gains make the origin
-//! attract it. Because `e_A = Lambda(e) e` is bounded by 1 per joint, a large initial observer
-//! error cannot drive the control torque without bound: the transient stays within a bound set by
-//! the gains (see the reproduce report).
+//! one stable linear system per joint (the `n` joints do not couple in the observer: the gains are
+//! diagonal and the only coupling is through the input), with characteristic polynomial
+//! `s^2 + L1 s + L2`, Hurwitz for `L1, L2 > 0` (`L2 = L1^2 / 4` places a double pole at `-L1/2`),
+//! driven by the acceleration tracking error `u = x_d'' - q''`. Along the closed loop of
+//! [`crate::Pt01Controller`] that input is bounded by the bounded position error `e_A` and the
+//! estimation and parameter errors, and PT01's Lyapunov function (tracking, observer and parameter
+//! errors together; PT01 write it for an `n`-joint arm, with scalar bounds on `H`, `C` and the
+//! regressor) gives semi-global asymptotic stability: for any ball of initial errors, large
+//! enough `L1, L2` and gains make the origin attract it.
+//!
+//! # Transient bound
+//!
+//! With real observer poles (`L1^2 >= 4 L2`) and `x1^(0) = x1(0)`, the velocity-estimation
+//! error of each joint is the input and the initial error through one kernel
+//! `h(t)` (the impulse response of `E~2(s) / U(s) = (s + L1) / (s^2 + L1 s + L2)`):
+//!
+//! ```text
+//! e~2(t) = h(t) e~2(0) + int_0^t h(t - s) u(s) ds,       u = x_d'' - q''
+//! h(t) = (p2 e^{-p1 t} - p1 e^{-p2 t}) / (p2 - p1)        (p1, p2 the observer poles; (1 + L1 t/2) e^{-L1 t/2}
+//!                                                          for L2 = L1^2/4), 1 = h(0) >= h(t) > 0
+//! |e~2(t)| <= h(t) |e~2(0)| + (L1 / L2) sup_[0,t] |q'' - x_d''|           (int_0^inf h = L1 / L2)
+//! ```
+//!
+//! so a wrong initial estimate is forgotten with the kernel `h` (for PT01's `L1 = 150`,
+//! `L2 = 5625`: below 1 % of `e~2(0)` after 0.1 s) and what remains is `L1 / L2 = 1/37.5 s` times
+//! the acceleration error. The bounded error is what keeps that acceleration error bounded a
+//! priori: the position-error part of PT01's torque, `(K_p + a K_v) e_A`, stays below
+//! `K_p + a K_v` per joint however large `e` is, where the plain error `e` would feed
+//! `(K_p + a K_v) |e|` into the acceleration and through it into the observer. Sampled by forward
+//! Euler (`M = I + T [[-L1, 1], [-L2, 0]]`), the same holds with the kernel `h_k = [M^k]_22`, whose
+//! sum `T sum_k h_k` is again `L1 / L2`, plus the encoder error through
+//! `T (L1 [M^k]_21 + L2 [M^k]_22)` and the plant's motion within a sample
+//! (`crates/sim/tests/pt01.rs` checks this bound sample by sample).
 //!
 //! # References
 //!
