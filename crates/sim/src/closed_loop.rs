@@ -15,6 +15,7 @@
 //! y_k      = sensors(q(t_k))                            (noise, quantisation, delay)
 //! qd_hat_k = sensors(q'(t_k)) | (y_k - y_{k-1}) / T | observer output
 //! tau_k    = actuators(Phi(y_k, qd_hat_k, f1, f2) theta^_k - K_D f3)        held over [t_k, t_{k+1})
+//!            (Phi = Y_d(q_d, q'_d, q''_d) instead for a desired-compensation controller)
 //! z_{k+1}  = z_k + T z'(t_k)    for the controller, law and observer states z (forward Euler:
 //!                                the deployable discrete-time controller)
 //! plant:   H q'' + C q' + G = tau_k + d(t) - F(q')  integrated over [t_k, t_{k+1}] by RK4 with
@@ -26,7 +27,10 @@
 //! command unchanged.
 //!
 //! In both modes the torque the controller computes is
-//! `tau = Phi(q, qd_hat, f1, f2) theta^ - K_D f3` (KCO89 eq. 3.2); the adaptation law is driven by
+//! `tau = Phi(q, qd_hat, f1, f2) theta^ - K_D f3` (KCO89 eq. 3.2), with `Phi` evaluated at
+//! [`adaptarm_control::regressor_point`]: the measurement `(q, qd_hat)`, or the desired motion for a
+//! controller whose [`Controller::regressor_at_reference`] is true (PT01's `Y_d`, which needs
+//! no velocity at all); the adaptation law is driven by
 //! `Phi` and `v`; the plant sees the applied torque plus the disturbance minus the unmodelled
 //! friction, with its parameters switched at the payload time (the integrator steps exactly onto
 //! it).
@@ -50,7 +54,7 @@
 
 use std::sync::Arc;
 
-use adaptarm_control::{AdaptationInputs, AdaptationLaw, Controller, Measurement, Reference, Signals, Trajectory};
+use adaptarm_control::{regressor_point, AdaptationInputs, AdaptationLaw, Controller, Measurement, ObserverInputs, Reference, Signals, Trajectory};
 use adaptarm_dynamics::{Dynamics, DynamicsError, Workspace};
 use nalgebra::DMatrix;
 
@@ -66,7 +70,7 @@ use crate::passivity::{certify, MonitorConfig};
 use crate::plant::{Friction, Plant};
 use crate::rk4::Rk4;
 use crate::sensor::SensorChain;
-use crate::velocity::{ObserverInputs, VelocitySource};
+use crate::velocity::VelocitySource;
 
 /// How the controller runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -414,13 +418,16 @@ impl Core {
 
     /// Signals, `Phi`, `theta^` and `tau_cmd = Phi theta^ - K_D f3` (also copied into `tau`)
     /// from the measured `q`, the controller's velocity `qd`, the reference and the controller
-    /// and law states.
+    /// and law states; `Phi` is evaluated at [`regressor_point`].
     #[inline]
     fn controller_outputs(&mut self, t: f64, q: &[f64], qd: &[f64], xc: &[f64], xa: &[f64]) -> Result<(), StepError> {
         let m = Measurement { t, q, qd };
         let r = Reference { q_d: &self.q_d, qd_d: &self.qd_d, qdd_d: &self.qdd_d };
         self.controller.signals(&m, &r, xc, &mut self.signals);
-        self.model.regressor(&mut self.model_ws, q, qd, &self.signals.f2, &self.signals.f1, &mut self.phi).map_err(step_error)?;
+        // Phi = Y(q, q', f2, f1) at the measurement, or Y_d = Y(q_d, q'_d, q'_d, q''_d) on the
+        // desired motion for a desired-compensation controller (PT01)
+        let (q_phi, qd_phi) = regressor_point(self.controller.as_ref(), &m, &r);
+        self.model.regressor(&mut self.model_ws, q_phi, qd_phi, &self.signals.f2, &self.signals.f1, &mut self.phi).map_err(step_error)?;
         if self.needs_filter {
             self.model.momentum_regressor(&mut self.model_ws, q, qd, &mut self.y_p).map_err(step_error)?;
             self.model.gravity_coriolis_transpose_regressor(&mut self.model_ws, q, qd, &mut self.y_g).map_err(step_error)?;

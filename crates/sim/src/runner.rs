@@ -13,9 +13,11 @@ use std::path::Path;
 use std::sync::Arc;
 
 use adaptarm_control::{
-    kco89_reference, AdaptationLaw, Composite, ComputedTorque, Controller, FilterStart, GainMatrix, Gradient, Kco89Controller, PassivityBased, PdGravity,
-    ProportionalIntegral, Quintic, Robust, SadeghHorowitz, Sinusoid, SlotineLi, Table, Trajectory, ViaPoints,
+    kco89_reference, AdaptationLaw, Composite, ComputedTorque, ControlError, Controller, DirtyDerivative, Elbow, FilterStart, GainMatrix, Gradient, Kco89Controller,
+    PassivityBased, PdGravity, PlanarCircle, ProportionalIntegral, Pt01Controller, Pt01Observer, Quintic, Robust, SadeghHorowitz, Sinusoid, SlotineLi, Table,
+    Trajectory, ViaPoints,
 };
+use adaptarm_dynamics::Pt01Arm;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 
@@ -32,7 +34,7 @@ use crate::robot::build_robot;
 use crate::scenario::Scenario;
 use crate::sensor::{Delay, GaussianNoise, Quantisation, SensorChain};
 use crate::toml_reader::{GainSpec, PerJoint};
-use crate::velocity::{DirtyDerivative, VelocitySource};
+use crate::velocity::VelocitySource;
 
 fn each(v: &Option<PerJoint>, n: usize, default: f64) -> Vec<f64> {
     v.as_ref().and_then(|x| x.resolve(n)).unwrap_or_else(|| vec![default; n])
@@ -106,6 +108,11 @@ fn controller(s: &Scenario, n: usize) -> Result<(Arc<dyn Controller>, StrictPass
         }
         "computed_torque" => (Arc::new(ComputedTorque::new(&g(&c.kv), &g(&c.kp))?), StrictPassivity::Unknown),
         "pd_gravity" => (Arc::new(PdGravity::new(&g(&c.kp), &g(&c.kd))?), StrictPassivity::Unknown),
+        "pt01" => {
+            let ctrl = Pt01Controller::new(&g(&c.kv), &g(&c.kp), c.a.unwrap_or(0.0))?;
+            let ctrl = if c.bounded_error == Some(false) { ctrl.with_unbounded_error() } else { ctrl };
+            (Arc::new(ctrl), StrictPassivity::Unknown)
+        }
         _ => (Arc::new(PassivityBased::new(&g(&c.lambda), &g(&c.kd))?), StrictPassivity::Unknown),
     })
 }
@@ -151,11 +158,35 @@ fn rows(m: &[Vec<f64>]) -> DMatrix<f64> {
     DMatrix::from_fn(m.len(), cols, |i, j| m[i][j])
 }
 
+/// The end-point circle of a `kind = "circle"` trajectory (link lengths default to the pt01
+/// arm's).
+///
+/// # Errors
+///
+/// [`ControlError::BadOption`] for a circle the arm cannot run (see [`PlanarCircle::new`]).
+pub fn circle_trajectory(s: &Scenario) -> Result<PlanarCircle, ControlError> {
+    let t = &s.trajectory;
+    let two = |v: &Option<Vec<f64>>, default: [f64; 2]| v.as_deref().and_then(|x| <[f64; 2]>::try_from(x).ok()).unwrap_or(default);
+    let links = two(&t.link_lengths, Pt01Arm::paper().link_lengths);
+    let elbow = if t.elbow.as_deref() == Some("up") { Elbow::Up } else { Elbow::Down };
+    PlanarCircle::new(
+        links,
+        two(&t.center, [0.0, 0.0]),
+        t.radius.unwrap_or(0.0),
+        t.start_angle.unwrap_or(0.0),
+        t.ramp.unwrap_or(2.0),
+        t.cruise_cycles.unwrap_or(12.0),
+        t.cycle_period.unwrap_or(1.0),
+        elbow,
+    )
+}
+
 fn trajectory(s: &Scenario, n: usize) -> Result<Arc<dyn Trajectory>, SimError> {
     let t = &s.trajectory;
     let z = vec![0.0; n];
     Ok(match t.kind.as_str() {
         "kco89" => Arc::new(kco89_reference()),
+        "circle" => Arc::new(circle_trajectory(s)?),
         "quintic" => Arc::new(Quintic::new(t.start.as_deref().unwrap_or(&z), t.goal.as_deref().unwrap_or(&z), t.t0.unwrap_or(0.0), t.t1.unwrap_or(1.0))?),
         "via_points" => Arc::new(ViaPoints::new(t.times.as_deref().unwrap_or(&[]), &rows(t.points.as_deref().unwrap_or(&[])))?),
         "sinusoid" => Arc::new(Sinusoid::new(&each(&t.offset, n, 0.0), &each(&t.amplitude, n, 0.0), &each(&t.frequency, n, 0.0), &each(&t.phase, n, 0.0))?),
@@ -204,7 +235,15 @@ pub fn build_loop(s: &Scenario) -> Result<ClosedLoop, SimError> {
     cl.theta_true = robot.theta_true.clone();
     cl.velocity = match s.observer.kind.as_str() {
         "finite_difference" => VelocitySource::FiniteDifference,
-        "dirty_derivative" => VelocitySource::Observer(Box::new(DirtyDerivative::new(each(&s.observer.bandwidth, n, 1.0))?)),
+        "dirty_derivative" => VelocitySource::Observer(Box::new(DirtyDerivative::new(&each(&s.observer.bandwidth, n, 1.0))?)),
+        "pt01" => {
+            let obs = Pt01Observer::new(&each(&s.observer.l1, n, 1.0), &each(&s.observer.l2, n, 1.0))?;
+            let obs = match &s.observer.initial_velocity {
+                Some(x2) => obs.with_initial_velocity(&each(&Some(x2.clone()), n, 0.0))?,
+                None => obs,
+            };
+            VelocitySource::Observer(Box::new(obs))
+        }
         _ => VelocitySource::Measured,
     };
 

@@ -43,8 +43,10 @@
 //! kind = "kco89"                  # "slotine_li" (lambda, kd) | "sadegh_horowitz" (kv, kp, ki, kd)
 //! kv = [40, 60]                   # | "kco89" (kv, kp, lambda, filter_start) | "computed_torque" (kv, kp)
 //! kp = [400, 900]                 # | "pd_gravity" (kp, kd) | "passivity_based" (lambda, kd)
-//! lambda = 30
+//! lambda = 30                     # | "pt01" (kv, kp, a, bounded_error): desired compensation, Y_d theta^
 //! # filter_start = "zero_output"  # kco89: | "zero_state"
+//! # a = 20                        # pt01: weight of the bounded error e_A in e_T^ = (qd_hat - q'_d) + a e_A
+//! # bounded_error = true          # pt01: false replaces e_A by e (an ablation, not PT01's law)
 //!
 //! [adaptation]
 //! kind = "gradient"               # "none" | "gradient" (gamma) | "pi" (k_i, k) | "composite" (p0, omega,
@@ -58,7 +60,8 @@
 //!
 //! [observer]                      # where the controller's velocity comes from
 //! kind = "none"                   # "none" (measured) | "finite_difference" (sampled) | "dirty_derivative"
-//!                                 # (bandwidth) | "pt01" (l1, l2; arrives with issue 4)
+//!                                 # (bandwidth) | "pt01" (l1, l2, initial_velocity)
+//! # initial_velocity = [0, 0]     # pt01: x2^(0), the initial velocity estimate (default 0)
 //! [sensor]                        # sampled mode only
 //! # quantisation = 9.5874e-5      # encoder resolution per joint
 //! # noise_std = 1e-4              # seeded Gaussian position noise
@@ -72,7 +75,16 @@
 //! [trajectory]                    # required
 //! kind = "kco89"                  # "kco89" | "quintic" (start, goal, t0, t1) | "via_points" (times,
 //!                                 # points) | "sinusoid" (offset, amplitude, frequency, phase) |
-//!                                 # "table" (t, q, qd, qdd)
+//!                                 # "table" (t, q, qd, qdd) | "circle" (below)
+//! # kind = "circle"               # the end point of a planar 2-link arm (relative angles) runs a circle:
+//! # center = [0.6, 0.2]           # m (required)
+//! # radius = 0.15                 # m (required)
+//! # link_lengths = [0.5, 0.5]     # m; default the pt01 arm's (required for other robots)
+//! # start_angle = 0.0             # rad about the centre
+//! # ramp = 2.0                    # s to speed up (and to slow down); each ramp covers ramp / (2 cycle_period) cycles
+//! # cruise_cycles = 12            # cycles at constant speed between the ramps
+//! # cycle_period = 1.0            # s per cruise cycle
+//! # elbow = "down"                # "down" (q2 > 0) | "up" (q2 < 0)
 //! [sampling]
 //! mode = "continuous"             # | "sampled"
 //! period = 0.001                  # s: integration step (continuous) or control period T (sampled)
@@ -232,6 +244,12 @@ pub struct ControllerSpec {
     /// KCO89 filter start.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub filter_start: Option<String>,
+    /// PT01's bounded-error weight `a`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub a: Option<f64>,
+    /// PT01: `false` uses `e` in place of `e_A` (default `true`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bounded_error: Option<bool>,
 }
 
 /// Robust modifications of the adaptation law.
@@ -319,11 +337,14 @@ pub struct ObserverSpec {
     /// PT01 gain `L2`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub l2: Option<PerJoint>,
+    /// PT01 initial velocity estimate `x2^(0)` (default 0).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub initial_velocity: Option<PerJoint>,
 }
 
 impl Default for ObserverSpec {
     fn default() -> Self {
-        ObserverSpec { kind: "none".into(), bandwidth: None, l1: None, l2: None }
+        ObserverSpec { kind: "none".into(), bandwidth: None, l1: None, l2: None, initial_velocity: None }
     }
 }
 
@@ -357,7 +378,7 @@ pub struct ActuatorSpec {
 /// The desired motion.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct TrajectorySpec {
-    /// `"kco89"`, `"quintic"`, `"via_points"`, `"sinusoid"`, `"table"`.
+    /// `"kco89"`, `"quintic"`, `"via_points"`, `"sinusoid"`, `"table"`, `"circle"`.
     pub kind: String,
     /// Quintic start.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -401,6 +422,30 @@ pub struct TrajectorySpec {
     /// Table accelerations.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub qdd: Option<Vec<Vec<f64>>>,
+    /// Circle centre (m).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub center: Option<Vec<f64>>,
+    /// Circle radius (m).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub radius: Option<f64>,
+    /// Circle: the arm's link lengths (m).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub link_lengths: Option<Vec<f64>>,
+    /// Circle: polar angle of the start about the centre (rad).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub start_angle: Option<f64>,
+    /// Circle: speed-up and slow-down time (s).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ramp: Option<f64>,
+    /// Circle: cycles at constant speed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cruise_cycles: Option<f64>,
+    /// Circle: period of a cruise cycle (s).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cycle_period: Option<f64>,
+    /// Circle: `"down"` (q2 > 0) or `"up"`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub elbow: Option<String>,
 }
 
 /// Sampling and integration.
@@ -508,13 +553,14 @@ pub struct Scenario {
 }
 
 /// The controller kinds and the gains each uses.
-const CONTROLLERS: [(&str, &[&str]); 6] = [
+const CONTROLLERS: [(&str, &[&str]); 7] = [
     ("slotine_li", &["lambda", "kd"]),
     ("sadegh_horowitz", &["kv", "kp", "ki", "kd"]),
     ("kco89", &["kv", "kp", "lambda"]),
     ("computed_torque", &["kv", "kp"]),
     ("pd_gravity", &["kp", "kd"]),
     ("passivity_based", &["lambda", "kd"]),
+    ("pt01", &["kv", "kp", "a"]),
 ];
 
 /// The adaptation kinds and the fields each uses.
@@ -527,7 +573,7 @@ const LAWS: [(&str, &[&str]); 4] = [
 
 /// Whether a controller kind is adaptive.
 pub fn controller_is_adaptive(kind: &str) -> bool {
-    matches!(kind, "slotine_li" | "sadegh_horowitz" | "kco89")
+    matches!(kind, "slotine_li" | "sadegh_horowitz" | "kco89" | "pt01")
 }
 
 impl Scenario {
@@ -704,7 +750,7 @@ fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path) -> Option<Scenario
     // combinations that need no robot
     if let (Some(ctrl), Some(law)) = (&controller, &adaptation) {
         if !controller_is_adaptive(&ctrl.kind) && law.kind != "none" {
-            c.push("adaptation.kind", format!("\"{}\"", law.kind), format!("\"none\" with the non-adaptive controller \"{}\" (adaptive ones: slotine_li, sadegh_horowitz, kco89)", ctrl.kind));
+            c.push("adaptation.kind", format!("\"{}\"", law.kind), format!("\"none\" with the non-adaptive controller \"{}\" (adaptive ones: slotine_li, sadegh_horowitz, kco89, pt01)", ctrl.kind));
         }
     }
     if sampling.mode == "continuous" {
@@ -871,7 +917,7 @@ fn parse_model(c: &mut Check, s: Section) -> ModelSpec {
 }
 
 fn parse_controller(c: &mut Check, s: Section) -> Option<ControllerSpec> {
-    let all = ["kind", "lambda", "kd", "kv", "kp", "ki", "filter_start"];
+    let all = ["kind", "lambda", "kd", "kv", "kp", "ki", "filter_start", "a", "bounded_error"];
     s.unknown(c, &all);
     let kinds: Vec<&str> = CONTROLLERS.iter().map(|(k, _)| *k).collect();
     if !s.has("kind") {
@@ -886,18 +932,23 @@ fn parse_controller(c: &mut Check, s: Section) -> Option<ControllerSpec> {
         kp: s.per_joint(c, "kp", Rule::Positive),
         ki: s.per_joint(c, "ki", Rule::Positive),
         filter_start: s.choice(c, "filter_start", &["zero_output", "zero_state"]),
+        a: s.number(c, "a", Rule::Positive),
+        bounded_error: s.boolean(c, "bounded_error"),
     };
     let kind = kind?;
     let (_, uses) = CONTROLLERS.iter().find(|(k, _)| *k == kind).expect("kind is on the list");
     let mut uses: Vec<&str> = uses.to_vec();
-    if kind == "kco89" {
-        uses.push("filter_start");
-    }
-    for key in &uses {
-        if !s.has(key) && *key != "filter_start" {
+    let optional: &[&str] = match kind.as_str() {
+        "kco89" => &["filter_start"],
+        "pt01" => &["bounded_error"],
+        _ => &[],
+    };
+    for key in uses.clone() {
+        if !s.has(key) {
             c.push(&s.at(key), "nothing", format!("the gain {key} (required by kind = \"{kind}\")"));
         }
     }
+    uses.extend(optional);
     for key in &all[1..] {
         if s.has(key) && !uses.contains(key) {
             c.push(&s.at(key), crate::toml_reader::show(s.get(key).expect("present")), format!("nothing: kind = \"{kind}\" uses {}", uses.join(", ")));
@@ -998,9 +1049,15 @@ fn parse_adaptation(c: &mut Check, s: Section) -> Option<AdaptationSpec> {
 }
 
 fn parse_observer(c: &mut Check, s: Section) -> ObserverSpec {
-    s.unknown(c, &["kind", "bandwidth", "l1", "l2"]);
+    s.unknown(c, &["kind", "bandwidth", "l1", "l2", "initial_velocity"]);
     let kind = s.choice(c, "kind", &["none", "finite_difference", "dirty_derivative", "pt01"]).unwrap_or_else(|| "none".into());
-    let spec = ObserverSpec { kind: kind.clone(), bandwidth: s.per_joint(c, "bandwidth", Rule::Positive), l1: s.per_joint(c, "l1", Rule::Positive), l2: s.per_joint(c, "l2", Rule::Positive) };
+    let spec = ObserverSpec {
+        kind: kind.clone(),
+        bandwidth: s.per_joint(c, "bandwidth", Rule::Positive),
+        l1: s.per_joint(c, "l1", Rule::Positive),
+        l2: s.per_joint(c, "l2", Rule::Positive),
+        initial_velocity: s.per_joint(c, "initial_velocity", Rule::Finite),
+    };
     let uses: &[&str] = match kind.as_str() {
         "dirty_derivative" => &["bandwidth"],
         "pt01" => &["l1", "l2"],
@@ -1011,8 +1068,8 @@ fn parse_observer(c: &mut Check, s: Section) -> ObserverSpec {
             c.push(&s.at(key), "nothing", format!("a gain > 0 (required by kind = \"{kind}\")"));
         }
     }
-    for key in ["bandwidth", "l1", "l2"] {
-        if s.has(key) && !uses.contains(&key) {
+    for key in ["bandwidth", "l1", "l2", "initial_velocity"] {
+        if s.has(key) && !uses.contains(&key) && !(kind == "pt01" && key == "initial_velocity") {
             c.push(&s.at(key), crate::toml_reader::show(s.get(key).expect("present")), format!("nothing with kind = \"{kind}\""));
         }
     }
@@ -1035,11 +1092,14 @@ fn parse_actuator(c: &mut Check, s: Section) -> ActuatorSpec {
 }
 
 fn parse_trajectory(c: &mut Check, s: Section) -> Option<TrajectorySpec> {
-    let all = ["kind", "start", "goal", "t0", "t1", "times", "points", "offset", "amplitude", "frequency", "phase", "t", "q", "qd", "qdd"];
+    let all = [
+        "kind", "start", "goal", "t0", "t1", "times", "points", "offset", "amplitude", "frequency", "phase", "t", "q", "qd", "qdd", "center", "radius", "link_lengths", "start_angle",
+        "ramp", "cruise_cycles", "cycle_period", "elbow",
+    ];
     s.unknown(c, &all);
-    let kinds = ["kco89", "quintic", "via_points", "sinusoid", "table"];
+    let kinds = ["kco89", "quintic", "via_points", "sinusoid", "table", "circle"];
     if !s.has("kind") {
-        c.push(&s.at("kind"), "nothing", "one of \"kco89\", \"quintic\", \"via_points\", \"sinusoid\", \"table\" (required)");
+        c.push(&s.at("kind"), "nothing", "one of \"kco89\", \"quintic\", \"via_points\", \"sinusoid\", \"table\", \"circle\" (required)");
     }
     let kind = s.choice(c, "kind", &kinds);
     let spec = TrajectorySpec {
@@ -1058,6 +1118,14 @@ fn parse_trajectory(c: &mut Check, s: Section) -> Option<TrajectorySpec> {
         q: s.matrix(c, "q", Rule::Finite),
         qd: s.matrix(c, "qd", Rule::Finite),
         qdd: s.matrix(c, "qdd", Rule::Finite),
+        center: s.numbers(c, "center", Rule::Finite),
+        radius: s.number(c, "radius", Rule::Positive),
+        link_lengths: s.numbers(c, "link_lengths", Rule::Positive),
+        start_angle: s.number(c, "start_angle", Rule::Finite),
+        ramp: s.number(c, "ramp", Rule::Positive),
+        cruise_cycles: s.number(c, "cruise_cycles", Rule::NonNegative),
+        cycle_period: s.number(c, "cycle_period", Rule::Positive),
+        elbow: s.choice(c, "elbow", &["down", "up"]),
     };
     let kind = kind?;
     let (required, optional): (&[&str], &[&str]) = match kind.as_str() {
@@ -1065,6 +1133,7 @@ fn parse_trajectory(c: &mut Check, s: Section) -> Option<TrajectorySpec> {
         "via_points" => (&["times", "points"], &[]),
         "sinusoid" => (&["offset", "amplitude", "frequency"], &["phase"]),
         "table" => (&["t", "q"], &["qd", "qdd"]),
+        "circle" => (&["center", "radius"], &["link_lengths", "start_angle", "ramp", "cruise_cycles", "cycle_period", "elbow"]),
         _ => (&[], &[]),
     };
     for key in required {
@@ -1096,6 +1165,13 @@ fn parse_trajectory(c: &mut Check, s: Section) -> Option<TrajectorySpec> {
         if let (Some(ts), Some(m)) = (times, m) {
             if m.len() != ts.len() {
                 c.push(&s.at(rows_key), format!("{} rows", m.len()), format!("{} rows, one per time", ts.len()));
+            }
+        }
+    }
+    for (key, v) in [("center", &spec.center), ("link_lengths", &spec.link_lengths)] {
+        if let Some(v) = v {
+            if v.len() != 2 {
+                c.push(&s.at(key), format!("{} numbers", v.len()), "2 numbers (the arm's plane)");
             }
         }
     }
@@ -1263,7 +1339,16 @@ fn check_dimensions(c: &mut Check, s: &Scenario) {
             vec_check(c, "plant.payload.parameters", &pl.parameters, p_std, "the arm's true parameters after the change");
         }
     }
-    if s.observer.kind == "pt01" {
-        c.push("observer.kind", "\"pt01\"", "\"none\", \"finite_difference\" or \"dirty_derivative\" (the PT01 observer arrives with issue 4)");
+    len_check(c, "observer.initial_velocity", &s.observer.initial_velocity, n, joints);
+    if t.kind == "circle" {
+        if n != 2 || s.robot.kind == "kco89" {
+            c.push("trajectory.kind", "\"circle\"", format!("a planar 2-joint arm with relative angles (robot.kind = \"pt01\" or a 2-joint URDF; this robot: \"{}\" with {n} joints{})", s.robot.kind, if s.robot.kind == "kco89" { ", absolute angles" } else { "" }));
+        } else if t.link_lengths.is_none() && s.robot.kind != "pt01" {
+            c.push("trajectory.link_lengths", "nothing", "the arm's 2 link lengths (m; required unless robot.kind = \"pt01\")");
+        } else if t.radius.is_none() || t.center.as_ref().is_none_or(|c| c.len() != 2) || t.link_lengths.as_ref().is_some_and(|l| l.len() != 2) {
+            // reported in the first pass
+        } else if let Err(e) = crate::runner::circle_trajectory(s) {
+            c.push("trajectory.radius", t.radius.map_or("nothing".into(), |r| r.to_string()), e.to_string());
+        }
     }
 }

@@ -153,7 +153,9 @@ fn a_combination_the_mode_or_the_controller_does_not_allow_is_a_mistake() {
     assert!(m.allowed.contains("non-adaptive"), "{m}");
     one_mistake(&with("[plant.payload]\ntime = 5.0\nparameters = [0.2, 0.05, 0.03, 0.025]"), "plant.payload.time");
     one_mistake(&with("[plant.payload]\ntime = 0.5\nmass = 1.0"), "plant.payload.mass");
-    one_mistake(&with("[observer]\nkind = \"pt01\"\nl1 = 150\nl2 = 5625\n[sampling]\nmode = \"sampled\""), "observer.kind");
+    // the PT01 observer is accepted (issue 4); its initial estimate belongs to it alone
+    assert!(Scenario::from_toml_str(&with("[observer]\nkind = \"pt01\"\nl1 = 150\nl2 = 5625\n[sampling]\nmode = \"sampled\""), Path::new(".")).is_ok());
+    one_mistake(&with("[observer]\nkind = \"dirty_derivative\"\nbandwidth = 100\ninitial_velocity = 1.0"), "observer.initial_velocity");
 }
 
 #[test]
