@@ -5,33 +5,34 @@
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use adaptarm_sim::{Dop853, FnSystem, Integrator, Mode, Rk4, Tolerances};
 
 /// Counts allocations made by the test thread that asked for counting.
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
 thread_local! {
     static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    // per thread, so that tests counting at the same time do not see each other's allocations
+    static ALLOCATIONS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+fn bump() {
+    if COUNTING.with(|c| c.get()) {
+        ALLOCATIONS.with(|a| a.set(a.get() + 1));
+    }
 }
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.with(|c| c.get()) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
+        bump();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if COUNTING.with(|c| c.get()) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
+        bump();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -40,11 +41,11 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 fn count<T>(f: impl FnOnce() -> T) -> (usize, T) {
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = ALLOCATIONS.with(|a| a.get());
     COUNTING.with(|c| c.set(true));
     let out = f();
     COUNTING.with(|c| c.set(false));
-    (ALLOCATIONS.load(Ordering::Relaxed) - before, out)
+    (ALLOCATIONS.with(|a| a.get()) - before, out)
 }
 
 #[test]
@@ -87,4 +88,30 @@ fn a_closed_loop_run_allocates_only_at_set_up() {
         assert!(rows_long > rows_short);
         assert_eq!(short, long, "{name}: a run twice as long made {long} allocations instead of {short}");
     }
+}
+
+#[test]
+fn a_position_only_run_with_sensors_and_actuators_allocates_only_at_set_up() {
+    // PT01: observer, desired regressor, quantisation, seeded noise, delay, saturation, rate limit
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/pt01.toml");
+    let base = adaptarm_sim::Scenario::from_file(path).unwrap();
+    let allocations = |duration: f64| {
+        let s = base
+            .with_values(&[
+                ("duration", duration.into()),
+                ("output.metrics_after", 0.0.into()),
+                ("sensor.noise_std", 1e-4.into()),
+                ("sensor.delay", 1.into()),
+                ("actuator.saturation", 100.0.into()),
+                ("actuator.rate_limit", 1e4.into()),
+            ])
+            .unwrap();
+        let cl = adaptarm_sim::build_loop(&s).unwrap();
+        let (n, run) = count(move || cl.run().map(|r| r.log.len()));
+        (n, run.unwrap())
+    };
+    let (short, rows_short) = allocations(0.5);
+    let (long, rows_long) = allocations(1.0);
+    assert!(rows_long > rows_short);
+    assert_eq!(short, long, "a run twice as long made {long} allocations instead of {short}");
 }
