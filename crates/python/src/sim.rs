@@ -53,7 +53,11 @@ create_exception!(
 
 /// The scenario files that ship inside the package, compiled in from the repository's
 /// `scenarios/` folder (so the installed package never goes out of step with it).
-const BUILTIN_SCENARIOS: [(&str, &str); 1] = [("kco89", include_str!("../../../scenarios/kco89.toml"))];
+const BUILTIN_SCENARIOS: [(&str, &str); 3] = [
+    ("kco89", include_str!("../../../scenarios/kco89.toml")),
+    ("pt01", include_str!("../../../scenarios/pt01.toml")),
+    ("pt01_passivity", include_str!("../../../scenarios/pt01_passivity.toml")),
+];
 
 // ---------------------------------------------------------------------------------------------
 // errors
@@ -702,8 +706,9 @@ impl Run {
     }
 
     fn array<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Option<Bound<'py, PyAny>>> {
-        let mut cache = self.cache.lock().unwrap_or_else(|p| p.into_inner());
-        if let Some(a) = cache.get(name) {
+        // the lock is never held while Python runs (another thread could then wait for it
+        // holding the GIL)
+        if let Some(a) = self.cache.lock().unwrap_or_else(|p| p.into_inner()).get(name) {
             return Ok(Some(a.bind(py).clone()));
         }
         let Some(s) = self.series.iter().find(|s| s.name == name) else {
@@ -718,8 +723,9 @@ impl Run {
         };
         // read-only: the array is cached, so every access sees the run as it was logged
         a.call_method1("setflags", (false,))?;
-        cache.insert(name.to_string(), a.clone().unbind());
-        Ok(Some(a))
+        let mut cache = self.cache.lock().unwrap_or_else(|p| p.into_inner());
+        let kept = cache.entry(name.to_string()).or_insert_with(|| a.unbind());
+        Ok(Some(kept.bind(py).clone()))
     }
 
     fn required<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
@@ -1106,7 +1112,7 @@ pub fn builtin_scenario_text(name: &str) -> PyResult<String> {
 /// Examples
 /// --------
 /// >>> adaptarm._core.builtin_scenarios()
-/// ['kco89']
+/// ['kco89', 'pt01', 'pt01_passivity']
 #[pyfunction]
 pub fn builtin_scenarios() -> Vec<String> {
     BUILTIN_SCENARIOS.iter().map(|(n, _)| n.to_string()).collect()
@@ -1197,6 +1203,7 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
     let cancel = AtomicBool::new(false);
     let (tx, rx) = mpsc::channel::<Vec<Outcome>>();
     let mut interrupted: Option<PyErr> = None;
+    let mut reported = usize::MAX;
     let outcomes: Vec<Outcome> = py.detach(|| {
         let rx = rx;
         std::thread::scope(|scope| {
@@ -1213,7 +1220,6 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
                 });
                 let _ = tx.send(out);
             });
-            let mut reported = usize::MAX;
             loop {
                 match rx.recv_timeout(Duration::from_millis(100)) {
                     Ok(out) => return out,
@@ -1249,7 +1255,9 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
         return Err(AdaptarmError::new_err("internal error in simulate_batch: the batch thread ended without results"));
     }
     if let Some(cb) = &progress {
-        cb.call1(py, (total, total))?;
+        if reported != total {
+            cb.call1(py, (total, total))?;
+        }
     }
     let mut out = Vec::with_capacity(total);
     for (i, (o, text)) in outcomes.into_iter().zip(&texts).enumerate() {
