@@ -141,6 +141,10 @@ def test_text_that_is_not_toml_and_files_that_do_not_exist(tmp_path):
         adaptarm.Scenario.from_dict({"duration": object()})
     with pytest.raises(TypeError):
         adaptarm.simulate(3.0)  # type: ignore[arg-type]
+    looped: list = [1.0]
+    looped.append(looped)
+    with pytest.raises(adaptarm.ScenarioError, match="nested too deeply"):
+        adaptarm.Scenario.from_dict({"duration": 1.0, "controller": {"kp": looped}})
 
 
 # ---------------------------------------------------------------------------------------------

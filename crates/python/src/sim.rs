@@ -135,8 +135,15 @@ fn stopped(py: Python<'_>, msg: String, kind: &str, t: f64, run: CoreRun, scenar
 // ---------------------------------------------------------------------------------------------
 // Python values <-> TOML values <-> JSON values
 
+/// How deeply lists and dicts may nest in a scenario (a guard against self-containing lists).
+const MAX_DEPTH: usize = 16;
+
 /// A Python value as a TOML value; `None` inside a mapping means "leave the key out".
 fn to_toml(py: Python<'_>, path: &str, obj: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+    let depth = path.matches(['.', '[']).count();
+    if depth > MAX_DEPTH {
+        return Err(one_mistake(py, path, "a value nested too deeply".into(), &format!("at most {MAX_DEPTH} levels of lists and tables")));
+    }
     let unsupported = |given: String| one_mistake(py, path, given, "a TOML value: bool, int, float, str, a list of them or a dict with str keys");
     if obj.is_instance_of::<PyBool>() {
         return Ok(toml::Value::Boolean(obj.extract::<bool>()?));
