@@ -351,3 +351,16 @@ def test_the_gil_is_released_during_a_batch(kco89):
     assert ticks > 100, ticks
     if expected > 0.2:  # a meaningful comparison only when the batch takes a while
         assert max(gaps) < 0.5 * expected, (max(gaps), expected)
+
+
+def test_ctrl_c_stops_a_batch_early(kco89):
+    import _thread
+
+    s = kco89.with_values({"output.decimation": 2000, "output.monitors": False})
+    timer = threading.Timer(0.3, _thread.interrupt_main)
+    timer.start()
+    t0 = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        adaptarm.simulate_batch([s] * 20000)  # about 10 s on two cores
+    timer.join()
+    assert time.perf_counter() - t0 < 3.0
