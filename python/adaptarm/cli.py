@@ -11,7 +11,10 @@ saves the run (``.npz``) and its plots (PNG) in DIR.
 
 ``adaptarm reproduce kelly1989 [--out DIR]`` runs the KCO89 reference case (the scenario that
 ships with the package) and writes the paper's figures 5-9, a metrics table and the passivity
-and Lyapunov certificate.
+and Lyapunov certificate. ``adaptarm reproduce pagilla2001 [--out DIR]`` runs PT01-exp (both
+initial estimates, the passivity-based comparison at 4 and 2 ms, the observer transient, the
+encoder-noise comparison; `adaptarm.pagilla2001`) and writes its figures and a table beside the
+paper's reported figures.
 
 ``adaptarm compare FILE --controllers slotine_li,kco89,... [--out DIR]`` runs the same case with
 each controller (gains derived from the file's, see `derive_controller`), over all cores, and
@@ -425,6 +428,10 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
+    if args.paper == "pagilla2001":
+        from . import pagilla2001
+
+        return pagilla2001.cli(out=args.out)
     s = scenarios.load("kco89")
     out = Path(args.out) if args.out is not None else Path("out") / args.paper
     try:
@@ -644,8 +651,8 @@ def _parser() -> argparse.ArgumentParser:
         "trajectory, position errors, velocity errors, torques, parameter estimates) as PNG, a metrics table and the "
         "passivity/Lyapunov certificate, from the scenario that ships with the package.",
     )
-    rep.add_argument("paper", choices=["kelly1989"], help="which paper")
-    rep.add_argument("--out", default=None, help="output directory (default out/kelly1989)")
+    rep.add_argument("paper", choices=["kelly1989", "pagilla2001"], help="which paper (pagilla2001: PT01-exp, see adaptarm.pagilla2001)")
+    rep.add_argument("--out", default=None, help="output directory (default out/<paper>)")
     rep.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     rep.set_defaults(func=_reproduce)
 

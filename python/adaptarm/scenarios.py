@@ -8,7 +8,7 @@ Examples
 --------
 >>> from adaptarm import scenarios
 >>> scenarios.names()
-['kco89']
+['kco89', 'pt01', 'pt01_passivity']
 >>> s = scenarios.load("kelly1989")   # an alias of "kco89"
 >>> s.get("controller.kind"), s.get("sampling.period")
 ('kco89', 0.001)
@@ -23,7 +23,7 @@ from ._core import Scenario, builtin_scenario_text, builtin_scenarios
 
 __all__ = ["ALIASES", "load", "names", "text", "write"]
 
-ALIASES = {"kelly1989": "kco89", "kco89-sim": "kco89"}
+ALIASES = {"kelly1989": "kco89", "kco89-sim": "kco89", "pagilla2001": "pt01", "pt01-exp": "pt01"}
 """Other names of the built-in scenarios (the paper's short name, the SPEC's case name)."""
 
 
