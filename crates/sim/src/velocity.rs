@@ -17,6 +17,12 @@
 //!                     x1^(0) = y(0), x2^(0) = 0 or given
 //! ```
 //!
+//! The finite difference is a static map of the last two samples, with nothing of its own to
+//! destabilise: its error is the lag `T/2 q''` plus `sqrt(2) sigma / T` of white encoder noise of
+//! deviation `sigma` (and up to `delta / T` of quantisation `delta`), so in the loop it acts as half
+//! a sample of delay plus noise that grows as `T` shrinks. The observers document their own
+//! stability arguments ([`DirtyDerivative`], [`Pt01Observer`]).
+//!
 //! In sampled mode the observer's estimate at `t_k` is its output for the state `x_k` and the
 //! measurement `y_k`; then `x_{k+1} = x_k + T x'(t_k)`. So the PT01 estimate `qd_hat_k = x2^_k`
 //! depends on the measurements up to `y_{k-1}` (a state, predicted one step ahead); the dirty
