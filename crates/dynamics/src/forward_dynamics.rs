@@ -21,12 +21,13 @@ use crate::model::Model;
 use crate::rnea::{rnea_into, Terms};
 use crate::workspace::Workspace;
 
-/// Factorises the symmetric positive definite `m` in place as `L L^T` (lower triangle holds `L`).
+/// Factorises the symmetric positive definite `m` in place as `L L^T` (lower triangle holds `L`)
+/// and writes `1 / L_jj` into `inv_diag`, so that the solves multiply instead of divide.
 ///
 /// # Errors
 ///
 /// [`DynamicsError::SingularMassMatrix`] when a pivot is not positive.
-pub fn cholesky_in_place(m: &mut DMatrix<f64>) -> Result<(), DynamicsError> {
+pub fn cholesky_in_place(m: &mut DMatrix<f64>, inv_diag: &mut [f64]) -> Result<(), DynamicsError> {
     let n = m.nrows();
     let a = m.as_mut_slice();
     // column-major: entry (r, c) at c * n + r
@@ -41,20 +42,23 @@ pub fn cholesky_in_place(m: &mut DMatrix<f64>) -> Result<(), DynamicsError> {
             return Err(DynamicsError::SingularMassMatrix { pivot: j, value: d });
         }
         let d = d.sqrt();
+        let inv = 1.0 / d;
         a[j * n + j] = d;
+        inv_diag[j] = inv;
         for i in j + 1..n {
             let mut s = a[j * n + i];
             for k in 0..j {
                 s -= a[k * n + i] * a[k * n + j];
             }
-            a[j * n + i] = s / d;
+            a[j * n + i] = s * inv;
         }
     }
     Ok(())
 }
 
-/// Solves `L L^T x = b` in place in `b`, with `L` the lower triangle of `l`.
-pub fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut [f64]) {
+/// Solves `L L^T x = b` in place in `b`, with `L` the lower triangle of `l` and `inv_diag` the
+/// reciprocals of its diagonal (from [`cholesky_in_place`]).
+pub fn cholesky_solve_in_place(l: &DMatrix<f64>, inv_diag: &[f64], b: &mut [f64]) {
     let n = l.nrows();
     let a = l.as_slice();
     for i in 0..n {
@@ -62,14 +66,14 @@ pub fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut [f64]) {
         for k in 0..i {
             s -= a[k * n + i] * b[k];
         }
-        b[i] = s / a[i * n + i];
+        b[i] = s * inv_diag[i];
     }
     for i in (0..n).rev() {
         let mut s = b[i];
         for k in i + 1..n {
             s -= a[i * n + k] * b[k];
         }
-        b[i] = s / a[i * n + i];
+        b[i] = s * inv_diag[i];
     }
 }
 
@@ -94,13 +98,15 @@ pub(crate) fn forward_dynamics_into(
     let mut h = std::mem::replace(&mut ws.mat, DMatrix::zeros(0, 0));
     // the RNEA left the transforms of q in the workspace
     mass_matrix_from_transforms(model, ws, &mut h);
-    let result = cholesky_in_place(&mut h);
+    let mut inv_diag = std::mem::take(&mut ws.vec_b);
+    let result = cholesky_in_place(&mut h, &mut inv_diag);
     if result.is_ok() {
         for (x, t) in qdd.iter_mut().zip(tau) {
             *x = t - *x;
         }
-        cholesky_solve_in_place(&h, qdd);
+        cholesky_solve_in_place(&h, &inv_diag, qdd);
     }
+    ws.vec_b = inv_diag;
     ws.mat = h;
     result
 }

@@ -122,9 +122,50 @@ impl Joint {
     /// `S^T f`: the component of a body force along the joint.
     #[inline]
     pub fn project(&self, f: &Force) -> f64 {
+        let part = match self.kind {
+            JointKind::Revolute => &f.ang,
+            JointKind::Prismatic => &f.lin,
+        };
+        match self.axis_kind {
+            AxisKind::X => part.x,
+            AxisKind::Y => part.y,
+            AxisKind::Z => part.z,
+            AxisKind::General => self.axis.dot(part),
+        }
+    }
+
+    /// `m += S x`, touching only the entry a coordinate axis has (floating point cannot drop the
+    /// additions of zeros on its own).
+    #[inline]
+    pub fn add_subspace(&self, m: &mut Motion, x: f64) {
+        let part = match self.kind {
+            JointKind::Revolute => &mut m.ang,
+            JointKind::Prismatic => &mut m.lin,
+        };
+        match self.axis_kind {
+            AxisKind::X => part.x += x,
+            AxisKind::Y => part.y += x,
+            AxisKind::Z => part.z += x,
+            AxisKind::General => *part += self.axis * x,
+        }
+    }
+
+    /// `v x (S x)`, the velocity-product term of the recursions, written out for coordinate axes:
+    /// for a revolute joint `(w x a x, u x a x)`, for a prismatic one `(0, w x a x)`.
+    #[inline]
+    pub fn cross_subspace(&self, v: &Motion, x: f64) -> Motion {
+        // w x (e_k x) for the coordinate axes, general otherwise
+        let cross = |w: &Vector3<f64>| -> Vector3<f64> {
+            match self.axis_kind {
+                AxisKind::X => Vector3::new(0.0, w.z * x, -w.y * x),
+                AxisKind::Y => Vector3::new(-w.z * x, 0.0, w.x * x),
+                AxisKind::Z => Vector3::new(w.y * x, -w.x * x, 0.0),
+                AxisKind::General => w.cross(&(self.axis * x)),
+            }
+        };
         match self.kind {
-            JointKind::Revolute => self.axis.dot(&f.ang),
-            JointKind::Prismatic => self.axis.dot(&f.lin),
+            JointKind::Revolute => Motion::new(cross(&v.ang), cross(&v.lin)),
+            JointKind::Prismatic => Motion::new(Vector3::zeros(), cross(&v.ang)),
         }
     }
 }

@@ -176,15 +176,15 @@ pub(crate) fn slotine_li_into(model: &Model, ws: &mut Workspace, q: &[f64], qd: 
     let a_root = gravity_motion(model);
     for (i, joint) in model.joints.iter().enumerate() {
         let x = ws.x_up[i];
-        let s = joint.motion_subspace();
-        let s_qd = s.scale(qd[i]);
-        let s_qdr = s.scale(qd_r[i]);
         // v_i = X v_p + S q'_i;  w_i = X w_p + S q'_r,i;  a_i = X a_p + S q''_r,i + (v x S q'_r + w x S q') / 2
-        let (v, w, a_p) = match joint.parent {
-            Some(p) => (x.apply_motion(&ws.v[p]) + s_qd, x.apply_motion(&ws.w[p]) + s_qdr, x.apply_motion(&ws.a[p])),
-            None => (s_qd, s_qdr, x.apply_motion(&a_root)),
+        let (mut v, mut w, mut a) = match joint.parent {
+            Some(p) => (x.apply_motion(&ws.v[p]), x.apply_motion(&ws.w[p]), x.apply_motion(&ws.a[p])),
+            None => (Motion::ZERO, Motion::ZERO, x.apply_motion(&a_root)),
         };
-        let a = a_p + s.scale(qdd_r[i]) + (v.cross_motion(&s_qdr) + w.cross_motion(&s_qd)).scale(0.5);
+        joint.add_subspace(&mut v, qd[i]);
+        joint.add_subspace(&mut w, qd_r[i]);
+        joint.add_subspace(&mut a, qdd_r[i]);
+        a += (joint.cross_subspace(&v, qd_r[i]) + joint.cross_subspace(&w, qd[i])).scale(0.5);
         ws.v[i] = v;
         ws.w[i] = w;
         ws.a[i] = a;

@@ -73,14 +73,14 @@ pub(crate) fn rnea_into(model: &Model, ws: &mut Workspace, q: &[f64], qd: &[f64]
     let a_root = if terms.gravity { gravity_motion(model) } else { Motion::ZERO };
     for (i, joint) in model.joints.iter().enumerate() {
         let x: &Transform = &ws.x_up[i];
-        let s = joint.motion_subspace();
-        let vj = s.scale(qd[i]);
         // v_i = X_i v_p + S q'_i;  a_i = X_i a_p + S q''_i + v_i x S q'_i
-        let (v, a) = match joint.parent {
-            Some(p) => (x.apply_motion(&ws.v[p]) + vj, x.apply_motion(&ws.a[p])),
-            None => (vj, x.apply_motion(&a_root)),
+        let (mut v, mut a) = match joint.parent {
+            Some(p) => (x.apply_motion(&ws.v[p]), x.apply_motion(&ws.a[p])),
+            None => (Motion::ZERO, x.apply_motion(&a_root)),
         };
-        let a = a + s.scale(qdd[i]) + v.cross_motion(&vj);
+        joint.add_subspace(&mut v, qd[i]);
+        a += joint.cross_subspace(&v, qd[i]);
+        joint.add_subspace(&mut a, qdd[i]);
         // f_i = I_i a_i + v_i x* I_i v_i
         let inertia = &joint.inertia;
         ws.f[i] = inertia.mul_motion(&a) + v.cross_force(&inertia.mul_motion(&v));
