@@ -24,6 +24,7 @@ use nalgebra::DMatrix;
 
 use crate::dynamics::Dynamics;
 use crate::error::{check_matrix, DynamicsError};
+use crate::regressor::SKIP;
 use crate::workspace::Workspace;
 
 /// A minimal parameter set of an arm.
@@ -213,6 +214,47 @@ pub fn base_parameters(arm: &dyn Dynamics, tol: f64, seed: u64) -> Result<BasePa
     Ok(BaseParameters { independent, map, values, names })
 }
 
+/// Checks a column map for [`Dynamics::regressor_columns`]: `p` long, every target a column of
+/// `y` or [`SKIP`], and `y` as wide as the number of kept columns.
+///
+/// # Errors
+///
+/// [`DynamicsError::Shape`] naming `column_map` or `Y`.
+pub fn check_column_map(column_map: &[usize], p: usize, y: &DMatrix<f64>) -> Result<(), DynamicsError> {
+    // one pass: how many are kept, and the largest target
+    let (mut kept, mut top) = (0usize, 0usize);
+    for &c in column_map {
+        if c != SKIP {
+            kept += 1;
+            top = top.max(c + 1);
+        }
+    }
+    if column_map.len() != p || top > kept {
+        return Err(DynamicsError::Shape {
+            argument: "column_map".into(),
+            expected: format!("({p},) with targets below the number kept ({kept}) or SKIP"),
+            actual: format!("({},)", column_map.len()),
+        });
+    }
+    check_matrix("Y", y, y.nrows(), kept)
+}
+
+/// `y[:, column_map[k]] = full[:, k]` for every kept `k`.
+///
+/// # Errors
+///
+/// As [`check_column_map`].
+pub fn copy_mapped_columns(full: &DMatrix<f64>, column_map: &[usize], y: &mut DMatrix<f64>) -> Result<(), DynamicsError> {
+    check_column_map(column_map, full.ncols(), y)?;
+    check_matrix("Y", y, full.nrows(), y.ncols())?;
+    for (k, &c) in column_map.iter().enumerate() {
+        if c != SKIP {
+            y.set_column(c, &full.column(k));
+        }
+    }
+    Ok(())
+}
+
 /// An arm re-parameterised by its base parameters: same dynamics, regressors with `r` columns.
 /// This is what adaptation runs on for a URDF arm.
 #[derive(Clone, Debug)]
@@ -221,6 +263,8 @@ pub struct BaseParameterArm {
     pub inner: Arc<dyn Dynamics>,
     /// Its base parameter set.
     pub base: BaseParameters,
+    /// Standard column -> base column, or [`SKIP`].
+    column_map: Vec<usize>,
 }
 
 impl BaseParameterArm {
@@ -231,7 +275,28 @@ impl BaseParameterArm {
     /// As [`base_parameters`].
     pub fn new(inner: Arc<dyn Dynamics>) -> Result<Self, DynamicsError> {
         let base = base_parameters(inner.as_ref(), 1e-8, 0x5EED)?;
-        Ok(BaseParameterArm { inner, base })
+        Self::with_base(inner, base)
+    }
+
+    /// `inner` with a base parameter set computed before.
+    ///
+    /// # Errors
+    ///
+    /// [`DynamicsError::Shape`] if `base` is not a set of `inner`'s parameters.
+    pub fn with_base(inner: Arc<dyn Dynamics>, base: BaseParameters) -> Result<Self, DynamicsError> {
+        let p = inner.num_parameters();
+        if base.map.ncols() != p || base.independent.iter().any(|&k| k >= p) {
+            return Err(DynamicsError::Shape {
+                argument: "base".into(),
+                expected: format!("a base parameter set of {p} standard parameters"),
+                actual: format!("one of {}", base.map.ncols()),
+            });
+        }
+        let mut column_map = vec![SKIP; p];
+        for (b, &k) in base.independent.iter().enumerate() {
+            column_map[k] = b;
+        }
+        Ok(BaseParameterArm { inner, base, column_map })
     }
 
     fn reduce(&self, ws: &mut Workspace, y: &mut DMatrix<f64>) -> Result<(), DynamicsError> {
@@ -279,11 +344,8 @@ impl Dynamics for BaseParameterArm {
         potential_energy(q: &[f64]) -> Result<f64, DynamicsError>;
     }
     fn regressor(&self, ws: &mut Workspace, q: &[f64], qd: &[f64], qd_r: &[f64], qdd_r: &[f64], y: &mut DMatrix<f64>) -> Result<(), DynamicsError> {
-        let mut full = std::mem::replace(&mut ws.y_full, DMatrix::zeros(0, 0));
-        let r = self.inner.regressor(ws, q, qd, qd_r, qdd_r, &mut full);
-        ws.y_full = full;
-        r?;
-        self.reduce(ws, y)
+        // only the base columns are computed (no full-size regressor for a tree)
+        self.inner.regressor_columns(ws, q, qd, qd_r, qdd_r, &self.column_map, y)
     }
     fn momentum_regressor(&self, ws: &mut Workspace, q: &[f64], qd: &[f64], y: &mut DMatrix<f64>) -> Result<(), DynamicsError> {
         let mut full = std::mem::replace(&mut ws.y_full, DMatrix::zeros(0, 0));

@@ -74,6 +74,36 @@ pub trait Dynamics: Send + Sync + std::fmt::Debug {
         y: &mut DMatrix<f64>,
     ) -> Result<(), DynamicsError>;
 
+    /// Chosen columns of the Slotine-Li regressor: standard column `k` goes to column
+    /// `column_map[k]` of `y`, or nowhere when that is [`crate::regressor::SKIP`] (`column_map` is
+    /// `p` long; `y` is n x the number of kept columns). A base-parameter arm uses it to write its
+    /// regressor without a full-size one.
+    ///
+    /// The default computes the full regressor into the workspace's full-size scratch (sized by
+    /// the wrapper's `workspace()`) and copies the kept columns.
+    #[allow(clippy::too_many_arguments)]
+    fn regressor_columns(
+        &self,
+        ws: &mut Workspace,
+        q: &[f64],
+        qd: &[f64],
+        qd_r: &[f64],
+        qdd_r: &[f64],
+        column_map: &[usize],
+        y: &mut DMatrix<f64>,
+    ) -> Result<(), DynamicsError> {
+        let mut full = std::mem::replace(&mut ws.y_full, DMatrix::zeros(0, 0));
+        if full.nrows() != self.dof() || full.ncols() != self.num_parameters() {
+            full = DMatrix::zeros(self.dof(), self.num_parameters());
+        }
+        let result = self.regressor(ws, q, qd, qd_r, qdd_r, &mut full);
+        if result.is_ok() {
+            crate::base_parameters::copy_mapped_columns(&full, column_map, y)?;
+        }
+        ws.y_full = full;
+        result
+    }
+
     /// The momentum regressor: `Y_p(q, q') theta = H(q) q'` (n x p).
     fn momentum_regressor(&self, ws: &mut Workspace, q: &[f64], qd: &[f64], y: &mut DMatrix<f64>) -> Result<(), DynamicsError>;
 

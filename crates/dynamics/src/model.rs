@@ -76,7 +76,7 @@ impl Joint {
     /// revolute:   E = Rot(a, q)^T E_T,   r = r_T
     /// prismatic:  E = E_T,               r = r_T + E_T^T a q
     /// ```
-    #[inline]
+    #[inline(always)]
     pub fn transform(&self, q: f64) -> Transform {
         let t = &self.x_tree;
         match self.kind {
@@ -136,7 +136,7 @@ impl Joint {
 
     /// `m += S x`, touching only the entry a coordinate axis has (floating point cannot drop the
     /// additions of zeros on its own).
-    #[inline]
+    #[inline(always)]
     pub fn add_subspace(&self, m: &mut Motion, x: f64) {
         let part = match self.kind {
             JointKind::Revolute => &mut m.ang,
@@ -152,7 +152,7 @@ impl Joint {
 
     /// `v x (S x)`, the velocity-product term of the recursions, written out for coordinate axes:
     /// for a revolute joint `(w x a x, u x a x)`, for a prismatic one `(0, w x a x)`.
-    #[inline]
+    #[inline(always)]
     pub fn cross_subspace(&self, v: &Motion, x: f64) -> Motion {
         // w x (e_k x) for the coordinate axes, general otherwise
         let cross = |w: &Vector3<f64>| -> Vector3<f64> {

@@ -111,12 +111,14 @@ fn block_to_world(x: &Transform, b: &mut Block) {
 }
 
 /// `y[j, 10 i + c] (+)= scale * P_j . A_i[c]` for every ancestor `j` of every body `i`.
-fn fill_blocks<const ACCUMULATE: bool>(model: &Model, ws: &Workspace, y: &mut DMatrix<f64>, scale: f64) {
+///
+/// With `columns`, standard column `k` goes to column `columns[k]` of `y`, or nowhere when that is
+/// [`SKIP`] (the base-parameter regressor, written without a full-size copy).
+fn fill_blocks<const ACCUMULATE: bool>(model: &Model, ws: &Workspace, y: &mut DMatrix<f64>, scale: f64, columns: Option<&[usize]>) {
     let n = model.dof();
     let data = y.as_mut_slice();
     for i in 0..n {
         let block = &ws.blocks[i];
-        let cols = &mut data[10 * i * n..10 * (i + 1) * n];
         for &j in model.ancestors_of(i) {
             let p = &ws.proj[j];
             let mut values = [0.0; 10];
@@ -127,7 +129,12 @@ fn fill_blocks<const ACCUMULATE: bool>(model: &Model, ws: &Workspace, y: &mut DM
                 values[c] = p.ang.dot(&block.n[c]);
             }
             for (c, value) in values.iter().enumerate() {
-                let entry = &mut cols[c * n + j];
+                let k = match columns {
+                    None => 10 * i + c,
+                    Some(map) if map[10 * i + c] == SKIP => continue,
+                    Some(map) => map[10 * i + c],
+                };
+                let entry = &mut data[k * n + j];
                 if ACCUMULATE {
                     *entry += scale * value;
                 } else {
@@ -146,31 +153,51 @@ fn project_on_axes(model: &Model, ws: &mut Workspace) {
     }
 }
 
-/// Writes the per-joint columns (rotor, viscous, Coulomb) after the `10 n` body columns.
-fn fill_joint_columns(model: &Model, y: &mut DMatrix<f64>, rotor: Option<&[f64]>, viscous: Option<&[f64]>) {
+/// A standard column that a column map leaves out.
+pub const SKIP: usize = usize::MAX;
+
+/// Writes the per-joint columns (rotor, viscous, Coulomb) after the `10 n` body columns, through
+/// the column map as in [`fill_blocks`].
+fn fill_joint_columns(model: &Model, y: &mut DMatrix<f64>, rotor: Option<&[f64]>, viscous: Option<&[f64]>, columns: Option<&[usize]>) {
     let n = model.dof();
+    let mut put = |j: usize, k: usize, value: f64| match columns {
+        None => y[(j, k)] = value,
+        Some(map) if map[k] == SKIP => {}
+        Some(map) => y[(j, map[k])] = value,
+    };
     let mut col = 10 * n;
     if model.extras.rotor_inertia {
         for j in 0..n {
-            y[(j, col + j)] = rotor.map_or(0.0, |r| r[j]);
+            put(j, col + j, rotor.map_or(0.0, |r| r[j]));
         }
         col += n;
     }
     if model.extras.viscous {
         for j in 0..n {
-            y[(j, col + j)] = viscous.map_or(0.0, |v| v[j]);
+            put(j, col + j, viscous.map_or(0.0, |v| v[j]));
         }
         col += n;
     }
     if model.extras.coulomb {
         for j in 0..n {
-            y[(j, col + j)] = viscous.map_or(0.0, |v| sign(v[j]));
+            put(j, col + j, viscous.map_or(0.0, |v| sign(v[j])));
         }
     }
 }
 
-/// The Slotine-Li regressor into `y` (n x p, sized; no argument checks).
-pub(crate) fn slotine_li_into(model: &Model, ws: &mut Workspace, q: &[f64], qd: &[f64], qd_r: &[f64], qdd_r: &[f64], y: &mut DMatrix<f64>) {
+/// The Slotine-Li regressor into `y` (n x p, sized; no argument checks), or with `columns` only
+/// the mapped columns (see [`fill_blocks`]).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn slotine_li_into(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+    qd_r: &[f64],
+    qdd_r: &[f64],
+    y: &mut DMatrix<f64>,
+    columns: Option<&[usize]>,
+) {
     update_transforms(model, ws, q);
     update_world_transforms(model, ws);
     let a_root = gravity_motion(model);
@@ -194,8 +221,8 @@ pub(crate) fn slotine_li_into(model: &Model, ws: &mut Workspace, q: &[f64], qd: 
     }
     project_on_axes(model, ws);
     y.as_mut_slice().fill(0.0);
-    fill_blocks::<false>(model, ws, y, 1.0);
-    fill_joint_columns(model, y, Some(qdd_r), Some(qd_r));
+    fill_blocks::<false>(model, ws, y, 1.0, columns);
+    fill_joint_columns(model, y, Some(qdd_r), Some(qd_r), columns);
 }
 
 /// The momentum regressor `Y_p(q, q') theta = H(q) q'` into `y` (no argument checks).
@@ -210,8 +237,8 @@ pub(crate) fn momentum_into(model: &Model, ws: &mut Workspace, q: &[f64], qd: &[
     }
     project_on_axes(model, ws);
     y.as_mut_slice().fill(0.0);
-    fill_blocks::<false>(model, ws, y, 1.0);
-    fill_joint_columns(model, y, Some(qd), None);
+    fill_blocks::<false>(model, ws, y, 1.0, None);
+    fill_joint_columns(model, y, Some(qd), None, None);
 }
 
 /// The regressor of `G(q) - C(q, q')^T q' + F(q')` into `y` (no argument checks).
@@ -232,14 +259,14 @@ pub(crate) fn gravity_coriolis_transpose_into(model: &Model, ws: &mut Workspace,
     }
     project_on_axes(model, ws);
     y.as_mut_slice().fill(0.0);
-    fill_blocks::<false>(model, ws, y, 1.0);
+    fill_blocks::<false>(model, ws, y, 1.0, None);
     // - C^T q' = - dT/dq:  A_i = K(v_i),  P_j = v_j x S_j
     for (i, joint) in model.joints.iter().enumerate() {
         inertia_block(&ws.v[i], &mut ws.blocks[i]);
         block_to_world(&ws.x_world[i], &mut ws.blocks[i]);
         ws.proj[i] = ws.x_world[i].inv_apply_motion(&ws.v[i].cross_motion(&joint.motion_subspace()));
     }
-    fill_blocks::<true>(model, ws, y, -1.0);
+    fill_blocks::<true>(model, ws, y, -1.0, None);
     // F(q'): rotor inertia has no share here (it sits in the momentum)
     let n = model.dof();
     if model.extras.rotor_inertia {

@@ -274,7 +274,7 @@ impl SpatialInertia {
     /// h_A = E^T h + m r
     /// I_A = E^T I_o E + 2 (r . h') 1 - h' r^T - r h'^T + m (|r|^2 1 - r r^T),   h' = E^T h
     /// ```
-    #[inline]
+    #[inline(always)]
     pub fn transform_to_parent(&self, x: &Transform) -> SpatialInertia {
         let e = &x.rot;
         let r = &x.trans;

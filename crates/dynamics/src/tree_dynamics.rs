@@ -130,7 +130,25 @@ impl Dynamics for Model {
     fn regressor(&self, ws: &mut Workspace, q: &[f64], qd: &[f64], qd_r: &[f64], qdd_r: &[f64], y: &mut DMatrix<f64>) -> Result<(), DynamicsError> {
         self.check_state(ws, &[("q", q), ("qd", qd), ("qd_r", qd_r), ("qdd_r", qdd_r)])?;
         check_matrix("Y", y, self.dof(), Model::num_parameters(self))?;
-        regressor::slotine_li_into(self, ws, q, qd, qd_r, qdd_r, y);
+        regressor::slotine_li_into(self, ws, q, qd, qd_r, qdd_r, y, None);
+        Ok(())
+    }
+
+    fn regressor_columns(
+        &self,
+        ws: &mut Workspace,
+        q: &[f64],
+        qd: &[f64],
+        qd_r: &[f64],
+        qdd_r: &[f64],
+        column_map: &[usize],
+        y: &mut DMatrix<f64>,
+    ) -> Result<(), DynamicsError> {
+        self.check_state(ws, &[("q", q), ("qd", qd), ("qd_r", qd_r), ("qdd_r", qdd_r)])?;
+        crate::base_parameters::check_column_map(column_map, Model::num_parameters(self), y)?;
+        check_matrix("Y", y, self.dof(), y.ncols())?;
+        y.as_mut_slice().fill(0.0);
+        regressor::slotine_li_into(self, ws, q, qd, qd_r, qdd_r, y, Some(column_map));
         Ok(())
     }
 

@@ -282,3 +282,36 @@ fn singular_mass_matrix_is_an_error() {
     let e = model.forward_dynamics(&mut ws, &[0.0; 2], &[0.0; 2], &[1.0; 2], &mut [0.0; 2]).unwrap_err();
     assert!(matches!(e, DynamicsError::SingularMassMatrix { .. }));
 }
+
+#[test]
+fn regressor_columns_writes_exactly_the_mapped_columns() {
+    use adaptarm_dynamics::regressor::SKIP;
+    let tree = random_tree(4, 77);
+    let arms: [&dyn Dynamics; 2] = [&tree, &Kco89Arm::paper()];
+    for arm in arms {
+        let (n, p) = (arm.dof(), arm.num_parameters());
+        let mut ws = arm.workspace();
+        let mut rng = SplitMix64::new(4);
+        let s = state(&mut rng, n);
+        let mut full = DMatrix::zeros(n, p);
+        arm.regressor(&mut ws, &s.q, &s.qd, &s.qd_r, &s.qdd_r, &mut full).unwrap();
+        // keep every third column, in reverse order
+        let kept: Vec<usize> = (0..p).filter(|k| k % 3 == 0).collect();
+        let mut map = vec![SKIP; p];
+        for (out, &k) in kept.iter().rev().enumerate() {
+            map[k] = out;
+        }
+        let mut y = DMatrix::from_element(n, kept.len(), f64::NAN);
+        arm.regressor_columns(&mut ws, &s.q, &s.qd, &s.qd_r, &s.qdd_r, &map, &mut y).unwrap();
+        for (out, &k) in kept.iter().rev().enumerate() {
+            assert_eq!(y.column(out), full.column(k), "column {k}");
+        }
+        // a map of the wrong length, a target out of range, a matrix of the wrong width
+        assert!(matches!(arm.regressor_columns(&mut ws, &s.q, &s.qd, &s.qd_r, &s.qdd_r, &map[1..], &mut y), Err(DynamicsError::Shape { .. })));
+        let mut bad = map.clone();
+        bad[0] = kept.len();
+        assert!(matches!(arm.regressor_columns(&mut ws, &s.q, &s.qd, &s.qd_r, &s.qdd_r, &bad, &mut y), Err(DynamicsError::Shape { .. })));
+        let mut narrow = DMatrix::zeros(n, kept.len() - 1);
+        assert!(matches!(arm.regressor_columns(&mut ws, &s.q, &s.qd, &s.qd_r, &s.qdd_r, &map, &mut narrow), Err(DynamicsError::Shape { .. })));
+    }
+}

@@ -470,7 +470,8 @@ impl Robot {
     fn base_form(&self, py: Python<'_>, tol: f64, seed: u64) -> PyResult<Robot> {
         let base = adaptarm_dynamics::base_parameters::base_parameters(self.dynamics.as_ref(), tol, seed)
             .map_err(|e| to_py_err(py, e))?;
-        let arm = adaptarm_dynamics::base_parameters::BaseParameterArm { inner: Arc::clone(&self.dynamics), base };
+        let arm = adaptarm_dynamics::base_parameters::BaseParameterArm::with_base(Arc::clone(&self.dynamics), base)
+            .map_err(|e| to_py_err(py, e))?;
         Ok(Robot::new(&format!("{} (base parameters)", self.name), Arc::new(arm)))
     }
 
