@@ -1,34 +1,19 @@
 //! Position-only feedback blocks: the PT01 controller (desired compensation with a bounded error),
 //! the PT01 velocity observer and the dirty derivative.
 
+mod common;
+
 use adaptarm_control::{
     regressor_point, Controller, ControlError, DirtyDerivative, Measurement, Observer, ObserverInputs, Pt01Controller,
     Pt01Observer, Reference, SlotineLi, Signals,
 };
 use nalgebra::{Matrix2, Vector2};
 
-fn rk4<F: Fn(f64, &[f64], &mut [f64])>(f: F, x: &mut [f64], t0: f64, t1: f64, steps: usize) {
+/// `steps` RK4 steps of `x' = f(t, x)` from `t0` to `t1` (the shared step of tests/common).
+fn rk4<F: FnMut(f64, &[f64], &mut [f64])>(mut f: F, x: &mut [f64], t0: f64, t1: f64, steps: usize) {
     let h = (t1 - t0) / steps as f64;
-    let n = x.len();
-    let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     for s in 0..steps {
-        let t = t0 + s as f64 * h;
-        f(t, x, &mut k1);
-        for i in 0..n {
-            tmp[i] = x[i] + 0.5 * h * k1[i];
-        }
-        f(t + 0.5 * h, &tmp, &mut k2);
-        for i in 0..n {
-            tmp[i] = x[i] + 0.5 * h * k2[i];
-        }
-        f(t + 0.5 * h, &tmp, &mut k3);
-        for i in 0..n {
-            tmp[i] = x[i] + h * k3[i];
-        }
-        f(t + h, &tmp, &mut k4);
-        for i in 0..n {
-            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
+        common::rk4_step(&mut f, t0 + s as f64 * h, x, h);
     }
 }
 
