@@ -364,3 +364,28 @@ def test_ctrl_c_stops_a_batch_early(kco89):
         adaptarm.simulate_batch([s] * 20000)  # about 10 s on two cores
     timer.join()
     assert time.perf_counter() - t0 < 3.0
+
+
+def test_simulate_reports_the_fraction_done_of_a_long_run():
+    # 600 s of the KCO89 case at 1 kHz: long enough to be seen several times at ten reports a second
+    s = adaptarm.scenarios.load("kco89").with_values({"duration": 600.0, "output.monitors": False, "output.decimation": 100000})
+    seen: list[float] = []
+    run = adaptarm.simulate(s, progress=seen.append)
+    assert run.status == "completed"
+    assert seen[-1] == 1.0
+    assert all(0.0 <= f <= 1.0 for f in seen)
+    assert all(a <= b for a, b in zip(seen, seen[1:])), "progress never goes back"
+    assert len(seen) >= 2 and seen[0] < 1.0, seen
+    # without a callback the run is the same, bit for bit
+    plain = adaptarm.simulate(s)
+    assert np.array_equal(plain.q, run.q) and np.array_equal(plain.theta_hat, run.theta_hat)
+
+
+def test_an_exception_in_the_progress_callback_is_raised():
+    s = adaptarm.scenarios.load("kco89").with_values({"duration": 600.0, "output.monitors": False, "output.decimation": 100000})
+
+    def boom(fraction: float) -> None:
+        raise RuntimeError("stop")
+
+    with pytest.raises(RuntimeError, match="stop"):
+        adaptarm.simulate(s, progress=boom)

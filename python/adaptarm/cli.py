@@ -36,7 +36,6 @@ import argparse
 import json
 import math
 import sys
-import threading
 import time
 import tomllib
 from dataclasses import dataclass, field
@@ -273,7 +272,7 @@ def _info(args: argparse.Namespace) -> int:
 
 
 class _Progress:
-    """Progress on stderr: elapsed time of a long single run, ``done/total`` of a batch."""
+    """Progress on stderr: the fraction done of a long single run, ``done/total`` of a batch."""
 
     def __init__(self, label: str, *, quiet: bool = False) -> None:
         self.label = label
@@ -300,9 +299,14 @@ class _Progress:
         eta = f", about {elapsed * (total - done) / done:.0f} s left" if 0 < done < total else ""
         self._show(f"{done}/{total} runs done ({elapsed:.1f} s{eta})", force=done == total)
 
-    def tick(self, duration: float) -> None:
-        """A long single run is still going."""
-        self._show(f"running a {duration:g} s scenario, {time.monotonic() - self.start:.0f} s elapsed")
+    def run(self, fraction: float) -> None:
+        """The `simulate` progress callback: the fraction of a single run done, shown once the
+        run has taken more than a second."""
+        elapsed = time.monotonic() - self.start
+        if elapsed < 1.0 and not self.shown:
+            return
+        eta = f", about {elapsed * (1 - fraction) / fraction:.0f} s left" if 0 < fraction < 1 else ""
+        self._show(f"{100 * fraction:.0f} % of the run done ({elapsed:.1f} s{eta})", force=fraction >= 1.0 and self.shown)
 
     def done(self) -> None:
         if self.shown and self.tty and not self.quiet:
@@ -310,27 +314,13 @@ class _Progress:
 
 
 def _simulate_with_progress(scenario: Scenario, label: str, *, quiet: bool = False) -> Run:
-    """`simulate` in a worker thread (the GIL is released while it runs) while this thread shows
-    the elapsed time on stderr once the run has taken more than a second."""
-    result: dict[str, Any] = {}
-
-    def work() -> None:
-        try:
-            result["run"] = simulate(scenario)
-        except BaseException as e:  # handed to the calling thread
-            result["error"] = e
-
+    """`simulate` with the fraction done shown on stderr once the run has taken more than a
+    second (the engine reports its control steps; the GIL is released while it runs)."""
     progress = _Progress(label, quiet=quiet)
-    worker = threading.Thread(target=work, name="adaptarm-run", daemon=True)
-    worker.start()
-    while worker.is_alive():
-        worker.join(timeout=0.25)
-        if worker.is_alive() and time.monotonic() - progress.start > 1.0:
-            progress.tick(scenario.duration)
-    progress.done()
-    if "error" in result:
-        raise result["error"]
-    return result["run"]
+    try:
+        return simulate(scenario, progress=progress.run)
+    finally:
+        progress.done()
 
 
 def _value(text: str) -> Any:

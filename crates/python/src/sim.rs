@@ -20,13 +20,13 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use adaptarm_dynamics::DynamicsError as CoreError;
 use adaptarm_sim::log::Series;
 use adaptarm_sim::npz::{npy_bytes, npy_f64, read_npz, zip_stored};
-use adaptarm_sim::{run_many, run_scenario, Mistake as CoreMistake, Run as CoreRun, Scenario as CoreScenario, SimError};
+use adaptarm_sim::{run_many, run_scenario, run_scenario_with_progress, Mistake as CoreMistake, Run as CoreRun, RunProgress, Scenario as CoreScenario, SimError};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::create_exception;
@@ -1132,6 +1132,11 @@ pub fn builtin_scenarios() -> Vec<String> {
 /// Parameters
 /// ----------
 /// scenario : Scenario, dict or path
+/// progress : callable, optional
+///     Called as ``progress(fraction)`` (control steps done over the run's total, 0 to 1) from the
+///     calling thread about ten times a second while the run goes on, and once with ``1.0`` when it
+///     has completed. Ctrl-C (or an exception in the callback) stops the reports and is raised when
+///     the run ends; the run itself is not interrupted.
 ///
 /// Returns
 /// -------
@@ -1150,12 +1155,54 @@ pub fn builtin_scenarios() -> Vec<String> {
 /// >>> run = adaptarm.simulate(adaptarm.scenarios.load("kco89"))
 /// >>> round(float(run.theta_hat[-1, 0]), 2)
 /// 0.15
+/// >>> seen = []
+/// >>> run = adaptarm.simulate(adaptarm.scenarios.load("kco89"), progress=seen.append)
+/// >>> seen[-1]
+/// 1.0
 #[pyfunction]
-#[pyo3(signature = (scenario))]
-pub fn simulate(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResult<Run> {
+#[pyo3(signature = (scenario, *, progress = None))]
+pub fn simulate(py: Python<'_>, scenario: &Bound<'_, PyAny>, progress: Option<Py<PyAny>>) -> PyResult<Run> {
     let s = Scenario::from_any(py, scenario)?;
     let text = guarded("simulate", || s.to_toml_string())?;
-    let result = py.detach(|| catch_unwind(AssertUnwindSafe(|| run_scenario(&s))));
+    let result = match &progress {
+        None => py.detach(|| catch_unwind(AssertUnwindSafe(|| run_scenario(&s)))),
+        Some(cb) => {
+            let counter = Arc::new(RunProgress::new());
+            let mut failed: Option<PyErr> = None;
+            let out = py.detach(|| {
+                std::thread::scope(|scope| {
+                    let worker = {
+                        let (s, counter) = (&s, counter.clone());
+                        scope.spawn(move || catch_unwind(AssertUnwindSafe(|| run_scenario_with_progress(s, counter))))
+                    };
+                    let mut reported = -1.0;
+                    while !worker.is_finished() {
+                        std::thread::sleep(Duration::from_millis(100));
+                        let f = counter.fraction();
+                        if failed.is_some() || worker.is_finished() || f == reported {
+                            continue;
+                        }
+                        reported = f;
+                        if let Err(e) = Python::attach(|py| -> PyResult<()> {
+                            py.check_signals()?;
+                            cb.call1(py, (f,))?;
+                            Ok(())
+                        }) {
+                            failed = Some(e);
+                        }
+                    }
+                    worker.join().unwrap_or_else(Err)
+                })
+            });
+            if let Some(e) = failed {
+                return Err(e);
+            }
+            if matches!(out, Ok(Ok(_))) {
+                cb.call1(py, (1.0,))?;
+            }
+            out
+        }
+    };
     match result {
         Ok(Ok(run)) => Ok(Run::from_core(run, Some(text))),
         Ok(Err(e)) => Err(sim_err(py, e, Some(&text))),

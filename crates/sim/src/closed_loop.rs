@@ -63,6 +63,7 @@ use crate::disturbance::Disturbance;
 use crate::dop853::{Dop853, Tolerances};
 use crate::error::{SimError, StepError};
 use crate::log::{Run, RunInfo, RunLog, RunStatus};
+use crate::progress::RunProgress;
 use crate::lyapunov::{min_eigenvalue_symmetric, quadratic_form};
 use crate::metrics::{compute_metrics, MetricsOptions};
 use crate::ode::OdeSystem;
@@ -190,6 +191,8 @@ pub struct ClosedLoop {
     /// The true parameters in the controller's parameterisation; default the plant's parameters
     /// when their count matches the model's.
     pub theta_true: Option<Vec<f64>>,
+    /// Where the run reports the control steps done, for another thread to read (`None`: nowhere).
+    pub progress: Option<Arc<RunProgress>>,
 }
 
 impl ClosedLoop {
@@ -211,6 +214,7 @@ impl ClosedLoop {
             settings: Settings::default(),
             initial: InitialState::default(),
             theta_true: None,
+            progress: None,
         }
     }
 
@@ -721,6 +725,7 @@ struct Engine {
     switch_at: Option<f64>,
     control_steps: u64,
     scratch: Vec<f64>,
+    progress: Option<Arc<RunProgress>>,
 }
 
 impl Engine {
@@ -918,6 +923,7 @@ impl Engine {
             switch_at,
             control_steps: 0,
             scratch: vec![0.0; dim],
+            progress: cl.progress,
         })
     }
 
@@ -1078,7 +1084,13 @@ impl Engine {
         } else {
             self.core.eval = Eval::PlantOnly;
         }
+        if let Some(p) = &self.progress {
+            p.start(k_end);
+        }
         for k in 0..=k_end {
+            if let Some(p) = &self.progress {
+                p.set(k);
+            }
             let t = time(k);
             self.maybe_switch(t, tiny);
             let logged = k % s.decimation == 0 || k == k_end;

@@ -10,7 +10,8 @@
 //! * [`plant`], [`disturbance`], [`actuator`], [`sensor`], [`velocity`]: the blocks around the
 //!   controller.
 //! * [`closed_loop`]: the engine ([`ClosedLoop::run`]).
-//! * [`log`], [`metrics`], [`passivity`], [`lyapunov`]: what a run returns.
+//! * [`log`], [`metrics`], [`passivity`], [`lyapunov`]: what a run returns; [`progress`]: how far
+//!   a running one has got.
 //! * [`scenario`], [`runner`]: scenario files, one call per scenario, batches.
 //! * [`npz`]: saving a run.
 //! * [`robot`], [`toml_reader`]: building a scenario's arms; reading TOML with every mistake collected.
@@ -33,6 +34,7 @@ pub mod metrics;
 pub mod lyapunov;
 pub mod passivity;
 pub mod closed_loop;
+pub mod progress;
 pub mod toml_reader;
 pub mod scenario;
 pub mod robot;
@@ -47,7 +49,8 @@ pub use metrics::{compute_metrics, Metrics, MetricsOptions};
 pub use ode::{FnSystem, OdeSystem};
 pub use passivity::{certify, Certificate, Inequality, MonitorConfig, StrictPassivity};
 pub use plant::{Friction, PayloadChange, Plant};
+pub use progress::RunProgress;
 pub use rk4::Rk4;
-pub use runner::{build_loop, run_batch, run_many, run_scenario, run_scenario_and_save, sweep};
+pub use runner::{build_loop, run_batch, run_many, run_scenario, run_scenario_and_save, run_scenario_with_progress, sweep};
 pub use scenario::{load_scenario, Scenario};
 pub use npz::{read_npz, save_run};

@@ -21,6 +21,7 @@ use adaptarm_dynamics::Pt01Arm;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 
+use crate::progress::RunProgress;
 use crate::actuator::{ActuatorChain, RateLimit, Saturation};
 use crate::closed_loop::{ClosedLoop, InitialState, Integrator, Mode, Settings};
 use crate::disturbance::SinusoidDisturbance;
@@ -303,6 +304,18 @@ pub fn build_loop(s: &Scenario) -> Result<ClosedLoop, SimError> {
 /// the partial run).
 pub fn run_scenario(s: &Scenario) -> Result<Run, SimError> {
     build_loop(s)?.run()
+}
+
+/// [`run_scenario`], reporting the control steps done into `progress` as it runs (another thread
+/// may read it; see [`RunProgress`]).
+///
+/// # Errors
+///
+/// As [`run_scenario`].
+pub fn run_scenario_with_progress(s: &Scenario, progress: Arc<RunProgress>) -> Result<Run, SimError> {
+    let mut cl = build_loop(s)?;
+    cl.progress = Some(progress);
+    cl.run()
 }
 
 /// Runs a scenario and, when `output.file` is set, saves the run there (relative paths from the
