@@ -35,6 +35,7 @@ def robots_dir() -> Path:
 ROBOT_FILES = {
     "panda": "panda_description/urdf/panda.urdf",
     "ur5": "ur_description/urdf/ur5_robot.urdf",
+    "baxter": "baxter_description/urdf/baxter.urdf",
 }
 
 

@@ -1,4 +1,5 @@
-"""adaptarm against Pinocchio (PyPI `pin`) on the Panda and the UR5 of `example-robot-data`.
+"""adaptarm against Pinocchio (PyPI `pin`) on the Panda (with its two finger joints), the UR5 and
+Baxter (a tree: two arms and a head on one torso) of `example-robot-data`.
 
 Every quantity must agree to 1e-10, relative to the size of the quantity (``atol = 1e-10 *
 max(1, max |reference|)``), at random states. Joints are matched by name, so the test does not
@@ -58,7 +59,7 @@ def make_pair(path) -> Pair:
     return Pair(robot, model, model.createData(), order, blocks)
 
 
-@pytest.fixture(scope="module", params=["panda", "ur5"])
+@pytest.fixture(scope="module", params=["panda", "ur5", "baxter"])
 def pair(request, robot_files) -> Pair:
     return make_pair(robot_files[request.param])
 
@@ -198,3 +199,21 @@ def test_base_parameter_count_is_the_rank_of_pinocchios_regressor(pair):
     )
     s = np.linalg.svd(w, compute_uv=False)
     assert pair.robot.base_parameters().count == int(np.sum(s > 1e-9 * s[0]))
+
+
+def test_trees_load_whole(robot_files):
+    """Trees, not only chains: the Panda keeps its two finger joints (prismatic) and Baxter its two
+    seven-joint arms and head pan on one torso."""
+    panda = adaptarm.Robot.from_urdf(robot_files["panda"])
+    assert panda.dof == 9 and {"panda_finger_joint1", "panda_finger_joint2"} <= set(panda.joint_names)
+    baxter = adaptarm.Robot.from_urdf(robot_files["baxter"])
+    names = set(baxter.joint_names)
+    assert baxter.dof == 19 and "head_pan" in names
+    for side in ("left", "right"):
+        assert {f"{side}_{j}" for j in ("s0", "s1", "e0", "e1", "w0", "w1", "w2")} <= names
+    # the two arms are independent branches: no inertia couples them
+    q = np.zeros(baxter.dof)
+    h = baxter.mass_matrix(q)
+    left = [i for i, n in enumerate(baxter.joint_names) if n.startswith("left_")]
+    right = [i for i, n in enumerate(baxter.joint_names) if n.startswith("right_")]
+    assert np.all(h[np.ix_(left, right)] == 0.0)
