@@ -29,6 +29,8 @@ pub struct Quintic {
     q1: Vec<f64>,
     t0: f64,
     t1: f64,
+    /// `1 / (t1 - t0)`, so that evaluation multiplies instead of divides.
+    inv_duration: f64,
 }
 
 impl Quintic {
@@ -46,7 +48,7 @@ impl Quintic {
         if !(t1 > t0 && t1.is_finite()) {
             return Err(ControlError::BadOption { name: "t1".into(), value: format!("{t1}"), allowed: format!("a finite time > t0 = {t0}") });
         }
-        Ok(Quintic { q0, q1, t0, t1 })
+        Ok(Quintic { q0, q1, t0, t1, inv_duration: 1.0 / (t1 - t0) })
     }
 
     /// The start and end times `(t0, t1)`.
@@ -67,13 +69,13 @@ impl Trajectory for Quintic {
     }
 
     fn evaluate(&self, t: f64, q_d: &mut [f64], qd_d: &mut [f64], qdd_d: &mut [f64]) {
-        let big_t = self.t1 - self.t0;
-        let tau = ((t - self.t0) / big_t).clamp(0.0, 1.0);
+        let inv = self.inv_duration;
+        let tau = ((t - self.t0) * inv).clamp(0.0, 1.0);
         let (t2, t3) = (tau * tau, tau * tau * tau);
         // s = 10 tau^3 - 15 tau^4 + 6 tau^5 and its time derivatives
         let s = t3 * (10.0 - 15.0 * tau + 6.0 * t2);
-        let sd = 30.0 * t2 * (1.0 - 2.0 * tau + t2) / big_t;
-        let sdd = 60.0 * tau * (1.0 - 3.0 * tau + 2.0 * t2) / (big_t * big_t);
+        let sd = 30.0 * t2 * (1.0 - 2.0 * tau + t2) * inv;
+        let sdd = 60.0 * tau * (1.0 - 3.0 * tau + 2.0 * t2) * (inv * inv);
         for i in 0..self.q0.len() {
             let dq = self.q1[i] - self.q0[i];
             q_d[i] = self.q0[i] + dq * s;

@@ -9,6 +9,8 @@
 //! Kelly, Carelli & Ortega 1989, section 4.4 and eq. 4.17 (after Slotine & Li 1987);
 //! Pagilla & Tomizuka 2001, section 5 (after Kao 1990); SPEC.md sections 2 and 4.
 
+use std::cell::Cell;
+
 use nalgebra::{DMatrix, Matrix2, Vector2};
 
 use crate::dynamics::Dynamics;
@@ -31,6 +33,30 @@ trait TwoLinkClosedForm: Send + Sync + std::fmt::Debug {
     fn regressor_rows(&self, q: &[f64], x: &[f64], y: &[f64], z: &[f64], out: &mut DMatrix<f64>);
     /// Rows of the regressor of `-C(q, q')^T q'` (`G = 0`).
     fn coriolis_transpose_rows(&self, q: &[f64], qd: &[f64], out: &mut DMatrix<f64>);
+}
+
+thread_local! {
+    /// The last angle whose sine and cosine were taken on this thread, and both.
+    static LAST_TRIG: Cell<(u64, f64, f64)> = const { Cell::new((u64::MAX, 0.0, 0.0)) };
+}
+
+/// `x.sin_cos()`, remembered for the last angle on this thread: in a closed loop the plant and the
+/// controller's model of the same arm evaluate the same angle one after the other, and the
+/// trigonometry is the largest single cost of these arms. A pure function's memo: the result is
+/// bit for bit that of `sin_cos`.
+#[inline]
+fn sin_cos_memo(x: f64) -> (f64, f64) {
+    let bits = x.to_bits();
+    LAST_TRIG.with(|last| {
+        let (b, s, c) = last.get();
+        if b == bits {
+            (s, c)
+        } else {
+            let (s, c) = x.sin_cos();
+            last.set((bits, s, c));
+            (s, c)
+        }
+    })
 }
 
 fn check2(args: &[(&str, &[f64])]) -> Result<(), DynamicsError> {
@@ -208,26 +234,26 @@ impl TwoLinkClosedForm for Kco89Arm {
     }
     fn h(&self, q: &[f64]) -> Matrix2<f64> {
         let [t1, t2, t3, t4] = self.theta;
-        let (s, c) = (q[1] - q[0]).sin_cos();
+        let (s, c) = sin_cos_memo(q[1] - q[0]);
         let m12 = t3 * c + t4 * s;
         Matrix2::new(t1, m12, m12, t2)
     }
     fn c(&self, q: &[f64], qd: &[f64]) -> Matrix2<f64> {
         let [_, _, t3, t4] = self.theta;
-        let (s, c) = (q[1] - q[0]).sin_cos();
+        let (s, c) = sin_cos_memo(q[1] - q[0]);
         let d = -t3 * s + t4 * c;
         Matrix2::new(0.0, d * qd[1], -d * qd[0], 0.0)
     }
     fn h_and_coriolis(&self, q: &[f64], qd: &[f64]) -> (Matrix2<f64>, Vector2<f64>) {
         let [t1, t2, t3, t4] = self.theta;
-        let (s, c) = (q[1] - q[0]).sin_cos();
+        let (s, c) = sin_cos_memo(q[1] - q[0]);
         let m12 = t3 * c + t4 * s;
         // C q' = (D q2'^2, -D q1'^2)
         let d = -t3 * s + t4 * c;
         (Matrix2::new(t1, m12, m12, t2), Vector2::new(d * qd[1] * qd[1], -d * qd[0] * qd[0]))
     }
     fn regressor_rows(&self, q: &[f64], x: &[f64], y: &[f64], z: &[f64], out: &mut DMatrix<f64>) {
-        let (s, c) = (q[1] - q[0]).sin_cos();
+        let (s, c) = sin_cos_memo(q[1] - q[0]);
         let row0 = [z[0], 0.0, c * z[1] - s * x[1] * y[1], s * z[1] + c * x[1] * y[1]];
         let row1 = [0.0, z[1], c * z[0] + s * x[0] * y[0], s * z[0] - c * x[0] * y[0]];
         for k in 0..4 {
@@ -237,7 +263,7 @@ impl TwoLinkClosedForm for Kco89Arm {
     }
     fn coriolis_transpose_rows(&self, q: &[f64], qd: &[f64], out: &mut DMatrix<f64>) {
         // -C^T q' = (D q1' q2', -D q1' q2')
-        let (s, c) = (q[1] - q[0]).sin_cos();
+        let (s, c) = sin_cos_memo(q[1] - q[0]);
         let p = qd[0] * qd[1];
         let row0 = [0.0, 0.0, -s * p, c * p];
         for k in 0..4 {
@@ -305,14 +331,14 @@ impl TwoLinkClosedForm for Pt01Arm {
     }
     fn h_and_coriolis(&self, q: &[f64], qd: &[f64]) -> (Matrix2<f64>, Vector2<f64>) {
         let [p1, p2, p3] = self.p;
-        let (s2, c2) = q[1].sin_cos();
+        let (s2, c2) = sin_cos_memo(q[1]);
         let m12 = p2 + p3 * c2;
         // C q' = (-p3 s2 (2 q1' q2' + q2'^2), p3 s2 q1'^2)
         let cqd = Vector2::new(-p3 * s2 * (2.0 * qd[0] * qd[1] + qd[1] * qd[1]), p3 * s2 * qd[0] * qd[0]);
         (Matrix2::new(p1 + 2.0 * p3 * c2, m12, m12, p2), cqd)
     }
     fn regressor_rows(&self, q: &[f64], x: &[f64], y: &[f64], z: &[f64], out: &mut DMatrix<f64>) {
-        let (s2, c2) = q[1].sin_cos();
+        let (s2, c2) = sin_cos_memo(q[1]);
         let row0 = [z[0], z[1], c2 * (2.0 * z[0] + z[1]) - s2 * (x[1] * y[0] + (x[0] + x[1]) * y[1])];
         let row1 = [0.0, z[0] + z[1], c2 * z[0] + s2 * x[0] * y[0]];
         for k in 0..3 {

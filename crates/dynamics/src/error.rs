@@ -132,14 +132,10 @@ pub enum DynamicsError {
 /// # Errors
 ///
 /// [`DynamicsError::Shape`] or [`DynamicsError::NonFiniteInput`], naming `argument`.
-#[inline]
+#[inline(always)]
 pub fn check_vector(argument: &str, x: &[f64], n: usize) -> Result<(), DynamicsError> {
     if x.len() != n {
-        return Err(DynamicsError::Shape {
-            argument: argument.to_string(),
-            expected: format!("({n},)"),
-            actual: format!("({},)", x.len()),
-        });
+        return Err(shape_error(argument, x.len(), n));
     }
     check_finite(argument, x)
 }
@@ -149,12 +145,27 @@ pub fn check_vector(argument: &str, x: &[f64], n: usize) -> Result<(), DynamicsE
 /// # Errors
 ///
 /// [`DynamicsError::NonFiniteInput`] with the first offending index.
-#[inline]
+#[inline(always)]
 pub fn check_finite(argument: &str, x: &[f64]) -> Result<(), DynamicsError> {
-    match x.iter().position(|v| !v.is_finite()) {
-        None => Ok(()),
-        Some(index) => Err(DynamicsError::NonFiniteInput { argument: argument.to_string(), index, value: x[index] }),
+    // the hot path is one pass of comparisons; the error is built out of line
+    if x.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(non_finite_error(argument, x))
     }
+}
+
+#[cold]
+#[inline(never)]
+fn shape_error(argument: &str, actual: usize, n: usize) -> DynamicsError {
+    DynamicsError::Shape { argument: argument.to_string(), expected: format!("({n},)"), actual: format!("({actual},)") }
+}
+
+#[cold]
+#[inline(never)]
+fn non_finite_error(argument: &str, x: &[f64]) -> DynamicsError {
+    let index = x.iter().position(|v| !v.is_finite()).unwrap_or(0);
+    DynamicsError::NonFiniteInput { argument: argument.to_string(), index, value: x.get(index).copied().unwrap_or(f64::NAN) }
 }
 
 /// Checks that an output matrix has shape `rows x cols`.
@@ -165,11 +176,17 @@ pub fn check_finite(argument: &str, x: &[f64]) -> Result<(), DynamicsError> {
 #[inline]
 pub fn check_matrix(argument: &str, m: &nalgebra::DMatrix<f64>, rows: usize, cols: usize) -> Result<(), DynamicsError> {
     if m.nrows() != rows || m.ncols() != cols {
-        return Err(DynamicsError::Shape {
-            argument: argument.to_string(),
-            expected: format!("({rows}, {cols})"),
-            actual: format!("({}, {})", m.nrows(), m.ncols()),
-        });
+        return Err(matrix_shape_error(argument, m, rows, cols));
     }
     Ok(())
+}
+
+#[cold]
+#[inline(never)]
+fn matrix_shape_error(argument: &str, m: &nalgebra::DMatrix<f64>, rows: usize, cols: usize) -> DynamicsError {
+    DynamicsError::Shape {
+        argument: argument.to_string(),
+        expected: format!("({rows}, {cols})"),
+        actual: format!("({}, {})", m.nrows(), m.ncols()),
+    }
 }

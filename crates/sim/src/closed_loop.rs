@@ -386,6 +386,8 @@ struct Core {
     velocity_sensor: SensorChain,
     gain_inverse: Option<Vec<f64>>,
     q_d: Vec<f64>,
+    /// The time `q_d, q'_d, q''_d` were last evaluated at (NaN: never).
+    reference_t: f64,
     qd_d: Vec<f64>,
     qdd_d: Vec<f64>,
     q_meas: Vec<f64>,
@@ -417,7 +419,13 @@ impl Core {
     /// `q_d, q'_d, q''_d` at `t`.
     #[inline]
     fn reference(&mut self, t: f64) {
+        // RK4's middle stages share a time, and each step starts where the last one ended: the
+        // desired motion is a function of t alone, so evaluate it once per distinct time
+        if t.to_bits() == self.reference_t.to_bits() {
+            return;
+        }
         self.trajectory.evaluate(t, &mut self.q_d, &mut self.qd_d, &mut self.qdd_d);
+        self.reference_t = t;
     }
 
     /// Signals, `Phi`, `theta^` and `tau_cmd = Phi theta^ - K_D f3` (also copied into `tau`)
@@ -783,6 +791,7 @@ impl Engine {
             velocity_sensor: cl.velocity_sensor,
             gain_inverse,
             q_d: vec![0.0; n],
+            reference_t: f64::NAN,
             qd_d: vec![0.0; n],
             qdd_d: vec![0.0; n],
             q_meas: vec![0.0; n],
