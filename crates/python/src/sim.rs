@@ -1170,28 +1170,38 @@ pub fn simulate(py: Python<'_>, scenario: &Bound<'_, PyAny>, progress: Option<Py
             let counter = Arc::new(RunProgress::new());
             let mut failed: Option<PyErr> = None;
             let out = py.detach(|| {
+                let (tx, rx) = mpsc::channel();
                 std::thread::scope(|scope| {
-                    let worker = {
+                    {
                         let (s, counter) = (&s, counter.clone());
-                        scope.spawn(move || catch_unwind(AssertUnwindSafe(|| run_scenario_with_progress(s, counter))))
-                    };
+                        scope.spawn(move || {
+                            let _ = tx.send(catch_unwind(AssertUnwindSafe(|| run_scenario_with_progress(s, counter))));
+                        });
+                    }
+                    // wake on the result at once, or every 100 ms to report
                     let mut reported = -1.0;
-                    while !worker.is_finished() {
-                        std::thread::sleep(Duration::from_millis(100));
-                        let f = counter.fraction();
-                        if failed.is_some() || worker.is_finished() || f == reported {
-                            continue;
-                        }
-                        reported = f;
-                        if let Err(e) = Python::attach(|py| -> PyResult<()> {
-                            py.check_signals()?;
-                            cb.call1(py, (f,))?;
-                            Ok(())
-                        }) {
-                            failed = Some(e);
+                    loop {
+                        match rx.recv_timeout(Duration::from_millis(100)) {
+                            Ok(out) => return out,
+                            Err(mpsc::RecvTimeoutError::Disconnected) => {
+                                return Err(Box::new("the run thread ended without a result") as Box<dyn std::any::Any + Send>)
+                            }
+                            Err(mpsc::RecvTimeoutError::Timeout) => {
+                                let f = counter.fraction();
+                                if failed.is_some() || f == reported {
+                                    continue;
+                                }
+                                reported = f;
+                                if let Err(e) = Python::attach(|py| -> PyResult<()> {
+                                    py.check_signals()?;
+                                    cb.call1(py, (f,))?;
+                                    Ok(())
+                                }) {
+                                    failed = Some(e);
+                                }
+                            }
                         }
                     }
-                    worker.join().unwrap_or_else(Err)
                 })
             });
             if let Some(e) = failed {
