@@ -6,6 +6,9 @@
 //!   adaptation on the base parameters, 1 kHz, one RK4 plant step per control step; reported per
 //!   control step (criterion's throughput: 1000 steps per iteration).
 //! * `batch_10000_kco89`: 10,000 KCO89 runs with varied gains over all cores (2e7 plant steps).
+//! * `kco89_floor`: the same KCO89 case hand-fused into one fixed-size function
+//!   (`benches/floor/kco89.rs`), single-thread and as the batch: the floor of this machine, the
+//!   yardstick for the engine's overhead.
 //!
 //! The Panda is loaded from `ADAPTARM_PANDA_URDF` when set, else from example-robot-data's copy
 //! found through `python3`; where neither exists the Panda bench is skipped, and says so.
@@ -19,6 +22,9 @@ use adaptarm_dynamics::base_parameters::BaseParameterArm;
 use adaptarm_dynamics::{Dynamics, Kco89Arm};
 use adaptarm_sim::{run_many, ClosedLoop, Integrator, Mode, Plant, Settings, StrictPassivity};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+
+#[path = "floor/kco89.rs"]
+mod floor;
 
 fn kco89_loop(k1: f64, k2: f64, monitors: bool) -> ClosedLoop {
     let arm: Arc<dyn Dynamics> = Arc::new(Kco89Arm::paper());
@@ -114,5 +120,25 @@ fn bench_batch(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_kco89, bench_panda, bench_batch);
+fn bench_floor(c: &mut Criterion) {
+    let mut log = Vec::with_capacity(2001 * floor::ROW);
+    c.bench_function("kco89_floor_2s_rk4_1khz", |b| b.iter(|| black_box(floor::run(&floor::Gains::paper(), &mut log))));
+    let runs = 10_000;
+    let mut group = c.benchmark_group("kco89_floor_batch_10000");
+    group.throughput(Throughput::Elements(runs as u64 * 2000));
+    group.sample_size(10);
+    group.bench_function("plant_steps", |b| {
+        b.iter(|| {
+            black_box(run_many(runs, |i| {
+                let (k1, k2) = (15.0 + 10.0 * (i % 100) as f64 / 100.0, 25.0 + 10.0 * (i / 100) as f64 / 100.0);
+                let g = floor::Gains { k_v: [2.0 * k1, 2.0 * k2], k_p: [k1 * k1, k2 * k2], ..floor::Gains::paper() };
+                let mut log = Vec::with_capacity(2001 * floor::ROW);
+                floor::run(&g, &mut log)[0]
+            }))
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_kco89, bench_panda, bench_batch, bench_floor);
 criterion_main!(benches);

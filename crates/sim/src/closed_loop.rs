@@ -398,8 +398,6 @@ struct Core {
     y_p: DMatrix<f64>,
     y_g: DMatrix<f64>,
     theta_hat: Vec<f64>,
-    theta_tilde: Vec<f64>,
-    phi_theta_tilde: Vec<f64>,
     tau_cmd: Vec<f64>,
     tau: Vec<f64>,
     tau_prev: Vec<f64>,
@@ -451,18 +449,17 @@ impl Core {
             }
             None => self.theta_hat.copy_from_slice(&self.theta0),
         }
-        // tau = Phi theta^ - K_D f3, column by column (Phi is column-major)
+        // tau = Phi theta^ - K_D f3, row by row: each sum is kept in a register (summing into
+        // `tau_cmd` column by column would chain every addition through a store and a load)
         let n = self.n;
+        let phi = self.phi.as_slice();
         for i in 0..n {
-            self.tau_cmd[i] = -self.k_d[i] * self.signals.f3[i];
-        }
-        for (col, th) in self.phi.as_slice().chunks_exact(n).zip(&self.theta_hat) {
-            for i in 0..n {
-                self.tau_cmd[i] += col[i] * th;
+            let mut sum = -self.k_d[i] * self.signals.f3[i];
+            for (j, th) in self.theta_hat.iter().enumerate() {
+                sum += phi[j * n + i] * th;
             }
-        }
-        for i in 0..n {
-            self.tau[i] = self.tau_cmd[i];
+            self.tau_cmd[i] = sum;
+            self.tau[i] = sum;
         }
         Ok(())
     }
@@ -509,26 +506,20 @@ impl Core {
             o.state_derivative(xo, &inputs, dobs);
         }
         if self.monitors {
+            // supply v^T Phi theta~ = sum_j theta~_j (column j of Phi) . v, and ||v||^2, summed
+            // in registers
             let theta = self.theta_true[self.segment].as_deref().unwrap_or(&self.theta0);
-            for j in 0..self.p {
-                self.theta_tilde[j] = self.theta_hat[j] - theta[j];
-            }
-            let n = self.n;
-            self.phi_theta_tilde.fill(0.0);
-            for (col, tt) in self.phi.as_slice().chunks_exact(n).zip(&self.theta_tilde) {
-                for i in 0..n {
-                    self.phi_theta_tilde[i] += col[i] * tt;
-                }
-            }
+            let v = &self.signals.v[..self.n];
             let mut supply = 0.0;
-            let mut vv = 0.0;
-            for i in 0..n {
-                let vi = self.signals.v[i];
-                supply += vi * self.phi_theta_tilde[i];
-                vv += vi * vi;
+            for ((col, th), th_true) in self.phi.as_slice().chunks_exact(v.len()).zip(&self.theta_hat).zip(theta) {
+                let mut col_v = 0.0;
+                for (c, vi) in col.iter().zip(v) {
+                    col_v += c * vi;
+                }
+                supply += (th - th_true) * col_v;
             }
             dm[0] = supply;
-            dm[1] = vv;
+            dm[1] = v.iter().map(|vi| vi * vi).sum();
         }
     }
 
@@ -802,8 +793,6 @@ impl Engine {
             y_p: if needs_filter { DMatrix::zeros(n, p) } else { DMatrix::zeros(0, 0) },
             y_g: if needs_filter { DMatrix::zeros(n, p) } else { DMatrix::zeros(0, 0) },
             theta_hat: vec![0.0; p],
-            theta_tilde: vec![0.0; p],
-            phi_theta_tilde: vec![0.0; n],
             tau_cmd: vec![0.0; n],
             tau: vec![0.0; n],
             tau_prev: vec![0.0; n],
