@@ -77,11 +77,25 @@ fn rms(t: &[f64], from: usize, x: impl Fn(usize) -> f64) -> f64 {
     if rows - from == 1 {
         return x(from).abs();
     }
-    let mut acc = 0.0;
-    for k in from..rows - 1 {
+    // the trapezoids in four independent partial sums: one running sum would wait for each
+    // addition in turn
+    let trapezoid = |k: usize| {
         let (a, b) = (x(k), x(k + 1));
-        acc += 0.5 * (a * a + b * b) * (t[k + 1] - t[k]);
+        0.5 * (a * a + b * b) * (t[k + 1] - t[k])
+    };
+    let (mut s0, mut s1, mut s2, mut s3) = (0.0, 0.0, 0.0, 0.0);
+    let mut k = from;
+    while k + 4 <= rows - 1 {
+        s0 += trapezoid(k);
+        s1 += trapezoid(k + 1);
+        s2 += trapezoid(k + 2);
+        s3 += trapezoid(k + 3);
+        k += 4;
     }
+    for j in k..rows - 1 {
+        s0 += trapezoid(j);
+    }
+    let acc = (s0 + s1) + (s2 + s3);
     let span = t[rows - 1] - t[from];
     if span > 0.0 {
         (acc / span).sqrt()
@@ -94,7 +108,20 @@ fn peak(rows: usize, from: usize, x: impl Fn(usize) -> f64) -> f64 {
     if from >= rows {
         return f64::NAN;
     }
-    (from..rows).map(|k| x(k).abs()).fold(0.0, f64::max)
+    // four independent running maxima (`f64::max` skips NaN, so the order does not matter)
+    let (mut m0, mut m1, mut m2, mut m3) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let mut k = from;
+    while k + 4 <= rows {
+        m0 = m0.max(x(k).abs());
+        m1 = m1.max(x(k + 1).abs());
+        m2 = m2.max(x(k + 2).abs());
+        m3 = m3.max(x(k + 3).abs());
+        k += 4;
+    }
+    for j in k..rows {
+        m0 = m0.max(x(j).abs());
+    }
+    m0.max(m1).max(m2.max(m3))
 }
 
 /// The metrics of `run` (a closed-loop run's log with `t`, `q`, `q_ref`, `qd`, `qd_ref`, `tau`,
@@ -158,4 +185,39 @@ pub fn compute_metrics(run: &Run, options: MetricsOptions) -> Result<Metrics, Si
         }
     }
     Ok(m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The trapezoidal RMS and the peak summed one row at a time, the plain way.
+    fn plain(t: &[f64], x: &[f64], from: usize) -> (f64, f64) {
+        let mut acc = 0.0;
+        for k in from..t.len() - 1 {
+            acc += 0.5 * (x[k] * x[k] + x[k + 1] * x[k + 1]) * (t[k + 1] - t[k]);
+        }
+        let peak = x[from..].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        ((acc / (t[t.len() - 1] - t[from])).sqrt(), peak)
+    }
+
+    #[test]
+    fn split_sums_agree_with_the_plain_sums_for_every_remainder() {
+        for rows in [2usize, 3, 4, 5, 6, 7, 8, 9, 2001] {
+            let t: Vec<f64> = (0..rows).map(|k| k as f64 * 1e-3 + if k % 3 == 0 { 1e-4 } else { 0.0 }).collect();
+            let x: Vec<f64> = (0..rows).map(|k| (0.37 * k as f64).sin() * (1.0 + k as f64) - 0.5).collect();
+            for from in [0, 1, rows / 2] {
+                if from + 1 >= rows {
+                    continue;
+                }
+                let (r, p) = plain(&t, &x, from);
+                assert!((rms(&t, from, |k| x[k]) - r).abs() <= 1e-13 * r, "rms, {rows} rows from {from}");
+                assert_eq!(peak(rows, from, |k| x[k]), p, "peak, {rows} rows from {from}");
+            }
+        }
+        // a constant: exactly its value; one row: its magnitude; beyond the end: NaN
+        assert!((rms(&[0.0, 0.5, 2.0], 0, |_| -3.0) - 3.0).abs() < 1e-15);
+        assert_eq!(rms(&[0.0, 1.0], 1, |_| -2.0), 2.0);
+        assert!(rms(&[0.0, 1.0], 2, |_| 1.0).is_nan() && peak(2, 2, |_| 1.0).is_nan());
+    }
 }
