@@ -82,6 +82,9 @@ fn bench(c: &mut Criterion) {
     c.bench_function("panda forward dynamics", |b| {
         b.iter(|| model.forward_dynamics(&mut ws, black_box(&q), black_box(&qd), black_box(&qdd), &mut tau).unwrap())
     });
+    c.bench_function("panda forward dynamics by crba + cholesky", |b| {
+        b.iter(|| model.forward_dynamics_crba(&mut ws, black_box(&q), black_box(&qd), black_box(&qdd), &mut tau).unwrap())
+    });
     c.bench_function("panda slotine-li regressor", |b| {
         b.iter(|| model.regressor(&mut ws, black_box(&q), black_box(&qd), black_box(&qd_r), black_box(&qdd), &mut y).unwrap())
     });

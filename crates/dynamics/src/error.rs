@@ -110,7 +110,9 @@ pub enum DynamicsError {
     /// The mass matrix is not positive definite (so forward dynamics has no solution).
     #[error("the mass matrix is not positive definite at this configuration (pivot {pivot} is {value})")]
     SingularMassMatrix {
-        /// The pivot index.
+        /// The pivot index, a joint: for a tree the first joint from the leaves whose
+        /// articulated-body pivot `D_i` is not positive (ABA), or from the root for the Cholesky
+        /// factor (`Model::forward_dynamics_crba`).
         pivot: usize,
         /// Its value.
         value: f64,
@@ -166,6 +168,14 @@ fn shape_error(argument: &str, actual: usize, n: usize) -> DynamicsError {
 fn non_finite_error(argument: &str, x: &[f64]) -> DynamicsError {
     let index = x.iter().position(|v| !v.is_finite()).unwrap_or(0);
     DynamicsError::NonFiniteInput { argument: argument.to_string(), index, value: x.get(index).copied().unwrap_or(f64::NAN) }
+}
+
+/// [`DynamicsError::SingularMassMatrix`], built out of line: forward dynamics calls it only from a
+/// branch that is never taken for a physical arm.
+#[cold]
+#[inline(never)]
+pub(crate) fn singular_mass_matrix(pivot: usize, value: f64) -> DynamicsError {
+    DynamicsError::SingularMassMatrix { pivot, value }
 }
 
 /// Checks that an output matrix has shape `rows x cols`.

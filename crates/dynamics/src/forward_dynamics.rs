@@ -1,5 +1,9 @@
 //! Forward dynamics: joint accelerations from torques, by CRBA, RNEA and an in-place Cholesky
-//! factorisation of the mass matrix.
+//! factorisation of the mass matrix (the "inertia-matrix method").
+//!
+//! A [`crate::Model`]'s [`crate::Dynamics::forward_dynamics`] uses the articulated-body algorithm
+//! (aba.rs), which is faster; this method stays available as [`crate::Model::forward_dynamics_crba`]
+//! and is what the ABA is tested against.
 //!
 //! # Math
 //!
@@ -16,7 +20,7 @@
 use nalgebra::DMatrix;
 
 use crate::crba::mass_matrix_from_transforms;
-use crate::error::DynamicsError;
+use crate::error::{singular_mass_matrix, DynamicsError};
 use crate::model::Model;
 use crate::rnea::{rnea_into, Terms};
 use crate::workspace::Workspace;
@@ -39,7 +43,7 @@ pub fn cholesky_in_place(m: &mut DMatrix<f64>, inv_diag: &mut [f64]) -> Result<(
         // `!(d > 0)` also catches NaN
         #[allow(clippy::neg_cmp_op_on_partial_ord)]
         if !(d > 0.0) {
-            return Err(DynamicsError::SingularMassMatrix { pivot: j, value: d });
+            return Err(singular_mass_matrix(j, d));
         }
         let d = d.sqrt();
         let inv = 1.0 / d;

@@ -5,7 +5,8 @@
 //!
 //! * [`spatial`]: 6-D motion/force algebra.
 //! * [`model`]: the immutable kinematic tree and its parameter vector; [`urdf`]: loading one.
-//! * [`rnea`], [`crba`], [`coriolis`], [`forward_dynamics`], [`energy`]: the algorithms, one file each.
+//! * [`rnea`], [`crba`], [`coriolis`], [`aba`], [`forward_dynamics`], [`energy`]: the algorithms, one
+//!   file each.
 //! * [`regressor`]: the Slotine-Li regressor and the pieces composite adaptation needs.
 //! * [`base_parameters`]: a numerical minimal parameter set and its regressor.
 //! * [`closed_form`]: the KCO89 and PT01 two-link arms.
@@ -25,6 +26,7 @@ pub mod urdf;
 pub mod rnea;
 pub mod crba;
 pub mod coriolis;
+pub mod aba;
 pub mod forward_dynamics;
 pub mod energy;
 pub mod regressor;

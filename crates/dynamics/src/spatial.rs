@@ -100,6 +100,12 @@ impl Force {
     pub fn new(ang: Vector3<f64>, lin: Vector3<f64>) -> Self {
         Force { ang, lin }
     }
+
+    /// `self * k`.
+    #[inline]
+    pub fn scale(&self, k: f64) -> Force {
+        Force { ang: self.ang * k, lin: self.lin * k }
+    }
 }
 
 impl std::ops::Add for Force {
@@ -319,6 +325,80 @@ impl std::ops::AddAssign for SpatialInertia {
     }
 }
 
+/// The inertia of an articulated body (Featherstone's `I^A`): a symmetric 6 x 6 matrix that,
+/// unlike a rigid body's, needs all 21 numbers, stored as the blocks `[[A, B], [B^T, C]]` acting on a
+/// motion `(w, v)` (frame origin, frame coordinates).
+///
+/// # Math
+///
+/// ```text
+/// I m          = (A w + B v,  B^T w + C v)
+/// rigid body:    A = I_o,  B = [h]x,  C = m 1
+/// I - k U U^T:   A -= k U_n U_n^T,  B -= k U_n U_f^T,  C -= k U_f U_f^T     (U = (U_n, U_f), a force)
+/// ```
+///
+/// # References
+///
+/// Featherstone 2008, *Rigid Body Dynamics Algorithms*, ch. 7.1-7.3.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ArticulatedInertia {
+    /// `A`: moment per angular velocity (symmetric).
+    pub ang: Matrix3<f64>,
+    /// `B`: moment per linear velocity (its transpose is force per angular velocity).
+    pub coupling: Matrix3<f64>,
+    /// `C`: force per linear velocity (symmetric).
+    pub lin: Matrix3<f64>,
+}
+
+impl Default for ArticulatedInertia {
+    fn default() -> Self {
+        ArticulatedInertia::ZERO
+    }
+}
+
+impl From<SpatialInertia> for ArticulatedInertia {
+    /// The rigid body as an articulated inertia: `A = I_o`, `B = [h]x`, `C = m 1`.
+    #[inline]
+    fn from(i: SpatialInertia) -> Self {
+        ArticulatedInertia { ang: i.i_o, coupling: skew(&i.h), lin: Matrix3::from_diagonal_element(i.mass) }
+    }
+}
+
+impl ArticulatedInertia {
+    /// The zero inertia.
+    pub const ZERO: ArticulatedInertia = ArticulatedInertia {
+        ang: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        coupling: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        lin: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    };
+
+    /// `I m = (A w + B v, B^T w + C v)`.
+    #[inline]
+    pub fn mul_motion(&self, m: &Motion) -> Force {
+        Force { ang: self.ang * m.ang + self.coupling * m.lin, lin: self.coupling.tr_mul(&m.ang) + self.lin * m.lin }
+    }
+
+    /// `I - k U U^T` for a force-like column `U` (the articulated inertia passed across a joint).
+    #[inline]
+    pub fn sub_outer(&self, u: &Force, k: f64) -> ArticulatedInertia {
+        let ku = u.scale(k);
+        ArticulatedInertia {
+            ang: self.ang - u.ang * ku.ang.transpose(),
+            coupling: self.coupling - u.ang * ku.lin.transpose(),
+            lin: self.lin - u.lin * ku.lin.transpose(),
+        }
+    }
+}
+
+impl std::ops::AddAssign for ArticulatedInertia {
+    #[inline]
+    fn add_assign(&mut self, o: ArticulatedInertia) {
+        self.ang += o.ang;
+        self.coupling += o.coupling;
+        self.lin += o.lin;
+    }
+}
+
 /// The 6 x 10 matrix `K(m)` with `I m = K(m) pi` for the standard parameters `pi` of
 /// [`SpatialInertia::to_parameters`], stored as 10 force columns.
 ///
@@ -440,6 +520,45 @@ mod tests {
         let direct = inertia.mul_motion(&mo);
         assert!((f.ang - direct.ang).norm() < 1e-14 && (f.lin - direct.lin).norm() < 1e-14);
         assert_eq!(SpatialInertia::from_parameters(&p), inertia);
+    }
+
+    /// The 6 x 6 matrix of a motion-to-force map, column by column.
+    fn matrix_of(map: impl Fn(&Motion) -> Force) -> nalgebra::Matrix6<f64> {
+        let mut out = nalgebra::Matrix6::zeros();
+        for j in 0..6 {
+            let mut e = [0.0; 6];
+            e[j] = 1.0;
+            let f = map(&m(e));
+            for k in 0..3 {
+                out[(k, j)] = f.ang[k];
+                out[(k + 3, j)] = f.lin[k];
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn articulated_inertia_algebra_matches_six_by_six_matrices() {
+        let rigid = SpatialInertia::from_com(
+            1.9,
+            Vector3::new(-0.1, 0.25, 0.15),
+            Matrix3::new(0.2, 0.02, -0.01, 0.02, 0.15, 0.03, -0.01, 0.03, 0.3),
+        );
+        let art = ArticulatedInertia::from(rigid);
+        // the rigid body's two representations agree
+        assert_eq!(matrix_of(|v| art.mul_motion(v)), matrix_of(|v| rigid.mul_motion(v)));
+        // I - k U U^T against the 6 x 6 product, and the sum of two
+        let u = Force::new(Vector3::new(0.3, -0.2, 0.5), Vector3::new(-0.4, 0.1, 0.7));
+        let k = 0.8;
+        let reduced = art.sub_outer(&u, k);
+        let u6 = nalgebra::Vector6::new(u.ang.x, u.ang.y, u.ang.z, u.lin.x, u.lin.y, u.lin.z);
+        let expect = matrix_of(|v| art.mul_motion(v)) - u6 * u6.transpose() * k;
+        let got = matrix_of(|v| reduced.mul_motion(v));
+        assert!((got - expect).abs().max() < 1e-15);
+        assert!((got - got.transpose()).abs().max() < 1e-15, "I - k U U^T stays symmetric");
+        let mut sum = reduced;
+        sum += art;
+        assert!((matrix_of(|v| sum.mul_motion(v)) - expect - matrix_of(|v| art.mul_motion(v))).abs().max() < 1e-15);
     }
 
     #[test]

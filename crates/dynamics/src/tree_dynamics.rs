@@ -1,5 +1,5 @@
 //! [`Dynamics`] for a kinematic tree ([`Model`]): argument checks, then the algorithm of each file
-//! (`rnea.rs`, `crba.rs`, `coriolis.rs`, `forward_dynamics.rs`, `energy.rs`, `regressor.rs`).
+//! (`rnea.rs`, `crba.rs`, `coriolis.rs`, `aba.rs`, `forward_dynamics.rs`, `energy.rs`, `regressor.rs`).
 
 use nalgebra::DMatrix;
 
@@ -9,7 +9,7 @@ use crate::error::{check_matrix, check_vector, DynamicsError};
 use crate::model::Model;
 use crate::rnea::{rnea_into, update_transforms, Terms};
 use crate::workspace::Workspace;
-use crate::{coriolis, crba, energy, forward_dynamics, regressor};
+use crate::{aba, coriolis, crba, energy, forward_dynamics, regressor};
 
 impl Model {
     fn check_workspace(&self, ws: &Workspace) -> Result<(), DynamicsError> {
@@ -44,6 +44,21 @@ impl Model {
         update_velocities(self, ws, qd);
         polarised_pass(self, ws, qd, qd_r, Some(qdd_r), true, tau);
         Ok(())
+    }
+
+    /// Forward dynamics `q'' = H(q)^-1 (tau - C(q, q') q' - G(q) - F(q'))` by the inertia-matrix
+    /// method (CRBA, RNEA and a Cholesky factorisation, forward_dynamics.rs) instead of the
+    /// articulated-body algorithm that [`Dynamics::forward_dynamics`] uses: the same result to
+    /// rounding, kept as an independent check and for callers that want `H` factorised.
+    ///
+    /// # Errors
+    ///
+    /// As [`Dynamics::forward_dynamics`]; a [`DynamicsError::SingularMassMatrix`] names the first
+    /// Cholesky pivot (from the root) that is not positive.
+    pub fn forward_dynamics_crba(&self, ws: &mut Workspace, q: &[f64], qd: &[f64], tau: &[f64], qdd: &mut [f64]) -> Result<(), DynamicsError> {
+        self.check_state(ws, &[("q", q), ("qd", qd), ("tau", tau)])?;
+        check_output("qdd", qdd, self.dof())?;
+        forward_dynamics::forward_dynamics_into(self, ws, q, qd, tau, qdd)
     }
 }
 
@@ -114,7 +129,7 @@ impl Dynamics for Model {
     fn forward_dynamics(&self, ws: &mut Workspace, q: &[f64], qd: &[f64], tau: &[f64], qdd: &mut [f64]) -> Result<(), DynamicsError> {
         self.check_state(ws, &[("q", q), ("qd", qd), ("tau", tau)])?;
         check_output("qdd", qdd, self.dof())?;
-        forward_dynamics::forward_dynamics_into(self, ws, q, qd, tau, qdd)
+        aba::aba_into(self, ws, q, qd, tau, qdd)
     }
 
     fn kinetic_energy(&self, ws: &mut Workspace, q: &[f64], qd: &[f64]) -> Result<f64, DynamicsError> {

@@ -3,7 +3,7 @@
 
 use nalgebra::DMatrix;
 
-use crate::spatial::{Force, Motion, SpatialInertia, Transform};
+use crate::spatial::{ArticulatedInertia, Force, Motion, SpatialInertia, Transform};
 
 /// Per-body and per-joint buffers for one arm. Make it with [`crate::Dynamics::workspace`]; its
 /// contents after a call are an implementation detail.
@@ -13,16 +13,20 @@ pub struct Workspace {
     pub(crate) x_up: Vec<Transform>,
     /// `^i X_0`: from world (root) coordinates to body `i` coordinates.
     pub(crate) x_world: Vec<Transform>,
-    /// Body velocities `v_i` (body coordinates).
+    /// Body velocities `v_i` (body coordinates; world coordinates in the ABA).
     pub(crate) v: Vec<Motion>,
     /// Body reference velocities `J_i q'_r` (body coordinates).
     pub(crate) w: Vec<Motion>,
-    /// Body (reference) accelerations.
+    /// Body (reference) accelerations (in the ABA: `c_i`, then `a_i`, world coordinates).
     pub(crate) a: Vec<Motion>,
     /// Body forces.
     pub(crate) f: Vec<Force>,
     /// Composite inertias.
     pub(crate) ic: Vec<SpatialInertia>,
+    /// Articulated-body inertias `I^A_i` (ABA, world coordinates).
+    pub(crate) ia: Vec<ArticulatedInertia>,
+    /// `U_i = I^A_i S_i` (ABA, world coordinates).
+    pub(crate) u_aba: Vec<Force>,
     /// Regressor blocks `A_i` (6 x 10), world coordinates.
     pub(crate) blocks: Vec<crate::regressor::Block>,
     /// Joint projection vectors in world coordinates (`S_j`, or `v_j x S_j`).
@@ -48,6 +52,8 @@ impl Workspace {
             a: vec![Motion::ZERO; n],
             f: vec![Force::ZERO; n],
             ic: vec![SpatialInertia::ZERO; n],
+            ia: vec![ArticulatedInertia::ZERO; n],
+            u_aba: vec![Force::ZERO; n],
             blocks: vec![crate::regressor::Block::default(); n],
             proj: vec![Motion::ZERO; n],
             mat: DMatrix::zeros(n, n),

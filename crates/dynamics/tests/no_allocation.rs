@@ -77,6 +77,15 @@ fn algorithms_allocate_nothing_after_set_up() {
     let v = std::hint::black_box(vec![1.0f64; 16]);
     assert!(ALLOCATIONS.load(Ordering::SeqCst) > before && v.len() == 16);
     assert_eq!(allocations_in_calls(&tree, 100), 0, "tree");
+    // forward dynamics both ways: the ABA (through `forward_dynamics` above) and CRBA + Cholesky
+    let (mut ws, n) = (tree.workspace(), tree.dof());
+    let (q, mut qdd) = (vec![0.2; n], vec![0.0; n]);
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    for _ in 0..100 {
+        tree.forward_dynamics_crba(&mut ws, &q, &q, &q, &mut qdd).unwrap();
+        tree.forward_dynamics(&mut ws, &q, &q, &q, &mut qdd).unwrap();
+    }
+    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst) - before, 0, "tree, forward dynamics by CRBA + Cholesky");
     assert_eq!(allocations_in_calls(&Kco89Arm::paper(), 100), 0, "KCO89 arm");
     let base = BaseParameterArm::new(std::sync::Arc::new(tree)).unwrap();
     assert_eq!(allocations_in_calls(&base, 100), 0, "base-parameter arm");
