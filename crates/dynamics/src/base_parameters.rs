@@ -201,11 +201,13 @@ pub fn base_parameters(arm: &dyn Dynamics, tol: f64, seed: u64) -> Result<BasePa
         .map(|row| {
             let mut terms = Vec::new();
             for col in 0..p {
-                let k = map[(row, col)];
-                if k == 1.0 {
-                    terms.push(pnames[col].clone());
-                } else if k != 0.0 {
-                    terms.push(format!("{k:.6}*{}", pnames[col]));
+                // named as printed to 6 decimals, so that a coefficient off 1 or 0 in its last
+                // bits (from the QR) reads as the 1 or 0 it is
+                let k = format!("{:.6}", map[(row, col)]);
+                match k.as_str() {
+                    "1.000000" => terms.push(pnames[col].clone()),
+                    "0.000000" | "-0.000000" => {}
+                    _ => terms.push(format!("{k}*{}", pnames[col])),
                 }
             }
             terms.join(" + ")
