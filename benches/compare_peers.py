@@ -32,7 +32,13 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
-import numpy as np
+# every loop measured here is single-threaded on arrays of a few entries, where BLAS never
+# threads; OpenBLAS's idle worker threads would still spin on the second core after each call,
+# taking it from the loop being timed (`perf` showed blas_thread_server busy while adaptarm ran;
+# the numpy peer itself is no slower with one thread)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "tests"))
