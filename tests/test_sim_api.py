@@ -387,5 +387,31 @@ def test_an_exception_in_the_progress_callback_is_raised():
     def boom(fraction: float) -> None:
         raise RuntimeError("stop")
 
-    with pytest.raises(RuntimeError, match="stop"):
+    t0 = time.perf_counter()
+    with pytest.raises(RuntimeError, match="stop") as info:
         adaptarm.simulate(s, progress=boom)
+    # the run stopped at its first report (after about 100 ms), not after its 600 s, and what it
+    # had logged comes with the exception
+    assert time.perf_counter() - t0 < 2.0
+    run = info.value.run
+    assert run.status == "stopped" and run.stop_reason == "cancelled"
+    assert 0.0 < run.stop_time < 600.0
+
+
+def test_ctrl_c_stops_a_long_run_and_keeps_what_it_logged():
+    import _thread
+
+    # 5000 s at 1 kHz, no progress callback: long enough (5e6 steps, seconds) to be watched
+    s = adaptarm.scenarios.load("kco89").with_values({"duration": 5000.0, "output.monitors": False, "output.decimation": 1000})
+    timer = threading.Timer(0.3, _thread.interrupt_main)
+    timer.start()
+    t0 = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt) as info:
+        adaptarm.simulate(s)
+    timer.join()
+    assert time.perf_counter() - t0 < 2.0
+    run = info.value.run
+    assert run.status == "stopped" and run.stop_reason == "cancelled"
+    # every row up to the stop, on the decimated grid, and a state that is the same run's
+    assert 0 < run.t.size < 5001 and np.allclose(np.diff(run.t), 1.0)
+    assert np.isfinite(run.q).all() and abs(run.q[-1, 0] - 1.0) < 1e-3

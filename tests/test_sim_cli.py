@@ -134,3 +134,27 @@ def test_derived_gains_make_valid_scenarios_that_track(kind):
         changes.update({"adaptation": {"kind": "none"}, "initial.theta_hat": None})
     run = adaptarm.simulate(s.with_values(changes))
     assert max(run.metrics["peak_error_after"]) < 0.05, (kind, ctrl)
+
+
+def test_ctrl_c_during_adaptarm_run_saves_the_partial_run(tmp_path):
+    import signal
+
+    # the KCO89 case for 20,000 s (several seconds of work), every 1000th row logged
+    text = adaptarm.scenarios.load("kco89").with_values({"duration": 20000.0, "output.monitors": False, "output.decimation": 1000}).to_toml()
+    (tmp_path / "long.toml").write_text(text)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "adaptarm", "run", str(tmp_path / "long.toml"), "--out", str(tmp_path / "out"), "--no-plots"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    # the first progress line (after a second of running) says the run is under way
+    assert proc.stderr is not None
+    line = proc.stderr.readline()
+    assert "of the run done" in line, line
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted at t =" in err
+    run = adaptarm.load_run(tmp_path / "out" / "kco89.npz")
+    assert run.status == "stopped" and 0 < run.t.size < 20001

@@ -401,6 +401,14 @@ def _run(args: argparse.Namespace) -> int:
     except AdaptarmError as e:
         print(f"adaptarm run: {args.file}: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as e:
+        # Ctrl-C stopped the run at its next step: keep what it computed
+        partial = getattr(e, "run", None)
+        if partial is None:
+            raise
+        partial.save(npz)
+        print(f"\nadaptarm run: interrupted at t = {partial.stop_time:g} s; the {partial.t.size} rows logged until then are in {npz}", file=sys.stderr)
+        return 130
     run.save(npz)
     written = [npz]
     print(report.summary(run))

@@ -117,6 +117,7 @@ pub fn sim_err(py: Python<'_>, e: SimError, scenario_toml: Option<&str>) -> PyEr
         SimError::Diverged { t, run, .. } => stopped(py, msg, "diverged", t, *run, scenario_toml),
         SimError::DynamicsFailed { t, run, .. } => stopped(py, msg, "dynamics_failed", t, *run, scenario_toml),
         SimError::StepSizeTooSmall { t, run, .. } => stopped(py, msg, "step_size_too_small", t, *run, scenario_toml),
+        SimError::Cancelled { t, run } => stopped(py, msg, "cancelled", t, *run, scenario_toml),
     }
 }
 
@@ -1135,8 +1136,12 @@ pub fn builtin_scenarios() -> Vec<String> {
 /// progress : callable, optional
 ///     Called as ``progress(fraction)`` (control steps done over the run's total, 0 to 1) from the
 ///     calling thread about ten times a second while the run goes on, and once with ``1.0`` when it
-///     has completed. Ctrl-C (or an exception in the callback) stops the reports and is raised when
-///     the run ends; the run itself is not interrupted.
+///     has completed.
+///
+/// Ctrl-C, or an exception raised by ``progress``, stops the run at its next control step and is
+/// raised with ``err.run``, the run logged up to then. This holds for every run with a
+/// ``progress`` callback and for every run of more than 20,000 control steps (shorter ones take
+/// a few milliseconds to a few tenths of a second and are not worth a watcher thread).
 ///
 /// Returns
 /// -------
@@ -1147,6 +1152,8 @@ pub fn builtin_scenarios() -> Vec<String> {
 /// SimulationError
 ///     The run diverged, produced NaN or the dynamics failed; ``err.run`` holds everything logged
 ///     up to then, ``err.t`` the time.
+/// KeyboardInterrupt
+///     Ctrl-C during a watched run (see above); ``err.run`` holds everything logged up to then.
 /// ScenarioError, OptionError
 ///     A scenario that cannot be built.
 ///
@@ -1164,54 +1171,67 @@ pub fn builtin_scenarios() -> Vec<String> {
 pub fn simulate(py: Python<'_>, scenario: &Bound<'_, PyAny>, progress: Option<Py<PyAny>>) -> PyResult<Run> {
     let s = Scenario::from_any(py, scenario)?;
     let text = guarded("simulate", || s.to_toml_string())?;
-    let result = match &progress {
-        None => py.detach(|| catch_unwind(AssertUnwindSafe(|| run_scenario(&s)))),
-        Some(cb) => {
-            let counter = Arc::new(RunProgress::new());
-            let mut failed: Option<PyErr> = None;
-            let out = py.detach(|| {
-                let (tx, rx) = mpsc::channel();
-                std::thread::scope(|scope| {
-                    {
-                        let (s, counter) = (&s, counter.clone());
-                        scope.spawn(move || {
-                            let _ = tx.send(catch_unwind(AssertUnwindSafe(|| run_scenario_with_progress(s, counter))));
-                        });
-                    }
-                    // wake on the result at once, or every 100 ms to report
-                    let mut reported = -1.0;
-                    loop {
-                        match rx.recv_timeout(Duration::from_millis(100)) {
-                            Ok(out) => return out,
-                            Err(mpsc::RecvTimeoutError::Disconnected) => {
-                                return Err(Box::new("the run thread ended without a result") as Box<dyn std::any::Any + Send>)
+    let watched = progress.is_some() || s.duration / s.sampling.period > WATCHED_STEPS;
+    let result = if watched {
+        // the run goes on a worker thread; this (main) thread, the one Python delivers signals
+        // to, wakes on the result at once or every 100 ms to check for Ctrl-C and to report
+        let counter = Arc::new(RunProgress::new());
+        let mut failed: Option<PyErr> = None;
+        let out = py.detach(|| {
+            let (tx, rx) = mpsc::channel();
+            std::thread::scope(|scope| {
+                {
+                    let (s, counter) = (&s, counter.clone());
+                    scope.spawn(move || {
+                        let _ = tx.send(catch_unwind(AssertUnwindSafe(|| run_scenario_with_progress(s, counter))));
+                    });
+                }
+                let mut reported = -1.0;
+                loop {
+                    match rx.recv_timeout(Duration::from_millis(100)) {
+                        Ok(out) => return out,
+                        Err(mpsc::RecvTimeoutError::Disconnected) => {
+                            return Err(Box::new("the run thread ended without a result") as Box<dyn std::any::Any + Send>)
+                        }
+                        Err(mpsc::RecvTimeoutError::Timeout) => {
+                            if failed.is_some() {
+                                continue;
                             }
-                            Err(mpsc::RecvTimeoutError::Timeout) => {
-                                let f = counter.fraction();
-                                if failed.is_some() || f == reported {
-                                    continue;
+                            let f = counter.fraction();
+                            let r = Python::attach(|py| -> PyResult<()> {
+                                py.check_signals()?;
+                                if let Some(cb) = &progress {
+                                    if f != reported {
+                                        cb.call1(py, (f,))?;
+                                    }
                                 }
-                                reported = f;
-                                if let Err(e) = Python::attach(|py| -> PyResult<()> {
-                                    py.check_signals()?;
-                                    cb.call1(py, (f,))?;
-                                    Ok(())
-                                }) {
-                                    failed = Some(e);
-                                }
+                                Ok(())
+                            });
+                            reported = f;
+                            if let Err(e) = r {
+                                // stop the run at its next step; its partial run goes with `e`
+                                counter.cancel();
+                                failed = Some(e);
                             }
                         }
                     }
-                })
-            });
-            if let Some(e) = failed {
-                return Err(e);
+                }
+            })
+        });
+        if let Some(e) = failed {
+            if let Ok(Err(SimError::Cancelled { run, .. })) = out {
+                if let Ok(r) = Bound::new(py, Run::from_core(*run, Some(text))) {
+                    let _ = e.value(py).setattr("run", r);
+                }
             }
-            if matches!(out, Ok(Ok(_))) {
-                cb.call1(py, (1.0,))?;
-            }
-            out
+            return Err(e);
         }
+        if let (Some(cb), Ok(Ok(_))) = (&progress, &out) {
+            cb.call1(py, (1.0,))?;
+        }
+        out
+    } else {
+        py.detach(|| catch_unwind(AssertUnwindSafe(|| run_scenario(&s))))
     };
     match result {
         Ok(Ok(run)) => Ok(Run::from_core(run, Some(text))),
@@ -1219,6 +1239,10 @@ pub fn simulate(py: Python<'_>, scenario: &Bound<'_, PyAny>, progress: Option<Py
         Err(p) => Err(internal_error("simulate", p)),
     }
 }
+
+/// Runs longer than this many control steps are run on a watched worker thread (Ctrl-C stops
+/// them) even without a progress callback.
+const WATCHED_STEPS: f64 = 20_000.0;
 
 type Outcome = Option<std::thread::Result<Result<CoreRun, SimError>>>;
 

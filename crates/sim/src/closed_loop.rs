@@ -38,8 +38,10 @@
 //! # Stops
 //!
 //! After every control step the state is checked: a NaN or infinity stops the run with
-//! [`SimError::NonFinite`], `max(|q|, |q'|) > divergence_bound` with [`SimError::Diverged`]; both
-//! carry the partial run with every row logged so far (and its metrics and certificate).
+//! [`SimError::NonFinite`], `max(|q|, |q'|) > divergence_bound` with [`SimError::Diverged`]; a
+//! cancel request on the run's [`RunProgress`] (another thread's, e.g. on Ctrl-C) stops it at the
+//! next control step with [`SimError::Cancelled`]. All carry the partial run with every row logged
+//! so far (and its metrics and certificate).
 //!
 //! # Allocation
 //!
@@ -340,8 +342,9 @@ impl ClosedLoop {
     /// # Errors
     ///
     /// Before the run: as [`ClosedLoop::validate`]. During the run: [`SimError::NonFinite`],
-    /// [`SimError::Diverged`], [`SimError::DynamicsFailed`] or [`SimError::StepSizeTooSmall`],
-    /// each carrying the partial run.
+    /// [`SimError::Diverged`], [`SimError::DynamicsFailed`], [`SimError::StepSizeTooSmall`] or
+    /// (on a cancel request through [`ClosedLoop::progress`]) [`SimError::Cancelled`], each
+    /// carrying the partial run.
     pub fn run(self) -> Result<Run, SimError> {
         self.validate()?;
         Engine::new(self)?.run()
@@ -1086,10 +1089,14 @@ impl Engine {
             p.start(k_end);
         }
         for k in 0..=k_end {
+            let t = time(k);
             if let Some(p) = &self.progress {
                 p.set(k);
+                if p.is_cancelled() {
+                    let run = self.finish(RunStatus::Stopped { t, reason: "cancelled".into() });
+                    return Err(SimError::Cancelled { t, run: Box::new(run) });
+                }
             }
-            let t = time(k);
             self.maybe_switch(t, tiny);
             let logged = k % s.decimation == 0 || k == k_end;
             // outputs at (t_k, x_k)

@@ -126,6 +126,14 @@ pub enum SimError {
         /// Everything logged up to `t`.
         run: Box<Run>,
     },
+    /// The run was asked to stop ([`crate::RunProgress::cancel`], e.g. on Ctrl-C) and stopped at `t`.
+    #[error("the run was cancelled at t = {t}; {} rows logged up to then", run.log.len())]
+    Cancelled {
+        /// Time reached (s).
+        t: f64,
+        /// Everything logged up to `t`.
+        run: Box<Run>,
+    },
 }
 
 impl SimError {
@@ -135,7 +143,8 @@ impl SimError {
             SimError::NonFinite { run, .. }
             | SimError::Diverged { run, .. }
             | SimError::DynamicsFailed { run, .. }
-            | SimError::StepSizeTooSmall { run, .. } => Some(run),
+            | SimError::StepSizeTooSmall { run, .. }
+            | SimError::Cancelled { run, .. } => Some(run),
             _ => None,
         }
     }
@@ -146,7 +155,8 @@ impl SimError {
             SimError::NonFinite { run, .. }
             | SimError::Diverged { run, .. }
             | SimError::DynamicsFailed { run, .. }
-            | SimError::StepSizeTooSmall { run, .. } => Some(*run),
+            | SimError::StepSizeTooSmall { run, .. }
+            | SimError::Cancelled { run, .. } => Some(*run),
             _ => None,
         }
     }

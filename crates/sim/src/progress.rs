@@ -1,13 +1,16 @@
 //! How far a run has got, readable from another thread while it runs (for progress bars of long
-//! runs); the engine writes it once per control step with a relaxed atomic store, nothing more.
+//! runs), and a request to stop it (Ctrl-C): the engine writes the step count and reads the
+//! request once per control step, two relaxed atomic operations, nothing more.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-/// Control steps done and the run's total, shared between the running engine and an observer.
+/// Control steps done and the run's total, shared between the running engine and an observer,
+/// and the observer's request to stop.
 #[derive(Debug, Default)]
 pub struct RunProgress {
     done: AtomicUsize,
     total: AtomicUsize,
+    cancel: AtomicBool,
 }
 
 impl RunProgress {
@@ -26,6 +29,18 @@ impl RunProgress {
     #[inline]
     pub fn set(&self, done: usize) {
         self.done.store(done, Ordering::Relaxed);
+    }
+
+    /// Asks the run to stop: it ends after the control step under way with
+    /// [`crate::SimError::Cancelled`], which carries every row logged until then.
+    pub fn cancel(&self) {
+        self.cancel.store(true, Ordering::Relaxed);
+    }
+
+    /// Whether [`RunProgress::cancel`] was called.
+    #[inline]
+    pub fn is_cancelled(&self) -> bool {
+        self.cancel.load(Ordering::Relaxed)
     }
 
     /// `(done, total)` control steps; `(0, 0)` before the run starts.

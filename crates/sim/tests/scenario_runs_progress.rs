@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 
-use adaptarm_sim::{load_scenario, run_scenario_with_progress, RunProgress};
+use adaptarm_sim::{load_scenario, run_scenario_with_progress, RunProgress, RunStatus, SimError};
 
 #[test]
 fn a_run_reports_every_control_step_and_ends_complete() {
@@ -32,4 +32,44 @@ fn a_run_reports_every_control_step_and_ends_complete() {
     assert_eq!(progress.get(), (2000, 2000));
     assert_eq!(progress.fraction(), 1.0);
     assert_eq!(run.log.len(), 2001);
+}
+
+#[test]
+fn a_cancel_request_stops_the_run_at_the_next_step_and_keeps_its_rows() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/kco89.toml");
+    // a long run (200 s, 200,000 steps), cancelled from another thread once it is under way
+    let s = load_scenario(path).unwrap().with_values(&[("duration", toml::Value::Float(200.0))]).unwrap();
+    let progress = Arc::new(RunProgress::new());
+    let canceller = {
+        let progress = progress.clone();
+        std::thread::spawn(move || {
+            while progress.get().0 < 1000 {
+                std::thread::yield_now();
+            }
+            progress.cancel();
+        })
+    };
+    let err = run_scenario_with_progress(&s, progress.clone()).unwrap_err();
+    canceller.join().unwrap();
+    assert!(progress.is_cancelled());
+    let SimError::Cancelled { t, run } = err else { panic!("expected Cancelled, got {err}") };
+    let done = progress.get().0;
+    assert!((1000..200_000).contains(&done), "stopped after {done} steps");
+    // every step done is logged (decimation 1), and the stop time is the last step's
+    assert_eq!(run.log.len(), done);
+    assert!((t - done as f64 * 1e-3).abs() < 1e-9, "t = {t}, {done} steps");
+    assert_eq!(run.info.status, RunStatus::Stopped { t, reason: "cancelled".into() });
+    assert!(format!("{}", SimError::Cancelled { t, run }).contains("cancelled at t ="));
+}
+
+#[test]
+fn a_run_cancelled_before_it_starts_stops_at_once() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/kco89.toml");
+    let s = load_scenario(path).unwrap();
+    let progress = Arc::new(RunProgress::new());
+    progress.cancel();
+    match run_scenario_with_progress(&s, progress) {
+        Err(SimError::Cancelled { t, run }) => assert!(t == 0.0 && run.log.is_empty()),
+        other => panic!("expected Cancelled at t = 0, got {other:?}"),
+    }
 }
