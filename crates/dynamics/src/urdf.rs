@@ -85,12 +85,27 @@ pub fn model_from_urdf_str(text: &str) -> Result<Model, DynamicsError> {
 /// URDF XML specification, <http://wiki.ros.org/urdf/XML>.
 pub fn model_from_urdf_file(path: impl AsRef<Path>) -> Result<Model, DynamicsError> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| DynamicsError::Io { path: path.display().to_string(), reason: e.to_string() })?;
-    model_from_urdf_str(&text).map_err(|e| match e {
-        DynamicsError::MalformedUrdf { reason } => {
-            DynamicsError::MalformedUrdf { reason: format!("{}: {reason}", path.display()) }
-        }
+    model_from_urdf_text(&read_urdf_file(path)?, path)
+}
+
+/// The text of the URDF file at `path`.
+///
+/// # Errors
+///
+/// [`DynamicsError::Io`] naming the path when the file cannot be read.
+pub fn read_urdf_file(path: &Path) -> Result<String, DynamicsError> {
+    std::fs::read_to_string(path).map_err(|e| DynamicsError::Io { path: path.display().to_string(), reason: e.to_string() })
+}
+
+/// As [`model_from_urdf_str`], for `text` read from `origin`, whose path is prefixed to the
+/// reason of a [`DynamicsError::MalformedUrdf`].
+///
+/// # Errors
+///
+/// As [`model_from_urdf_str`].
+pub fn model_from_urdf_text(text: &str, origin: &Path) -> Result<Model, DynamicsError> {
+    model_from_urdf_str(text).map_err(|e| match e {
+        DynamicsError::MalformedUrdf { reason } => DynamicsError::MalformedUrdf { reason: format!("{}: {reason}", origin.display()) },
         other => other,
     })
 }

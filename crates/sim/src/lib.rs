@@ -14,7 +14,8 @@
 //!   a running one has got.
 //! * [`scenario`], [`runner`]: scenario files, one call per scenario, batches.
 //! * [`npz`]: saving a run.
-//! * [`robot`], [`toml_reader`]: building a scenario's arms; reading TOML with every mistake collected.
+//! * [`robot`], [`robot_cache`], [`toml_reader`]: building a scenario's arms (URDF robots reused
+//!   across runs); reading TOML with every mistake collected.
 
 // index loops read as the equations they implement (`x[i] += h/6 (k1[i] + 2 k2[i] + ...)`)
 #![allow(clippy::needless_range_loop)]
@@ -38,6 +39,7 @@ pub mod progress;
 pub mod toml_reader;
 pub mod scenario;
 pub mod robot;
+pub mod robot_cache;
 pub mod runner;
 pub mod npz;
 

@@ -11,6 +11,9 @@
 //!                            kinematics; the same map for plant and model)
 //! ```
 //!
+//! A URDF robot's parsed model and base-parameter map are reused from earlier runs of the same
+//! robot in the process (robot_cache.rs).
+//!
 //! # References
 //!
 //! Featherstone 2008, section 2.13 (adding inertias); Gautier 1991 (base parameters).
@@ -23,6 +26,7 @@ use adaptarm_dynamics::{Dynamics, Kco89Arm, Model, Pt01Arm};
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::Mistake;
+use crate::robot_cache::{self, BaseKey};
 use crate::scenario::Scenario;
 
 /// The arms of a scenario.
@@ -82,10 +86,12 @@ impl Arm {
     }
 }
 
-/// The plant (before and after a payload change) of a scenario.
-fn plant_arms(s: &Scenario) -> Result<(Arm, Option<Arm>), Vec<Mistake>> {
+/// The plant (before and after a payload change) of a scenario, and for a URDF robot what its
+/// base parameters are computed from.
+fn plant_arms(s: &Scenario) -> Result<(Arm, Option<Arm>, Option<BaseKey>), Vec<Mistake>> {
     let r = &s.robot;
     let mut errors = Vec::new();
+    let mut key = None;
     let plant = match r.kind.as_str() {
         "kco89" => match &r.parameters {
             None => Some(Arm::Kco89(Kco89Arm::paper())),
@@ -97,15 +103,16 @@ fn plant_arms(s: &Scenario) -> Result<(Arm, Option<Arm>), Vec<Mistake>> {
         },
         _ => {
             let path = s.urdf_path().unwrap_or_default();
-            match adaptarm_dynamics::urdf::model_from_urdf_file(&path) {
+            match robot_cache::urdf_model(&path) {
                 Err(e) => {
                     errors.push(mistake("robot.urdf", format!("\"{}\"", path.display()), format!("a readable, valid URDF file ({e})")));
                     None
                 }
-                Ok(mut m) => {
-                    if !r.fixed_joints.is_empty() {
-                        let positions = r.fixed_positions.clone().unwrap_or_else(|| vec![0.0; r.fixed_joints.len()]);
-                        let pairs: Vec<(&str, f64)> = r.fixed_joints.iter().map(String::as_str).zip(positions).collect();
+                Ok((mut m, text)) => {
+                    let positions = r.fixed_positions.clone().unwrap_or_else(|| vec![0.0; r.fixed_joints.len()]);
+                    let locked: Vec<(String, f64)> = r.fixed_joints.iter().cloned().zip(positions).collect();
+                    if !locked.is_empty() {
+                        let pairs: Vec<(&str, f64)> = locked.iter().map(|(j, x)| (j.as_str(), *x)).collect();
                         match m.locked(&pairs) {
                             Ok(reduced) => m = reduced,
                             Err(e) => errors.push(mistake("robot.fixed_joints", format!("{:?}", r.fixed_joints), format!("joints of the URDF's moving joints {:?} ({e})", m.joint_names))),
@@ -116,6 +123,7 @@ fn plant_arms(s: &Scenario) -> Result<(Arm, Option<Arm>), Vec<Mistake>> {
                             m.gravity = Vector3::new(g[0], g[1], g[2]);
                         }
                     }
+                    key = Some(BaseKey { urdf: text, locked, gravity: [m.gravity.x, m.gravity.y, m.gravity.z] });
                     Some(Arm::Tree(m))
                 }
             }
@@ -143,7 +151,7 @@ fn plant_arms(s: &Scenario) -> Result<(Arm, Option<Arm>), Vec<Mistake>> {
         },
     };
     if errors.is_empty() {
-        Ok((plant, after))
+        Ok((plant, after, key))
     } else {
         Err(errors)
     }
@@ -157,7 +165,7 @@ fn plant_arms(s: &Scenario) -> Result<(Arm, Option<Arm>), Vec<Mistake>> {
 /// The mistakes found: an unreadable or invalid URDF, unknown fixed joints, parameter lists of
 /// the wrong length, a base parameter set that cannot be computed.
 pub fn build_robot(s: &Scenario) -> Result<BuiltRobot, Vec<Mistake>> {
-    let (plant, after) = plant_arms(s)?;
+    let (plant, after, key) = plant_arms(s)?;
     let theta_plant = plant.parameters();
     let theta_after = after.as_ref().map(Arm::parameters);
     let model_theta: Vec<f64> = match &s.model.parameters {
@@ -168,7 +176,12 @@ pub fn build_robot(s: &Scenario) -> Result<BuiltRobot, Vec<Mistake>> {
     let model_arm = plant.with_parameters(&model_theta).map_err(|m| vec![m])?;
     let model_std = model_arm.dynamics();
     let (model, theta_true, theta_true_after): (Arc<dyn Dynamics>, _, _) = if s.model.parameterisation == "base" {
-        let base = BaseParameterArm::new(model_std).map_err(|e| vec![mistake("model.parameterisation", "\"base\"", format!("a robot whose base parameters can be computed ({e})"))])?;
+        let base = match key {
+            // a URDF robot: the set computed for the same robot before, if any
+            Some(key) => robot_cache::base_set(model_std.as_ref(), key).and_then(|b| BaseParameterArm::with_base(model_std, b)),
+            None => BaseParameterArm::new(model_std),
+        }
+        .map_err(|e| vec![mistake("model.parameterisation", "\"base\"", format!("a robot whose base parameters can be computed ({e})"))])?;
         let tt = base.base.project(&theta_plant).ok();
         let ta = theta_after.as_ref().and_then(|t| base.base.project(t).ok());
         (Arc::new(base), tt, ta)
