@@ -47,8 +47,8 @@ class Pair:
         return np.concatenate([10 * b + np.arange(10) for b in self.blocks])
 
 
-def make_pair(path) -> Pair:
-    robot = adaptarm.Robot.from_urdf(path)
+def make_pair(path, inertia_check: str = "physical") -> Pair:
+    robot = adaptarm.Robot.from_urdf(path, inertia_check=inertia_check)
     model = pin.buildModelFromUrdf(str(path))
     assert model.nq == model.nv, "the comparison assumes no continuous (cos/sin) joints"
     assert model.nv == robot.dof
@@ -217,3 +217,46 @@ def test_trees_load_whole(robot_files):
     left = [i for i, n in enumerate(baxter.joint_names) if n.startswith("left_")]
     right = [i for i, n in enumerate(baxter.joint_names) if n.startswith("right_")]
     assert np.all(h[np.ix_(left, right)] == 0.0)
+
+
+# real robots whose URDF link inertias break the triangle inequality (rounded or guessed values):
+# rejected by default, loaded with inertia_check="semidefinite", and then as Pinocchio computes them
+NON_PHYSICAL = {
+    "allegro_left_hand": ("allegro_hand_description/urdf/allegro_left_hand.urdf", "link_3.0"),
+    "hyq": ("hyq_description/robots/hyq_no_sensors.urdf", "lf_foot"),
+    "romeo_small": ("romeo_description/urdf/romeo_small.urdf", "RShoulderYawLink"),
+    "pr2": ("pr2_description/urdf/pr2.urdf", "sensor_mount_link"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(NON_PHYSICAL))
+def test_non_physical_inertias_are_refused_by_default_and_load_semidefinite(name):
+    from conftest import robots_dir
+
+    rel, link = NON_PHYSICAL[name]
+    path = robots_dir() / rel
+    with pytest.raises(adaptarm.ModelError) as info:
+        adaptarm.Robot.from_urdf(path)
+    assert "triangle" in str(info.value) and link in str(info.value)
+    robot = adaptarm.Robot.from_urdf(path, inertia_check="semidefinite")
+    assert robot.dof == pin.buildModelFromUrdf(str(path)).nv
+
+
+# those without continuous joints (Pinocchio's q is then (cos, sin) per joint; the PR2 has some)
+@pytest.mark.parametrize("name", ["allegro_left_hand", "hyq", "romeo_small"])
+def test_non_physical_inertias_loaded_semidefinite_agree_with_pinocchio(name, rng):
+    from conftest import robots_dir
+
+    p = make_pair(robots_dir() / NON_PHYSICAL[name][0], inertia_check="semidefinite")
+    for q, qd, qdd, _, _ in states(p, rng, 3):
+        qp, vp, ap = p.to_pin(q), p.to_pin(qd), p.to_pin(qdd)
+        close(p.robot.rnea(q, qd, qdd), p.from_pin_vec(pin.rnea(p.model, p.data, qp, vp, ap)), f"{name} rnea")
+        close(p.robot.mass_matrix(q), p.from_pin_mat(pin_mass_matrix(p, qp)), f"{name} mass matrix")
+        tau = p.robot.rnea(q, qd, qdd)
+        close(p.robot.forward_dynamics(q, qd, tau), qdd, f"{name} forward dynamics")
+
+
+def test_the_inertia_check_is_named_or_refused():
+    with pytest.raises(adaptarm.OptionError) as info:
+        adaptarm.Robot.from_urdf_string("<robot name='x'/>", inertia_check="loose")
+    assert "inertia_check" in str(info.value) and "semidefinite" in str(info.value)

@@ -36,6 +36,6 @@ pub mod base_parameters;
 
 pub use dynamics::Dynamics;
 pub use error::DynamicsError;
-pub use model::{ExtraParameters, Joint, JointKind, Model};
+pub use model::{ExtraParameters, InertiaCheck, Joint, JointKind, Model};
 pub use workspace::Workspace;
 pub use closed_form::{Kco89Arm, Pt01Arm};

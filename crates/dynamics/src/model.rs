@@ -206,8 +206,44 @@ pub struct Model {
     pub extras: ExtraParameters,
     /// Joint names, in index order (kept for cheap borrowing).
     pub joint_names: Vec<String>,
+    /// How [`Model::add_joint`] checks a body's inertia.
+    pub inertia_check: InertiaCheck,
     /// For each body, the bodies from the root down to it (inclusive), root first.
     pub(crate) ancestors: Vec<Vec<usize>>,
+}
+
+/// How strictly a body's inertia is checked when it joins a model ([`Model::add_joint`], the URDF
+/// loader).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum InertiaCheck {
+    /// A physical rigid body (the default): mass `>= 0`, inertia symmetric and positive
+    /// semidefinite, principal moments obeying the triangle inequality
+    /// `I_a <= I_b + I_c`.
+    #[default]
+    Physical,
+    /// What the algorithms need to stay well defined: mass `>= 0`, inertia symmetric and positive
+    /// semidefinite. Real URDFs often break the triangle inequality with rounded or guessed
+    /// inertias (PR2, the Allegro hand, Romeo, HyQ in example-robot-data); Pinocchio loads them.
+    Semidefinite,
+}
+
+impl InertiaCheck {
+    /// `"physical"` or `"semidefinite"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            InertiaCheck::Physical => "physical",
+            InertiaCheck::Semidefinite => "semidefinite",
+        }
+    }
+
+    /// The check named `name` (as [`InertiaCheck::name`] gives).
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "physical" => Some(InertiaCheck::Physical),
+            "semidefinite" => Some(InertiaCheck::Semidefinite),
+            _ => None,
+        }
+    }
 }
 
 /// Standard gravity, `9.81 m/s^2` down the world z axis.
@@ -226,6 +262,7 @@ impl Model {
             coulomb: Vec::new(),
             extras: ExtraParameters::default(),
             joint_names: Vec::new(),
+            inertia_check: InertiaCheck::Physical,
             ancestors: Vec::new(),
         }
     }
@@ -268,7 +305,7 @@ impl Model {
                 return Err(DynamicsError::NotFinite { what: what.to_string(), name: name.to_string(), value: v });
             }
         }
-        validate_spatial_inertia(body_name, &inertia)?;
+        validate_spatial_inertia(body_name, &inertia, self.inertia_check)?;
         let axis = axis / norm;
         let axis_kind = if axis == Vector3::x() {
             AxisKind::X
@@ -456,6 +493,7 @@ impl Model {
             Merged(Option<usize>, Transform),
         }
         let mut out = Model::new(&self.name, &self.root_name);
+        out.inertia_check = self.inertia_check;
         out.gravity = self.gravity;
         out.extras = self.extras;
         let mut placed: Vec<Placed> = Vec::with_capacity(self.dof());
@@ -507,6 +545,16 @@ impl Model {
 /// [`DynamicsError::NotFinite`], [`DynamicsError::BadMass`] or [`DynamicsError::BadInertia`] naming
 /// `link`.
 pub fn validate_rigid_body(link: &str, mass: f64, com: &Vector3<f64>, i_c: &Matrix3<f64>) -> Result<(), DynamicsError> {
+    validate_rigid_body_as(link, mass, com, i_c, InertiaCheck::Physical)
+}
+
+/// As [`validate_rigid_body`], with the triangle inequality checked only for
+/// [`InertiaCheck::Physical`].
+///
+/// # Errors
+///
+/// As [`validate_rigid_body`].
+pub fn validate_rigid_body_as(link: &str, mass: f64, com: &Vector3<f64>, i_c: &Matrix3<f64>, check: InertiaCheck) -> Result<(), DynamicsError> {
     if !mass.is_finite() {
         return Err(DynamicsError::NotFinite { what: "mass".into(), name: link.to_string(), value: mass });
     }
@@ -536,7 +584,7 @@ pub fn validate_rigid_body(link: &str, mass: f64, com: &Vector3<f64>, i_c: &Matr
             reason: format!("principal moments {a:.6e}, {b:.6e}, {c:.6e}: the inertia is not positive semidefinite"),
         });
     }
-    if a + b < c - tol || a + c < b - tol || b + c < a - tol {
+    if check == InertiaCheck::Physical && (a + b < c - tol || a + c < b - tol || b + c < a - tol) {
         return Err(DynamicsError::BadInertia {
             link: link.to_string(),
             reason: format!(
@@ -547,19 +595,19 @@ pub fn validate_rigid_body(link: &str, mass: f64, com: &Vector3<f64>, i_c: &Matr
     Ok(())
 }
 
-/// [`validate_rigid_body`] for an inertia given about the frame origin.
+/// [`validate_rigid_body_as`] for an inertia given about the frame origin.
 ///
 /// # Errors
 ///
 /// As [`validate_rigid_body`].
-pub fn validate_spatial_inertia(link: &str, inertia: &SpatialInertia) -> Result<(), DynamicsError> {
+pub fn validate_spatial_inertia(link: &str, inertia: &SpatialInertia, check: InertiaCheck) -> Result<(), DynamicsError> {
     let m = inertia.mass;
     let com = if m > 0.0 { inertia.h / m } else { Vector3::zeros() };
     if m == 0.0 && inertia.h.norm() > 0.0 {
         return Err(DynamicsError::BadMass { link: link.to_string(), mass: m });
     }
     let i_c = inertia.i_o - (Matrix3::identity() * com.norm_squared() - com * com.transpose()) * m;
-    validate_rigid_body(link, m, &com, &i_c)
+    validate_rigid_body_as(link, m, &com, &i_c, check)
 }
 
 #[cfg(test)]
@@ -578,6 +626,26 @@ mod tests {
         let e = validate_rigid_body("l3", -1.0, &Vector3::zeros(), &Matrix3::identity()).unwrap_err();
         assert!(matches!(e, DynamicsError::BadMass { .. }));
         validate_rigid_body("ok", 1.0, &Vector3::zeros(), &Matrix3::identity()).unwrap();
+        // semidefinite: the triangle inequality is waived, positive semidefiniteness and mass are not
+        validate_rigid_body_as("l", 1.0, &Vector3::zeros(), &bad, InertiaCheck::Semidefinite).unwrap();
+        assert!(validate_rigid_body_as("l2", 1.0, &Vector3::zeros(), &neg, InertiaCheck::Semidefinite).is_err());
+        assert!(validate_rigid_body_as("l3", -1.0, &Vector3::zeros(), &Matrix3::identity(), InertiaCheck::Semidefinite).is_err());
+    }
+
+    #[test]
+    fn a_model_adds_and_locks_bodies_under_its_own_inertia_check() {
+        let bad = SpatialInertia::from_com(1.0, Vector3::new(0.1, 0.0, 0.0), Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, 3.0)));
+        let pose = (Matrix3::identity(), Vector3::new(0.0, 0.0, 0.5));
+        let mut m = Model::new("t", "base");
+        assert!(m.add_joint("j1", "b1", JointKind::Revolute, None, pose, Vector3::z(), bad).is_err());
+        m.inertia_check = InertiaCheck::Semidefinite;
+        m.add_joint("j1", "b1", JointKind::Revolute, None, pose, Vector3::z(), bad).unwrap();
+        m.add_joint("j2", "b2", JointKind::Revolute, Some(0), pose, Vector3::y(), bad).unwrap();
+        // locking j2 merges b2 into b1: the merged body is checked as the model says
+        let locked = m.locked(&[("j2", 0.3)]).unwrap();
+        assert_eq!((locked.dof(), locked.inertia_check), (1, InertiaCheck::Semidefinite));
+        assert_eq!(InertiaCheck::from_name(InertiaCheck::Semidefinite.name()), Some(InertiaCheck::Semidefinite));
+        assert_eq!(InertiaCheck::from_name("loose"), None);
     }
 
     #[test]

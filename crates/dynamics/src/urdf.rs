@@ -33,7 +33,7 @@ use std::path::Path;
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::DynamicsError;
-use crate::model::{validate_rigid_body, JointKind, Model};
+use crate::model::{validate_rigid_body_as, InertiaCheck, JointKind, Model};
 use crate::spatial::{rpy, SpatialInertia, Transform};
 
 /// The model described by the URDF text `text`: one joint per revolute, continuous or prismatic URDF
@@ -68,8 +68,18 @@ use crate::spatial::{rpy, SpatialInertia, Transform};
 ///
 /// URDF XML specification, <http://wiki.ros.org/urdf/XML>; Pinocchio, `src/parsers/urdf/model.cpp`.
 pub fn model_from_urdf_str(text: &str) -> Result<Model, DynamicsError> {
+    model_from_urdf_str_with(text, InertiaCheck::Physical)
+}
+
+/// As [`model_from_urdf_str`], with the links' inertias checked as `check` says (and the model's
+/// [`Model::inertia_check`] set to it).
+///
+/// # Errors
+///
+/// As [`model_from_urdf_str`].
+pub fn model_from_urdf_str_with(text: &str, check: InertiaCheck) -> Result<Model, DynamicsError> {
     let robot = urdf_rs::read_from_string(text).map_err(|e| DynamicsError::MalformedUrdf { reason: e.to_string() })?;
-    model_from_robot(&robot)
+    model_from_robot(&robot, check)
 }
 
 /// The model described by the URDF file at `path` (see [`model_from_urdf_str`]).
@@ -85,7 +95,7 @@ pub fn model_from_urdf_str(text: &str) -> Result<Model, DynamicsError> {
 /// URDF XML specification, <http://wiki.ros.org/urdf/XML>.
 pub fn model_from_urdf_file(path: impl AsRef<Path>) -> Result<Model, DynamicsError> {
     let path = path.as_ref();
-    model_from_urdf_text(&read_urdf_file(path)?, path)
+    model_from_urdf_text(&read_urdf_file(path)?, path, InertiaCheck::Physical)
 }
 
 /// The text of the URDF file at `path`.
@@ -97,14 +107,14 @@ pub fn read_urdf_file(path: &Path) -> Result<String, DynamicsError> {
     std::fs::read_to_string(path).map_err(|e| DynamicsError::Io { path: path.display().to_string(), reason: e.to_string() })
 }
 
-/// As [`model_from_urdf_str`], for `text` read from `origin`, whose path is prefixed to the
+/// As [`model_from_urdf_str_with`], for `text` read from `origin`, whose path is prefixed to the
 /// reason of a [`DynamicsError::MalformedUrdf`].
 ///
 /// # Errors
 ///
 /// As [`model_from_urdf_str`].
-pub fn model_from_urdf_text(text: &str, origin: &Path) -> Result<Model, DynamicsError> {
-    model_from_urdf_str(text).map_err(|e| match e {
+pub fn model_from_urdf_text(text: &str, origin: &Path, check: InertiaCheck) -> Result<Model, DynamicsError> {
+    model_from_urdf_str_with(text, check).map_err(|e| match e {
         DynamicsError::MalformedUrdf { reason } => DynamicsError::MalformedUrdf { reason: format!("{}: {reason}", origin.display()) },
         other => other,
     })
@@ -128,7 +138,7 @@ struct BodyRecord<'a> {
 }
 
 /// Builds the model from a parsed URDF: checks the graph, walks it, merges fixed joints.
-fn model_from_robot(robot: &urdf_rs::Robot) -> Result<Model, DynamicsError> {
+fn model_from_robot(robot: &urdf_rs::Robot, check: InertiaCheck) -> Result<Model, DynamicsError> {
     let links = &robot.links;
     let joints = &robot.joints;
 
@@ -283,7 +293,7 @@ fn model_from_robot(robot: &urdf_rs::Robot) -> Result<Model, DynamicsError> {
         }
         // I_B += X_L^T I_L X_L for the body B that link L belongs to (links on the root are dropped).
         if let Some((Some(b), (r, p))) = frame.get(l).copied() {
-            let inertia = link_inertia(link)?;
+            let inertia = link_inertia(link, check)?;
             if let Some(record) = bodies.get_mut(b) {
                 record.inertia += inertia.transform_to_parent(&Transform::from_pose(r, p));
             }
@@ -295,6 +305,7 @@ fn model_from_robot(robot: &urdf_rs::Robot) -> Result<Model, DynamicsError> {
 
     let root_name = links.get(root).map_or("", |r| r.name.as_str());
     let mut model = Model::new(&robot.name, root_name);
+    model.inertia_check = check;
     for record in &bodies {
         let i = model.add_joint(
             record.joint,
@@ -332,7 +343,7 @@ fn origin_pose(origin: &urdf_rs::Pose, what: &str, name: &str) -> Result<Pose, D
 }
 
 /// A link's inertia about its frame origin: `c = xyz`, `I_c = R I_urdf R^T`, checked before conversion.
-fn link_inertia(link: &urdf_rs::Link) -> Result<SpatialInertia, DynamicsError> {
+fn link_inertia(link: &urdf_rs::Link, check: InertiaCheck) -> Result<SpatialInertia, DynamicsError> {
     let inertial = &link.inertial;
     let (r, com) = origin_pose(&inertial.origin, "inertial origin", &link.name)?;
     let t = &inertial.inertia;
@@ -345,7 +356,7 @@ fn link_inertia(link: &urdf_rs::Link) -> Result<SpatialInertia, DynamicsError> {
     let rotated = r * i_urdf * r.transpose();
     let i_c = (rotated + rotated.transpose()) * 0.5;
     let mass = inertial.mass.value;
-    validate_rigid_body(&link.name, mass, &com, &i_c)?;
+    validate_rigid_body_as(&link.name, mass, &com, &i_c, check)?;
     Ok(SpatialInertia::from_com(mass, com, i_c))
 }
 

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
-use adaptarm_dynamics::{Dynamics, DynamicsError as CoreError, Workspace};
+use adaptarm_dynamics::{Dynamics, DynamicsError as CoreError, InertiaCheck, Workspace};
 use nalgebra::DMatrix;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
@@ -11,6 +11,13 @@ use pyo3::prelude::*;
 use crate::base::BaseParameters;
 use crate::convert::{matrix_out, vector, vector_out};
 use crate::errors::to_py_err;
+
+/// The `inertia_check` argument of the URDF loaders.
+fn inertia_check_arg(py: Python<'_>, name: &str) -> PyResult<InertiaCheck> {
+    InertiaCheck::from_name(name).ok_or_else(|| {
+        to_py_err(py, CoreError::BadOption { name: "inertia_check".into(), value: format!("{name:?}"), allowed: "\"physical\" or \"semidefinite\"".into() })
+    })
+}
 
 /// A rigid robot arm: dynamics `H(q) qdd + C(q, qd) qd + G(q) = tau`, linear in its parameters.
 ///
@@ -76,6 +83,11 @@ impl Robot {
     /// ----------
     /// path : str or os.PathLike
     ///     The URDF file.
+    /// inertia_check : {"physical", "semidefinite"}, optional
+    ///     ``"physical"`` (the default) rejects link inertias that no rigid body has: not positive
+    ///     semidefinite, or principal moments breaking the triangle inequality.
+    ///     ``"semidefinite"`` accepts the latter, as many real URDFs need (PR2, Allegro hand,
+    ///     Romeo); the dynamics stay well defined.
     ///
     /// Returns
     /// -------
@@ -95,9 +107,11 @@ impl Robot {
     /// --------
     /// >>> arm = adaptarm.Robot.from_urdf("panda.urdf")  # doctest: +SKIP
     #[staticmethod]
-    #[pyo3(signature = (path))]
-    fn from_urdf(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
-        let model = adaptarm_dynamics::urdf::model_from_urdf_file(&path).map_err(|e| to_py_err(py, e))?;
+    #[pyo3(signature = (path, *, inertia_check = "physical"))]
+    fn from_urdf(py: Python<'_>, path: PathBuf, inertia_check: &str) -> PyResult<Self> {
+        let check = inertia_check_arg(py, inertia_check)?;
+        let text = adaptarm_dynamics::urdf::read_urdf_file(&path).map_err(|e| to_py_err(py, e))?;
+        let model = adaptarm_dynamics::urdf::model_from_urdf_text(&text, &path, check).map_err(|e| to_py_err(py, e))?;
         let name = model.name.clone();
         Ok(Robot::new(&name, Arc::new(model)))
     }
@@ -108,6 +122,8 @@ impl Robot {
     /// ----------
     /// text : str
     ///     The URDF document.
+    /// inertia_check : {"physical", "semidefinite"}, optional
+    ///     As for `Robot.from_urdf`.
     ///
     /// Returns
     /// -------
@@ -118,9 +134,10 @@ impl Robot {
     /// UrdfError, TreeError, ModelError
     ///     As `Robot.from_urdf`.
     #[staticmethod]
-    #[pyo3(signature = (text))]
-    fn from_urdf_string(py: Python<'_>, text: &str) -> PyResult<Self> {
-        let model = adaptarm_dynamics::urdf::model_from_urdf_str(text).map_err(|e| to_py_err(py, e))?;
+    #[pyo3(signature = (text, *, inertia_check = "physical"))]
+    fn from_urdf_string(py: Python<'_>, text: &str, inertia_check: &str) -> PyResult<Self> {
+        let check = inertia_check_arg(py, inertia_check)?;
+        let model = adaptarm_dynamics::urdf::model_from_urdf_str_with(text, check).map_err(|e| to_py_err(py, e))?;
         let name = model.name.clone();
         Ok(Robot::new(&name, Arc::new(model)))
     }

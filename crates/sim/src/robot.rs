@@ -22,7 +22,7 @@ use std::sync::Arc;
 
 use adaptarm_dynamics::base_parameters::BaseParameterArm;
 use adaptarm_dynamics::spatial::SpatialInertia;
-use adaptarm_dynamics::{Dynamics, Kco89Arm, Model, Pt01Arm};
+use adaptarm_dynamics::{Dynamics, InertiaCheck, Kco89Arm, Model, Pt01Arm};
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::Mistake;
@@ -103,7 +103,9 @@ fn plant_arms(s: &Scenario) -> Result<(Arm, Option<Arm>, Option<BaseKey>), Vec<M
         },
         _ => {
             let path = s.urdf_path().unwrap_or_default();
-            match robot_cache::urdf_model(&path) {
+            // the scenario reader admits only the two names
+            let check = r.inertia_check.as_deref().and_then(InertiaCheck::from_name).unwrap_or_default();
+            match robot_cache::urdf_model(&path, check) {
                 Err(e) => {
                     errors.push(mistake("robot.urdf", format!("\"{}\"", path.display()), format!("a readable, valid URDF file ({e})")));
                     None
@@ -123,7 +125,7 @@ fn plant_arms(s: &Scenario) -> Result<(Arm, Option<Arm>, Option<BaseKey>), Vec<M
                             m.gravity = Vector3::new(g[0], g[1], g[2]);
                         }
                     }
-                    key = Some(BaseKey { urdf: text, locked, gravity: [m.gravity.x, m.gravity.y, m.gravity.z] });
+                    key = Some(BaseKey { urdf: text, inertia_check: check, locked, gravity: [m.gravity.x, m.gravity.y, m.gravity.z] });
                     Some(Arm::Tree(m))
                 }
             }

@@ -6,9 +6,9 @@
 //! and again, so both are kept here, keyed by exactly what they are computed from:
 //!
 //! * a parsed model by the URDF's text (read from the file every time, so an edited file is
-//!   parsed again);
-//! * a base-parameter set by the text, the locked joints with their positions and the gravity
-//!   vector (the regressor's columns depend on the kinematics alone, not on the inertial
+//!   parsed again) and the inertia check it was loaded with;
+//! * a base-parameter set by the text, the inertia check, the locked joints with their positions
+//!   and the gravity vector (the regressor's columns depend on the kinematics alone, not on the inertial
 //!   parameters, so the plant and a model with scaled parameters share one set; its `values` are
 //!   projected from each model's own parameters).
 //!
@@ -21,7 +21,7 @@ use std::sync::Mutex;
 
 use adaptarm_dynamics::base_parameters::{base_parameters, BaseParameters};
 use adaptarm_dynamics::urdf::{model_from_urdf_text, read_urdf_file};
-use adaptarm_dynamics::{Dynamics, DynamicsError, Model};
+use adaptarm_dynamics::{Dynamics, DynamicsError, InertiaCheck, Model};
 
 /// Entries kept per cache.
 pub const CAPACITY: usize = 8;
@@ -31,13 +31,15 @@ pub const CAPACITY: usize = 8;
 pub struct BaseKey {
     /// The URDF's text.
     pub urdf: String,
+    /// How its inertias were checked.
+    pub inertia_check: InertiaCheck,
     /// The locked joints and their positions.
     pub locked: Vec<(String, f64)>,
     /// The gravity vector.
     pub gravity: [f64; 3],
 }
 
-static MODELS: Mutex<VecDeque<(String, Model)>> = Mutex::new(VecDeque::new());
+static MODELS: Mutex<VecDeque<((String, InertiaCheck), Model)>> = Mutex::new(VecDeque::new());
 static BASES: Mutex<VecDeque<(BaseKey, BaseParameters)>> = Mutex::new(VecDeque::new());
 
 fn lookup<K: PartialEq, V: Clone>(cache: &Mutex<VecDeque<(K, V)>>, key: &K) -> Option<V> {
@@ -57,21 +59,21 @@ fn insert<K: PartialEq, V>(cache: &Mutex<VecDeque<(K, V)>>, key: K, value: V) {
     cache.push_back((key, value));
 }
 
-/// The model of the URDF file at `path` and the file's text: as
-/// [`adaptarm_dynamics::urdf::model_from_urdf_file`], parsed only when this text was not parsed
-/// before.
+/// The model of the URDF file at `path`, its inertias checked as `check` says, and the file's
+/// text: as [`adaptarm_dynamics::urdf::model_from_urdf_text`], parsed only when this text was not
+/// parsed with this check before.
 ///
 /// # Errors
 ///
 /// As [`adaptarm_dynamics::urdf::model_from_urdf_file`].
-pub fn urdf_model(path: &Path) -> Result<(Model, String), DynamicsError> {
-    let text = read_urdf_file(path)?;
-    if let Some(model) = lookup(&MODELS, &text) {
-        return Ok((model, text));
+pub fn urdf_model(path: &Path, check: InertiaCheck) -> Result<(Model, String), DynamicsError> {
+    let key = (read_urdf_file(path)?, check);
+    if let Some(model) = lookup(&MODELS, &key) {
+        return Ok((model, key.0));
     }
-    let model = model_from_urdf_text(&text, path)?;
-    insert(&MODELS, text.clone(), model.clone());
-    Ok((model, text))
+    let model = model_from_urdf_text(&key.0, path, check)?;
+    insert(&MODELS, key.clone(), model.clone());
+    Ok((model, key.0))
 }
 
 /// The base-parameter set of `arm`, a robot built as `key` says, with its values projected from

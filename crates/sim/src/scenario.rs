@@ -17,6 +17,7 @@
 //! # fixed_joints = ["finger1"]    # urdf: joints locked (at fixed_positions, default 0)
 //! # fixed_positions = [0.0]
 //! # gravity = [0, 0, -9.81]       # urdf: override the gravity vector
+//! # inertia_check = "physical"    # urdf: "physical" (triangle inequality too) | "semidefinite"
 //!
 //! [plant]                         # effects on the simulated arm only
 //! # viscous = 0.1                 # unmodelled friction per joint (one number or a list)
@@ -141,6 +142,10 @@ pub struct RobotSpec {
     /// Gravity override (URDF).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gravity: Option<Vec<f64>>,
+    /// How the URDF's link inertias are checked: `"physical"` (default) or `"semidefinite"`
+    /// (see [`adaptarm_dynamics::InertiaCheck`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub inertia_check: Option<String>,
 }
 
 /// A payload change.
@@ -816,7 +821,7 @@ fn section<'a>(c: &mut Check, top: &Section<'a>, key: &str, required: bool) -> O
 }
 
 fn parse_robot(c: &mut Check, s: Section) -> Option<RobotSpec> {
-    s.unknown(c, &["kind", "urdf", "fixed_joints", "fixed_positions", "parameters", "gravity"]);
+    s.unknown(c, &["kind", "urdf", "fixed_joints", "fixed_positions", "parameters", "gravity", "inertia_check"]);
     if !s.has("kind") {
         c.push(&s.at("kind"), "nothing", "one of \"kco89\", \"pt01\", \"urdf\" (required)");
     }
@@ -826,6 +831,7 @@ fn parse_robot(c: &mut Check, s: Section) -> Option<RobotSpec> {
     let fixed_positions = s.numbers(c, "fixed_positions", Rule::Finite);
     let parameters = s.numbers(c, "parameters", Rule::Finite);
     let gravity = s.numbers(c, "gravity", Rule::Finite);
+    let inertia_check = s.choice(c, "inertia_check", &["physical", "semidefinite"]);
     let kind = kind?;
     if kind == "urdf" {
         if urdf.is_none() && !s.has("urdf") {
@@ -835,7 +841,7 @@ fn parse_robot(c: &mut Check, s: Section) -> Option<RobotSpec> {
             c.push(&s.at("parameters"), "a parameter list", "no parameters for kind = \"urdf\" (the URDF gives them)");
         }
     } else {
-        for (key, present) in [("urdf", s.has("urdf")), ("fixed_joints", s.has("fixed_joints")), ("fixed_positions", s.has("fixed_positions")), ("gravity", s.has("gravity"))] {
+        for (key, present) in [("urdf", s.has("urdf")), ("fixed_joints", s.has("fixed_joints")), ("fixed_positions", s.has("fixed_positions")), ("gravity", s.has("gravity")), ("inertia_check", s.has("inertia_check"))] {
             if present {
                 c.push(&s.at(key), "a value", format!("nothing for the closed-form arm \"{kind}\" (used with kind = \"urdf\")"));
             }
@@ -851,7 +857,7 @@ fn parse_robot(c: &mut Check, s: Section) -> Option<RobotSpec> {
             c.push(&s.at("fixed_positions"), format!("{} numbers", p.len()), format!("{} numbers, one per fixed joint", fixed_joints.len()));
         }
     }
-    Some(RobotSpec { kind, urdf, fixed_joints, fixed_positions, parameters, gravity })
+    Some(RobotSpec { kind, urdf, fixed_joints, fixed_positions, parameters, gravity, inertia_check })
 }
 
 fn parse_plant(c: &mut Check, s: Section) -> PlantSpec {

@@ -169,6 +169,39 @@ fn a_urdf_that_cannot_be_read_is_one_mistake_naming_the_file() {
 }
 
 #[test]
+fn the_inertia_check_of_a_urdf_robot_is_one_of_two_names() {
+    let demo = concat!(env!("CARGO_MANIFEST_DIR"), "/../../python/adaptarm/data/demo_arm.urdf");
+    // the demo arm has 4 joints: one gain for all; a sinusoid, since the KCO89 motion is 2-joint
+    let urdf = |check: &str| {
+        VALID
+            .replace("[robot]\nkind = \"kco89\"", &format!("[robot]\nkind = \"urdf\"\nurdf = \"{demo}\"\ninertia_check = {check}"))
+            .replace("kv = [40, 60]\nkp = [400, 900]", "kv = 40\nkp = 400")
+            .replace("[trajectory]\nkind = \"kco89\"", "[trajectory]\nkind = \"sinusoid\"\noffset = 0.1\namplitude = 0.1\nfrequency = 0.5")
+    };
+    for check in ["\"physical\"", "\"semidefinite\""] {
+        let s = Scenario::from_toml_str(&urdf(check), Path::new(".")).unwrap();
+        assert_eq!(s.robot.inertia_check.as_deref(), Some(check.trim_matches('"')));
+    }
+    // a copy of the demo arm whose column link breaks the triangle inequality (0.016 + 0.015 < 0.04)
+    let text = std::fs::read_to_string(demo).unwrap().replace("iyy=\"0.015\" iyz=\"0.0003\" izz=\"0.004\"", "iyy=\"0.015\" iyz=\"0.0003\" izz=\"0.04\"");
+    let dir = std::env::temp_dir().join(format!("adaptarm_inertia_check_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.urdf");
+    std::fs::write(&bad, text).unwrap();
+    let with_bad = |check: &str| urdf(check).replace(demo, bad.to_str().unwrap());
+    let m = one_mistake(&with_bad("\"physical\""), "robot.urdf");
+    assert!(m.allowed.contains("triangle") && m.allowed.contains("column"), "{m}");
+    let s = Scenario::from_toml_str(&with_bad("\"semidefinite\""), Path::new(".")).unwrap();
+    assert!(adaptarm_sim::run_scenario(&s).is_ok());
+    std::fs::remove_dir_all(&dir).unwrap();
+    let m = one_mistake(&urdf("\"loose\""), "robot.inertia_check");
+    assert!(m.given.contains("loose") && m.allowed.contains("\"physical\"") && m.allowed.contains("\"semidefinite\""), "{m}");
+    // a closed-form arm has no URDF inertias to check
+    let m = one_mistake(&VALID.replace("[robot]\nkind = \"kco89\"", "[robot]\nkind = \"kco89\"\ninertia_check = \"semidefinite\""), "robot.inertia_check");
+    assert!(m.allowed.contains("closed-form"), "{m}");
+}
+
+#[test]
 fn several_mistakes_give_several_messages_each_naming_its_field() {
     let text = r#"
 duration = -2
