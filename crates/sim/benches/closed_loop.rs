@@ -99,6 +99,11 @@ fn bench_panda(c: &mut Criterion) {
     group.finish();
 }
 
+/// `(k1, k2)` of run `i` of a batch: a 100 x 100 grid over `[15, 25) x [25, 35)`.
+fn batch_gains(i: usize) -> (f64, f64) {
+    (15.0 + 10.0 * (i % 100) as f64 / 100.0, 25.0 + 10.0 * (i / 100) as f64 / 100.0)
+}
+
 fn bench_batch(c: &mut Criterion) {
     let runs = 10_000;
     let mut group = c.benchmark_group("batch_10000_kco89");
@@ -107,8 +112,7 @@ fn bench_batch(c: &mut Criterion) {
     group.bench_function("plant_steps", |b| {
         b.iter(|| {
             let finals = run_many(runs, |i| {
-                let k1 = 15.0 + 10.0 * (i % 100) as f64 / 100.0;
-                let k2 = 25.0 + 10.0 * (i / 100) as f64 / 100.0;
+                let (k1, k2) = batch_gains(i);
                 let mut cl = kco89_loop(k1, k2, false);
                 cl.settings.decimation = 100;
                 let run = cl.run().expect("the run completes");
@@ -130,7 +134,7 @@ fn bench_floor(c: &mut Criterion) {
     group.bench_function("plant_steps", |b| {
         b.iter(|| {
             black_box(run_many(runs, |i| {
-                let (k1, k2) = (15.0 + 10.0 * (i % 100) as f64 / 100.0, 25.0 + 10.0 * (i / 100) as f64 / 100.0);
+                let (k1, k2) = batch_gains(i);
                 let g = floor::Gains { k_v: [2.0 * k1, 2.0 * k2], k_p: [k1 * k1, k2 * k2], ..floor::Gains::paper() };
                 let mut log = Vec::with_capacity(2001 * floor::ROW);
                 floor::run(&g, &mut log)[0]
