@@ -2,56 +2,24 @@
 //! trajectory allocate nothing after construction: checked with a counting global allocator.
 //! Only the measuring thread counts, so the test harness's own threads cannot disturb it.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use adaptarm_control::{
     kco89_reference, AdaptationInputs, AdaptationLaw, Composite, ComputedTorque, Controller, GainMatrix, Gradient, Kco89Controller, Measurement,
     PassivityBased, PdGravity, ProportionalIntegral, Reference, Robust, SadeghHorowitz, Signals, Sinusoid, SlotineLi, Table, Trajectory, ViaPoints,
 };
+use adaptarm_testkit::{count_allocations, CountingAllocator};
 use nalgebra::DMatrix;
 
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-}
-
-fn count_one() {
-    if COUNTING.try_with(|c| c.get()).unwrap_or(false) {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-    }
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count_one();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count_one();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
+/// Allocations made by 100 calls of `f`.
 fn count(mut f: impl FnMut()) -> usize {
-    COUNTING.with(|c| c.set(true));
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
-    for _ in 0..100 {
-        f();
-    }
-    let n = ALLOCATIONS.load(Ordering::SeqCst) - before;
-    COUNTING.with(|c| c.set(false));
-    n
+    count_allocations(|| {
+        for _ in 0..100 {
+            f();
+        }
+    })
+    .0
 }
 
 #[test]

@@ -5,7 +5,6 @@
 //! Panda's kinematics (`panda_like`), and says so.
 
 use std::hint::black_box;
-use std::path::PathBuf;
 
 use adaptarm_dynamics::spatial::{rpy, SpatialInertia};
 use adaptarm_dynamics::{Dynamics, JointKind, Model};
@@ -39,21 +38,9 @@ fn panda_like() -> Model {
     m
 }
 
-fn panda_urdf_path() -> Option<PathBuf> {
-    if let Ok(p) = std::env::var("ADAPTARM_PANDA_URDF") {
-        return Some(PathBuf::from(p));
-    }
-    let out = std::process::Command::new("python3")
-        .args(["-c", "import sysconfig, os; print(os.path.join(sysconfig.get_paths()['purelib'], 'cmeel.prefix', 'share', 'example-robot-data', 'robots', 'panda_description', 'urdf', 'panda.urdf'))"])
-        .output()
-        .ok()?;
-    let p = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim().to_string());
-    p.exists().then_some(p)
-}
-
 /// The Panda arm with its two finger joints fixed, or the built-in stand-in.
 fn panda() -> (Model, &'static str) {
-    if let Some(path) = panda_urdf_path() {
+    if let Some(path) = adaptarm_testkit::panda_urdf() {
         let model = adaptarm_dynamics::urdf::model_from_urdf_file(&path)
             .and_then(|m| m.locked(&[("panda_finger_joint1", 0.0), ("panda_finger_joint2", 0.0)]));
         if let Ok(model) = model {

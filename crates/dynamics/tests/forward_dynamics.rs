@@ -14,7 +14,7 @@ use common::{random_tree, random_vec};
 /// The robots of example-robot-data the Python tests compare with Pinocchio, plus the Panda with
 /// its fingers locked (the benchmark's arm). Empty, with a note, where the package is not installed.
 fn example_robot_data_arms() -> Vec<(String, Model)> {
-    let Some(dir) = common::example_robot_data_dir() else {
+    let Some(dir) = adaptarm_testkit::example_robot_data_dir() else {
         eprintln!("example-robot-data not found (set ADAPTARM_ROBOTS_DIR): only built-in and hand-written models are checked");
         return Vec::new();
     };

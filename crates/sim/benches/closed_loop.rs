@@ -14,7 +14,6 @@
 //! found through `python3`; where neither exists the Panda bench is skipped, and says so.
 
 use std::hint::black_box;
-use std::path::PathBuf;
 use std::sync::Arc;
 
 use adaptarm_control::{kco89_reference, Gradient, Kco89Controller, SlotineLi, Sinusoid};
@@ -41,18 +40,6 @@ fn kco89_loop(k1: f64, k2: f64, monitors: bool) -> ClosedLoop {
     cl
 }
 
-fn panda_urdf_path() -> Option<PathBuf> {
-    if let Ok(p) = std::env::var("ADAPTARM_PANDA_URDF") {
-        return Some(PathBuf::from(p));
-    }
-    let out = std::process::Command::new("python3")
-        .args(["-c", "import sysconfig, os; print(os.path.join(sysconfig.get_paths()['purelib'], 'cmeel.prefix', 'share', 'example-robot-data', 'robots', 'panda_description', 'urdf', 'panda.urdf'))"])
-        .output()
-        .ok()?;
-    let p = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim().to_string());
-    p.exists().then_some(p)
-}
-
 fn panda_loop(plant: Arc<dyn Dynamics>, model: Arc<dyn Dynamics>, steps: usize) -> ClosedLoop {
     let n = plant.dof();
     let p = model.num_parameters();
@@ -73,7 +60,7 @@ fn bench_kco89(c: &mut Criterion) {
 }
 
 fn bench_panda(c: &mut Criterion) {
-    let Some(path) = panda_urdf_path() else {
+    let Some(path) = adaptarm_testkit::panda_urdf() else {
         eprintln!("panda.urdf not found (set ADAPTARM_PANDA_URDF); skipping the Panda benchmark");
         return;
     };

@@ -45,9 +45,7 @@ fn main() {
     });
     println!("kco89 2 s RK4 1 kHz, monitors off, log every 100th: {:.3} ms per run ({:.1} ns per RK4 step)", t * 1e3, t / 2000.0 * 1e9);
 
-    let path = std::env::var("ADAPTARM_PANDA_URDF").unwrap_or_else(|_| {
-        "/root/.pyenv/versions/3.11.7/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/panda_description/urdf/panda.urdf".into()
-    });
+    let path = adaptarm_testkit::panda_urdf().unwrap_or_else(|| "panda.urdf".into());
     if let Ok(model) = adaptarm_dynamics::urdf::model_from_urdf_file(&path).and_then(|m| m.locked(&[("panda_finger_joint1", 0.0), ("panda_finger_joint2", 0.0)])) {
         let plant: Arc<dyn Dynamics> = Arc::new(model);
         let base: Arc<dyn Dynamics> = Arc::new(BaseParameterArm::new(plant.clone()).expect("base parameters"));
@@ -65,7 +63,7 @@ fn main() {
             println!("panda slotine-li 1 kHz ({name}, p = {p}): {:.2} us per control step", t / 1000.0 * 1e6);
         }
     } else {
-        println!("panda.urdf not found at {path}; set ADAPTARM_PANDA_URDF");
+        println!("panda.urdf not found at {}; set ADAPTARM_PANDA_URDF", path.display());
     }
 
     let t = fastest(3, || {

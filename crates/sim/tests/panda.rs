@@ -37,7 +37,7 @@ metrics_after = 1.0
 
 #[test]
 fn every_controller_tracks_the_panda_with_30_percent_parameter_error() {
-    let Some(urdf) = common::panda_urdf_path() else {
+    let Some(urdf) = adaptarm_testkit::panda_urdf() else {
         eprintln!("panda.urdf not found (set ADAPTARM_PANDA_URDF); skipping");
         return;
     };

@@ -5,7 +5,6 @@ use adaptarm_dynamics::base_parameters::SplitMix64;
 use adaptarm_dynamics::spatial::{rpy, SpatialInertia};
 use adaptarm_dynamics::{JointKind, Model};
 use nalgebra::{Matrix3, Vector3};
-use std::path::PathBuf;
 
 /// A random physically consistent rigid body.
 pub fn random_inertia(rng: &mut SplitMix64) -> SpatialInertia {
@@ -61,18 +60,3 @@ pub fn planar_2r(com2: Vector3<f64>) -> Model {
     m
 }
 
-/// The `robots` folder of example-robot-data: `ADAPTARM_ROBOTS_DIR` when set, else the copy that
-/// the PyPI package installs under `<site-packages>/cmeel.prefix` of `python3` (as the benchmark
-/// finds the Panda). `None` where neither exists.
-pub fn example_robot_data_dir() -> Option<PathBuf> {
-    if let Some(dir) = std::env::var_os("ADAPTARM_ROBOTS_DIR") {
-        return Some(PathBuf::from(dir));
-    }
-    let out = std::process::Command::new("python3")
-        .args(["-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"])
-        .output()
-        .ok()?;
-    let site = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim());
-    let dir = site.join("cmeel.prefix").join("share").join("example-robot-data").join("robots");
-    dir.is_dir().then_some(dir)
-}

@@ -60,16 +60,3 @@ pub fn panda_like() -> Model {
     m
 }
 
-/// The Panda URDF of example-robot-data: `ADAPTARM_PANDA_URDF`, or found through python3.
-pub fn panda_urdf_path() -> Option<std::path::PathBuf> {
-    if let Ok(p) = std::env::var("ADAPTARM_PANDA_URDF") {
-        let p = std::path::PathBuf::from(p);
-        return p.exists().then_some(p);
-    }
-    let out = std::process::Command::new("python3")
-        .args(["-c", "import sysconfig, os; print(os.path.join(sysconfig.get_paths()['purelib'], 'cmeel.prefix', 'share', 'example-robot-data', 'robots', 'panda_description', 'urdf', 'panda.urdf'))"])
-        .output()
-        .ok()?;
-    let p = std::path::PathBuf::from(String::from_utf8_lossy(&out.stdout).trim().to_string());
-    p.exists().then_some(p)
-}
