@@ -150,8 +150,10 @@ def test_ctrl_c_during_adaptarm_run_saves_the_partial_run(tmp_path):
     )
     # the first progress line (after a second of running) says the run is under way
     assert proc.stderr is not None
-    line = proc.stderr.readline()
-    assert "of the run done" in line, line
+    seen = []
+    while not seen or "of the run done" not in seen[-1]:
+        seen.append(proc.stderr.readline())
+        assert seen[-1] and len(seen) < 50, seen
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
