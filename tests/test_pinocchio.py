@@ -260,3 +260,43 @@ def test_the_inertia_check_is_named_or_refused():
     with pytest.raises(adaptarm.OptionError) as info:
         adaptarm.Robot.from_urdf_string("<robot name='x'/>", inertia_check="loose")
     assert "inertia_check" in str(info.value) and "semidefinite" in str(info.value)
+
+
+def test_continuous_joints_agree_with_pinocchio_on_the_pr2(rng):
+    """The PR2 (30 joints, loaded semidefinite) has continuous joints, whose Pinocchio
+    configuration is (cos q, sin q): mapped here, the dynamics agree as for the others."""
+    from conftest import robots_dir
+
+    path = robots_dir() / NON_PHYSICAL["pr2"][0]
+    robot = adaptarm.Robot.from_urdf(path, inertia_check="semidefinite")
+    model = pin.buildModelFromUrdf(str(path))
+    data = model.createData()
+    ids = [model.getJointId(name) for name in robot.joint_names]
+    assert sum(model.joints[i].nq == 2 for i in ids) >= 3, "the PR2 has continuous joints"
+    v_index = np.array([model.joints[i].idx_v for i in ids])
+    assert sorted(v_index) == list(range(model.nv))
+
+    def q_pin(q: np.ndarray) -> np.ndarray:
+        out = np.array(pin.neutral(model))
+        for qi, i in zip(q, ids):
+            j = model.joints[i]
+            if j.nq == 2:
+                out[j.idx_q : j.idx_q + 2] = (np.cos(qi), np.sin(qi))
+            else:
+                out[j.idx_q] = qi
+        return out
+
+    def v_pin(x: np.ndarray) -> np.ndarray:
+        out = np.zeros(model.nv)
+        out[v_index] = x
+        return out
+
+    n = robot.dof
+    for _ in range(3):
+        q, qd, qdd = rng.uniform(-1.5, 1.5, n), rng.uniform(-2, 2, n), rng.uniform(-3, 3, n)
+        qp = q_pin(q)
+        close(robot.rnea(q, qd, qdd), np.asarray(pin.rnea(model, data, qp, v_pin(qd), v_pin(qdd)))[v_index], "pr2 rnea")
+        h = np.array(pin.crba(model, data, qp))
+        h = np.triu(h) + np.triu(h, 1).T
+        close(robot.mass_matrix(q), h[np.ix_(v_index, v_index)], "pr2 mass matrix")
+        close(robot.gravity(q), np.asarray(pin.computeGeneralizedGravity(model, data, qp))[v_index], "pr2 gravity")
