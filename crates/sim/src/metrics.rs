@@ -85,7 +85,7 @@ fn rms(t: &[f64], from: usize, x: impl Fn(usize) -> f64) -> f64 {
     };
     let (mut s0, mut s1, mut s2, mut s3) = (0.0, 0.0, 0.0, 0.0);
     let mut k = from;
-    while k + 4 <= rows - 1 {
+    while k + 4 < rows {
         s0 += trapezoid(k);
         s1 += trapezoid(k + 1);
         s2 += trapezoid(k + 2);
