@@ -417,6 +417,24 @@ fn step_error(e: DynamicsError) -> StepError {
 }
 
 impl Core {
+    /// The controller, law, observer and monitor parts of a side state `[x_ctrl, x_law, x_obs, m]`
+    /// (the state after `q, q'`, or its derivative).
+    fn split_side<'a>(&self, side: &'a [f64]) -> (&'a [f64], &'a [f64], &'a [f64], &'a [f64]) {
+        let (xc, rest) = side.split_at(self.nc);
+        let (xa, rest) = rest.split_at(self.na);
+        let (xo, xm) = rest.split_at(self.no);
+        (xc, xa, xo, xm)
+    }
+
+    /// As [`Core::split_side`], mutably.
+    #[allow(clippy::type_complexity)]
+    fn split_side_mut<'a>(&self, side: &'a mut [f64]) -> (&'a mut [f64], &'a mut [f64], &'a mut [f64], &'a mut [f64]) {
+        let (xc, rest) = side.split_at_mut(self.nc);
+        let (xa, rest) = rest.split_at_mut(self.na);
+        let (xo, xm) = rest.split_at_mut(self.no);
+        (xc, xa, xo, xm)
+    }
+
     /// `q_d, q'_d, q''_d` at `t`.
     #[inline]
     fn reference(&mut self, t: f64) {
@@ -490,13 +508,8 @@ impl Core {
     /// `out` (same layout as `side`), for the measured `q` and the controller's velocity `qd`.
     #[inline]
     fn side_derivatives(&mut self, t: f64, q: &[f64], qd: &[f64], side: &[f64], out: &mut [f64]) {
-        let (nc, na, no) = (self.nc, self.na, self.no);
-        let (xc, rest) = side.split_at(nc);
-        let (xa, rest) = rest.split_at(na);
-        let (xo, _) = rest.split_at(no);
-        let (dc, rest) = out.split_at_mut(nc);
-        let (da, rest) = rest.split_at_mut(na);
-        let (dobs, dm) = rest.split_at_mut(no);
+        let (xc, xa, xo, _) = self.split_side(side);
+        let (dc, da, dobs, dm) = self.split_side_mut(out);
         let m = Measurement { t, q, qd };
         let r = Reference { q_d: &self.q_d, qd_d: &self.qd_d, qdd_d: &self.qdd_d };
         self.controller.state_derivative(&m, &r, xc, dc);
@@ -536,12 +549,9 @@ impl Core {
         let mut side_dx = std::mem::take(&mut self.side_dx);
         qm.copy_from_slice(&x[..n]);
         self.position_sensor.measure(&mut qm);
-        let (nc, na, no) = (self.nc, self.na, self.no);
         let (plant, side) = x.split_at_mut(2 * n);
         {
-            let (xc, rest) = side.split_at_mut(nc);
-            let (xa, rest) = rest.split_at_mut(na);
-            let (xo, xm) = rest.split_at_mut(no);
+            let (xc, xa, xo, xm) = self.split_side_mut(side);
             let r = Reference { q_d: &self.q_d, qd_d: &self.qd_d, qdd_d: &self.qdd_d };
             match &self.velocity {
                 VelocitySource::Measured => {
@@ -574,8 +584,7 @@ impl Core {
                 xm.fill(0.0);
             }
         }
-        let (xc, rest) = side.split_at_mut(nc);
-        let (xa, _) = rest.split_at_mut(na);
+        let (xc, xa, _, _) = self.split_side_mut(side);
         let result = self.controller_outputs(t, &qm, &qc, xc, xa);
         if result.is_ok() {
             self.actuator.apply(if first { 0.0 } else { period }, &mut self.tau);
@@ -601,11 +610,8 @@ impl Core {
         let mut qm = std::mem::take(&mut self.q_meas);
         let mut qc = std::mem::take(&mut self.qd_c);
         qm.copy_from_slice(&x[..n]);
-        let (nc, na, no) = (self.nc, self.na, self.no);
         let (plant, side) = x.split_at_mut(2 * n);
-        let (xc, rest) = side.split_at_mut(nc);
-        let (xa, rest) = rest.split_at_mut(na);
-        let (xo, xm) = rest.split_at_mut(no);
+        let (xc, xa, xo, xm) = self.split_side_mut(side);
         {
             let r = Reference { q_d: &self.q_d, qd_d: &self.qd_d, qdd_d: &self.qdd_d };
             match &self.velocity {
@@ -659,20 +665,20 @@ impl OdeSystem for Core {
             return Ok(());
         }
         self.reference(t);
-        let (nc, na, no) = (self.nc, self.na, self.no);
+        let (xc, xa, xo, _) = self.split_side(side);
         // the controller's velocity: the state's own, or the observer's estimate
         let observed = match &self.velocity {
             VelocitySource::Observer(o) => {
                 let mut qc = std::mem::take(&mut self.qd_c);
                 let r = Reference { q_d: &self.q_d, qd_d: &self.qd_d, qdd_d: &self.qdd_d };
                 let inputs = ObserverInputs { t, q, tau: &self.tau_prev, reference: &r };
-                o.estimate(&side[nc + na..nc + na + no], &inputs, &mut qc);
+                o.estimate(xo, &inputs, &mut qc);
                 Some(qc)
             }
             _ => None,
         };
         let qd_ctrl: &[f64] = observed.as_deref().unwrap_or(qd);
-        let mut result = self.controller_outputs(t, q, qd_ctrl, &side[..nc], &side[nc..nc + na]);
+        let mut result = self.controller_outputs(t, q, qd_ctrl, xc, xa);
         if result.is_ok() {
             self.actuator.apply(0.0, &mut self.tau);
             result = self.plant_acceleration(t, q, qd, dqd);
@@ -961,14 +967,13 @@ impl Engine {
         log.push(ix.tau_cmd, &c.tau_cmd);
         log.push(ix.v, &c.signals.v);
         log.push(ix.theta_hat, &c.theta_hat);
-        let side = &x[2 * n..];
-        log.push(ix.controller_state, &side[..c.nc]);
-        log.push(ix.adaptation_state, &side[c.nc..c.nc + c.na]);
+        let (xc, xa, xo, m) = c.split_side(&x[2 * n..]);
+        log.push(ix.controller_state, xc);
+        log.push(ix.adaptation_state, xa);
         if let Some(i) = ix.observer_state {
-            log.push(i, &side[c.nc + c.na..c.nc + c.na + c.no]);
+            log.push(i, xo);
         }
         if let Some((h2, h1, vn, storage, eig)) = ix.monitors {
-            let m = &side[c.nc + c.na + c.no..];
             log.push_value(h2, m[0]);
             log.push_value(h1, -m[0]);
             log.push_value(vn, m[1]);
