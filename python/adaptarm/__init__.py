@@ -18,6 +18,7 @@ from . import robots, scenarios
 from ._core import (
     AdaptarmError,
     BaseParameters,
+    ControllerError,
     DynamicsError,
     Mistake,
     ModelError,
@@ -41,6 +42,7 @@ from ._core import (
 __all__ = [
     "AdaptarmError",
     "BaseParameters",
+    "ControllerError",
     "DynamicsError",
     "Mistake",
     "ModelError",

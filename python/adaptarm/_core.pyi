@@ -24,6 +24,7 @@ __all__ = [
     "ModelError",
     "DynamicsError",
     "OptionError",
+    "ControllerError",
     "Scenario",
     "Run",
     "Mistake",
@@ -74,6 +75,12 @@ class OptionError(AdaptarmError):
     name: str
     value: str
     allowed: str
+
+class ControllerError(AdaptarmError):
+    """A controller was stepped out of order (a time not after the previous step's, or no velocity where it measures one)."""
+
+    t: float
+    previous: float
 
 @final
 class Robot:

@@ -114,38 +114,63 @@ pub fn regressor_point<'a>(c: &dyn Controller, m: &Measurement<'a>, r: &Referenc
     }
 }
 
-/// `tau = Phi(q, q', f1, f2) theta^ - K_D f3`, with `Phi` written into `phi` (n x p), for a
-/// controller whose `Phi` is evaluated at the measurement (for a desired-compensation controller
-/// evaluate it at [`regressor_point`]).
+/// `Phi` of controller `c` into `phi` (n x p): the Slotine-Li regressor `Y(q, q', f2, f1)` at
+/// [`regressor_point`] (the measurement, or the desired motion for a desired-compensation
+/// controller).
 ///
 /// # Errors
 ///
-/// Any [`adaptarm_dynamics::DynamicsError`] of the regressor, or a shape mismatch of `theta_hat`.
+/// Any [`adaptarm_dynamics::DynamicsError`] of the regressor.
+#[inline]
+pub fn kco89_regressor(arm: &dyn Dynamics, ws: &mut Workspace, c: &dyn Controller, m: &Measurement, r: &Reference, s: &Signals, phi: &mut DMatrix<f64>) -> Result<(), ControlError> {
+    let (q_phi, qd_phi) = regressor_point(c, m, r);
+    arm.regressor(ws, q_phi, qd_phi, &s.f2, &s.f1, phi)?;
+    Ok(())
+}
+
+/// `tau = Phi theta^ - K_D f3` from a computed `Phi` (n x p, column-major), row by row.
+///
+/// The lengths are the caller's to check (`theta_hat` p long, `k_d`, `f3`, `tau` n long).
+#[inline]
+pub fn kco89_torque_sum(phi: &DMatrix<f64>, theta_hat: &[f64], k_d: &[f64], f3: &[f64], tau: &mut [f64]) {
+    // each sum is kept in a register (summing into `tau` column by column would chain every
+    // addition through a store and a load)
+    let n = phi.nrows();
+    let phi = phi.as_slice();
+    for i in 0..n {
+        let mut sum = -k_d[i] * f3[i];
+        for (j, th) in theta_hat.iter().enumerate() {
+            sum += phi[j * n + i] * th;
+        }
+        tau[i] = sum;
+    }
+}
+
+/// `tau = Phi(q, q', f1, f2) theta^ - K_D f3` for controller `c` with its signals `s`, with
+/// `Phi` evaluated at [`regressor_point`] and written into `phi` (n x p). The controller stack
+/// ([`crate::ControllerStack`]) computes its torque with the same two pieces,
+/// [`kco89_regressor`] and [`kco89_torque_sum`].
+///
+/// # Errors
+///
+/// Any [`adaptarm_dynamics::DynamicsError`] of the regressor, or a shape mismatch of `theta_hat`
+/// or `tau`.
 #[allow(clippy::too_many_arguments)]
 pub fn kco89_torque(
     arm: &dyn Dynamics,
     ws: &mut Workspace,
+    c: &dyn Controller,
     m: &Measurement,
+    r: &Reference,
     s: &Signals,
-    k_d: &[f64],
     theta_hat: &[f64],
     phi: &mut DMatrix<f64>,
     tau: &mut [f64],
 ) -> Result<(), ControlError> {
-    arm.regressor(ws, m.q, m.qd, &s.f2, &s.f1, phi)?;
-    if theta_hat.len() != phi.ncols() {
-        return Err(ControlError::Shape {
-            argument: "theta_hat".into(),
-            expected: format!("({},)", phi.ncols()),
-            actual: format!("({},)", theta_hat.len()),
-        });
-    }
-    for (i, t) in tau.iter_mut().enumerate() {
-        let mut acc = 0.0;
-        for (j, th) in theta_hat.iter().enumerate() {
-            acc += phi[(i, j)] * th;
-        }
-        *t = acc - k_d[i] * s.f3[i];
-    }
+    kco89_regressor(arm, ws, c, m, r, s, phi)?;
+    crate::checks::length("theta_hat", theta_hat.len(), phi.ncols())?;
+    crate::checks::length("tau", tau.len(), phi.nrows())?;
+    crate::checks::length("controller K_D", c.k_d().len(), phi.nrows())?;
+    kco89_torque_sum(phi, theta_hat, c.k_d(), &s.f3, tau);
     Ok(())
 }

@@ -57,6 +57,10 @@ pub mod proportional_integral;
 pub mod composite;
 pub mod robust;
 
+pub mod stack;
+pub mod torque_limits;
+pub mod velocity_source;
+
 pub mod quintic;
 pub mod via_points;
 pub mod sinusoid;
@@ -64,7 +68,7 @@ pub mod table;
 pub mod circle;
 
 pub use adaptation::{check_adaptation_inputs, AdaptationInputs, AdaptationLaw};
-pub use controller::{kco89_torque, regressor_point, Controller, Measurement, Reference, Signals};
+pub use controller::{kco89_regressor, kco89_torque, kco89_torque_sum, regressor_point, Controller, Measurement, Reference, Signals};
 pub use error::ControlError;
 pub use trajectory::Trajectory;
 
@@ -85,6 +89,9 @@ pub use composite::Composite;
 pub use gradient::Gradient;
 pub use proportional_integral::ProportionalIntegral;
 pub use robust::{Leakage, Robust};
+pub use stack::{ControllerStack, StackParts};
+pub use torque_limits::TorqueLimits;
+pub use velocity_source::VelocitySource;
 
 pub use quintic::{kco89_reference, Quintic};
 pub use sinusoid::Sinusoid;

@@ -60,11 +60,11 @@ fn passivity_based_shares_slotine_li_signals_and_is_not_adaptive() {
     // with the exact parameters: tau = H q''_r + C q'_r - K_D s
     let arm = Kco89Arm::paper();
     let s = signals_of(&pb, &[]);
-    let (m, _) = at_state();
+    let (m, r) = at_state();
     let mut ws = arm.workspace();
     let mut phi = DMatrix::zeros(2, 4);
     let mut tau = [0.0; 2];
-    kco89_torque(&arm, &mut ws, &m, &s, pb.k_d(), &arm.parameters(), &mut phi, &mut tau).unwrap();
+    kco89_torque(&arm, &mut ws, &pb, &m, &r, &s, &arm.parameters(), &mut phi, &mut tau).unwrap();
     let h = mass_matrix(&arm, &Q);
     let c = coriolis(&arm, &Q, &QD);
     let hq = mat_vec(&h, &s.f1);
@@ -228,7 +228,7 @@ fn kco89_closed_loop_is_the_error_model_4_8() {
             c.signals(&m, &rf, &w, &mut s);
             let mut phi = DMatrix::zeros(n, p);
             let mut tau = vec![0.0; n];
-            kco89_torque(arm.as_ref(), &mut ws, &m, &s, c.k_d(), &theta_hat, &mut phi, &mut tau).unwrap();
+            kco89_torque(arm.as_ref(), &mut ws, &c, &m, &rf, &s, &theta_hat, &mut phi, &mut tau).unwrap();
             let mut qdd = vec![0.0; n];
             arm.forward_dynamics(&mut ws, &q, &qd, &tau, &mut qdd).unwrap();
             let mut dw = vec![0.0; n];
@@ -274,11 +274,12 @@ fn pd_gravity_torque_is_gravity_minus_pd_on_an_arm_with_gravity() {
     let (q_d, qd_d, qdd_d) = ([0.1, 0.0, 0.2], [0.0, 0.1, 0.0], [9.0, 9.0, 9.0]);
     let m = Measurement { t: 0.0, q: &q, qd: &qd };
     let mut s = Signals::new(3);
-    pd.signals(&m, &Reference { q_d: &q_d, qd_d: &qd_d, qdd_d: &qdd_d }, &[], &mut s);
+    let r = Reference { q_d: &q_d, qd_d: &qd_d, qdd_d: &qdd_d };
+    pd.signals(&m, &r, &[], &mut s);
     let mut ws = arm.workspace();
     let mut phi = DMatrix::zeros(3, arm.num_parameters());
     let mut tau = [0.0; 3];
-    kco89_torque(&arm, &mut ws, &m, &s, pd.k_d(), &arm.parameters(), &mut phi, &mut tau).unwrap();
+    kco89_torque(&arm, &mut ws, &pd, &m, &r, &s, &arm.parameters(), &mut phi, &mut tau).unwrap();
     let mut g = [0.0; 3];
     arm.gravity(&mut ws, &q, &mut g).unwrap();
     let want: Vec<f64> = (0..3).map(|i| g[i] - pd.k_p()[i] * (q[i] - q_d[i]) - pd.k_d()[i] * (qd[i] - qd_d[i])).collect();
@@ -295,11 +296,12 @@ fn computed_torque_with_exact_parameters_gives_the_linear_error_dynamics() {
     let (q_d, qd_d, qdd_d) = ([0.1, 0.0, 0.2], [0.0, 0.1, 0.0], [1.0, -2.0, 0.5]);
     let m = Measurement { t: 0.0, q: &q, qd: &qd };
     let mut s = Signals::new(3);
-    ct.signals(&m, &Reference { q_d: &q_d, qd_d: &qd_d, qdd_d: &qdd_d }, &[], &mut s);
+    let r = Reference { q_d: &q_d, qd_d: &qd_d, qdd_d: &qdd_d };
+    ct.signals(&m, &r, &[], &mut s);
     let mut ws = arm.workspace();
     let mut phi = DMatrix::zeros(3, arm.num_parameters());
     let mut tau = [0.0; 3];
-    kco89_torque(&arm, &mut ws, &m, &s, ct.k_d(), &arm.parameters(), &mut phi, &mut tau).unwrap();
+    kco89_torque(&arm, &mut ws, &ct, &m, &r, &s, &arm.parameters(), &mut phi, &mut tau).unwrap();
     let mut qdd = [0.0; 3];
     arm.forward_dynamics(&mut ws, &q, &qd, &tau, &mut qdd).unwrap();
     for i in 0..3 {
@@ -350,11 +352,11 @@ fn a_user_controller_runs_through_the_same_structure() {
     let arm = Kco89Arm::paper();
     let user: Box<dyn Controller> = Box::new(FeedforwardPd { k: vec![3.0, 4.0] });
     let s = signals_of(user.as_ref(), &[]);
-    let (m, _) = at_state();
+    let (m, r) = at_state();
     let mut ws = arm.workspace();
     let mut phi = DMatrix::zeros(2, 4);
     let mut tau = [0.0; 2];
-    kco89_torque(&arm, &mut ws, &m, &s, user.k_d(), &arm.parameters(), &mut phi, &mut tau).unwrap();
+    kco89_torque(&arm, &mut ws, user.as_ref(), &m, &r, &s, &arm.parameters(), &mut phi, &mut tau).unwrap();
     // tau = H(q) q''_d + C(q, q') q'_d - K (e' + e)
     let hq = mat_vec(&mass_matrix(&arm, &Q), &QDD_D);
     let cq = mat_vec(&coriolis(&arm, &Q, &QD), &QD_D);
@@ -417,10 +419,10 @@ fn kco89_torque_rejects_a_wrong_theta_length() {
     let arm = Kco89Arm::paper();
     let c = SlotineLi::new(&[1.0, 1.0], &[1.0, 1.0]).unwrap();
     let s = signals_of(&c, &[]);
-    let (m, _) = at_state();
+    let (m, r) = at_state();
     let mut ws = arm.workspace();
     let mut phi = DMatrix::zeros(2, 4);
     let mut tau = [0.0; 2];
-    let e = kco89_torque(&arm, &mut ws, &m, &s, c.k_d(), &[0.1; 3], &mut phi, &mut tau);
+    let e = kco89_torque(&arm, &mut ws, &c, &m, &r, &s, &[0.1; 3], &mut phi, &mut tau);
     assert!(matches!(e, Err(ControlError::Shape { ref argument, .. }) if argument == "theta_hat"));
 }

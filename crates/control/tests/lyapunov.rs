@@ -50,7 +50,7 @@ fn closed_loop(arm: &dyn Dynamics, controller: &dyn Controller, theta_hat: &[f64
     controller.signals(&m, &rf, &xc, &mut s);
     let mut phi = DMatrix::zeros(n, p);
     let mut tau = vec![0.0; n];
-    kco89_torque(arm, &mut ws, &m, &s, controller.k_d(), theta_hat, &mut phi, &mut tau).unwrap();
+    kco89_torque(arm, &mut ws, controller, &m, &rf, &s, theta_hat, &mut phi, &mut tau).unwrap();
     let mut qdd = vec![0.0; n];
     arm.forward_dynamics(&mut ws, &q, &qd, &tau, &mut qdd).unwrap();
     let mut dxc = vec![0.0; controller.state_dim()];

@@ -11,6 +11,7 @@
 //! | `ModelError(UrdfError)` | `BadAxis`, `BadMass`, `BadInertia`, `NotFinite` |
 //! | `DynamicsError` | `SingularMassMatrix` |
 //! | `OptionError` | `BadOption` |
+//! | `ControllerError` | a controller's `TimeNotIncreasing`, `MissingVelocity` ([`control_err`]) |
 //!
 //! The fields of the Rust variant become attributes of the exception (`argument`, `expected`,
 //! `actual` on a `ShapeError`; `link` or `joint` on a model error; ...), so callers can react to
@@ -63,6 +64,13 @@ create_exception!(
     OptionError,
     AdaptarmError,
     "An option of an algorithm is out of range. Attributes: name, value, allowed."
+);
+
+create_exception!(
+    adaptarm,
+    ControllerError,
+    AdaptarmError,
+    "A controller was stepped out of order: a time not after the previous step's (attributes t, previous), or no velocity where it measures one."
 );
 
 /// Creates `err` and sets the given attributes on its exception value.
@@ -139,10 +147,30 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("AdaptarmError", py.get_type::<AdaptarmError>())?;
     m.add("ShapeError", py.get_type::<ShapeError>())?;
     m.add("NonFiniteError", py.get_type::<NonFiniteError>())?;
+    m.add("ControllerError", py.get_type::<ControllerError>())?;
     m.add("UrdfError", py.get_type::<UrdfError>())?;
     m.add("TreeError", py.get_type::<TreeError>())?;
     m.add("ModelError", py.get_type::<ModelError>())?;
     m.add("DynamicsError", py.get_type::<DynamicsError>())?;
     m.add("OptionError", py.get_type::<OptionError>())?;
     Ok(())
+}
+
+/// The Python exception for an error of the control crate (a controller stack's refusal): the
+/// same classes as the dynamics errors where the meaning is the same (`ShapeError`,
+/// `NonFiniteError`, `OptionError`), `ControllerError` for stepping out of order.
+pub fn control_err(py: Python<'_>, e: adaptarm_control::ControlError) -> PyErr {
+    use adaptarm_control::ControlError as C;
+    let msg = e.to_string();
+    match e {
+        C::BadOption { name, value, allowed } => to_py_err(py, CoreError::BadOption { name, value, allowed }),
+        C::Shape { argument, expected, actual } => to_py_err(py, CoreError::Shape { argument, expected, actual }),
+        C::NonFinite { argument, index, value } => to_py_err(py, CoreError::NonFiniteInput { argument, index, value }),
+        C::Dynamics(d) => to_py_err(py, d),
+        C::TimeNotIncreasing { t, previous } => {
+            let f = |x: f64| pyo3::types::PyFloat::new(py, x).into_any();
+            with_attrs(py, ControllerError::new_err(msg), &[("t", f(t)), ("previous", f(previous))])
+        }
+        C::MissingVelocity => ControllerError::new_err(msg),
+    }
 }

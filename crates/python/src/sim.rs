@@ -24,6 +24,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use adaptarm_dynamics::DynamicsError as CoreError;
+use adaptarm_sim::registry::Kind;
 use adaptarm_sim::log::Series;
 use adaptarm_sim::npz::{npy_bytes, npy_f64, read_npz, zip_stored};
 use adaptarm_sim::{run_many, run_scenario, run_scenario_with_progress, Mistake as CoreMistake, Run as CoreRun, RunProgress, Scenario as CoreScenario, SimError};
@@ -108,14 +109,11 @@ pub fn sim_err(py: Python<'_>, e: SimError, scenario_toml: Option<&str>) -> PyEr
         SimError::Shape { argument, expected, actual } => to_py_err(py, CoreError::Shape { argument, expected, actual }),
         SimError::BadOption { name, value, allowed } => to_py_err(py, CoreError::BadOption { name, value, allowed }),
         SimError::Dynamics(d) => to_py_err(py, d),
-        SimError::Control(c) => match c {
-            adaptarm_control::ControlError::BadOption { name, value, allowed } => to_py_err(py, CoreError::BadOption { name, value, allowed }),
-            adaptarm_control::ControlError::Shape { argument, expected, actual } => to_py_err(py, CoreError::Shape { argument, expected, actual }),
-            adaptarm_control::ControlError::Dynamics(d) => to_py_err(py, d),
-        },
+        SimError::Control(c) => crate::errors::control_err(py, c),
         SimError::NonFinite { t, run, .. } => stopped(py, msg, "non_finite", t, *run, scenario_toml),
         SimError::Diverged { t, run, .. } => stopped(py, msg, "diverged", t, *run, scenario_toml),
         SimError::DynamicsFailed { t, run, .. } => stopped(py, msg, "dynamics_failed", t, *run, scenario_toml),
+        SimError::ControllerFailed { t, run, .. } => stopped(py, msg, "controller_failed", t, *run, scenario_toml),
         SimError::StepSizeTooSmall { t, run, .. } => stopped(py, msg, "step_size_too_small", t, *run, scenario_toml),
         SimError::Cancelled { t, run } => stopped(py, msg, "cancelled", t, *run, scenario_toml),
     }
@@ -611,7 +609,7 @@ impl Scenario {
     fn robot(&self, py: Python<'_>) -> PyResult<Robot> {
         let built = guarded("Scenario.robot", || adaptarm_sim::robot::build_robot(&self.inner))?
             .map_err(|m| sim_err(py, SimError::Invalid { mistakes: m }, None))?;
-        Ok(Robot::new(&self.inner.robot.kind, built.plant))
+        Ok(Robot::new(self.inner.robot.kind.name(), built.plant))
     }
 
     /// The controller's model of the arm (its parameterisation and parameters) as a `Robot`.
@@ -660,9 +658,9 @@ impl Scenario {
         format!(
             "Scenario(name={}, robot={}, controller={}, adaptation={}, duration={:?})",
             quoted(&s.name),
-            quoted(&s.robot.kind),
-            quoted(&s.controller.kind),
-            quoted(&s.adaptation.kind),
+            quoted(s.robot.kind.name()),
+            quoted(s.controller.kind.name()),
+            quoted(s.adaptation.kind.name()),
             s.duration
         )
     }

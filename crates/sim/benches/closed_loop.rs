@@ -19,7 +19,7 @@ use std::sync::Arc;
 use adaptarm_control::{kco89_reference, Gradient, Kco89Controller, SlotineLi, Sinusoid};
 use adaptarm_dynamics::base_parameters::BaseParameterArm;
 use adaptarm_dynamics::{Dynamics, Kco89Arm};
-use adaptarm_sim::{run_many, ClosedLoop, Integrator, Mode, Plant, Settings, StrictPassivity};
+use adaptarm_sim::{run_many, ArmPlant, ClosedLoop, Integrator, Mode, Settings, StrictPassivity};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 
 #[path = "floor/kco89.rs"]
@@ -28,7 +28,7 @@ mod floor;
 fn kco89_loop(k1: f64, k2: f64, monitors: bool) -> ClosedLoop {
     let arm: Arc<dyn Dynamics> = Arc::new(Kco89Arm::paper());
     let ctrl = Kco89Controller::new(&[2.0 * k1, 2.0 * k2], &[k1 * k1, k2 * k2], 30.0).expect("valid gains");
-    let mut cl = ClosedLoop::new(Plant::new(arm.clone()), arm, Arc::new(ctrl), Arc::new(kco89_reference()))
+    let mut cl = ClosedLoop::new(ArmPlant::new(arm.clone()), arm, Arc::new(ctrl), Arc::new(kco89_reference()))
         .with_adaptation(Box::new(Gradient::diagonal(&[0.2; 4]).expect("valid gain")));
     cl.initial.theta_hat = Some(vec![0.0; 4]);
     let mut g = vec![0.0; 16];
@@ -45,7 +45,7 @@ fn panda_loop(plant: Arc<dyn Dynamics>, model: Arc<dyn Dynamics>, steps: usize) 
     let p = model.num_parameters();
     let traj = Sinusoid::new(&[0.0, -0.4, 0.0, -2.0, 0.0, 1.6, 0.8], &[0.3; 7], &[0.5; 7], &[std::f64::consts::FRAC_PI_2; 7]).expect("valid sinusoid");
     let ctrl = SlotineLi::new(&[10.0; 7], &[20.0, 20.0, 10.0, 10.0, 2.0, 2.0, 0.5]).expect("valid gains");
-    let mut cl = ClosedLoop::new(Plant::new(plant), model.clone(), Arc::new(ctrl), Arc::new(traj))
+    let mut cl = ClosedLoop::new(ArmPlant::new(plant), model.clone(), Arc::new(ctrl), Arc::new(traj))
         .with_adaptation(Box::new(Gradient::diagonal(&vec![0.5; p]).expect("valid gain")));
     cl.initial.theta_hat = Some(model.parameters().iter().map(|x| 1.3 * x).collect());
     cl.monitors.enabled = false;

@@ -10,12 +10,12 @@ use std::time::Instant;
 use adaptarm_control::{kco89_reference, Gradient, Kco89Controller, SlotineLi, Sinusoid};
 use adaptarm_dynamics::base_parameters::BaseParameterArm;
 use adaptarm_dynamics::{Dynamics, Kco89Arm};
-use adaptarm_sim::{run_many, ClosedLoop, Integrator, Mode, Plant, Settings};
+use adaptarm_sim::{run_many, ClosedLoop, Integrator, Mode, ArmPlant, Settings};
 
 fn kco89(k1: f64, k2: f64, monitors: bool) -> ClosedLoop {
     let arm: Arc<dyn Dynamics> = Arc::new(Kco89Arm::paper());
     let ctrl = Kco89Controller::new(&[2.0 * k1, 2.0 * k2], &[k1 * k1, k2 * k2], 30.0).expect("valid gains");
-    let mut cl = ClosedLoop::new(Plant::new(arm.clone()), arm, Arc::new(ctrl), Arc::new(kco89_reference()))
+    let mut cl = ClosedLoop::new(ArmPlant::new(arm.clone()), arm, Arc::new(ctrl), Arc::new(kco89_reference()))
         .with_adaptation(Box::new(Gradient::diagonal(&[0.2; 4]).expect("valid gain")));
     cl.initial.theta_hat = Some(vec![0.0; 4]);
     cl.monitors.enabled = monitors;
@@ -54,7 +54,7 @@ fn main() {
             let t = fastest(20, || {
                 let traj = Sinusoid::new(&[0.0, -0.4, 0.0, -2.0, 0.0, 1.6, 0.8], &[0.3; 7], &[0.5; 7], &[std::f64::consts::FRAC_PI_2; 7]).expect("valid");
                 let ctrl = SlotineLi::new(&[10.0; 7], &[20.0, 20.0, 10.0, 10.0, 2.0, 2.0, 0.5]).expect("valid");
-                let mut cl = ClosedLoop::new(Plant::new(plant.clone()), model.clone(), Arc::new(ctrl), Arc::new(traj))
+                let mut cl = ClosedLoop::new(ArmPlant::new(plant.clone()), model.clone(), Arc::new(ctrl), Arc::new(traj))
                     .with_adaptation(Box::new(Gradient::diagonal(&vec![0.5; p]).expect("valid")));
                 cl.monitors.enabled = false;
                 cl.settings = Settings { duration: 1.0, mode, period: 1e-3, integrator: Integrator::Rk4 { substeps: 1 }, decimation: 10, ..Settings::default() };

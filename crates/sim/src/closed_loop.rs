@@ -1,11 +1,18 @@
-//! The closed-loop engine: a plant, a controller of the KCO89 structure with its model of the arm,
-//! an adaptation law, a trajectory, a velocity source, sensors and actuators, run either in
+//! The closed-loop engine: a [`Plant`] and a [`ControllerStack`] (the controller of the KCO89
+//! structure with its model of the arm, adaptation law, velocity source, trajectory and torque
+//! limits), with sensors between them and passivity monitors beside them, run either in
 //! continuous time or as a sampled-data loop.
+//!
+//! The engine owns only what is outside the controller: the plant and its integration, the
+//! sensors, the log and the monitors. The torque always comes from the stack: in sampled mode
+//! from [`ControllerStack::step`], the very call a user's own loop makes; in continuous mode from
+//! its continuous-time outputs and derivative.
 //!
 //! # Execution modes
 //!
 //! **Continuous** ([`Mode::Continuous`]): one flat state vector
-//! `x = [q, q', x_ctrl, x_law, x_obs, m]` (`m`: the two monitor integrals) is integrated by RK4
+//! `x = [x_plant, x_ctrl, x_law, x_obs, m]` (`x_plant = [q, q']` for one arm; `m`: the two
+//! monitor integrals) is integrated by RK4
 //! (`substeps` steps per period) or DOP853; the controller's torque is a function of the state at
 //! every right-hand-side evaluation. This is KCO89's continuous-time case.
 //!
@@ -17,7 +24,8 @@
 //! tau_k    = actuators(Phi(y_k, qd_hat_k, f1, f2) theta^_k - K_D f3)        held over [t_k, t_{k+1})
 //!            (Phi = Y_d(q_d, q'_d, q''_d) instead for a desired-compensation controller)
 //! z_{k+1}  = z_k + T z'(t_k)    for the controller, law and observer states z (forward Euler:
-//!                                the deployable discrete-time controller)
+//!                                the deployable discrete-time controller, inside the stack) and
+//!                                the monitor integrals m
 //! plant:   H q'' + C q' + G = tau_k + d(t) - F(q')  integrated over [t_k, t_{k+1}] by RK4 with
 //!          `substeps` steps (or DOP853)
 //! ```
@@ -56,24 +64,21 @@
 
 use std::sync::Arc;
 
-use adaptarm_control::{regressor_point, AdaptationInputs, AdaptationLaw, Controller, Measurement, ObserverInputs, Reference, Signals, Trajectory};
-use adaptarm_dynamics::{Dynamics, DynamicsError, Workspace};
+use adaptarm_control::{AdaptationLaw, ControlError, Controller, ControllerStack, StackParts, TorqueLimits, Trajectory, VelocitySource};
+use adaptarm_dynamics::{Dynamics, DynamicsError};
 use nalgebra::DMatrix;
 
-use crate::actuator::ActuatorChain;
-use crate::disturbance::Disturbance;
 use crate::dop853::{Dop853, Tolerances};
 use crate::error::{SimError, StepError};
-use crate::log::{Run, RunInfo, RunLog, RunStatus};
+use crate::log::{Channel, LogLayout, Run, RunInfo, RunLog, RunStatus};
 use crate::progress::RunProgress;
 use crate::lyapunov::{min_eigenvalue_symmetric, quadratic_form};
 use crate::metrics::{compute_metrics, MetricsOptions};
 use crate::ode::OdeSystem;
 use crate::passivity::{certify, MonitorConfig};
-use crate::plant::{Friction, Plant};
+use crate::plant::Plant;
 use crate::rk4::Rk4;
 use crate::sensor::SensorChain;
-use crate::velocity::VelocitySource;
 
 /// How the controller runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -165,8 +170,8 @@ pub struct InitialState {
 pub struct ClosedLoop {
     /// A name carried into the run's info.
     pub name: String,
-    /// The simulated arm and its effects.
-    pub plant: Plant,
+    /// What is simulated (an [`crate::ArmPlant`], or any [`Plant`]).
+    pub plant: Box<dyn Plant>,
     /// The controller's model of the arm (its regressor; its parameters are the default
     /// `theta^(0)`).
     pub model: Arc<dyn Dynamics>,
@@ -178,12 +183,12 @@ pub struct ClosedLoop {
     pub trajectory: Arc<dyn Trajectory>,
     /// Where the controller's velocity comes from.
     pub velocity: VelocitySource,
+    /// The controller's software torque limits (saturation, rate limit).
+    pub limits: TorqueLimits,
     /// Position sensor models (sampled mode).
     pub position_sensor: SensorChain,
     /// Velocity sensor models (sampled mode, measured velocity).
     pub velocity_sensor: SensorChain,
-    /// Actuator models.
-    pub actuator: ActuatorChain,
     /// Monitors and certificate settings.
     pub monitors: MonitorConfig,
     /// Run settings.
@@ -199,25 +204,37 @@ pub struct ClosedLoop {
 
 impl ClosedLoop {
     /// A loop of `plant`, the controller with its `model`, following `trajectory`, with no
-    /// adaptation, measured velocity, ideal sensors and actuators and [`Settings::default`].
-    pub fn new(plant: Plant, model: Arc<dyn Dynamics>, controller: Arc<dyn Controller>, trajectory: Arc<dyn Trajectory>) -> Self {
+    /// adaptation, measured velocity, ideal sensors, no torque limit and [`Settings::default`].
+    pub fn new(plant: impl Plant + 'static, model: Arc<dyn Dynamics>, controller: Arc<dyn Controller>, trajectory: Arc<dyn Trajectory>) -> Self {
         ClosedLoop {
             name: String::new(),
-            plant,
+            plant: Box::new(plant),
             model,
             controller,
             adaptation: None,
             trajectory,
             velocity: VelocitySource::Measured,
+            limits: TorqueLimits::none(),
             position_sensor: SensorChain::none(),
             velocity_sensor: SensorChain::none(),
-            actuator: ActuatorChain::none(),
             monitors: MonitorConfig::default(),
             settings: Settings::default(),
             initial: InitialState::default(),
             theta_true: None,
             progress: None,
         }
+    }
+
+    /// A loop of `plant` and the controller stack made of `parts` (its `theta0` becomes
+    /// `initial.theta_hat`).
+    pub fn from_parts(plant: impl Plant + 'static, parts: StackParts) -> Self {
+        let StackParts { model, controller, adaptation, velocity, trajectory, limits, theta0 } = parts;
+        let mut cl = ClosedLoop::new(plant, model, controller, trajectory);
+        cl.adaptation = adaptation;
+        cl.velocity = velocity;
+        cl.limits = limits;
+        cl.initial.theta_hat = theta0;
+        cl
     }
 
     /// Sets the adaptation law.
@@ -239,12 +256,10 @@ impl ClosedLoop {
     }
 
     /// Whether the run meets the assumptions of KCO89's passivity theory: no unmodelled plant
-    /// effect, ideal sensors and actuators, continuous time, measured velocity.
+    /// effect, ideal sensors, no torque limit, continuous time, measured velocity.
     pub fn is_ideal(&self) -> bool {
-        self.plant.friction.is_none()
-            && self.plant.disturbance.is_none()
-            && self.plant.payload.is_none()
-            && self.actuator.stages.is_empty()
+        self.plant.is_ideal()
+            && self.limits.is_empty()
             && self.position_sensor.is_identity()
             && self.velocity_sensor.is_identity()
             && self.settings.mode == Mode::Continuous
@@ -259,31 +274,14 @@ impl ClosedLoop {
     /// settings out of range or a combination the mode does not allow (finite differences, rate
     /// limits or sensors in continuous mode).
     pub fn validate(&self) -> Result<(), SimError> {
-        let n = self.plant.dof();
+        let n = self.model.dof();
         let p = self.model.num_parameters();
         let shape = |argument: &str, expected: usize, actual: usize| SimError::Shape { argument: argument.into(), expected: format!("({expected},)"), actual: format!("({actual},)") };
         let bad = |name: &str, value: String, allowed: &str| SimError::BadOption { name: name.into(), value, allowed: allowed.into() };
         self.plant.check()?;
-        if self.model.dof() != n {
-            return Err(shape("model joints", n, self.model.dof()));
-        }
-        if self.controller.dof() != n {
-            return Err(shape("controller joints", n, self.controller.dof()));
-        }
-        if self.controller.k_d().len() != n {
-            return Err(shape("controller K_D", n, self.controller.k_d().len()));
-        }
-        if self.trajectory.dof() != n {
-            return Err(shape("trajectory joints", n, self.trajectory.dof()));
-        }
-        if let Some(law) = &self.adaptation {
-            if law.num_parameters() != p {
-                return Err(shape("adaptation law parameters", p, law.num_parameters()));
-            }
-        }
-        if let VelocitySource::Observer(o) = &self.velocity {
-            if o.dof() != n {
-                return Err(shape("observer joints", n, o.dof()));
+        for (what, size) in [("plant joint positions", self.plant.nq()), ("plant joint velocities", self.plant.nv()), ("plant inputs", self.plant.nu())] {
+            if size != n {
+                return Err(shape(&format!("{what} (against the model's joints)"), n, size));
             }
         }
         for (name, v, len) in [("initial.q", &self.initial.q, n), ("initial.qd", &self.initial.qd, n), ("initial.theta_hat", &self.initial.theta_hat, p)] {
@@ -325,7 +323,7 @@ impl ClosedLoop {
             if matches!(self.velocity, VelocitySource::FiniteDifference) {
                 return Err(bad("observer.kind", "finite_difference".into(), "a sampled loop for finite differences (sampling.mode = \"sampled\")"));
             }
-            if !self.actuator.is_static() {
+            if !self.limits.is_static() {
                 return Err(bad("actuator.rate_limit", "a rate limit".into(), "a sampled loop for rate limits (sampling.mode = \"sampled\")"));
             }
             if !self.position_sensor.is_identity() || !self.velocity_sensor.is_identity() {
@@ -341,9 +339,10 @@ impl ClosedLoop {
     ///
     /// # Errors
     ///
-    /// Before the run: as [`ClosedLoop::validate`]. During the run: [`SimError::NonFinite`],
-    /// [`SimError::Diverged`], [`SimError::DynamicsFailed`], [`SimError::StepSizeTooSmall`] or
-    /// (on a cancel request through [`ClosedLoop::progress`]) [`SimError::Cancelled`], each
+    /// Before the run: as [`ClosedLoop::validate`], and [`SimError::Control`] for stack parts that
+    /// do not fit together. During the run: [`SimError::NonFinite`], [`SimError::Diverged`],
+    /// [`SimError::DynamicsFailed`], [`SimError::ControllerFailed`], [`SimError::StepSizeTooSmall`]
+    /// or (on a cancel request through [`ClosedLoop::progress`]) [`SimError::Cancelled`], each
     /// carrying the partial run.
     pub fn run(self) -> Result<Run, SimError> {
         self.validate()?;
@@ -360,362 +359,153 @@ enum Eval {
     PlantOnly,
 }
 
-/// Everything one evaluation of the loop needs, and its scratch space.
+/// The plant, the controller stack, the sensors and the monitors, and their scratch space.
 struct Core {
-    n: usize,
-    p: usize,
-    nc: usize,
-    na: usize,
-    no: usize,
+    /// Length of the plant's state.
+    ns: usize,
+    /// Length of the stack's continuous state `z`.
+    nz: usize,
     monitors: bool,
     eval: Eval,
-    plants: Vec<Arc<dyn Dynamics>>,
-    plant_ws: Vec<Workspace>,
+    plant: Box<dyn Plant>,
     segment: usize,
     theta_true: Vec<Option<Vec<f64>>>,
-    friction: Option<Friction>,
-    disturbance: Option<Arc<dyn Disturbance>>,
-    model: Arc<dyn Dynamics>,
-    model_ws: Workspace,
-    controller: Arc<dyn Controller>,
-    k_d: Vec<f64>,
-    law: Option<Box<dyn AdaptationLaw>>,
-    needs_filter: bool,
-    theta0: Vec<f64>,
-    trajectory: Arc<dyn Trajectory>,
-    velocity: VelocitySource,
-    actuator: ActuatorChain,
+    stack: ControllerStack,
     position_sensor: SensorChain,
     velocity_sensor: SensorChain,
     gain_inverse: Option<Vec<f64>>,
-    q_d: Vec<f64>,
-    /// The time `q_d, q'_d, q''_d` were last evaluated at (NaN: never).
-    reference_t: f64,
-    qd_d: Vec<f64>,
-    qdd_d: Vec<f64>,
+    /// The sensors' outputs at the last sample.
     q_meas: Vec<f64>,
-    qd_c: Vec<f64>,
-    q_prev: Vec<f64>,
-    signals: Signals,
-    phi: DMatrix<f64>,
-    y_p: DMatrix<f64>,
-    y_g: DMatrix<f64>,
-    theta_hat: Vec<f64>,
-    tau_cmd: Vec<f64>,
-    tau: Vec<f64>,
-    tau_prev: Vec<f64>,
-    /// Whether `tau_prev` is needed (laws with filter inputs, observers).
-    keep_previous_torque: bool,
-    tau_plant: Vec<f64>,
-    side_dx: Vec<f64>,
+    qd_meas: Vec<f64>,
+    /// The monitor rates `[v^T Phi theta~, ||v||^2]` at the last sample (sampled mode).
+    monitor_rates: [f64; 2],
     h_mat: DMatrix<f64>,
     evaluations: u64,
 }
 
-fn step_error(e: DynamicsError) -> StepError {
-    StepError::Dynamics(e)
+impl std::fmt::Debug for Core {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Core").field("plant", &self.plant).field("stack", &self.stack).finish_non_exhaustive()
+    }
 }
 
 impl Core {
-    /// The controller, law, observer and monitor parts of a side state `[x_ctrl, x_law, x_obs, m]`
-    /// (the state after `q, q'`, or its derivative).
-    fn split_side<'a>(&self, side: &'a [f64]) -> (&'a [f64], &'a [f64], &'a [f64], &'a [f64]) {
-        let (xc, rest) = side.split_at(self.nc);
-        let (xa, rest) = rest.split_at(self.na);
-        let (xo, xm) = rest.split_at(self.no);
-        (xc, xa, xo, xm)
-    }
-
-    /// As [`Core::split_side`], mutably.
-    #[allow(clippy::type_complexity)]
-    fn split_side_mut<'a>(&self, side: &'a mut [f64]) -> (&'a mut [f64], &'a mut [f64], &'a mut [f64], &'a mut [f64]) {
-        let (xc, rest) = side.split_at_mut(self.nc);
-        let (xa, rest) = rest.split_at_mut(self.na);
-        let (xo, xm) = rest.split_at_mut(self.no);
-        (xc, xa, xo, xm)
-    }
-
-    /// `q_d, q'_d, q''_d` at `t`.
+    /// `[v^T Phi theta~, ||v||^2]` from the stack's last signals, summed in registers.
     #[inline]
-    fn reference(&mut self, t: f64) {
-        // RK4's middle stages share a time, and each step starts where the last one ended: the
-        // desired motion is a function of t alone, so evaluate it once per distinct time
-        if t.to_bits() == self.reference_t.to_bits() {
-            return;
+    fn monitor_rates(&self) -> [f64; 2] {
+        let theta = self.theta_true[self.segment].as_deref().unwrap_or(self.stack.theta0());
+        let v = &self.stack.signals().v[..];
+        let mut supply = 0.0;
+        for ((col, th), th_true) in self.stack.phi().as_slice().chunks_exact(v.len()).zip(self.stack.theta_hat()).zip(theta) {
+            let mut col_v = 0.0;
+            for (c, vi) in col.iter().zip(v) {
+                col_v += c * vi;
+            }
+            supply += (th - th_true) * col_v;
         }
-        self.trajectory.evaluate(t, &mut self.q_d, &mut self.qd_d, &mut self.qdd_d);
-        self.reference_t = t;
+        [supply, v.iter().map(|vi| vi * vi).sum()]
     }
 
-    /// Signals, `Phi`, `theta^` and `tau_cmd = Phi theta^ - K_D f3` (also copied into `tau`)
-    /// from the measured `q`, the controller's velocity `qd`, the reference and the controller
-    /// and law states; `Phi` is evaluated at [`regressor_point`].
-    #[inline]
-    fn controller_outputs(&mut self, t: f64, q: &[f64], qd: &[f64], xc: &[f64], xa: &[f64]) -> Result<(), StepError> {
-        let m = Measurement { t, q, qd };
-        let r = Reference { q_d: &self.q_d, qd_d: &self.qd_d, qdd_d: &self.qdd_d };
-        self.controller.signals(&m, &r, xc, &mut self.signals);
-        // Phi = Y(q, q', f2, f1) at the measurement, or Y_d = Y(q_d, q'_d, q'_d, q''_d) on the
-        // desired motion for a desired-compensation controller (PT01)
-        let (q_phi, qd_phi) = regressor_point(self.controller.as_ref(), &m, &r);
-        self.model.regressor(&mut self.model_ws, q_phi, qd_phi, &self.signals.f2, &self.signals.f1, &mut self.phi).map_err(step_error)?;
-        if self.needs_filter {
-            self.model.momentum_regressor(&mut self.model_ws, q, qd, &mut self.y_p).map_err(step_error)?;
-            self.model.gravity_coriolis_transpose_regressor(&mut self.model_ws, q, qd, &mut self.y_g).map_err(step_error)?;
-        }
-        match &self.law {
-            Some(law) => {
-                let inputs = AdaptationInputs { t, phi: &self.phi, v: &self.signals.v, y_p: &self.y_p, y_g: &self.y_g, tau: &self.tau_prev };
-                law.theta_hat(xa, &inputs, &mut self.theta_hat);
-            }
-            None => self.theta_hat.copy_from_slice(&self.theta0),
-        }
-        // tau = Phi theta^ - K_D f3, row by row: each sum is kept in a register (summing into
-        // `tau_cmd` column by column would chain every addition through a store and a load)
-        let n = self.n;
-        let phi = self.phi.as_slice();
-        for i in 0..n {
-            let mut sum = -self.k_d[i] * self.signals.f3[i];
-            for (j, th) in self.theta_hat.iter().enumerate() {
-                sum += phi[j * n + i] * th;
-            }
-            self.tau_cmd[i] = sum;
-            self.tau[i] = sum;
+    /// One sample of the sampled loop at `t`: the sensors read the plant, the stack steps, and
+    /// the monitor rates are taken from its signals.
+    fn sample(&mut self, t: f64, x: &[f64]) -> Result<(), StepError> {
+        let xp = &x[..self.ns];
+        self.q_meas.copy_from_slice(self.plant.positions(xp));
+        self.position_sensor.measure(&mut self.q_meas);
+        let qd = if self.stack.needs_measured_velocity() {
+            self.qd_meas.copy_from_slice(self.plant.velocities(xp));
+            self.velocity_sensor.measure(&mut self.qd_meas);
+            Some(&self.qd_meas[..])
+        } else {
+            None
+        };
+        self.stack.advance(t, &self.q_meas, qd)?;
+        if self.monitors {
+            self.monitor_rates = self.monitor_rates();
         }
         Ok(())
     }
 
-    /// `q''` of the current plant segment under `tau + d(t) - F(q')`, into `qdd`.
-    #[inline]
-    fn plant_acceleration(&mut self, t: f64, q: &[f64], qd: &[f64], qdd: &mut [f64]) -> Result<(), StepError> {
-        let tau: &[f64] = if self.disturbance.is_none() && self.friction.is_none() {
-            &self.tau
-        } else {
-            self.tau_plant.copy_from_slice(&self.tau);
-            if let Some(d) = &self.disturbance {
-                d.add_torque(t, q, qd, &mut self.tau_plant);
-            }
-            if let Some(f) = &self.friction {
-                f.subtract_torque(qd, &mut self.tau_plant);
-            }
-            &self.tau_plant
-        };
-        let s = self.segment;
-        self.plants[s].forward_dynamics(&mut self.plant_ws[s], q, qd, tau, qdd).map_err(step_error)
-    }
-
-    /// Derivatives of the controller, law and observer states and the monitor rates, into
-    /// `out` (same layout as `side`), for the measured `q` and the controller's velocity `qd`.
-    #[inline]
-    fn side_derivatives(&mut self, t: f64, q: &[f64], qd: &[f64], side: &[f64], out: &mut [f64]) {
-        let (xc, xa, xo, _) = self.split_side(side);
-        let (dc, da, dobs, dm) = self.split_side_mut(out);
-        let m = Measurement { t, q, qd };
-        let r = Reference { q_d: &self.q_d, qd_d: &self.qd_d, qdd_d: &self.qdd_d };
-        self.controller.state_derivative(&m, &r, xc, dc);
-        if let Some(law) = &mut self.law {
-            let inputs = AdaptationInputs { t, phi: &self.phi, v: &self.signals.v, y_p: &self.y_p, y_g: &self.y_g, tau: &self.tau };
-            law.state_derivative(xa, &inputs, da);
-        }
-        if let VelocitySource::Observer(o) = &self.velocity {
-            let inputs = ObserverInputs { t, q, tau: &self.tau, reference: &r };
-            o.state_derivative(xo, &inputs, dobs);
-        }
-        if self.monitors {
-            // supply v^T Phi theta~ = sum_j theta~_j (column j of Phi) . v, and ||v||^2, summed
-            // in registers
-            let theta = self.theta_true[self.segment].as_deref().unwrap_or(&self.theta0);
-            let v = &self.signals.v[..self.n];
-            let mut supply = 0.0;
-            for ((col, th), th_true) in self.phi.as_slice().chunks_exact(v.len()).zip(&self.theta_hat).zip(theta) {
-                let mut col_v = 0.0;
-                for (c, vi) in col.iter().zip(v) {
-                    col_v += c * vi;
-                }
-                supply += (th - th_true) * col_v;
-            }
-            dm[0] = supply;
-            dm[1] = v.iter().map(|vi| vi * vi).sum();
-        }
-    }
-
-    /// One sample of the sampled loop at `t` (`first`: sample 0): measurement, initial states
-    /// (sample 0), torque, and the derivatives of the controller-side states into `side_dx`.
-    fn sample(&mut self, t: f64, period: f64, first: bool, x: &mut [f64]) -> Result<(), StepError> {
-        let n = self.n;
-        self.reference(t);
-        let mut qm = std::mem::take(&mut self.q_meas);
-        let mut qc = std::mem::take(&mut self.qd_c);
-        let mut side_dx = std::mem::take(&mut self.side_dx);
-        qm.copy_from_slice(&x[..n]);
-        self.position_sensor.measure(&mut qm);
-        let (plant, side) = x.split_at_mut(2 * n);
-        {
-            let (xc, xa, xo, xm) = self.split_side_mut(side);
-            let r = Reference { q_d: &self.q_d, qd_d: &self.qd_d, qdd_d: &self.qdd_d };
-            match &self.velocity {
-                VelocitySource::Measured => {
-                    qc.copy_from_slice(&plant[n..]);
-                    self.velocity_sensor.measure(&mut qc);
-                }
-                VelocitySource::FiniteDifference => {
-                    if first {
-                        self.q_prev.copy_from_slice(&qm);
-                    }
-                    for i in 0..n {
-                        qc[i] = (qm[i] - self.q_prev[i]) / period;
-                    }
-                    self.q_prev.copy_from_slice(&qm);
-                }
-                VelocitySource::Observer(o) => {
-                    if first {
-                        o.initial_state(&qm, xo);
-                    }
-                    let inputs = ObserverInputs { t, q: &qm, tau: &self.tau_prev, reference: &r };
-                    o.estimate(xo, &inputs, &mut qc);
-                }
-            }
-            if first {
-                let m = Measurement { t, q: &qm, qd: &qc };
-                self.controller.initial_state(&m, &r, xc);
-                if let Some(law) = &self.law {
-                    law.initial_state(&self.theta0, xa);
-                }
-                xm.fill(0.0);
-            }
-        }
-        let (xc, xa, _, _) = self.split_side_mut(side);
-        let result = self.controller_outputs(t, &qm, &qc, xc, xa);
-        if result.is_ok() {
-            self.actuator.apply(if first { 0.0 } else { period }, &mut self.tau);
-            if first {
-                if let Some(law) = &self.law {
-                    let inputs = AdaptationInputs { t, phi: &self.phi, v: &self.signals.v, y_p: &self.y_p, y_g: &self.y_g, tau: &self.tau };
-                    law.initialise_filters(&inputs, xa);
-                }
-            }
-            self.side_derivatives(t, &qm, &qc, side, &mut side_dx);
-            self.tau_prev.copy_from_slice(&self.tau);
-        }
-        self.q_meas = qm;
-        self.qd_c = qc;
-        self.side_dx = side_dx;
-        result
-    }
-
-    /// Initial controller-side states for continuous mode, from the true `q(0), q'(0)`.
+    /// The stack's continuous-time initial state from the plant's initial state.
     fn initial_continuous(&mut self, x: &mut [f64]) -> Result<(), StepError> {
-        let n = self.n;
-        self.reference(0.0);
-        let mut qm = std::mem::take(&mut self.q_meas);
-        let mut qc = std::mem::take(&mut self.qd_c);
-        qm.copy_from_slice(&x[..n]);
-        let (plant, side) = x.split_at_mut(2 * n);
-        let (xc, xa, xo, xm) = self.split_side_mut(side);
-        {
-            let r = Reference { q_d: &self.q_d, qd_d: &self.qd_d, qdd_d: &self.qdd_d };
-            match &self.velocity {
-                VelocitySource::Observer(o) => {
-                    o.initial_state(&qm, xo);
-                    let inputs = ObserverInputs { t: 0.0, q: &qm, tau: &self.tau_prev, reference: &r };
-                    o.estimate(xo, &inputs, &mut qc);
-                }
-                _ => qc.copy_from_slice(&plant[n..]),
-            }
-            let m = Measurement { t: 0.0, q: &qm, qd: &qc };
-            self.controller.initial_state(&m, &r, xc);
+        let (xp, rest) = x.split_at_mut(self.ns);
+        let (z, m) = rest.split_at_mut(self.nz);
+        m.fill(0.0);
+        let q = self.plant.positions(xp);
+        let qd = self.plant.velocities(xp);
+        self.stack.continuous_initial_state(0.0, q, qd, z)?;
+        Ok(())
+    }
+}
+
+impl From<ControlError> for StepError {
+    fn from(e: ControlError) -> Self {
+        match e {
+            ControlError::Dynamics(d) => StepError::Dynamics(d),
+            other => StepError::Control(other),
         }
-        if let Some(law) = &self.law {
-            law.initial_state(&self.theta0, xa);
-        }
-        xm.fill(0.0);
-        let result = self.controller_outputs(0.0, &qm, &qc, xc, xa);
-        if result.is_ok() {
-            self.actuator.apply(0.0, &mut self.tau);
-            if let Some(law) = &self.law {
-                let inputs = AdaptationInputs { t: 0.0, phi: &self.phi, v: &self.signals.v, y_p: &self.y_p, y_g: &self.y_g, tau: &self.tau };
-                law.initialise_filters(&inputs, xa);
-            }
-            self.tau_prev.copy_from_slice(&self.tau);
-        }
-        self.q_meas = qm;
-        self.qd_c = qc;
-        result
     }
 }
 
 impl OdeSystem for Core {
     fn dim(&self) -> usize {
         match self.eval {
-            Eval::Full => 2 * self.n + self.nc + self.na + self.no + if self.monitors { 2 } else { 0 },
-            Eval::PlantOnly => 2 * self.n,
+            Eval::Full => self.ns + self.nz + if self.monitors { 2 } else { 0 },
+            Eval::PlantOnly => self.ns,
         }
     }
 
     fn derivative(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), StepError> {
         self.evaluations += 1;
-        let n = self.n;
-        let (q, rest) = x.split_at(n);
-        let (qd, side) = rest.split_at(n);
-        let (dq, rest) = dx.split_at_mut(n);
-        let (dqd, dside) = rest.split_at_mut(n);
+        let ns = self.ns;
         if self.eval == Eval::PlantOnly {
-            self.plant_acceleration(t, q, qd, dqd)?;
-            dq.copy_from_slice(qd);
-            return Ok(());
+            return self.plant.derivative(t, &x[..ns], self.stack.torque(), &mut dx[..ns]);
         }
-        self.reference(t);
-        let (xc, xa, xo, _) = self.split_side(side);
-        // the controller's velocity: the state's own, or the observer's estimate
-        let observed = match &self.velocity {
-            VelocitySource::Observer(o) => {
-                let mut qc = std::mem::take(&mut self.qd_c);
-                let r = Reference { q_d: &self.q_d, qd_d: &self.qd_d, qdd_d: &self.qdd_d };
-                let inputs = ObserverInputs { t, q, tau: &self.tau_prev, reference: &r };
-                o.estimate(xo, &inputs, &mut qc);
-                Some(qc)
-            }
-            _ => None,
-        };
-        let qd_ctrl: &[f64] = observed.as_deref().unwrap_or(qd);
-        let mut result = self.controller_outputs(t, q, qd_ctrl, xc, xa);
-        if result.is_ok() {
-            self.actuator.apply(0.0, &mut self.tau);
-            result = self.plant_acceleration(t, q, qd, dqd);
+        let (xp, rest) = x.split_at(ns);
+        let (z, _) = rest.split_at(self.nz);
+        let (dxp, drest) = dx.split_at_mut(ns);
+        let (dz, dm) = drest.split_at_mut(self.nz);
+        let q = self.plant.positions(xp);
+        let qd = self.plant.velocities(xp);
+        self.stack.continuous_outputs(t, q, qd, z)?;
+        self.plant.derivative(t, xp, self.stack.torque(), dxp)?;
+        self.stack.continuous_derivative(t, q, z, dz)?;
+        if self.monitors {
+            dm[..2].copy_from_slice(&self.monitor_rates());
         }
-        if result.is_ok() {
-            dq.copy_from_slice(qd);
-            self.side_derivatives(t, q, qd_ctrl, side, dside);
-            if self.keep_previous_torque {
-                self.tau_prev.copy_from_slice(&self.tau);
-            }
-        }
-        if let Some(qc) = observed {
-            self.qd_c = qc;
-        }
-        result
+        Ok(())
     }
 }
 
-/// Indices of the logged arrays.
-struct LogIndex {
-    t: usize,
-    q: usize,
-    qd: usize,
-    q_ref: usize,
-    qd_ref: usize,
-    qdd_ref: usize,
-    q_meas: usize,
-    qd_hat: usize,
-    tau: usize,
-    tau_cmd: usize,
-    v: usize,
-    theta_hat: usize,
-    controller_state: usize,
-    adaptation_state: usize,
-    observer_state: Option<usize>,
-    monitors: Option<(usize, usize, usize, usize, usize)>,
-    lyapunov: Option<usize>,
+/// The channels of the logged arrays, each declared by the block that fills it.
+struct LogChannels {
+    t: Channel,
+    q: Channel,
+    qd: Channel,
+    plant: Vec<Channel>,
+    q_ref: Channel,
+    qd_ref: Channel,
+    qdd_ref: Channel,
+    q_meas: Channel,
+    qd_hat: Channel,
+    tau: Channel,
+    tau_cmd: Channel,
+    v: Channel,
+    theta_hat: Channel,
+    controller_state: Channel,
+    adaptation_state: Channel,
+    observer_state: Option<Channel>,
+    monitors: Option<MonitorChannels>,
+    lyapunov: Option<Channel>,
+}
+
+/// The monitors' logged arrays.
+struct MonitorChannels {
+    h2_supply: Channel,
+    h1_supply: Channel,
+    v_norm2: Channel,
+    storage: Channel,
+    h_min_eig: Channel,
 }
 
 /// A running simulation: the core, the state, the integrators, the log.
@@ -725,12 +515,16 @@ struct Engine {
     rk4: Rk4,
     dop: Option<Dop853>,
     log: RunLog,
-    index: LogIndex,
+    channels: LogChannels,
+    /// Scratch for the plant's own logged values.
+    plant_row: Vec<f64>,
+    plant_widths: Vec<usize>,
     settings: Settings,
     info: RunInfo,
     monitors_config: MonitorConfig,
     ideal: bool,
-    switch_at: Option<f64>,
+    switches: Vec<f64>,
+    next_switch: usize,
     control_steps: u64,
     scratch: Vec<f64>,
     progress: Option<Arc<RunProgress>>,
@@ -739,198 +533,134 @@ struct Engine {
 impl Engine {
     fn new(cl: ClosedLoop) -> Result<Self, SimError> {
         let ideal = cl.is_ideal();
-        let n = cl.plant.dof();
-        let p = cl.model.num_parameters();
-        let nc = cl.controller.state_dim();
-        let na = cl.adaptation.as_ref().map_or(0, |l| l.state_dim());
-        let no = cl.velocity.state_dim();
-        let theta_true = cl.theta_true.clone().or_else(|| (cl.plant.dynamics.num_parameters() == p).then(|| cl.plant.dynamics.parameters()));
-        let mut plants = vec![cl.plant.dynamics.clone()];
-        let mut thetas = vec![theta_true.clone()];
-        let mut switch_at = None;
-        if let Some(pl) = &cl.plant.payload {
-            plants.push(pl.dynamics.clone());
-            let after = pl.true_parameters.clone().or_else(|| (pl.dynamics.num_parameters() == p).then(|| pl.dynamics.parameters()));
-            thetas.push(after);
-            switch_at = Some(pl.time);
-        }
-        let monitors = cl.monitors.enabled && thetas.iter().all(|t| t.is_some());
-        let theta0 = cl.initial.theta_hat.clone().unwrap_or_else(|| cl.model.parameters());
-        let needs_filter = cl.adaptation.as_ref().is_some_and(|l| l.needs_filter_inputs());
-        let plant_ws = plants.iter().map(|d| d.workspace()).collect();
-        let model_ws = cl.model.workspace();
-        let dim = 2 * n + nc + na + no + if monitors { 2 } else { 0 };
-        let gain_inverse = cl.monitors.gain_inverse.clone().filter(|g| g.len() == p * p);
-        let k_d = cl.controller.k_d().to_vec();
-        let observer_velocity = matches!(cl.velocity, VelocitySource::Observer(_));
-        let mut core = Core {
-            n,
-            p,
-            nc,
-            na,
-            no,
-            monitors,
-            eval: Eval::Full,
-            plants,
-            plant_ws,
-            segment: 0,
-            theta_true: thetas,
-            friction: cl.plant.friction.clone(),
-            disturbance: cl.plant.disturbance.clone(),
-            model: cl.model.clone(),
-            model_ws,
-            controller: cl.controller.clone(),
-            k_d,
-            law: cl.adaptation,
-            needs_filter,
-            theta0,
-            trajectory: cl.trajectory.clone(),
-            velocity: cl.velocity,
-            actuator: cl.actuator,
-            position_sensor: cl.position_sensor,
-            velocity_sensor: cl.velocity_sensor,
-            gain_inverse,
-            q_d: vec![0.0; n],
-            reference_t: f64::NAN,
-            qd_d: vec![0.0; n],
-            qdd_d: vec![0.0; n],
-            q_meas: vec![0.0; n],
-            qd_c: vec![0.0; n],
-            q_prev: vec![0.0; n],
-            signals: Signals::new(n),
-            phi: DMatrix::zeros(n, p),
-            y_p: if needs_filter { DMatrix::zeros(n, p) } else { DMatrix::zeros(0, 0) },
-            y_g: if needs_filter { DMatrix::zeros(n, p) } else { DMatrix::zeros(0, 0) },
-            theta_hat: vec![0.0; p],
-            tau_cmd: vec![0.0; n],
-            tau: vec![0.0; n],
-            tau_prev: vec![0.0; n],
-            keep_previous_torque: needs_filter || observer_velocity,
-            tau_plant: vec![0.0; n],
-            side_dx: vec![0.0; dim - 2 * n],
-            h_mat: DMatrix::zeros(n, n),
-            evaluations: 0,
-        };
-        if let Some(law) = &core.law {
-            let inputs = AdaptationInputs { t: 0.0, phi: &core.phi, v: &core.signals.v, y_p: &core.y_p, y_g: &core.y_g, tau: &core.tau };
-            law.check_inputs(&inputs)?;
-        }
-        core.actuator.reset();
-        core.position_sensor.reset(cl.settings.seed);
-        core.velocity_sensor.reset(cl.settings.seed.wrapping_add(1));
+        let ClosedLoop { name, mut plant, model, controller, adaptation, trajectory, velocity, limits, position_sensor, velocity_sensor, monitors: monitors_config, settings, initial, theta_true, progress } = cl;
+        let n = model.dof();
+        let p = model.num_parameters();
+        let parameter_names = model.parameter_names();
+        let controller_name = controller.name().to_string();
+        let stack = ControllerStack::new(StackParts { model, controller, adaptation, velocity, trajectory, limits, theta0: initial.theta_hat.clone() })?;
+        let (nc, na, no) = stack.state_dims();
+        let nz = stack.continuous_state_dim();
+        let ns = plant.state_dim();
+        let switches = plant.switch_times();
+        let mut thetas = vec![theta_true.or_else(|| plant.true_parameters(0, p))];
+        thetas.extend((1..=switches.len()).map(|k| plant.true_parameters(k, p)));
+        let monitors = monitors_config.enabled && thetas.iter().all(|t| t.is_some());
+        let dim = ns + if settings.mode == Mode::Continuous { nz } else { 0 } + if monitors { 2 } else { 0 };
+        let gain_inverse = monitors_config.gain_inverse.clone().filter(|g| g.len() == p * p);
 
-        // the initial plant state
+        // the initial plant state: q(0) = q_d(0), q'(0) = q'_d(0) unless given
+        let (mut q_d, mut qd_d, mut qdd_d) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        stack.trajectory().evaluate(0.0, &mut q_d, &mut qd_d, &mut qdd_d);
+        let q0 = initial.q.clone().unwrap_or(q_d);
+        let qd0 = initial.qd.clone().unwrap_or(qd_d);
         let mut x = vec![0.0; dim];
-        core.reference(0.0);
-        match &cl.initial.q {
-            Some(q) => x[..n].copy_from_slice(q),
-            None => x[..n].copy_from_slice(&core.q_d),
-        }
-        match &cl.initial.qd {
-            Some(qd) => x[n..2 * n].copy_from_slice(qd),
-            None => x[n..2 * n].copy_from_slice(&core.qd_d),
-        }
+        plant.initial_state(&q0, &qd0, &mut x[..ns])?;
 
-        let s = &cl.settings;
-        let steps = Self::count_periods(s);
-        let rows = steps / s.decimation + 2;
-        let mut layout: Vec<(&str, usize, bool)> = vec![
-            ("t", 1, true),
-            ("q", n, false),
-            ("qd", n, false),
-            ("q_ref", n, false),
-            ("qd_ref", n, false),
-            ("qdd_ref", n, false),
-            ("q_meas", n, false),
-            ("qd_hat", n, false),
-            ("tau", n, false),
-            ("tau_cmd", n, false),
-            ("v", n, false),
-            ("theta_hat", p, false),
-            ("controller_state", nc, false),
-            ("adaptation_state", na, false),
-        ];
-        let observer_state = (no > 0).then(|| {
-            layout.push(("observer_state", no, false));
-            layout.len() - 1
-        });
-        let monitor_idx = monitors.then(|| {
-            let base = layout.len();
-            layout.extend([("h2_supply", 1, true), ("h1_supply", 1, true), ("v_norm2", 1, true), ("storage", 1, true), ("h_min_eig", 1, true)]);
-            (base, base + 1, base + 2, base + 3, base + 4)
-        });
-        let lyapunov = (monitors && core.gain_inverse.is_some()).then(|| {
-            layout.push(("lyapunov", 1, true));
-            layout.len() - 1
-        });
-        let log = RunLog::with_layout(&layout, rows);
-        let index = LogIndex {
-            t: 0,
-            q: 1,
-            qd: 2,
-            q_ref: 3,
-            qd_ref: 4,
-            qdd_ref: 5,
-            q_meas: 6,
-            qd_hat: 7,
-            tau: 8,
-            tau_cmd: 9,
-            v: 10,
-            theta_hat: 11,
-            controller_state: 12,
-            adaptation_state: 13,
-            observer_state,
-            monitors: monitor_idx,
-            lyapunov,
+        let steps = Self::count_periods(&settings);
+        let rows = steps / settings.decimation + 2;
+        let mut layout = LogLayout::new();
+        let plant_signals = plant.log_signals();
+        let channels = LogChannels {
+            t: layout.scalar("t"),
+            q: layout.array("q", plant.nq()),
+            qd: layout.array("qd", plant.nv()),
+            plant: plant_signals.iter().map(|(name, width)| layout.array(name, *width)).collect(),
+            q_ref: layout.array("q_ref", n),
+            qd_ref: layout.array("qd_ref", n),
+            qdd_ref: layout.array("qdd_ref", n),
+            q_meas: layout.array("q_meas", n),
+            qd_hat: layout.array("qd_hat", n),
+            tau: layout.array("tau", n),
+            tau_cmd: layout.array("tau_cmd", n),
+            v: layout.array("v", n),
+            theta_hat: layout.array("theta_hat", p),
+            controller_state: layout.array("controller_state", nc),
+            adaptation_state: layout.array("adaptation_state", na),
+            observer_state: (no > 0).then(|| layout.array("observer_state", no)),
+            monitors: monitors.then(|| MonitorChannels {
+                h2_supply: layout.scalar("h2_supply"),
+                h1_supply: layout.scalar("h1_supply"),
+                v_norm2: layout.scalar("v_norm2"),
+                storage: layout.scalar("storage"),
+                h_min_eig: layout.scalar("h_min_eig"),
+            }),
+            lyapunov: (monitors && gain_inverse.is_some()).then(|| layout.scalar("lyapunov")),
         };
-        let integrated_dim = match s.mode {
+        let log = layout.build(rows)?;
+        let plant_widths: Vec<usize> = plant_signals.iter().map(|(_, w)| *w).collect();
+        let plant_row = vec![0.0; plant_widths.iter().sum()];
+        let integrated_dim = match settings.mode {
             Mode::Continuous => dim,
-            Mode::Sampled => 2 * n,
+            Mode::Sampled => ns,
         };
-        let dop = match s.integrator {
+        let dop = match settings.integrator {
             Integrator::Dop853 { tol } => Some(Dop853::new(integrated_dim, tol)),
             Integrator::Rk4 { .. } => None,
         };
         let info = RunInfo {
-            name: cl.name.clone(),
-            joint_names: cl.plant.dynamics.joint_names().to_vec(),
-            parameter_names: cl.model.parameter_names(),
-            theta_true: core.theta_true[0].clone(),
-            theta_true_final: core.theta_true.last().cloned().flatten(),
-            mode: match s.mode {
+            name,
+            joint_names: plant.joint_names(),
+            parameter_names,
+            theta_true: thetas[0].clone(),
+            theta_true_final: thetas.last().cloned().flatten(),
+            mode: match settings.mode {
                 Mode::Continuous => "continuous".into(),
                 Mode::Sampled => "sampled".into(),
             },
-            period: s.period,
-            substeps: match s.integrator {
+            period: settings.period,
+            substeps: match settings.integrator {
                 Integrator::Rk4 { substeps } => substeps,
                 Integrator::Dop853 { .. } => 0,
             },
-            integrator: s.integrator.name().into(),
-            controller: cl.controller.name().into(),
-            adaptation: core.law.as_ref().map_or("none".into(), |l| l.name().into()),
-            velocity_source: core.velocity.name().into(),
-            seed: s.seed,
+            integrator: settings.integrator.name().into(),
+            controller: controller_name,
+            adaptation: stack.adaptation().map_or("none".into(), |l| l.name().into()),
+            velocity_source: stack.velocity_source().name().into(),
+            seed: settings.seed,
             status: RunStatus::Completed,
             control_steps: 0,
             plant_steps: 0,
             evaluations: 0,
         };
+        let mut core = Core {
+            ns,
+            nz,
+            monitors,
+            eval: Eval::Full,
+            plant,
+            segment: 0,
+            theta_true: thetas,
+            stack,
+            position_sensor,
+            velocity_sensor,
+            gain_inverse,
+            q_meas: vec![0.0; n],
+            qd_meas: vec![0.0; n],
+            monitor_rates: [0.0; 2],
+            h_mat: DMatrix::zeros(n, n),
+            evaluations: 0,
+        };
+        core.position_sensor.reset(settings.seed);
+        core.velocity_sensor.reset(settings.seed.wrapping_add(1));
         Ok(Engine {
             core,
             x,
             rk4: Rk4::new(integrated_dim),
             dop,
             log,
-            index,
-            settings: cl.settings,
+            channels,
+            plant_row,
+            plant_widths,
+            settings,
             info,
-            monitors_config: cl.monitors,
+            monitors_config,
             ideal,
-            switch_at,
+            switches,
+            next_switch: 0,
             control_steps: 0,
             scratch: vec![0.0; dim],
-            progress: cl.progress,
+            progress,
         })
     }
 
@@ -939,71 +669,90 @@ impl Engine {
         ((s.duration / s.period) - 1e-9).ceil().max(1.0) as usize
     }
 
-    /// Appends the row of time `t` from the state and the core's current outputs.
+    /// Appends the row of time `t` from the state and the stack's current outputs.
     fn log_row(&mut self, t: f64) {
-        let n = self.core.n;
+        let ns = self.core.ns;
+        let ch = &self.channels;
         let c = &mut self.core;
-        let ix = &self.index;
         let log = &mut self.log;
         let x = &self.x;
-        log.push_value(ix.t, t);
-        log.push(ix.q, &x[..n]);
-        log.push(ix.qd, &x[n..2 * n]);
-        log.push(ix.q_ref, &c.q_d);
-        log.push(ix.qd_ref, &c.qd_d);
-        log.push(ix.qdd_ref, &c.qdd_d);
-        if self.settings.mode == Mode::Continuous {
-            // the controller saw the state itself (and an observer's estimate, if any)
-            log.push(ix.q_meas, &x[..n]);
-            match c.velocity {
-                VelocitySource::Observer(_) => log.push(ix.qd_hat, &c.qd_c),
-                _ => log.push(ix.qd_hat, &x[n..2 * n]),
+        let xp = &x[..ns];
+        log.put_value(ch.t, t);
+        log.put(ch.q, c.plant.positions(xp));
+        log.put(ch.qd, c.plant.velocities(xp));
+        if !ch.plant.is_empty() {
+            c.plant.log(t, xp, &mut self.plant_row);
+            let mut k = 0;
+            for (chan, w) in ch.plant.iter().zip(&self.plant_widths) {
+                log.put(*chan, &self.plant_row[k..k + w]);
+                k += w;
             }
-        } else {
-            log.push(ix.q_meas, &c.q_meas);
-            log.push(ix.qd_hat, &c.qd_c);
         }
-        log.push(ix.tau, &c.tau);
-        log.push(ix.tau_cmd, &c.tau_cmd);
-        log.push(ix.v, &c.signals.v);
-        log.push(ix.theta_hat, &c.theta_hat);
-        let (xc, xa, xo, m) = c.split_side(&x[2 * n..]);
-        log.push(ix.controller_state, xc);
-        log.push(ix.adaptation_state, xa);
-        if let Some(i) = ix.observer_state {
-            log.push(i, xo);
+        let (q_d, qd_d, qdd_d) = c.stack.reference();
+        log.put(ch.q_ref, q_d);
+        log.put(ch.qd_ref, qd_d);
+        log.put(ch.qdd_ref, qdd_d);
+        let z = match self.settings.mode {
+            Mode::Continuous => {
+                // the controller saw the state itself (and an observer's estimate, if any)
+                log.put(ch.q_meas, c.plant.positions(xp));
+                &x[ns..ns + c.nz]
+            }
+            Mode::Sampled => {
+                log.put(ch.q_meas, &c.q_meas);
+                c.stack.internal_state()
+            }
+        };
+        log.put(ch.qd_hat, c.stack.velocity_estimate());
+        log.put(ch.tau, c.stack.torque());
+        log.put(ch.tau_cmd, c.stack.torque_command());
+        log.put(ch.v, &c.stack.signals().v);
+        log.put(ch.theta_hat, c.stack.theta_hat());
+        let (nc, na, _) = c.stack.state_dims();
+        log.put(ch.controller_state, &z[..nc]);
+        log.put(ch.adaptation_state, &z[nc..nc + na]);
+        if let Some(o) = ch.observer_state {
+            log.put(o, &z[nc + na..]);
         }
-        if let Some((h2, h1, vn, storage, eig)) = ix.monitors {
-            log.push_value(h2, m[0]);
-            log.push_value(h1, -m[0]);
-            log.push_value(vn, m[1]);
-            let s = c.segment;
-            let ok = c.plants[s].mass_matrix(&mut c.plant_ws[s], &x[..n], &mut c.h_mat).is_ok();
-            let st = if ok { 0.5 * quadratic_form(&c.h_mat, &c.signals.v) } else { f64::NAN };
+        if let Some(mc) = &ch.monitors {
+            let m = &x[ns + if self.settings.mode == Mode::Continuous { c.nz } else { 0 }..];
+            log.put_value(mc.h2_supply, m[0]);
+            log.put_value(mc.h1_supply, -m[0]);
+            log.put_value(mc.v_norm2, m[1]);
+            let ok = matches!(c.plant.mass_matrix(xp, &mut c.h_mat), Ok(true));
+            let v = &c.stack.signals().v;
+            let st = if ok { 0.5 * quadratic_form(&c.h_mat, v) } else { f64::NAN };
             let lam = if ok { min_eigenvalue_symmetric(&mut c.h_mat) } else { f64::NAN };
-            log.push_value(storage, st);
-            log.push_value(eig, lam);
-            if let (Some(li), Some(g)) = (ix.lyapunov, &c.gain_inverse) {
-                let theta = c.theta_true[s].as_deref().unwrap_or(&c.theta0);
-                let p = c.p;
+            log.put_value(mc.storage, st);
+            log.put_value(mc.h_min_eig, lam);
+            if let (Some(li), Some(g)) = (ch.lyapunov, &c.gain_inverse) {
+                let theta = c.theta_true[c.segment].as_deref().unwrap_or(c.stack.theta0());
+                let theta_hat = c.stack.theta_hat();
+                let p = theta_hat.len();
                 let mut w = 0.0;
                 for i in 0..p {
-                    let ti = c.theta_hat[i] - theta[i];
+                    let ti = theta_hat[i] - theta[i];
                     for j in 0..p {
-                        w += ti * g[i * p + j] * (c.theta_hat[j] - theta[j]);
+                        w += ti * g[i * p + j] * (theta_hat[j] - theta[j]);
                     }
                 }
-                log.push_value(li, st + 0.5 * w);
+                log.put_value(li, st + 0.5 * w);
             }
         }
     }
 
-    /// Switches the plant to its second parameter set if the switch time is at or before `t`.
+    /// The next plant switch time, if any.
+    fn switch_at(&self) -> Option<f64> {
+        self.switches.get(self.next_switch).copied()
+    }
+
+    /// Switches the plant to its next parameter segment if that switch time is at or before `t`.
     fn maybe_switch(&mut self, t: f64, tiny: f64) -> bool {
-        if let Some(ts) = self.switch_at {
+        if let Some(ts) = self.switch_at() {
             if ts <= t + tiny {
-                self.core.segment = 1;
-                self.switch_at = None;
+                self.next_switch += 1;
+                self.core.segment = self.next_switch;
+                self.core.plant.set_segment(self.next_switch);
                 if let Some(d) = &mut self.dop {
                     d.reset_step_size();
                 }
@@ -1027,7 +776,7 @@ impl Engine {
                     if j > 0 {
                         self.maybe_switch(ta, tiny);
                     }
-                    match self.switch_at {
+                    match self.switch_at() {
                         Some(ts) if ts > ta + tiny && ts < tb - tiny => {
                             if fresh {
                                 self.rk4.step(&mut self.core, ta, ts - ta, &mut self.x)?;
@@ -1049,13 +798,18 @@ impl Engine {
                 Ok(())
             }
             Integrator::Dop853 { .. } => {
-                let dop = self.dop.as_mut().expect("DOP853 buffers exist for the DOP853 integrator");
-                match self.switch_at {
+                let switch = self.switch_at();
+                let Some(dop) = self.dop.as_mut() else {
+                    return Err(StepError::NonFinite { what: "DOP853 buffers (not set up)" });
+                };
+                match switch {
                     Some(ts) if ts > t0 + tiny && ts < t1 - tiny => {
                         dop.integrate(&mut self.core, t0, ts, &mut self.x)?;
                         self.maybe_switch(ts, tiny);
-                        let dop = self.dop.as_mut().expect("DOP853 buffers exist");
-                        dop.integrate(&mut self.core, ts, t1, &mut self.x)
+                        match self.dop.as_mut() {
+                            Some(dop) => dop.integrate(&mut self.core, ts, t1, &mut self.x),
+                            None => Err(StepError::NonFinite { what: "DOP853 buffers (not set up)" }),
+                        }
                     }
                     _ => dop.integrate(&mut self.core, t0, t1, &mut self.x),
                 }
@@ -1065,11 +819,13 @@ impl Engine {
 
     /// The state check after a control step.
     fn check_state(&self) -> Result<(), (&'static str, f64)> {
-        let n = self.core.n;
-        if let Some(_bad) = self.x.iter().find(|v| !v.is_finite()) {
+        if self.x.iter().any(|v| !v.is_finite()) || (self.settings.mode == Mode::Sampled && !self.core.stack.is_finite()) {
             return Err(("state", f64::NAN));
         }
-        let norm = self.x[..2 * n].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let xp = &self.x[..self.core.ns];
+        let q = self.core.plant.positions(xp);
+        let qd = self.core.plant.velocities(xp);
+        let norm = q.iter().chain(qd).fold(0.0f64, |m, v| m.max(v.abs()));
         if norm > self.settings.divergence_bound {
             return Err(("bound", norm));
         }
@@ -1093,6 +849,7 @@ impl Engine {
         if let Some(p) = &self.progress {
             p.start(k_end);
         }
+        let ns = self.core.ns;
         for k in 0..=k_end {
             let t = time(k);
             if let Some(p) = &self.progress {
@@ -1115,7 +872,7 @@ impl Engine {
                         Ok(())
                     }
                 }
-                Mode::Sampled => self.core.sample(t, if k == 0 { s.period } else { t - time(k - 1) }, k == 0, &mut self.x),
+                Mode::Sampled => self.core.sample(t, &self.x),
             };
             if let Err(e) = outputs {
                 return Err(self.stop_with(t, e));
@@ -1127,11 +884,11 @@ impl Engine {
                 break;
             }
             let t_next = time(k + 1);
-            if s.mode == Mode::Sampled {
-                // forward Euler on the controller-side states over the period
+            if s.mode == Mode::Sampled && self.core.monitors {
+                // forward Euler on the monitor integrals over the period (the stack advances its
+                // own states at its next step)
                 let h = t_next - t;
-                let n2 = 2 * self.core.n;
-                for (xi, di) in self.x[n2..].iter_mut().zip(&self.core.side_dx) {
+                for (xi, di) in self.x[ns..].iter_mut().zip(&self.core.monitor_rates) {
                     *xi += h * di;
                 }
             }
@@ -1154,7 +911,7 @@ impl Engine {
     /// The error for a failed step at `t`, with the partial run.
     fn stop_with(self, t: f64, e: StepError) -> SimError {
         match e {
-            StepError::Dynamics(DynamicsError::NonFiniteInput { argument, .. }) => {
+            StepError::Dynamics(DynamicsError::NonFiniteInput { argument, .. }) | StepError::Control(ControlError::NonFinite { argument, .. }) => {
                 let what = format!("the plant or model input '{argument}'");
                 let run = self.finish(RunStatus::Stopped { t, reason: format!("non-finite {argument}") });
                 SimError::NonFinite { t, what, run: Box::new(run) }
@@ -1162,6 +919,10 @@ impl Engine {
             StepError::Dynamics(source) => {
                 let run = self.finish(RunStatus::Stopped { t, reason: source.to_string() });
                 SimError::DynamicsFailed { t, source, run: Box::new(run) }
+            }
+            StepError::Control(source) => {
+                let run = self.finish(RunStatus::Stopped { t, reason: source.to_string() });
+                SimError::ControllerFailed { t, source, run: Box::new(run) }
             }
             StepError::NonFinite { what } => {
                 let run = self.finish(RunStatus::Stopped { t, reason: format!("non-finite {what}") });

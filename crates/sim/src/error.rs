@@ -116,6 +116,16 @@ pub enum SimError {
         /// Everything logged up to `t`.
         run: Box<Run>,
     },
+    /// The controller stack refused a step during the run.
+    #[error("the controller failed at t = {t}: {source}; {} rows logged up to then", run.log.len())]
+    ControllerFailed {
+        /// Time of the last good state (s).
+        t: f64,
+        /// What failed.
+        source: adaptarm_control::ControlError,
+        /// Everything logged up to `t`.
+        run: Box<Run>,
+    },
     /// The adaptive integrator could not meet its tolerance with a step above the minimum.
     #[error("the adaptive integrator needs a step below {h_min:e} s at t = {t} to meet its tolerance; {} rows logged up to then", run.log.len())]
     StepSizeTooSmall {
@@ -143,6 +153,7 @@ impl SimError {
             SimError::NonFinite { run, .. }
             | SimError::Diverged { run, .. }
             | SimError::DynamicsFailed { run, .. }
+            | SimError::ControllerFailed { run, .. }
             | SimError::StepSizeTooSmall { run, .. }
             | SimError::Cancelled { run, .. } => Some(run),
             _ => None,
@@ -155,6 +166,7 @@ impl SimError {
             SimError::NonFinite { run, .. }
             | SimError::Diverged { run, .. }
             | SimError::DynamicsFailed { run, .. }
+            | SimError::ControllerFailed { run, .. }
             | SimError::StepSizeTooSmall { run, .. }
             | SimError::Cancelled { run, .. } => Some(*run),
             _ => None,
@@ -183,6 +195,9 @@ pub enum StepError {
     /// The dynamics reported an error.
     #[error(transparent)]
     Dynamics(#[from] adaptarm_dynamics::DynamicsError),
+    /// The controller stack refused a step.
+    #[error(transparent)]
+    Control(adaptarm_control::ControlError),
     /// The adaptive step size fell below its minimum.
     #[error("step size below {h_min:e}")]
     StepSizeTooSmall {

@@ -7,8 +7,9 @@
 //! Lyapunov certificates, scenario files, batches over all cores, and a portable run file.
 //!
 //! * [`ode`], [`rk4`], [`dop853`]: integrators on a flat state vector.
-//! * [`plant`], [`disturbance`], [`actuator`], [`sensor`], [`velocity`]: the blocks around the
-//!   controller.
+//! * [`plant`] (the [`Plant`] interface and the one-arm [`ArmPlant`]), [`disturbance`],
+//!   [`sensor`]: what is outside the controller. The controller itself, with its model, law,
+//!   velocity source, trajectory and torque limits, is [`adaptarm_control::ControllerStack`].
 //! * [`closed_loop`]: the engine ([`ClosedLoop::run`]).
 //! * [`log`], [`metrics`], [`passivity`], [`lyapunov`]: what a run returns; [`progress`]: how far
 //!   a running one has got.
@@ -27,9 +28,7 @@ pub mod rk4;
 pub mod dop853;
 pub mod disturbance;
 pub mod plant;
-pub mod actuator;
 pub mod sensor;
-pub mod velocity;
 pub mod log;
 pub mod metrics;
 pub mod lyapunov;
@@ -37,6 +36,7 @@ pub mod passivity;
 pub mod closed_loop;
 pub mod progress;
 pub mod toml_reader;
+pub mod registry;
 pub mod scenario;
 pub mod robot;
 pub mod robot_cache;
@@ -46,13 +46,15 @@ pub mod npz;
 pub use closed_loop::{ClosedLoop, InitialState, Integrator, Mode, Settings};
 pub use dop853::{Dop853, Tolerances};
 pub use error::{Mistake, SimError, StepError};
-pub use log::{Run, RunInfo, RunLog, RunStatus, Series};
+pub use log::{Channel, LogLayout, Run, RunInfo, RunLog, RunStatus, Series};
 pub use metrics::{compute_metrics, Metrics, MetricsOptions};
 pub use ode::{FnSystem, OdeSystem};
 pub use passivity::{certify, Certificate, Inequality, MonitorConfig, StrictPassivity};
-pub use plant::{Friction, PayloadChange, Plant};
+pub use plant::{ArmPlant, Friction, PayloadChange, Plant};
+pub use adaptarm_control::{ControllerStack, StackParts, TorqueLimits, VelocitySource};
 pub use progress::RunProgress;
 pub use rk4::Rk4;
-pub use runner::{build_loop, run_batch, run_many, run_scenario, run_scenario_and_save, run_scenario_with_progress, sweep};
+pub use runner::{build_loop, build_stack, run_batch, stack_parts, run_many, run_scenario, run_scenario_and_save, run_scenario_with_progress, sweep};
+pub use registry::{registry, Kind, KindCategory, KindEntry};
 pub use scenario::{load_scenario, Scenario};
 pub use npz::{read_npz, save_run};

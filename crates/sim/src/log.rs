@@ -80,6 +80,61 @@ impl std::fmt::Debug for Series {
     }
 }
 
+/// A handle of one array of a [`RunLog`], given out when a block declares the array in a
+/// [`LogLayout`] (so no block knows another's index).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Channel(usize);
+
+/// The arrays a run will log, declared one by one by the blocks that fill them.
+#[derive(Clone, Debug, Default)]
+pub struct LogLayout {
+    entries: Vec<(String, usize, bool)>,
+}
+
+impl LogLayout {
+    /// An empty layout.
+    pub fn new() -> Self {
+        LogLayout::default()
+    }
+
+    /// Declares an array of `width` values per row (logged as `(rows, width)`).
+    pub fn array(&mut self, name: &str, width: usize) -> Channel {
+        self.entries.push((name.to_string(), width, false));
+        Channel(self.entries.len() - 1)
+    }
+
+    /// Declares a scalar per row (logged as `(rows,)`).
+    pub fn scalar(&mut self, name: &str) -> Channel {
+        self.entries.push((name.to_string(), 1, true));
+        Channel(self.entries.len() - 1)
+    }
+
+    /// Whether an array called `name` is declared.
+    pub fn has(&self, name: &str) -> bool {
+        self.entries.iter().any(|(n, _, _)| n == name)
+    }
+
+    /// The total number of values per row.
+    pub fn row_width(&self) -> usize {
+        self.entries.iter().map(|(_, w, _)| w).sum()
+    }
+
+    /// An empty log of these arrays with room for `rows` rows.
+    ///
+    /// # Errors
+    ///
+    /// [`crate::SimError::BadOption`] when two blocks declared the same name.
+    pub fn build(&self, rows: usize) -> Result<RunLog, crate::SimError> {
+        for (i, (name, _, _)) in self.entries.iter().enumerate() {
+            if self.entries[..i].iter().any(|(n, _, _)| n == name) {
+                return Err(crate::SimError::BadOption { name: "log layout".into(), value: format!("two arrays called '{name}'"), allowed: "one array per name".into() });
+            }
+        }
+        let layout: Vec<(&str, usize, bool)> = self.entries.iter().map(|(n, w, s)| (n.as_str(), *w, *s)).collect();
+        Ok(RunLog::with_layout(&layout, rows))
+    }
+}
+
 /// The named arrays of a run, all with the same number of rows.
 #[derive(Clone, Default, PartialEq, Serialize)]
 pub struct RunLog {
@@ -140,6 +195,18 @@ impl RunLog {
     #[inline]
     pub fn push_value(&mut self, index: usize, value: f64) {
         self.series[index].data.push(value);
+    }
+
+    /// Appends `values` to the array of `channel`.
+    #[inline]
+    pub fn put(&mut self, channel: Channel, values: &[f64]) {
+        self.series[channel.0].data.extend_from_slice(values);
+    }
+
+    /// Appends one value to the array of `channel`.
+    #[inline]
+    pub fn put_value(&mut self, channel: Channel, value: f64) {
+        self.series[channel.0].data.push(value);
     }
 }
 

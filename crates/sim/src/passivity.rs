@@ -73,12 +73,22 @@ pub struct MonitorConfig {
     /// Absolute slack allowed in the passivity inequalities (integration error), relative to
     /// `1 + beta1 + beta2`.
     pub passivity_tolerance: f64,
+    /// The theory that applies to the controller at hand, in words (from the registry,
+    /// [`crate::registry::ControllerKind::theory`]); the certificate's first line.
+    pub theory: &'static str,
 }
 
 impl Default for MonitorConfig {
     /// Enabled, no gain, unknown strict passivity, tolerances `1e-6` and `1e-6`.
     fn default() -> Self {
-        MonitorConfig { enabled: true, gain_inverse: None, strict: StrictPassivity::Unknown, lyapunov_tolerance: 1e-6, passivity_tolerance: 1e-6 }
+        MonitorConfig {
+            enabled: true,
+            gain_inverse: None,
+            strict: StrictPassivity::Unknown,
+            lyapunov_tolerance: 1e-6,
+            passivity_tolerance: 1e-6,
+            theory: "KCO89 Theorem 3 for a controller of the structure tau = Phi theta^ - K_D f3 (a user's own: its constants are not known)",
+        }
     }
 }
 
@@ -102,6 +112,8 @@ pub struct Inequality {
 /// The passivity and Lyapunov certificate of a run.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Certificate {
+    /// The theory applied, in words (which theorem, which constants).
+    pub theory: String,
     /// `beta1 = theta~(0)^T Gamma^-1 theta~(0) / 2` (when the gain is known).
     pub beta1: Option<f64>,
     /// `beta2 = v(0)^T H(q(0)) v(0) / 2`.
@@ -184,7 +196,7 @@ pub fn certify(run: &Run, config: &MonitorConfig, ideal: bool) -> Option<Certifi
         StrictPassivity::Unknown => None,
     };
     let tol = config.passivity_tolerance * (1.0 + beta1.unwrap_or(0.0) + beta2);
-    let mut lines = Vec::new();
+    let mut lines = vec![format!("Theory: {}.", config.theory)];
     let h1_passive = beta1.map(|b1| {
         let (w, at) = worst(t, |k| h1[k] + b1);
         let q = Inequality {
@@ -245,5 +257,5 @@ pub fn certify(run: &Run, config: &MonitorConfig, ideal: bool) -> Option<Certifi
     lines.push(format!("Constants: alpha = {alpha:.6e} (smallest eigenvalue of H along the run), beta2 = {beta2:.6e}{}{}.",
         beta1.map_or(String::new(), |b| format!(", beta1 = {b:.6e}")),
         mu2.map_or(String::new(), |m| format!(", mu2 = {m:.6e}"))));
-    Some(Certificate { beta1, beta2, alpha, mu2, h1_passive, h2_output_strictly_passive, v_l2_bound, lyapunov_nonincreasing, text: lines.join("\n") })
+    Some(Certificate { theory: config.theory.to_string(), beta1, beta2, alpha, mu2, h1_passive, h2_output_strictly_passive, v_l2_bound, lyapunov_nonincreasing, text: lines.join("\n") })
 }

@@ -27,6 +27,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::error::Mistake;
 use crate::robot_cache::{self, BaseKey};
+use crate::registry::{Parameterisation, RobotKind};
 use crate::scenario::Scenario;
 
 /// The arms of a scenario.
@@ -92,16 +93,16 @@ fn plant_arms(s: &Scenario) -> Result<(Arm, Option<Arm>, Option<BaseKey>), Vec<M
     let r = &s.robot;
     let mut errors = Vec::new();
     let mut key = None;
-    let plant = match r.kind.as_str() {
-        "kco89" => match &r.parameters {
+    let plant = match r.kind {
+        RobotKind::Kco89 => match &r.parameters {
             None => Some(Arm::Kco89(Kco89Arm::paper())),
             Some(p) => fixed::<4>("robot.parameters", p, "theta1..theta4 of the KCO89 arm").map(|a| Arm::Kco89(Kco89Arm::new(a))).map_err(|m| errors.push(m)).ok(),
         },
-        "pt01" => match &r.parameters {
+        RobotKind::Pt01 => match &r.parameters {
             None => Some(Arm::Pt01(Pt01Arm::paper())),
             Some(p) => fixed::<3>("robot.parameters", p, "p1..p3 of the PT01 arm").map(|a| Arm::Pt01(Pt01Arm::new(a, Pt01Arm::paper().link_lengths))).map_err(|m| errors.push(m)).ok(),
         },
-        _ => {
+        RobotKind::Urdf => {
             let path = s.urdf_path().unwrap_or_default();
             // the scenario reader admits only the two names
             let check = r.inertia_check.as_deref().and_then(InertiaCheck::from_name).unwrap_or_default();
@@ -177,7 +178,7 @@ pub fn build_robot(s: &Scenario) -> Result<BuiltRobot, Vec<Mistake>> {
     };
     let model_arm = plant.with_parameters(&model_theta).map_err(|m| vec![m])?;
     let model_std = model_arm.dynamics();
-    let (model, theta_true, theta_true_after): (Arc<dyn Dynamics>, _, _) = if s.model.parameterisation == "base" {
+    let (model, theta_true, theta_true_after): (Arc<dyn Dynamics>, _, _) = if s.model.parameterisation == Parameterisation::Base {
         let base = match key {
             // a URDF robot: the set computed for the same robot before, if any
             Some(key) => robot_cache::base_set(model_std.as_ref(), key).and_then(|b| BaseParameterArm::with_base(model_std, b)),

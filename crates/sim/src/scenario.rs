@@ -119,14 +119,15 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use crate::error::{Mistake, SimError};
+use crate::registry::{ControllerKind, IntegratorKind, Kind, LawKind, LeakageKind, ModeKind, Parameterisation, RobotKind, TrajectoryKind, VelocityKind};
 use crate::robot::build_robot;
 use crate::toml_reader::{join, Check, GainSpec, PerJoint, Rule, Section};
 
 /// The robot: a closed-form arm of the papers or a URDF file.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct RobotSpec {
-    /// `"kco89"`, `"pt01"` or `"urdf"`.
-    pub kind: String,
+    /// Which robot.
+    pub kind: RobotKind,
     /// The URDF path (kind `"urdf"`), relative to the scenario file.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub urdf: Option<String>,
@@ -211,8 +212,8 @@ pub struct PlantSpec {
 /// The controller's model of the arm.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ModelSpec {
-    /// `"standard"` or `"base"`.
-    pub parameterisation: String,
+    /// Standard or base parameters.
+    pub parameterisation: Parameterisation,
     /// Factor on the true parameters.
     pub parameter_scale: f64,
     /// Explicit standard parameters.
@@ -222,7 +223,7 @@ pub struct ModelSpec {
 
 impl Default for ModelSpec {
     fn default() -> Self {
-        ModelSpec { parameterisation: "standard".into(), parameter_scale: 1.0, parameters: None }
+        ModelSpec { parameterisation: Parameterisation::Standard, parameter_scale: 1.0, parameters: None }
     }
 }
 
@@ -230,7 +231,7 @@ impl Default for ModelSpec {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ControllerSpec {
     /// Its kind.
-    pub kind: String,
+    pub kind: ControllerKind,
     /// `Lambda` (slotine_li, passivity_based) or the filter pole (kco89).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lambda: Option<PerJoint>,
@@ -260,8 +261,8 @@ pub struct ControllerSpec {
 /// Robust modifications of the adaptation law.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct RobustSpec {
-    /// `"none"`, `"sigma"`, `"switching_sigma"`, `"e_modification"`.
-    pub leakage: String,
+    /// The leakage.
+    pub leakage: LeakageKind,
     /// Fixed sigma.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sigma: Option<f64>,
@@ -291,8 +292,8 @@ pub struct RobustSpec {
 /// The adaptation law and its gains.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct AdaptationSpec {
-    /// `"none"`, `"gradient"`, `"pi"`, `"composite"`.
-    pub kind: String,
+    /// The law.
+    pub kind: LawKind,
     /// Gradient `Gamma`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gamma: Option<GainSpec>,
@@ -324,15 +325,15 @@ pub struct AdaptationSpec {
 
 impl Default for AdaptationSpec {
     fn default() -> Self {
-        AdaptationSpec { kind: "none".into(), gamma: None, k_i: None, k: None, p0: None, omega: None, forgetting: None, p_min: None, p_max: None, robust: None }
+        AdaptationSpec { kind: LawKind::None, gamma: None, k_i: None, k: None, p0: None, omega: None, forgetting: None, p_min: None, p_max: None, robust: None }
     }
 }
 
 /// The velocity source.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ObserverSpec {
-    /// `"none"`, `"finite_difference"`, `"dirty_derivative"`, `"pt01"`.
-    pub kind: String,
+    /// The velocity source.
+    pub kind: VelocityKind,
     /// Dirty-derivative bandwidth (rad/s).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bandwidth: Option<PerJoint>,
@@ -349,7 +350,7 @@ pub struct ObserverSpec {
 
 impl Default for ObserverSpec {
     fn default() -> Self {
-        ObserverSpec { kind: "none".into(), bandwidth: None, l1: None, l2: None, initial_velocity: None }
+        ObserverSpec { kind: VelocityKind::Measured, bandwidth: None, l1: None, l2: None, initial_velocity: None }
     }
 }
 
@@ -383,14 +384,14 @@ pub struct ActuatorSpec {
 /// The desired motion.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct TrajectorySpec {
-    /// `"kco89"`, `"quintic"`, `"via_points"`, `"sinusoid"`, `"table"`, `"circle"`.
-    pub kind: String,
-    /// Quintic start.
+    /// The trajectory.
+    pub kind: TrajectoryKind,
+    /// Quintic start (one number for every joint, or one per joint).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub start: Option<Vec<f64>>,
-    /// Quintic goal.
+    pub start: Option<PerJoint>,
+    /// Quintic goal (one number for every joint, or one per joint).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub goal: Option<Vec<f64>>,
+    pub goal: Option<PerJoint>,
     /// Quintic start time.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub t0: Option<f64>,
@@ -456,15 +457,15 @@ pub struct TrajectorySpec {
 /// Sampling and integration.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SamplingSpec {
-    /// `"continuous"` or `"sampled"`.
-    pub mode: String,
+    /// Continuous or sampled.
+    pub mode: ModeKind,
     /// Period (s).
     pub period: f64,
     /// RK4 steps per period (default 1).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub substeps: Option<usize>,
-    /// `"rk4"` or `"dop853"`.
-    pub integrator: String,
+    /// The integrator.
+    pub integrator: IntegratorKind,
     /// DOP853 relative tolerance (default `1e-10`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rtol: Option<f64>,
@@ -475,7 +476,7 @@ pub struct SamplingSpec {
 
 impl Default for SamplingSpec {
     fn default() -> Self {
-        SamplingSpec { mode: "continuous".into(), period: 1e-3, substeps: None, integrator: "rk4".into(), rtol: None, atol: None }
+        SamplingSpec { mode: ModeKind::Continuous, period: 1e-3, substeps: None, integrator: IntegratorKind::Rk4, rtol: None, atol: None }
     }
 }
 
@@ -557,28 +558,9 @@ pub struct Scenario {
     pub base_dir: PathBuf,
 }
 
-/// The controller kinds and the gains each uses.
-const CONTROLLERS: [(&str, &[&str]); 7] = [
-    ("slotine_li", &["lambda", "kd"]),
-    ("sadegh_horowitz", &["kv", "kp", "ki", "kd"]),
-    ("kco89", &["kv", "kp", "lambda"]),
-    ("computed_torque", &["kv", "kp"]),
-    ("pd_gravity", &["kp", "kd"]),
-    ("passivity_based", &["lambda", "kd"]),
-    ("pt01", &["kv", "kp", "a"]),
-];
-
-/// The adaptation kinds and the fields each uses.
-const LAWS: [(&str, &[&str]); 4] = [
-    ("none", &[]),
-    ("gradient", &["gamma"]),
-    ("pi", &["k_i", "k"]),
-    ("composite", &["p0", "omega"]),
-];
-
-/// Whether a controller kind is adaptive.
+/// Whether a controller kind is adaptive ([`ControllerKind::is_adaptive`] of the registry).
 pub fn controller_is_adaptive(kind: &str) -> bool {
-    matches!(kind, "slotine_li" | "sadegh_horowitz" | "kco89" | "pt01")
+    ControllerKind::from_name(kind).is_some_and(ControllerKind::is_adaptive)
 }
 
 impl Scenario {
@@ -754,12 +736,13 @@ fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path) -> Option<Scenario
 
     // combinations that need no robot
     if let (Some(ctrl), Some(law)) = (&controller, &adaptation) {
-        if !controller_is_adaptive(&ctrl.kind) && law.kind != "none" {
-            c.push("adaptation.kind", format!("\"{}\"", law.kind), format!("\"none\" with the non-adaptive controller \"{}\" (adaptive ones: slotine_li, sadegh_horowitz, kco89, pt01)", ctrl.kind));
+        if !ctrl.kind.is_adaptive() && law.kind != LawKind::None {
+            let adaptive: Vec<&str> = ControllerKind::ALL.iter().filter(|k| k.is_adaptive()).map(|k| k.name()).collect();
+            c.push("adaptation.kind", format!("\"{}\"", law.kind), format!("\"none\" with the non-adaptive controller \"{}\" (adaptive ones: {})", ctrl.kind, adaptive.join(", ")));
         }
     }
-    if sampling.mode == "continuous" {
-        if observer.kind == "finite_difference" {
+    if sampling.mode == ModeKind::Continuous {
+        if observer.kind == VelocityKind::FiniteDifference {
             c.push("observer.kind", "\"finite_difference\"", "\"none\", \"dirty_derivative\" or \"pt01\" in continuous mode (finite differences need sampling.mode = \"sampled\")");
         }
         for (key, v) in [("quantisation", &sensor.quantisation), ("noise_std", &sensor.noise_std), ("velocity_noise_std", &sensor.velocity_noise_std)] {
@@ -774,7 +757,7 @@ fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path) -> Option<Scenario
             c.push("actuator.rate_limit", "a rate limit", "rate limits only with sampling.mode = \"sampled\"");
         }
     }
-    if observer.kind != "none" && sensor.velocity_noise_std.is_some() {
+    if observer.kind != VelocityKind::Measured && sensor.velocity_noise_std.is_some() {
         c.push("sensor.velocity_noise_std", "a velocity noise", format!("velocity noise only with a measured velocity (observer.kind = \"none\", not \"{}\")", observer.kind));
     }
     if let (Some(d), Some(p)) = (duration, &plant.payload) {
@@ -821,11 +804,11 @@ fn section<'a>(c: &mut Check, top: &Section<'a>, key: &str, required: bool) -> O
 }
 
 fn parse_robot(c: &mut Check, s: Section) -> Option<RobotSpec> {
-    s.unknown(c, &["kind", "urdf", "fixed_joints", "fixed_positions", "parameters", "gravity", "inertia_check"]);
-    if !s.has("kind") {
-        c.push(&s.at("kind"), "nothing", "one of \"kco89\", \"pt01\", \"urdf\" (required)");
-    }
-    let kind = s.choice(c, "kind", &["kco89", "pt01", "urdf"]);
+    let fields = ["urdf", "fixed_joints", "fixed_positions", "parameters", "gravity", "inertia_check"];
+    let mut all = vec!["kind"];
+    all.extend(fields);
+    s.unknown(c, &all);
+    let kind = s.kind::<RobotKind>(c, "kind", true);
     let urdf = s.string(c, "urdf");
     let fixed_joints = s.strings(c, "fixed_joints").unwrap_or_default();
     let fixed_positions = s.numbers(c, "fixed_positions", Rule::Finite);
@@ -833,20 +816,7 @@ fn parse_robot(c: &mut Check, s: Section) -> Option<RobotSpec> {
     let gravity = s.numbers(c, "gravity", Rule::Finite);
     let inertia_check = s.choice(c, "inertia_check", &["physical", "semidefinite"]);
     let kind = kind?;
-    if kind == "urdf" {
-        if urdf.is_none() && !s.has("urdf") {
-            c.push(&s.at("urdf"), "nothing", "the path of a URDF file (required for kind = \"urdf\")");
-        }
-        if parameters.is_some() {
-            c.push(&s.at("parameters"), "a parameter list", "no parameters for kind = \"urdf\" (the URDF gives them)");
-        }
-    } else {
-        for (key, present) in [("urdf", s.has("urdf")), ("fixed_joints", s.has("fixed_joints")), ("fixed_positions", s.has("fixed_positions")), ("gravity", s.has("gravity")), ("inertia_check", s.has("inertia_check"))] {
-            if present {
-                c.push(&s.at(key), "a value", format!("nothing for the closed-form arm \"{kind}\" (used with kind = \"urdf\")"));
-            }
-        }
-    }
+    s.kind_fields(c, "kind", kind, &fields);
     if let Some(g) = &gravity {
         if g.len() != 3 {
             c.push(&s.at("gravity"), format!("{} numbers", g.len()), "3 numbers (x, y, z in m/s^2)");
@@ -913,7 +883,7 @@ fn parse_plant(c: &mut Check, s: Section) -> PlantSpec {
 
 fn parse_model(c: &mut Check, s: Section) -> ModelSpec {
     s.unknown(c, &["parameterisation", "parameter_scale", "parameters"]);
-    let parameterisation = s.choice(c, "parameterisation", &["standard", "base"]).unwrap_or_else(|| "standard".into());
+    let parameterisation = s.kind::<Parameterisation>(c, "parameterisation", false).unwrap_or(Parameterisation::Standard);
     let parameter_scale = s.number(c, "parameter_scale", Rule::Finite).unwrap_or(1.0);
     let parameters = s.numbers(c, "parameters", Rule::Finite);
     if parameters.is_some() && s.has("parameter_scale") {
@@ -923,16 +893,15 @@ fn parse_model(c: &mut Check, s: Section) -> ModelSpec {
 }
 
 fn parse_controller(c: &mut Check, s: Section) -> Option<ControllerSpec> {
-    let all = ["kind", "lambda", "kd", "kv", "kp", "ki", "filter_start", "a", "bounded_error"];
+    let fields = ["lambda", "kd", "kv", "kp", "ki", "filter_start", "a", "bounded_error"];
+    let mut all = vec!["kind"];
+    all.extend(fields);
     s.unknown(c, &all);
-    let kinds: Vec<&str> = CONTROLLERS.iter().map(|(k, _)| *k).collect();
-    if !s.has("kind") {
-        c.push(&s.at("kind"), "nothing", format!("one of {} (required)", kinds.iter().map(|k| format!("\"{k}\"")).collect::<Vec<_>>().join(", ")));
-    }
-    let kind = s.choice(c, "kind", &kinds);
+    let kind = s.kind::<ControllerKind>(c, "kind", true);
+    let lambda = s.per_joint(c, "lambda", Rule::Positive);
     let spec = ControllerSpec {
-        kind: kind.clone().unwrap_or_default(),
-        lambda: s.per_joint(c, "lambda", Rule::Positive),
+        kind: kind?,
+        lambda: lambda.clone(),
         kd: s.per_joint(c, "kd", Rule::Positive),
         kv: s.per_joint(c, "kv", Rule::Positive),
         kp: s.per_joint(c, "kp", Rule::Positive),
@@ -941,26 +910,8 @@ fn parse_controller(c: &mut Check, s: Section) -> Option<ControllerSpec> {
         a: s.number(c, "a", Rule::Positive),
         bounded_error: s.boolean(c, "bounded_error"),
     };
-    let kind = kind?;
-    let (_, uses) = CONTROLLERS.iter().find(|(k, _)| *k == kind).expect("kind is on the list");
-    let mut uses: Vec<&str> = uses.to_vec();
-    let optional: &[&str] = match kind.as_str() {
-        "kco89" => &["filter_start"],
-        "pt01" => &["bounded_error"],
-        _ => &[],
-    };
-    for key in uses.clone() {
-        if !s.has(key) {
-            c.push(&s.at(key), "nothing", format!("the gain {key} (required by kind = \"{kind}\")"));
-        }
-    }
-    uses.extend(optional);
-    for key in &all[1..] {
-        if s.has(key) && !uses.contains(key) {
-            c.push(&s.at(key), crate::toml_reader::show(s.get(key).expect("present")), format!("nothing: kind = \"{kind}\" uses {}", uses.join(", ")));
-        }
-    }
-    if kind == "kco89" {
+    s.kind_fields(c, "kind", spec.kind, &fields);
+    if spec.kind == ControllerKind::Kco89 {
         if let Some(PerJoint::Each(v)) = &spec.lambda {
             c.push(&s.at("lambda"), format!("{} numbers", v.len()), "one number: the KCO89 filter pole is a scalar (Proposition 5)");
         }
@@ -970,9 +921,9 @@ fn parse_controller(c: &mut Check, s: Section) -> Option<ControllerSpec> {
 
 fn parse_robust(c: &mut Check, s: Section) -> RobustSpec {
     s.unknown(c, &["leakage", "sigma", "sigma0", "m0", "nu", "center", "lower", "upper", "dead_zone"]);
-    let leakage = s.choice(c, "leakage", &["none", "sigma", "switching_sigma", "e_modification"]).unwrap_or_else(|| "none".into());
+    let leakage = s.kind::<LeakageKind>(c, "leakage", false).unwrap_or(LeakageKind::None);
     let spec = RobustSpec {
-        leakage: leakage.clone(),
+        leakage,
         sigma: s.number(c, "sigma", Rule::Positive),
         sigma0: s.number(c, "sigma0", Rule::Positive),
         m0: s.number(c, "m0", Rule::Positive),
@@ -982,25 +933,7 @@ fn parse_robust(c: &mut Check, s: Section) -> RobustSpec {
         upper: s.per_joint(c, "upper", Rule::Finite),
         dead_zone: s.number(c, "dead_zone", Rule::Positive),
     };
-    let needs: &[&str] = match leakage.as_str() {
-        "sigma" => &["sigma"],
-        "switching_sigma" => &["sigma0", "m0"],
-        "e_modification" => &["nu"],
-        _ => &[],
-    };
-    for key in needs {
-        if !s.has(key) {
-            c.push(&s.at(key), "nothing", format!("a number > 0 (required by leakage = \"{leakage}\")"));
-        }
-    }
-    for key in ["sigma", "sigma0", "m0", "nu"] {
-        if s.has(key) && !needs.contains(&key) {
-            c.push(&s.at(key), crate::toml_reader::show(s.get(key).expect("present")), format!("nothing with leakage = \"{leakage}\""));
-        }
-    }
-    if s.has("center") && leakage == "none" {
-        c.push(&s.at("center"), "a centre", "a centre only with a leakage (sigma, switching_sigma, e_modification)");
-    }
+    s.kind_fields(c, "leakage", leakage, &["sigma", "sigma0", "m0", "nu", "center"]);
     if s.has("lower") != s.has("upper") {
         let missing = if s.has("lower") { "upper" } else { "lower" };
         c.push(&s.at(missing), "nothing", "both lower and upper for a projection");
@@ -1009,14 +942,15 @@ fn parse_robust(c: &mut Check, s: Section) -> RobustSpec {
 }
 
 fn parse_adaptation(c: &mut Check, s: Section) -> Option<AdaptationSpec> {
-    let all = ["kind", "gamma", "k_i", "k", "p0", "omega", "forgetting", "p_min", "p_max", "robust"];
+    let fields = ["gamma", "k_i", "k", "p0", "omega", "forgetting", "p_min", "p_max", "robust"];
+    let mut all = vec!["kind"];
+    all.extend(fields);
     s.unknown(c, &all);
-    let kinds: Vec<&str> = LAWS.iter().map(|(k, _)| *k).collect();
-    let kind = if s.has("kind") { s.choice(c, "kind", &kinds) } else { Some("none".into()) };
+    let kind = if s.has("kind") { s.kind::<LawKind>(c, "kind", true) } else { Some(LawKind::None) };
     let path_robust = join(s.path, "robust");
     let robust = s.table(c, "robust").map(|t| parse_robust(c, Section::new(&path_robust, t)));
     let spec = AdaptationSpec {
-        kind: kind.clone().unwrap_or_default(),
+        kind: kind?,
         gamma: s.gain(c, "gamma"),
         k_i: s.gain(c, "k_i"),
         k: s.gain(c, "k"),
@@ -1027,25 +961,7 @@ fn parse_adaptation(c: &mut Check, s: Section) -> Option<AdaptationSpec> {
         p_max: s.number(c, "p_max", Rule::Positive),
         robust,
     };
-    let kind = kind?;
-    let (_, uses) = LAWS.iter().find(|(k, _)| *k == kind).expect("kind is on the list");
-    let mut optional: Vec<&str> = vec!["robust"];
-    if kind == "composite" {
-        optional.extend(["forgetting", "p_min", "p_max"]);
-    }
-    for key in uses.iter() {
-        if !s.has(key) {
-            c.push(&s.at(key), "nothing", format!("a gain (required by kind = \"{kind}\")"));
-        }
-    }
-    for key in &all[1..] {
-        if s.has(key) && !uses.contains(key) && !optional.contains(key) {
-            c.push(&s.at(key), crate::toml_reader::show(s.get(key).expect("present")), format!("nothing: kind = \"{kind}\" uses {}", if uses.is_empty() { "no gain".to_string() } else { uses.join(", ") }));
-        }
-    }
-    if kind == "none" && s.has("robust") {
-        c.push(&s.at("robust"), "a table", "no robust modification when kind = \"none\"");
-    }
+    s.kind_fields(c, "kind", spec.kind, &fields);
     if let (Some(lo), Some(hi)) = (spec.p_min, spec.p_max) {
         if lo > hi {
             c.push(&s.at("p_min"), lo.to_string(), format!("a bound <= p_max = {hi}"));
@@ -1055,30 +971,19 @@ fn parse_adaptation(c: &mut Check, s: Section) -> Option<AdaptationSpec> {
 }
 
 fn parse_observer(c: &mut Check, s: Section) -> ObserverSpec {
-    s.unknown(c, &["kind", "bandwidth", "l1", "l2", "initial_velocity"]);
-    let kind = s.choice(c, "kind", &["none", "finite_difference", "dirty_derivative", "pt01"]).unwrap_or_else(|| "none".into());
+    let fields = ["bandwidth", "l1", "l2", "initial_velocity"];
+    let mut all = vec!["kind"];
+    all.extend(fields);
+    s.unknown(c, &all);
+    let kind = s.kind::<VelocityKind>(c, "kind", false).unwrap_or(VelocityKind::Measured);
     let spec = ObserverSpec {
-        kind: kind.clone(),
+        kind,
         bandwidth: s.per_joint(c, "bandwidth", Rule::Positive),
         l1: s.per_joint(c, "l1", Rule::Positive),
         l2: s.per_joint(c, "l2", Rule::Positive),
         initial_velocity: s.per_joint(c, "initial_velocity", Rule::Finite),
     };
-    let uses: &[&str] = match kind.as_str() {
-        "dirty_derivative" => &["bandwidth"],
-        "pt01" => &["l1", "l2"],
-        _ => &[],
-    };
-    for key in uses {
-        if !s.has(key) {
-            c.push(&s.at(key), "nothing", format!("a gain > 0 (required by kind = \"{kind}\")"));
-        }
-    }
-    for key in ["bandwidth", "l1", "l2", "initial_velocity"] {
-        if s.has(key) && !uses.contains(&key) && !(kind == "pt01" && key == "initial_velocity") {
-            c.push(&s.at(key), crate::toml_reader::show(s.get(key).expect("present")), format!("nothing with kind = \"{kind}\""));
-        }
-    }
+    s.kind_fields(c, "kind", kind, &fields);
     spec
 }
 
@@ -1103,15 +1008,11 @@ fn parse_trajectory(c: &mut Check, s: Section) -> Option<TrajectorySpec> {
         "ramp", "cruise_cycles", "cycle_period", "elbow",
     ];
     s.unknown(c, &all);
-    let kinds = ["kco89", "quintic", "via_points", "sinusoid", "table", "circle"];
-    if !s.has("kind") {
-        c.push(&s.at("kind"), "nothing", "one of \"kco89\", \"quintic\", \"via_points\", \"sinusoid\", \"table\", \"circle\" (required)");
-    }
-    let kind = s.choice(c, "kind", &kinds);
+    let kind = s.kind::<TrajectoryKind>(c, "kind", true);
     let spec = TrajectorySpec {
-        kind: kind.clone().unwrap_or_default(),
-        start: s.numbers(c, "start", Rule::Finite),
-        goal: s.numbers(c, "goal", Rule::Finite),
+        kind: kind?,
+        start: s.per_joint(c, "start", Rule::Finite),
+        goal: s.per_joint(c, "goal", Rule::Finite),
         t0: s.number(c, "t0", Rule::NonNegative),
         t1: s.number(c, "t1", Rule::Positive),
         times: s.numbers(c, "times", Rule::NonNegative),
@@ -1133,26 +1034,7 @@ fn parse_trajectory(c: &mut Check, s: Section) -> Option<TrajectorySpec> {
         cycle_period: s.number(c, "cycle_period", Rule::Positive),
         elbow: s.choice(c, "elbow", &["down", "up"]),
     };
-    let kind = kind?;
-    let (required, optional): (&[&str], &[&str]) = match kind.as_str() {
-        "quintic" => (&["start", "goal", "t1"], &["t0"]),
-        "via_points" => (&["times", "points"], &[]),
-        "sinusoid" => (&["offset", "amplitude", "frequency"], &["phase"]),
-        "table" => (&["t", "q"], &["qd", "qdd"]),
-        "circle" => (&["center", "radius"], &["link_lengths", "start_angle", "ramp", "cruise_cycles", "cycle_period", "elbow"]),
-        _ => (&[], &[]),
-    };
-    for key in required {
-        if !s.has(key) {
-            c.push(&s.at(key), "nothing", format!("a value (required by kind = \"{kind}\")"));
-        }
-    }
-    for key in &all[1..] {
-        if s.has(key) && !required.contains(key) && !optional.contains(key) {
-            let uses: Vec<&str> = required.iter().chain(optional.iter()).copied().collect();
-            c.push(&s.at(key), crate::toml_reader::show(s.get(key).expect("present")), format!("nothing: kind = \"{kind}\" uses {}", if uses.is_empty() { "no field".to_string() } else { uses.join(", ") }));
-        }
-    }
+    s.kind_fields(c, "kind", spec.kind, &all[1..]);
     if let (Some(t0), Some(t1)) = (spec.t0, spec.t1) {
         if t1 <= t0 {
             c.push(&s.at("t1"), t1.to_string(), format!("a time > t0 = {t0}"));
@@ -1181,7 +1063,7 @@ fn parse_trajectory(c: &mut Check, s: Section) -> Option<TrajectorySpec> {
             }
         }
     }
-    if spec.qdd.is_some() && spec.qd.is_none() && kind == "table" {
+    if spec.qdd.is_some() && spec.qd.is_none() && spec.kind == TrajectoryKind::Table {
         c.push(&s.at("qdd"), "accelerations without velocities", "qdd only together with qd");
     }
     Some(spec)
@@ -1191,23 +1073,14 @@ fn parse_sampling(c: &mut Check, s: Section) -> SamplingSpec {
     s.unknown(c, &["mode", "period", "substeps", "integrator", "rtol", "atol"]);
     let d = SamplingSpec::default();
     let spec = SamplingSpec {
-        mode: s.choice(c, "mode", &["continuous", "sampled"]).unwrap_or(d.mode),
+        mode: s.kind::<ModeKind>(c, "mode", false).unwrap_or(d.mode),
         period: s.number(c, "period", Rule::Positive).unwrap_or(d.period),
         substeps: s.integer(c, "substeps", 1).map(|x| x as usize),
-        integrator: s.choice(c, "integrator", &["rk4", "dop853"]).unwrap_or(d.integrator),
+        integrator: s.kind::<IntegratorKind>(c, "integrator", false).unwrap_or(d.integrator),
         rtol: s.number(c, "rtol", Rule::Positive),
         atol: s.number(c, "atol", Rule::Positive),
     };
-    if spec.integrator == "dop853" && s.has("substeps") {
-        c.push(&s.at("substeps"), crate::toml_reader::show(s.get("substeps").expect("present")), "nothing with integrator = \"dop853\" (it chooses its own steps)");
-    }
-    if spec.integrator == "rk4" {
-        for key in ["rtol", "atol"] {
-            if s.has(key) {
-                c.push(&s.at(key), crate::toml_reader::show(s.get(key).expect("present")), "nothing with integrator = \"rk4\" (tolerances are for \"dop853\")");
-            }
-        }
-    }
+    s.kind_fields(c, "integrator", spec.integrator, &["substeps", "rtol", "atol"]);
     spec
 }
 
@@ -1320,8 +1193,8 @@ fn check_dimensions(c: &mut Check, s: &Scenario) {
     len_check(c, "actuator.saturation", &s.actuator.saturation, n, joints);
     len_check(c, "actuator.rate_limit", &s.actuator.rate_limit, n, joints);
     let t = &s.trajectory;
-    vec_check(c, "trajectory.start", &t.start, n, joints);
-    vec_check(c, "trajectory.goal", &t.goal, n, joints);
+    len_check(c, "trajectory.start", &t.start, n, joints);
+    len_check(c, "trajectory.goal", &t.goal, n, joints);
     for (key, v) in [("offset", &t.offset), ("amplitude", &t.amplitude), ("frequency", &t.frequency), ("phase", &t.phase)] {
         len_check(c, &format!("trajectory.{key}"), v, n, joints);
     }
@@ -1334,7 +1207,7 @@ fn check_dimensions(c: &mut Check, s: &Scenario) {
     vec_check(c, "initial.theta_hat", &s.initial.theta_hat, p, "one per model parameter");
     vec_check(c, "model.parameters", &s.model.parameters, p_std, "the robot's standard parameters");
     if let Some(pl) = &s.plant.payload {
-        if s.robot.kind == "urdf" {
+        if s.robot.kind == RobotKind::Urdf {
             if pl.parameters.is_some() {
                 c.push("plant.payload.parameters", "a parameter list", "mass, com and inertia for a URDF robot");
             }
@@ -1346,14 +1219,14 @@ fn check_dimensions(c: &mut Check, s: &Scenario) {
         }
     }
     len_check(c, "observer.initial_velocity", &s.observer.initial_velocity, n, joints);
-    if t.kind == "circle" {
-        if n != 2 || s.robot.kind == "kco89" {
-            c.push("trajectory.kind", "\"circle\"", format!("a planar 2-joint arm with relative angles (robot.kind = \"pt01\" or a 2-joint URDF; this robot: \"{}\" with {n} joints{})", s.robot.kind, if s.robot.kind == "kco89" { ", absolute angles" } else { "" }));
-        } else if t.link_lengths.is_none() && s.robot.kind != "pt01" {
+    if t.kind == TrajectoryKind::Circle {
+        if n != 2 || s.robot.kind == RobotKind::Kco89 {
+            c.push("trajectory.kind", "\"circle\"", format!("a planar 2-joint arm with relative angles (robot.kind = \"pt01\" or a 2-joint URDF; this robot: \"{}\" with {n} joints{})", s.robot.kind, if s.robot.kind == RobotKind::Kco89 { ", absolute angles" } else { "" }));
+        } else if t.link_lengths.is_none() && s.robot.kind != RobotKind::Pt01 {
             c.push("trajectory.link_lengths", "nothing", "the arm's 2 link lengths (m; required unless robot.kind = \"pt01\")");
         } else if t.radius.is_none() || t.center.as_ref().is_none_or(|c| c.len() != 2) || t.link_lengths.as_ref().is_some_and(|l| l.len() != 2) {
             // reported in the first pass
-        } else if let Err(e) = crate::runner::circle_trajectory(s) {
+        } else if let Err(e) = crate::registry::circle_trajectory(t) {
             c.push("trajectory.radius", t.radius.map_or("nothing".into(), |r| r.to_string()), e.to_string());
         }
     }

@@ -232,6 +232,36 @@ impl<'a> Section<'a> {
         }
     }
 
+    /// A kind of the registry named at `key`, if present (`required`: a missing one is a mistake).
+    pub fn kind<K: crate::registry::Kind>(&self, c: &mut Check, key: &str, required: bool) -> Option<K> {
+        if !self.has(key) {
+            if required {
+                c.push(&self.at(key), "nothing", format!("{} (required)", K::allowed()));
+            }
+            return None;
+        }
+        self.choice(c, key, &K::names()).and_then(|name| K::from_name(&name))
+    }
+
+    /// Checks the fields of a section against its `kind`: each of the kind's required fields is
+    /// present, and no field of `fields` (the section's kind-dependent fields) is present that the
+    /// kind does not use. `key` is the kind's own field (`"kind"`, `"leakage"`).
+    pub fn kind_fields<K: crate::registry::Kind>(&self, c: &mut Check, key: &str, kind: K, fields: &[&str]) {
+        for field in kind.required() {
+            if !self.has(field) {
+                c.push(&self.at(field), "nothing", format!("a value (required by {key} = \"{}\")", kind.name()));
+            }
+        }
+        let uses: Vec<&str> = kind.required().iter().chain(kind.optional()).copied().collect();
+        for field in fields {
+            if self.has(field) && !uses.contains(field) {
+                let given = self.get(field).map_or_else(|| "a value".to_string(), show);
+                let list = if uses.is_empty() { "no field".to_string() } else { uses.join(", ") };
+                c.push(&self.at(field), given, format!("nothing: {key} = \"{}\" uses {list} ({})", kind.name(), kind.summary()));
+            }
+        }
+    }
+
     /// A list of numbers obeying `rule`, if present.
     pub fn numbers(&self, c: &mut Check, key: &str, rule: Rule) -> Option<Vec<f64>> {
         let v = self.get(key)?;

@@ -9,7 +9,7 @@ use std::sync::{Arc, Mutex};
 use adaptarm_control::{kco89_reference, Gradient, Quintic, SlotineLi, Trajectory};
 use adaptarm_dynamics::{Dynamics, Kco89Arm};
 use adaptarm_sim::disturbance::Disturbance;
-use adaptarm_sim::{run_batch, run_scenario, ClosedLoop, Integrator, Mode, Plant, Scenario, SimError, StrictPassivity, Tolerances};
+use adaptarm_sim::{run_batch, run_scenario, ArmPlant, ClosedLoop, Integrator, Mode, Scenario, SimError, StrictPassivity, Tolerances};
 
 fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
@@ -62,7 +62,7 @@ fn rk4_at_1_khz_agrees_with_dop853_at_tight_tolerance() {
 #[test]
 fn the_lyapunov_function_does_not_increase_for_slotine_li_with_the_gradient_law() {
     let arm: Arc<dyn Dynamics> = Arc::new(Kco89Arm::paper());
-    let mut cl = ClosedLoop::new(Plant::new(arm.clone()), arm, Arc::new(SlotineLi::new(&[10.0, 10.0], &[2.0, 1.0]).unwrap()), Arc::new(kco89_reference()))
+    let mut cl = ClosedLoop::new(ArmPlant::new(arm.clone()), arm, Arc::new(SlotineLi::new(&[10.0, 10.0], &[2.0, 1.0]).unwrap()), Arc::new(kco89_reference()))
         .with_adaptation(Box::new(Gradient::diagonal(&[0.2; 4]).unwrap()));
     cl.initial.theta_hat = Some(vec![0.0; 4]);
     cl.monitors.gain_inverse = Some(common::diag_inverse(0.2, 4));
@@ -152,7 +152,7 @@ impl Disturbance for TorqueProbe {
 fn sampled_mode_holds_the_torque_over_each_sample() {
     let probe = Arc::new(TorqueProbe::default());
     let mut cl = common::kco89_loop();
-    cl.plant = cl.plant.clone().with_disturbance(probe.clone());
+    cl.plant = Box::new(ArmPlant::new(Arc::new(Kco89Arm::paper())).with_disturbance(probe.clone()));
     cl.settings.mode = Mode::Sampled;
     cl.settings.period = 4e-3;
     cl.settings.duration = 0.4;

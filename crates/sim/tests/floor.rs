@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use adaptarm_control::{kco89_reference, Gradient, Kco89Controller};
 use adaptarm_dynamics::{Dynamics, Kco89Arm};
-use adaptarm_sim::{ClosedLoop, Plant};
+use adaptarm_sim::{ArmPlant, ClosedLoop};
 
 #[path = "../benches/floor/kco89.rs"]
 mod floor;
@@ -13,7 +13,7 @@ mod floor;
 #[test]
 fn the_floor_loop_computes_the_engines_kco89_run() {
     let arm: Arc<dyn Dynamics> = Arc::new(Kco89Arm::paper());
-    let mut cl = ClosedLoop::new(Plant::new(arm.clone()), arm, Arc::new(Kco89Controller::paper()), Arc::new(kco89_reference()))
+    let mut cl = ClosedLoop::new(ArmPlant::new(arm.clone()), arm, Arc::new(Kco89Controller::paper()), Arc::new(kco89_reference()))
         .with_adaptation(Box::new(Gradient::diagonal(&[0.2; 4]).unwrap()));
     cl.initial.theta_hat = Some(vec![0.0; 4]);
     cl.monitors.enabled = true;

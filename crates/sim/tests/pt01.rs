@@ -7,7 +7,7 @@ use std::path::Path;
 
 use adaptarm_control::{Observer, ObserverInputs, Pt01Controller, Trajectory};
 use adaptarm_dynamics::{Dynamics, Pt01Arm};
-use adaptarm_sim::velocity::VelocitySource;
+use adaptarm_sim::VelocitySource;
 use adaptarm_sim::{build_loop, run_scenario, Run, Scenario};
 
 const TRUE_P: [f64; 3] = [3.5, 0.3, 0.45];

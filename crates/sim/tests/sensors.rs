@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use adaptarm_sim::actuator::{Actuator, RateLimit, Saturation};
+use adaptarm_control::{ControlError, TorqueLimits};
 use adaptarm_sim::sensor::{Delay, GaussianNoise, Quantisation, Sensor};
 use adaptarm_sim::{run_scenario, Scenario, SimError};
 
@@ -74,11 +74,11 @@ fn a_delay_gives_the_value_of_d_samples_before() {
 
 #[test]
 fn saturation_and_rate_limit_shape_the_torque() {
-    let mut s = Saturation::new(vec![1.0, f64::INFINITY]).unwrap();
+    let mut s = TorqueLimits::none().with_saturation(&[1.0, f64::INFINITY]).unwrap();
     let mut t = [3.0, -1e9];
     s.apply(0.0, &mut t);
     assert_eq!(t, [1.0, -1e9]);
-    let mut r = RateLimit::new(vec![10.0]).unwrap();
+    let mut r = TorqueLimits::none().with_rate_limit(&[10.0]).unwrap();
     let mut seq = Vec::new();
     for u in [5.0, 5.0, -5.0, -5.0, 0.0] {
         let mut t = [u];
@@ -86,8 +86,21 @@ fn saturation_and_rate_limit_shape_the_torque() {
         seq.push(t[0]);
     }
     assert_eq!(seq, [5.0, 5.0, 4.0, 3.0, 2.0], "the first passes, then at most 10 N m/s x 0.1 s per step");
-    assert!(matches!(RateLimit::new(vec![0.0]), Err(SimError::BadOption { .. })));
-    assert!(matches!(Saturation::new(vec![f64::NAN]), Err(SimError::BadOption { .. })));
+    r.reset();
+    let mut t = [-7.0];
+    r.apply(0.1, &mut t);
+    assert_eq!(t, [-7.0], "after a reset the first command passes again");
+    // saturation first, then the rate limit on the saturated command
+    let mut both = TorqueLimits::none().with_saturation(&[2.0]).unwrap().with_rate_limit(&[10.0]).unwrap();
+    let mut seq = Vec::new();
+    for u in [5.0, -5.0] {
+        let mut t = [u];
+        both.apply(0.1, &mut t);
+        seq.push(t[0]);
+    }
+    assert_eq!(seq, [2.0, 1.0]);
+    assert!(matches!(TorqueLimits::none().with_rate_limit(&[0.0]), Err(ControlError::BadOption { ref name, .. }) if name == "rate_limit[0]"));
+    assert!(matches!(TorqueLimits::none().with_saturation(&[1.0, f64::NAN]), Err(ControlError::BadOption { ref name, .. }) if name == "saturation[1]"));
 }
 
 #[test]

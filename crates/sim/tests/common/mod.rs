@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use adaptarm_control::{kco89_reference, Gradient, Kco89Controller};
 use adaptarm_dynamics::{Dynamics, Kco89Arm};
-use adaptarm_sim::{ClosedLoop, Integrator, Mode, Plant, Settings, StrictPassivity};
+use adaptarm_sim::{ArmPlant, ClosedLoop, Integrator, Mode, Settings, StrictPassivity};
 
 /// `Gamma^-1` of `Gamma = g I` (p x p), row-major.
 pub fn diag_inverse(g: f64, p: usize) -> Vec<f64> {
@@ -20,7 +20,7 @@ pub fn diag_inverse(g: f64, p: usize) -> Vec<f64> {
 /// 1 kHz, gradient law with Gamma = 0.2 I, theta^(0) = 0.
 pub fn kco89_loop() -> ClosedLoop {
     let arm: Arc<dyn Dynamics> = Arc::new(Kco89Arm::paper());
-    let mut cl = ClosedLoop::new(Plant::new(arm.clone()), arm, Arc::new(Kco89Controller::paper()), Arc::new(kco89_reference()))
+    let mut cl = ClosedLoop::new(ArmPlant::new(arm.clone()), arm, Arc::new(Kco89Controller::paper()), Arc::new(kco89_reference()))
         .with_adaptation(Box::new(Gradient::diagonal(&[0.2; 4]).unwrap()));
     cl.initial.theta_hat = Some(vec![0.0; 4]);
     cl.monitors.gain_inverse = Some(diag_inverse(0.2, 4));

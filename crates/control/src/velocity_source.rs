@@ -2,16 +2,14 @@
 //! measured positions, or an observer (a continuous-time system integrated with the plant in
 //! continuous mode and advanced by forward Euler once per sample in sampled mode).
 //!
-//! Observers are the control crate's blocks ([`Observer`], re-exported here with
-//! [`ObserverInputs`], [`DirtyDerivative`] and [`Pt01Observer`]); any `impl Observer` works. The
-//! simulator owns the observer's state, logs it (`observer_state`) and logs the velocity the
-//! controller used (`qd_hat`) beside the true `qd`.
+//! The [`crate::ControllerStack`] owns the source and its state; it hands the controller the
+//! estimate `qd_hat` (which the simulator logs beside the true `qd`).
 //!
 //! # Math
 //!
 //! ```text
-//! measured:           qd_hat = q'                     (through the velocity sensor chain in sampled mode)
-//! finite difference:  qd_hat[k] = (y[k] - y[k-1]) / T,   y[-1] = y[0], so qd_hat[0] = 0   (sampled only)
+//! measured:           qd_hat = q'                     (as measured, through the caller's sensors)
+//! finite difference:  qd_hat[k] = (y[k] - y[k-1]) / (t_k - t_{k-1}),   y[-1] = y[0], so qd_hat[0] = 0   (sampled only)
 //! dirty derivative:   z' = omega (y - z),  qd_hat = omega (y - z) = (omega p / (p + omega)) y,   z(0) = y(0)
 //! PT01 observer:      x1^' = x2^ + L1 (y - x1^),  x2^' = q''_d + L2 (y - x1^),  qd_hat = x2^,
 //!                     x1^(0) = y(0), x2^(0) = 0 or given
@@ -21,12 +19,12 @@
 //! destabilise: its error is the lag `T/2 q''` plus `sqrt(2) sigma / T` of white encoder noise of
 //! deviation `sigma` (and up to `delta / T` of quantisation `delta`), so in the loop it acts as half
 //! a sample of delay plus noise that grows as `T` shrinks. The observers document their own
-//! stability arguments ([`DirtyDerivative`], [`Pt01Observer`]).
+//! stability arguments ([`crate::DirtyDerivative`], [`crate::Pt01Observer`]).
 //!
-//! In sampled mode the observer's estimate at `t_k` is its output for the state `x_k` and the
-//! measurement `y_k`; then `x_{k+1} = x_k + T x'(t_k)`. So the PT01 estimate `qd_hat_k = x2^_k`
-//! depends on the measurements up to `y_{k-1}` (a state, predicted one step ahead); the dirty
-//! derivative's `omega (y_k - z_k)` sees `y_k` itself.
+//! In sampled use the observer's estimate at `t_k` is its output for the state `x_k` and the
+//! measurement `y_k`; then `x_{k+1} = x_k + (t_{k+1} - t_k) x'(t_k)`. So the PT01 estimate
+//! `qd_hat_k = x2^_k` depends on the measurements up to `y_{k-1}` (a state, predicted one step
+//! ahead); the dirty derivative's `omega (y_k - z_k)` sees `y_k` itself.
 //!
 //! # References
 //!
@@ -34,22 +32,22 @@
 //! "A simple set-point robot controller by using only position measurements" (filtered
 //! derivative); Astrom & Hagglund 1995, *PID Controllers*, section 3.3 (derivative filtering).
 
-pub use adaptarm_control::{DirtyDerivative, Observer, ObserverInputs, Pt01Observer};
+use crate::observer::Observer;
 
 /// The source of the velocity the controller uses.
 #[derive(Debug, Default)]
 pub enum VelocitySource {
-    /// The measured velocity (the true `q'`, through the velocity sensor chain in sampled mode).
+    /// The measured velocity, given to every step.
     #[default]
     Measured,
-    /// `(y[k] - y[k-1]) / T` from the measured positions; sampled mode only.
+    /// `(y[k] - y[k-1]) / (t_k - t_{k-1})` from the measured positions; sampled use only.
     FiniteDifference,
     /// An observer's estimate.
     Observer(Box<dyn Observer>),
 }
 
 impl VelocitySource {
-    /// Length of the state the simulator keeps for it.
+    /// Length of the state the stack keeps for it.
     pub fn state_dim(&self) -> usize {
         match self {
             VelocitySource::Observer(o) => o.state_dim(),
@@ -64,5 +62,10 @@ impl VelocitySource {
             VelocitySource::FiniteDifference => "finite_difference",
             VelocitySource::Observer(o) => o.name(),
         }
+    }
+
+    /// Whether each step needs the measured velocity.
+    pub fn needs_measured_velocity(&self) -> bool {
+        matches!(self, VelocitySource::Measured)
     }
 }

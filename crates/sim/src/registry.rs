@@ -1,0 +1,560 @@
+//! The one registry of kinds: every robot, controller, adaptation law, leakage, velocity source,
+//! trajectory, sampling mode, integrator and parameterisation a scenario can name is a variant of
+//! one enum here, with its name, a one-line summary, the fields it requires and the ones it
+//! accepts. Scenario validation, the runner's builders (exhaustive `match`es, no fallback), the
+//! adaptive flag, the certificate's theory and constants, the Python and command-line lists and
+//! the documentation of the scenario format all come from these enums.
+//!
+//! Adding a controller: write its block in `crates/control` (one file), then add one variant to
+//! [`ControllerKind`] here (its line in `kinds!`, its gains' builder arm in
+//! [`ControllerKind::build`], its passivity constant in [`ControllerKind::strict_passivity`] and
+//! its theory in [`ControllerKind::theory`]); the compiler points at each `match` that needs it.
+
+use std::sync::Arc;
+
+use adaptarm_control::{
+    kco89_reference, AdaptationLaw, Composite, ComputedTorque, Controller, DirtyDerivative, Elbow, FilterStart, GainMatrix, Gradient, Kco89Controller, PassivityBased,
+    PdGravity, PlanarCircle, ProportionalIntegral, Pt01Controller, Pt01Observer, Quintic, Robust, SadeghHorowitz, Sinusoid, SlotineLi, Table, Trajectory,
+    VelocitySource, ViaPoints,
+};
+use adaptarm_dynamics::Pt01Arm;
+use nalgebra::DMatrix;
+use serde::Serialize;
+
+use crate::error::SimError;
+use crate::passivity::StrictPassivity;
+use crate::scenario::{AdaptationSpec, ControllerSpec, ObserverSpec, RobustSpec, Scenario, TrajectorySpec};
+use crate::toml_reader::{GainSpec, PerJoint};
+
+/// What every kind enum offers: its scenario field, its variants and, per variant, its name,
+/// summary and fields.
+pub trait Kind: Copy + Eq + std::fmt::Debug + 'static {
+    /// The scenario field that names the kind (`"controller.kind"`).
+    const FIELD: &'static str;
+    /// Every variant, in the order they are documented.
+    const ALL: &'static [Self];
+    /// The name used in scenario files.
+    fn name(self) -> &'static str;
+    /// One line on what it is.
+    fn summary(self) -> &'static str;
+    /// The fields of its section it requires.
+    fn required(self) -> &'static [&'static str];
+    /// The fields of its section it accepts besides the required ones.
+    fn optional(self) -> &'static [&'static str];
+
+    /// The variant called `name`.
+    fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.iter().copied().find(|k| k.name() == name)
+    }
+
+    /// Every variant's name.
+    fn names() -> Vec<&'static str> {
+        Self::ALL.iter().map(|k| k.name()).collect()
+    }
+
+    /// `"a", "b" or "c"`-style text for error messages.
+    fn allowed() -> String {
+        let quoted: Vec<String> = Self::names().iter().map(|n| format!("\"{n}\"")).collect();
+        format!("one of {}", quoted.join(", "))
+    }
+
+    /// Whether the variant uses field `key` (required or optional).
+    fn uses(self, key: &str) -> bool {
+        self.required().contains(&key) || self.optional().contains(&key)
+    }
+}
+
+macro_rules! kinds {
+    ($(#[$meta:meta])* pub enum $enum:ident ($field:literal) {
+        $( $(#[$vmeta:meta])* $variant:ident = $name:literal, $summary:literal, required [$($req:literal),* $(,)?], optional [$($opt:literal),* $(,)?]; )*
+    }) => {
+        $(#[$meta])*
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+        pub enum $enum {
+            $( $(#[$vmeta])* $variant, )*
+        }
+
+        impl Kind for $enum {
+            const FIELD: &'static str = $field;
+            const ALL: &'static [Self] = &[$($enum::$variant),*];
+            fn name(self) -> &'static str {
+                match self { $($enum::$variant => $name,)* }
+            }
+            fn summary(self) -> &'static str {
+                match self { $($enum::$variant => $summary,)* }
+            }
+            fn required(self) -> &'static [&'static str] {
+                match self { $($enum::$variant => &[$($req),*],)* }
+            }
+            fn optional(self) -> &'static [&'static str] {
+                match self { $($enum::$variant => &[$($opt),*],)* }
+            }
+        }
+
+        impl Serialize for $enum {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                s.serialize_str(self.name())
+            }
+        }
+
+        impl std::fmt::Display for $enum {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(self.name())
+            }
+        }
+    };
+}
+
+kinds! {
+    /// The simulated robot (`robot.kind`).
+    pub enum RobotKind ("robot.kind") {
+        /// Kelly, Carelli & Ortega 1989's 2-link arm in closed form.
+        Kco89 = "kco89", "the closed-form 2-link arm of Kelly, Carelli & Ortega 1989, section 4.4 (absolute angles, horizontal plane)", required [], optional ["parameters"];
+        /// Pagilla & Tomizuka 2001's direct-drive arm in closed form.
+        Pt01 = "pt01", "the closed-form 2-link direct-drive arm of Pagilla & Tomizuka 2001 (relative angles, horizontal plane)", required [], optional ["parameters"];
+        /// Any URDF kinematic tree.
+        Urdf = "urdf", "any URDF tree (revolute, continuous, prismatic and fixed joints)", required ["urdf"], optional ["fixed_joints", "fixed_positions", "gravity", "inertia_check"];
+    }
+}
+
+kinds! {
+    /// The controller (`controller.kind`), every one of the KCO89 structure
+    /// `tau = Phi(q, q', f1, f2) theta^ - K_D f3`.
+    pub enum ControllerKind ("controller.kind") {
+        /// Slotine & Li 1987.
+        SlotineLi = "slotine_li", "Slotine-Li: f1 = q''_d - Lambda e', f2 = q'_d - Lambda e, f3 = s (adaptive)", required ["lambda", "kd"], optional [];
+        /// Sadegh & Horowitz 1990 (KCO89 eq. 3.6).
+        SadeghHorowitz = "sadegh_horowitz", "Sadegh-Horowitz (KCO89 eq. 3.6): PID reference acceleration, f2 = int f1 (adaptive)", required ["kv", "kp", "ki", "kd"], optional [];
+        /// Kelly, Carelli & Ortega 1989 eqs. 4.1-4.4.
+        Kco89 = "kco89", "KCO89 computed torque plus compensation with the filter (p + lambda) v = e'' + K_v e' + K_p e (adaptive)", required ["kv", "kp", "lambda"], optional ["filter_start"];
+        /// Computed torque with fixed parameters.
+        ComputedTorque = "computed_torque", "computed torque with fixed parameters: f1 = q''_d - K_v e' - K_p e, f2 = q'", required ["kv", "kp"], optional [];
+        /// PD plus gravity compensation.
+        PdGravity = "pd_gravity", "PD plus gravity compensation with fixed parameters", required ["kp", "kd"], optional [];
+        /// Slotine-Li's signals with fixed parameters.
+        PassivityBased = "passivity_based", "passivity-based (Slotine-Li signals) with fixed parameters", required ["lambda", "kd"], optional [];
+        /// Pagilla & Tomizuka 2001's desired-compensation controller.
+        Pt01 = "pt01", "Pagilla-Tomizuka 2001: desired compensation Y_d theta^ with the bounded error e_A (adaptive, position-only)", required ["kv", "kp", "a"], optional ["bounded_error"];
+    }
+}
+
+kinds! {
+    /// The adaptation law (`adaptation.kind`).
+    pub enum LawKind ("adaptation.kind") {
+        /// Fixed estimates.
+        None = "none", "no adaptation: theta^ stays at theta^(0)", required [], optional [];
+        /// `theta^' = -Gamma Phi^T v`.
+        Gradient = "gradient", "gradient: theta^' = -Gamma Phi^T v", required ["gamma"], optional ["robust"];
+        /// KCO89 eq. 4.5.
+        Pi = "pi", "proportional + integral (KCO89 eq. 4.5): theta^ = -K_I int Phi^T v - K Phi^T v + theta^(0)", required ["k_i", "k"], optional ["robust"];
+        /// KCO89 eq. 4.6, Slotine & Li 1987b.
+        Composite = "composite", "composite (KCO89 eq. 4.6): theta^' = -P (Phi^T v + W^T eps), P' = -P W^T W P", required ["p0", "omega"], optional ["forgetting", "p_min", "p_max", "robust"];
+    }
+}
+
+kinds! {
+    /// The leakage of a law's robust modifications (`adaptation.robust.leakage`).
+    pub enum LeakageKind ("adaptation.robust.leakage") {
+        /// No leakage.
+        None = "none", "no leakage", required [], optional [];
+        /// Fixed sigma.
+        Sigma = "sigma", "fixed sigma-modification: -sigma Gamma (theta^ - theta_0) (Ioannou & Kokotovic 1983)", required ["sigma"], optional ["center"];
+        /// Switching sigma.
+        SwitchingSigma = "switching_sigma", "switching sigma (Ioannou & Tsakalis 1986; Zribi & Ahmad 1991, Theorem 2): leakage only beyond |theta^ - theta_0| > M0", required ["sigma0", "m0"], optional ["center"];
+        /// e-modification.
+        EModification = "e_modification", "e-modification: -nu ||v|| Gamma (theta^ - theta_0) (Narendra & Annaswamy 1987)", required ["nu"], optional ["center"];
+    }
+}
+
+kinds! {
+    /// Where the controller's velocity comes from (`observer.kind`).
+    pub enum VelocityKind ("observer.kind") {
+        /// The measured velocity.
+        Measured = "none", "the measured velocity", required [], optional [];
+        /// One-step finite differences.
+        FiniteDifference = "finite_difference", "one-step finite differences of the measured positions (sampled mode only)", required [], optional [];
+        /// A dirty derivative.
+        DirtyDerivative = "dirty_derivative", "dirty derivative omega p / (p + omega) of the measured positions", required ["bandwidth"], optional [];
+        /// Pagilla & Tomizuka 2001's observer.
+        Pt01 = "pt01", "the velocity observer of Pagilla & Tomizuka 2001 (x1^' = x2^ + L1 e, x2^' = q''_d + L2 e)", required ["l1", "l2"], optional ["initial_velocity"];
+    }
+}
+
+kinds! {
+    /// The desired motion (`trajectory.kind`).
+    pub enum TrajectoryKind ("trajectory.kind") {
+        /// KCO89 section 4.4's reference.
+        Kco89 = "kco89", "the KCO89 reference: joint 1 quintic 0 -> 1 rad in 0.5 s, joint 2 at 1.745 rad", required [], optional [];
+        /// A quintic rest-to-rest move.
+        Quintic = "quintic", "quintic rest-to-rest move from start (at t0) to goal (at t1)", required ["start", "goal", "t1"], optional ["t0"];
+        /// A cubic spline through via points.
+        ViaPoints = "via_points", "a C2 cubic spline through points at times", required ["times", "points"], optional [];
+        /// Per-joint sinusoids.
+        Sinusoid = "sinusoid", "offset + amplitude sin(2 pi frequency t + phase), per joint", required ["amplitude", "frequency"], optional ["offset", "phase"];
+        /// A table of samples.
+        Table = "table", "a table of times and positions (velocities and accelerations optional), interpolated", required ["t", "q"], optional ["qd", "qdd"];
+        /// An end-point circle of a planar 2-link arm.
+        Circle = "circle", "the end point of a planar 2-link arm runs a circle (inverse kinematics, exact derivatives)", required ["center", "radius"], optional ["link_lengths", "start_angle", "ramp", "cruise_cycles", "cycle_period", "elbow"];
+    }
+}
+
+kinds! {
+    /// How the controller runs (`sampling.mode`).
+    pub enum ModeKind ("sampling.mode") {
+        /// Integrated with the plant.
+        Continuous = "continuous", "the controller integrated together with the plant (KCO89's continuous-time case)", required [], optional [];
+        /// Every `period` with a zero-order hold.
+        Sampled = "sampled", "the controller executed every period with a zero-order hold, its states by forward Euler", required [], optional [];
+    }
+}
+
+kinds! {
+    /// The integrator (`sampling.integrator`).
+    pub enum IntegratorKind ("sampling.integrator") {
+        /// Classical RK4.
+        Rk4 = "rk4", "classical RK4 with substeps equal steps per period", required [], optional ["substeps"];
+        /// Adaptive DOP853.
+        Dop853 = "dop853", "adaptive Dormand-Prince 8(5,3), stepping exactly onto each period's end", required [], optional ["rtol", "atol"];
+    }
+}
+
+kinds! {
+    /// The controller model's parameters (`model.parameterisation`).
+    pub enum Parameterisation ("model.parameterisation") {
+        /// 10 per body.
+        Standard = "standard", "the standard parameters, 10 per body", required [], optional [];
+        /// A minimal set.
+        Base = "base", "a numerical minimal (base) parameter set; the true values projected onto it", required [], optional [];
+    }
+}
+
+/// The registry as data: for every kind enum, its field and its variants with their summaries,
+/// fields and flags (`adaptive` for controllers), for the Python and command-line lists and the
+/// documentation of the scenario format.
+#[derive(Clone, Debug, Serialize)]
+pub struct KindEntry {
+    /// The name in scenario files.
+    pub name: &'static str,
+    /// One line on what it is.
+    pub summary: &'static str,
+    /// Required fields.
+    pub required: &'static [&'static str],
+    /// Optional fields.
+    pub optional: &'static [&'static str],
+    /// Controllers: whether an adaptation law may drive it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub adaptive: Option<bool>,
+    /// Controllers: the theory its certificate applies.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub theory: Option<&'static str>,
+}
+
+/// One kind enum of the registry.
+#[derive(Clone, Debug, Serialize)]
+pub struct KindCategory {
+    /// The scenario field (`"controller.kind"`).
+    pub field: &'static str,
+    /// Its variants.
+    pub kinds: Vec<KindEntry>,
+}
+
+fn plain<K: Kind>(_: K) -> (Option<bool>, Option<&'static str>) {
+    (None, None)
+}
+
+fn entries<K: Kind>(extra: impl Fn(K) -> (Option<bool>, Option<&'static str>)) -> KindCategory {
+    KindCategory {
+        field: K::FIELD,
+        kinds: K::ALL
+            .iter()
+            .map(|&k| {
+                let (adaptive, theory) = extra(k);
+                KindEntry { name: k.name(), summary: k.summary(), required: k.required(), optional: k.optional(), adaptive, theory }
+            })
+            .collect(),
+    }
+}
+
+/// Every kind of the registry, one category per scenario field.
+pub fn registry() -> Vec<KindCategory> {
+    vec![
+        entries(plain::<RobotKind>),
+        entries(|k: ControllerKind| (Some(k.is_adaptive()), Some(k.theory()))),
+        entries(plain::<LawKind>),
+        entries(plain::<LeakageKind>),
+        entries(plain::<VelocityKind>),
+        entries(plain::<TrajectoryKind>),
+        entries(plain::<ModeKind>),
+        entries(plain::<IntegratorKind>),
+        entries(plain::<Parameterisation>),
+    ]
+}
+
+// ---- builders --------------------------------------------------------------------------------
+
+/// The per-joint values of an optional field, or `default` for every joint.
+pub(crate) fn each(v: &Option<PerJoint>, n: usize, default: f64) -> Vec<f64> {
+    v.as_ref().and_then(|x| x.resolve(n)).unwrap_or_else(|| vec![default; n])
+}
+
+fn gain_matrix(name: &str, g: &GainSpec, p: usize) -> Result<GainMatrix, SimError> {
+    Ok(match g {
+        GainSpec::Scalar(x) => GainMatrix::scalar(name, *x, p)?,
+        GainSpec::Diagonal(d) => GainMatrix::diagonal(name, d)?,
+        GainSpec::Full(m) => GainMatrix::full(name, DMatrix::from_fn(m.len(), m.len(), |i, j| m[i][j]))?,
+    })
+}
+
+/// `G^-1` row-major, for a gain given as a scalar, a diagonal or a full matrix.
+fn gain_inverse(g: &GainSpec, p: usize) -> Option<Vec<f64>> {
+    let mut out = vec![0.0; p * p];
+    match g {
+        GainSpec::Scalar(x) => (0..p).for_each(|i| out[i * p + i] = 1.0 / x),
+        GainSpec::Diagonal(d) => d.iter().enumerate().for_each(|(i, x)| out[i * p + i] = 1.0 / x),
+        GainSpec::Full(rows) => {
+            let inv = DMatrix::from_fn(rows.len(), rows.len(), |i, j| rows[i][j]).try_inverse()?;
+            (0..p * p).for_each(|k| out[k] = inv[(k / p, k % p)]);
+        }
+    }
+    Some(out)
+}
+
+/// A required gain of a validated section (validation reports it missing, so this is reached
+/// only through a hand-made spec).
+fn required<'a, T>(value: &'a Option<T>, field: &str) -> Result<&'a T, SimError> {
+    value.as_ref().ok_or_else(|| SimError::BadOption { name: field.into(), value: "nothing".into(), allowed: "a value (required by its kind)".into() })
+}
+
+impl ControllerKind {
+    /// Whether an adaptation law may drive it (its `v` is a passivity output).
+    pub fn is_adaptive(self) -> bool {
+        match self {
+            ControllerKind::SlotineLi | ControllerKind::SadeghHorowitz | ControllerKind::Kco89 | ControllerKind::Pt01 => true,
+            ControllerKind::ComputedTorque | ControllerKind::PdGravity | ControllerKind::PassivityBased => false,
+        }
+    }
+
+    /// The theory the run's certificate applies to this controller, in words.
+    pub fn theory(self) -> &'static str {
+        match self {
+            ControllerKind::SlotineLi => {
+                "KCO89 Theorem 3 with the Slotine-Li error system H s' + C s + K_D s = Phi theta~ (KCO89 Remark 3): H2 output strictly passive with mu2 = min K_D"
+            }
+            ControllerKind::SadeghHorowitz => "KCO89 Theorem 3 with the Sadegh-Horowitz error system (KCO89 eq. 3.6): H2 output strictly passive with mu2 = min K_D",
+            ControllerKind::Kco89 => "KCO89 Theorem 3 with Proposition 5: H (v' + lambda v) + C v = Phi theta~, H2 output strictly passive with mu2 = lambda alpha",
+            ControllerKind::ComputedTorque => "no passivity claim: computed torque with fixed parameters (the error dynamics are linear only with exact parameters)",
+            ControllerKind::PdGravity => "no passivity claim: PD plus gravity with fixed parameters (Takegaki & Arimoto 1981: stable set points, not tracking)",
+            ControllerKind::PassivityBased => {
+                "fixed-parameter Slotine-Li: H s' + C s + K_D s = Phi theta~ with a constant theta~, so H2 is output strictly passive (mu2 = min K_D) but no law closes the loop"
+            }
+            ControllerKind::Pt01 => "Pagilla & Tomizuka 2001 (desired compensation with a velocity observer): KCO89's H1/H2 inequalities are not its theorem; the numbers are reported, not promised",
+        }
+    }
+
+    /// The strict-passivity constant of its `H2` block.
+    pub fn strict_passivity(self, c: &ControllerSpec, n: usize) -> StrictPassivity {
+        let min = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+        match self {
+            ControllerKind::SlotineLi | ControllerKind::SadeghHorowitz => StrictPassivity::Damping { k_d_min: min(&each(&c.kd, n, 0.0)) },
+            ControllerKind::Kco89 => StrictPassivity::FilterPole { lambda: kco89_lambda(c) },
+            ControllerKind::ComputedTorque | ControllerKind::PdGravity | ControllerKind::PassivityBased | ControllerKind::Pt01 => StrictPassivity::Unknown,
+        }
+    }
+
+    /// The controller of a validated `[controller]` section for `n` joints.
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::Control`] for gains the block refuses.
+    pub fn build(self, c: &ControllerSpec, n: usize) -> Result<Arc<dyn Controller>, SimError> {
+        let g = |v: &Option<PerJoint>| each(v, n, 0.0);
+        Ok(match self {
+            ControllerKind::SlotineLi => Arc::new(SlotineLi::new(&g(&c.lambda), &g(&c.kd))?),
+            ControllerKind::SadeghHorowitz => Arc::new(SadeghHorowitz::new(&g(&c.kv), &g(&c.kp), &g(&c.ki), &g(&c.kd))?),
+            ControllerKind::Kco89 => {
+                let start = match c.filter_start.as_deref() {
+                    None | Some("zero_output") => FilterStart::ZeroOutput,
+                    Some("zero_state") => FilterStart::ZeroState,
+                    Some(other) => return Err(SimError::BadOption { name: "controller.filter_start".into(), value: format!("\"{other}\""), allowed: "\"zero_output\" or \"zero_state\"".into() }),
+                };
+                Arc::new(Kco89Controller::new(&g(&c.kv), &g(&c.kp), kco89_lambda(c))?.with_filter_start(start))
+            }
+            ControllerKind::ComputedTorque => Arc::new(ComputedTorque::new(&g(&c.kv), &g(&c.kp))?),
+            ControllerKind::PdGravity => Arc::new(PdGravity::new(&g(&c.kp), &g(&c.kd))?),
+            ControllerKind::PassivityBased => Arc::new(PassivityBased::new(&g(&c.lambda), &g(&c.kd))?),
+            ControllerKind::Pt01 => {
+                let ctrl = Pt01Controller::new(&g(&c.kv), &g(&c.kp), *required(&c.a, "controller.a")?)?;
+                Arc::new(if c.bounded_error == Some(false) { ctrl.with_unbounded_error() } else { ctrl })
+            }
+        })
+    }
+}
+
+/// The KCO89 filter pole: one number (validation refuses a list for this kind).
+fn kco89_lambda(c: &ControllerSpec) -> f64 {
+    match &c.lambda {
+        Some(PerJoint::One(x)) => *x,
+        Some(PerJoint::Each(v)) => v.first().copied().unwrap_or(0.0),
+        None => 0.0,
+    }
+}
+
+impl LeakageKind {
+    /// `r` with this leakage and the section's constants.
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::Control`] for constants the modification refuses.
+    pub fn apply(self, r: Robust, spec: &RobustSpec) -> Result<Robust, SimError> {
+        Ok(match self {
+            LeakageKind::None => r,
+            LeakageKind::Sigma => r.with_sigma(*required(&spec.sigma, "adaptation.robust.sigma")?)?,
+            LeakageKind::SwitchingSigma => r.with_switching_sigma(*required(&spec.sigma0, "adaptation.robust.sigma0")?, *required(&spec.m0, "adaptation.robust.m0")?)?,
+            LeakageKind::EModification => r.with_e_modification(*required(&spec.nu, "adaptation.robust.nu")?)?,
+        })
+    }
+}
+
+/// The robust modifications of a validated `[adaptation.robust]` section for `p` parameters.
+///
+/// # Errors
+///
+/// [`SimError::Control`] for constants the modifications refuse.
+pub fn robust(spec: Option<&RobustSpec>, p: usize) -> Result<Robust, SimError> {
+    let mut r = Robust::new();
+    if let Some(spec) = spec {
+        r = spec.leakage.apply(r, spec)?;
+        if let Some(c) = &spec.center {
+            r = r.with_leakage_center(c)?;
+        }
+        if let (Some(lo), Some(hi)) = (&spec.lower, &spec.upper) {
+            r = r.with_projection(&each(&Some(lo.clone()), p, 0.0), &each(&Some(hi.clone()), p, 0.0))?;
+        }
+        if let Some(d) = spec.dead_zone {
+            r = r.with_dead_zone(d)?;
+        }
+    }
+    Ok(r)
+}
+
+/// A law (or none) and the `Gamma^-1` of its Lyapunov function where the theory gives one.
+pub type LawAndGain = (Option<Box<dyn AdaptationLaw>>, Option<Vec<f64>>);
+
+impl LawKind {
+    /// The law of a validated `[adaptation]` section for `n` joints and `p` parameters, and the
+    /// `Gamma^-1` of its Lyapunov function (gradient law without leakage or dead zone, whose H1
+    /// passivity constant `beta1` the theory gives).
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::Control`] for gains the law refuses.
+    pub fn build(self, a: &AdaptationSpec, n: usize, p: usize) -> Result<LawAndGain, SimError> {
+        let r = robust(a.robust.as_ref(), p)?;
+        // the passivity constant beta1 holds with projection but not with leakage or a dead zone
+        let keeps_passivity = a.robust.as_ref().is_none_or(|x| x.leakage == LeakageKind::None && x.dead_zone.is_none());
+        Ok(match self {
+            LawKind::None => (None, None),
+            LawKind::Gradient => {
+                let gamma = required(&a.gamma, "adaptation.gamma")?;
+                let law = Gradient::new(gain_matrix("gamma", gamma, p)?).with_robust(r)?;
+                (Some(Box::new(law)), keeps_passivity.then(|| gain_inverse(gamma, p)).flatten())
+            }
+            LawKind::Pi => {
+                let law = ProportionalIntegral::new(gain_matrix("k_i", required(&a.k_i, "adaptation.k_i")?, p)?, gain_matrix("k", required(&a.k, "adaptation.k")?, p)?)?.with_robust(r)?;
+                (Some(Box::new(law)), None)
+            }
+            LawKind::Composite => {
+                let mut law = Composite::new(n, gain_matrix("p0", required(&a.p0, "adaptation.p0")?, p)?, *required(&a.omega, "adaptation.omega")?)?;
+                if let Some(f) = a.forgetting {
+                    law = law.with_forgetting(f)?;
+                }
+                if a.p_min.is_some() || a.p_max.is_some() {
+                    law = law.with_p_bounds(a.p_min.unwrap_or(0.0), a.p_max.unwrap_or(f64::INFINITY))?;
+                }
+                (Some(Box::new(law.with_robust(r)?)), None)
+            }
+        })
+    }
+}
+
+impl VelocityKind {
+    /// The velocity source of a validated `[observer]` section for `n` joints.
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::Control`] for gains the observer refuses.
+    pub fn build(self, o: &ObserverSpec, n: usize) -> Result<VelocitySource, SimError> {
+        Ok(match self {
+            VelocityKind::Measured => VelocitySource::Measured,
+            VelocityKind::FiniteDifference => VelocitySource::FiniteDifference,
+            VelocityKind::DirtyDerivative => VelocitySource::Observer(Box::new(DirtyDerivative::new(&each(&o.bandwidth, n, 1.0))?)),
+            VelocityKind::Pt01 => {
+                let obs = Pt01Observer::new(&each(&o.l1, n, 1.0), &each(&o.l2, n, 1.0))?;
+                let obs = match &o.initial_velocity {
+                    Some(x2) => obs.with_initial_velocity(&each(&Some(x2.clone()), n, 0.0))?,
+                    None => obs,
+                };
+                VelocitySource::Observer(Box::new(obs))
+            }
+        })
+    }
+}
+
+fn rows(m: &[Vec<f64>]) -> DMatrix<f64> {
+    let cols = m.first().map_or(0, |r| r.len());
+    DMatrix::from_fn(m.len(), cols, |i, j| m[i][j])
+}
+
+/// The end-point circle of a `kind = "circle"` trajectory (link lengths default to the pt01
+/// arm's).
+///
+/// # Errors
+///
+/// [`adaptarm_control::ControlError::BadOption`] for a circle the arm cannot run (see
+/// [`PlanarCircle::new`]).
+pub fn circle_trajectory(t: &TrajectorySpec) -> Result<PlanarCircle, adaptarm_control::ControlError> {
+    let two = |v: &Option<Vec<f64>>, default: [f64; 2]| v.as_deref().and_then(|x| <[f64; 2]>::try_from(x).ok()).unwrap_or(default);
+    let links = two(&t.link_lengths, Pt01Arm::paper().link_lengths);
+    let elbow = if t.elbow.as_deref() == Some("up") { Elbow::Up } else { Elbow::Down };
+    PlanarCircle::new(
+        links,
+        two(&t.center, [0.0, 0.0]),
+        t.radius.unwrap_or(0.0),
+        t.start_angle.unwrap_or(0.0),
+        t.ramp.unwrap_or(2.0),
+        t.cruise_cycles.unwrap_or(12.0),
+        t.cycle_period.unwrap_or(1.0),
+        elbow,
+    )
+}
+
+impl TrajectoryKind {
+    /// The trajectory of a validated `[trajectory]` section for `n` joints.
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::Control`] for a motion the block refuses.
+    pub fn build(self, t: &TrajectorySpec, n: usize) -> Result<Arc<dyn Trajectory>, SimError> {
+        Ok(match self {
+            TrajectoryKind::Kco89 => Arc::new(kco89_reference()),
+            TrajectoryKind::Circle => Arc::new(circle_trajectory(t)?),
+            TrajectoryKind::Quintic => Arc::new(Quintic::new(&each(&t.start, n, 0.0), &each(&t.goal, n, 0.0), t.t0.unwrap_or(0.0), *required(&t.t1, "trajectory.t1")?)?),
+            TrajectoryKind::ViaPoints => Arc::new(ViaPoints::new(required(&t.times, "trajectory.times")?, &rows(required(&t.points, "trajectory.points")?))?),
+            TrajectoryKind::Sinusoid => Arc::new(Sinusoid::new(&each(&t.offset, n, 0.0), &each(&t.amplitude, n, 0.0), &each(&t.frequency, n, 0.0), &each(&t.phase, n, 0.0))?),
+            TrajectoryKind::Table => {
+                let qd = t.qd.as_deref().map(rows);
+                let qdd = t.qdd.as_deref().map(rows);
+                Arc::new(Table::new(required(&t.t, "trajectory.t")?, &rows(required(&t.q, "trajectory.q")?), qd.as_ref(), qdd.as_ref())?)
+            }
+        })
+    }
+}
+
+/// The trajectory of a scenario ([`TrajectoryKind::build`] of its `[trajectory]` section).
+///
+/// # Errors
+///
+/// As [`TrajectoryKind::build`].
+pub fn scenario_trajectory(s: &Scenario, n: usize) -> Result<Arc<dyn Trajectory>, SimError> {
+    s.trajectory.kind.build(&s.trajectory, n)
+}
