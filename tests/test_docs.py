@@ -11,11 +11,27 @@ import pytest
 
 import adaptarm
 import adaptarm.cli
+import adaptarm.compare
+import adaptarm.kinds
 import adaptarm.plots
 import adaptarm.report
+import adaptarm.reproduce
+import adaptarm.reproduce.kelly1989
 import adaptarm.robots
 import adaptarm.scenarios
 from adaptarm import _core
+
+MODULES = [
+    adaptarm.robots,
+    adaptarm.cli,
+    adaptarm.compare,
+    adaptarm.kinds,
+    adaptarm.scenarios,
+    adaptarm.plots,
+    adaptarm.report,
+    adaptarm.reproduce,
+    adaptarm.reproduce.kelly1989,
+]
 
 GLOBS = {"np": np, "adaptarm": adaptarm}
 FLAGS = doctest.NORMALIZE_WHITESPACE | doctest.ELLIPSIS
@@ -32,9 +48,7 @@ def core_docstrings():
                     yield f"{name}.{member}", getattr(value, "__doc__", "") or ""
 
 
-@pytest.mark.parametrize(
-    "module", [adaptarm, adaptarm.robots, adaptarm.cli, adaptarm.scenarios, adaptarm.plots, adaptarm.report]
-)
+@pytest.mark.parametrize("module", [adaptarm, *MODULES])
 def test_python_module_examples(module):
     result = doctest.testmod(module, extraglobs=GLOBS, optionflags=FLAGS, verbose=False)
     assert result.failed == 0
@@ -55,6 +69,6 @@ def test_compiled_module_examples():
 def test_every_public_item_has_a_docstring():
     for name, doc in core_docstrings():
         assert doc.strip(), f"{name} has no docstring"
-    for module in (adaptarm.robots, adaptarm.cli, adaptarm.scenarios, adaptarm.plots, adaptarm.report):
+    for module in MODULES:
         for name in module.__all__:
             assert (getattr(module, name).__doc__ or "").strip(), f"{module.__name__}.{name}"

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import adaptarm
-from adaptarm import pagilla2001
+from adaptarm.reproduce import pagilla2001
 from adaptarm.cli import main
 
 REPO = Path(__file__).resolve().parent.parent

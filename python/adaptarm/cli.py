@@ -9,20 +9,23 @@ tolerance, 1 when one does not, 2 for a usage error or a model that cannot be lo
 ``adaptarm run FILE [--out DIR]`` runs a scenario file, prints its metrics and certificate, and
 saves the run (``.npz``) and its plots (PNG) in DIR.
 
-``adaptarm reproduce kelly1989 [--out DIR]`` runs the KCO89 reference case (the scenario that
-ships with the package) and writes the paper's figures 5-9, a metrics table and the passivity
-and Lyapunov certificate. ``adaptarm reproduce pagilla2001 [--out DIR]`` runs PT01-exp (both
-initial estimates, the passivity-based comparison at 4 and 2 ms, the observer transient, the
-encoder-noise comparison; `adaptarm.pagilla2001`) and writes its figures and a table beside the
-paper's reported figures.
+``adaptarm reproduce NAME [--out DIR]`` reproduces a paper's simulation (`adaptarm.reproduce`,
+``--list`` names them): ``kelly1989`` runs the KCO89 reference case (the scenario that ships with
+the package) and writes the paper's figures 5-9, a metrics table and the passivity and Lyapunov
+certificate; ``pagilla2001`` runs PT01-exp (both initial estimates, the passivity-based
+comparison at 4 and 2 ms, the observer transient, the encoder-noise comparison) and writes its
+figures and a table beside the paper's reported figures.
 
-``adaptarm compare FILE --controllers slotine_li,kco89,... [--out DIR]`` runs the same case with
-each controller (gains derived from the file's, see `derive_controller`), over all cores, and
-writes overlay plots and a table.
+``adaptarm compare FILE --controllers slotine_li,kco89,...|all [--out DIR]`` runs the same case
+with each controller (gains derived from the file's, shared gains equal: see
+`adaptarm.compare.derive_controller`), over all cores, and writes overlay plots and a table.
 
 Exit status of the simulation commands: 0 when the runs complete (and, for ``reproduce``, the
 paper's facts and the certificate hold), 1 when a run stops early or a check fails, 2 for a
-usage error or a scenario with mistakes. Progress goes to stderr.
+usage error or a scenario with mistakes, 130 when interrupted (Ctrl-C; ``run`` saves the partial
+run). Progress goes to stderr. A reader that stops early (``adaptarm run FILE | head -3``) is not
+an error: the command prints nothing more, finishes its work (its files are written) and exits
+with its usual status, with no traceback.
 
 Examples
 --------
@@ -33,19 +36,19 @@ Examples
 from __future__ import annotations
 
 import argparse
+import errno
+import io
 import json
-import math
+import os
 import sys
-import time
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Sequence, TextIO
 
 import numpy as np
-import numpy.typing as npt
 
-from . import plots, report, robots, scenarios
+from . import compare, kinds, plots, report, reproduce, robots, scenarios
 from ._core import (
     AdaptarmError,
     Robot,
@@ -58,13 +61,9 @@ from ._core import (
     simulate,
     simulate_batch,
 )
+from ._progress import Progress
 
-__all__ = ["CONTROLLERS", "Check", "IdentityReport", "check_identities", "derive_controller", "main"]
-
-CONTROLLERS = ("slotine_li", "sadegh_horowitz", "kco89", "computed_torque", "pd_gravity", "passivity_based")
-"""The controller kinds `adaptarm compare` knows."""
-
-ADAPTIVE = ("slotine_li", "sadegh_horowitz", "kco89")
+__all__ = ["Check", "IdentityReport", "check_identities", "main"]
 
 
 @dataclass
@@ -271,52 +270,10 @@ def _info(args: argparse.Namespace) -> int:
 # simulation commands: run, reproduce, compare
 
 
-class _Progress:
-    """Progress on stderr: the fraction done of a long single run, ``done/total`` of a batch."""
-
-    def __init__(self, label: str, *, quiet: bool = False) -> None:
-        self.label = label
-        self.quiet = quiet
-        self.tty = sys.stderr.isatty()
-        self.start = time.monotonic()
-        self.last = 0.0
-        self.shown = False
-
-    def _show(self, text: str, *, force: bool = False) -> None:
-        now = time.monotonic()
-        if self.quiet or (not force and now - self.last < (0.2 if self.tty else 2.0)):
-            return
-        self.last = now
-        self.shown = True
-        if self.tty:
-            print(f"\r{self.label}: {text}\x1b[K", end="", file=sys.stderr, flush=True)
-        else:
-            print(f"{self.label}: {text}", file=sys.stderr, flush=True)
-
-    def batch(self, done: int, total: int) -> None:
-        """The `simulate_batch` progress callback."""
-        elapsed = time.monotonic() - self.start
-        eta = f", about {elapsed * (total - done) / done:.0f} s left" if 0 < done < total else ""
-        self._show(f"{done}/{total} runs done ({elapsed:.1f} s{eta})", force=done == total)
-
-    def run(self, fraction: float) -> None:
-        """The `simulate` progress callback: the fraction of a single run done, shown once the
-        run has taken more than a second."""
-        elapsed = time.monotonic() - self.start
-        if elapsed < 1.0 and not self.shown:
-            return
-        eta = f", about {elapsed * (1 - fraction) / fraction:.0f} s left" if 0 < fraction < 1 else ""
-        self._show(f"{100 * fraction:.0f} % of the run done ({elapsed:.1f} s{eta})", force=fraction >= 1.0 and self.shown)
-
-    def done(self) -> None:
-        if self.shown and self.tty and not self.quiet:
-            print(file=sys.stderr)
-
-
 def _simulate_with_progress(scenario: Scenario, label: str, *, quiet: bool = False) -> Run:
     """`simulate` with the fraction done shown on stderr once the run has taken more than a
     second (the engine reports its control steps; the GIL is released while it runs)."""
-    progress = _Progress(label, quiet=quiet)
+    progress = Progress(label, quiet=quiet)
     try:
         return simulate(scenario, progress=progress.run)
     finally:
@@ -349,30 +306,6 @@ def _scenario_arg(name: str) -> Scenario:
     if not path.exists() and (name in scenarios.names() or name in scenarios.ALIASES):
         return scenarios.load(name)
     return load_scenario(path)
-
-
-def _write(path: Path, text: str) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text if text.endswith("\n") else text + "\n")
-    return path
-
-
-def _plots_available(command: str) -> bool:
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
-        print(f"adaptarm {command}: matplotlib is not installed (pip install adaptarm[plot]); no plots written", file=sys.stderr)
-        return False
-    return True
-
-
-def _held(run: Run) -> bool:
-    """Whether every inequality the theory promises for this run held."""
-    c = run.certificate
-    if c is None:
-        return True
-    keys = ("h1_passive", "h2_output_strictly_passive", "v_l2_bound", "lyapunov_nonincreasing")
-    return all(c[k]["held"] for k in keys if c.get(k) is not None and c[k]["applicable"])
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -418,7 +351,7 @@ def _run(args: argparse.Namespace) -> int:
     print(report.metrics_table(run))
     print()
     print(report.certificate_text(run))
-    if not args.no_plots and _plots_available("run"):
+    if not args.no_plots and plots.available("run"):
         written += plots.run_figures(run, out, prefix=f"{name}_")
     print()
     print("wrote: " + ", ".join(str(p) for p in written))
@@ -426,121 +359,55 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    if args.paper == "pagilla2001":
-        from . import pagilla2001
-
-        return pagilla2001.cli(out=args.out)
-    s = scenarios.load("kco89")
-    out = Path(args.out) if args.out is not None else Path("out") / args.paper
-    try:
-        run = _simulate_with_progress(s, "adaptarm reproduce kelly1989", quiet=args.quiet)
-    except SimulationError as e:
-        print(f"adaptarm reproduce: the KCO89 case stopped early: {e}", file=sys.stderr)
-        e.run.save(out / "kelly1989_partial.npz")
-        return 1
-    written = [out / "kelly1989.npz"]
-    run.save(written[0])
-    written.append(scenarios.write("kco89", out / "scenario.toml"))
-    checks = report.kelly1989_checks(run)
-    title = "Kelly, Carelli & Ortega 1989, section 4.4 (KCO89-sim): KCO89 law + gradient adaptation, 2-link arm"
-    table = report.metrics_table(run)
-    cert = report.certificate_text(run)
-    lines = [f"# {title}", "", report.summary(run), "", "## Metrics", "", table, "", "## Certificate", "", cert, "", "## The paper's figures 5-9", ""]
-    lines += [f"* {'ok  ' if ok else 'FAIL'} {text}" for text, ok in checks]
-    written.append(_write(out / "report.md", "\n".join(lines)))
-    written.append(_write(out / "metrics.md", table))
-    written.append(_write(out / "metrics.json", json.dumps(run.metrics, indent=2)))
-    written.append(_write(out / "certificate.txt", cert))
-    if _plots_available("reproduce"):
-        written += plots.kelly1989_figures(run, out)
-    print("\n".join(lines))
-    print()
-    print("wrote: " + ", ".join(str(p) for p in written))
-    ok = all(ok for _, ok in checks) and _held(run)
-    print("the paper's facts and the certificate hold" if ok else "SOME CHECKS FAIL")
-    return 0 if ok else 1
+    if args.list or args.paper is None:
+        for name in reproduce.names():
+            print(f"{name}: {reproduce.module(name).TITLE}")
+        if args.paper is None and not args.list:
+            print("adaptarm reproduce: name a reproduction (above), e.g. adaptarm reproduce kelly1989", file=sys.stderr)
+            return 2
+        return 0
+    return reproduce.main(args.paper, args.out, quiet=args.quiet)
 
 
-def _sig(x: float) -> float:
-    """`x` to 4 significant digits (readable derived gains)."""
-    return float(f"{x:.4g}")
+def _controllers(text: str) -> list[str]:
+    """The ``--controllers`` list: comma-separated kinds, or ``all``."""
+    names = [k.strip() for k in text.split(",") if k.strip()]
+    if names == ["all"]:
+        return list(kinds.controller_kinds())
+    return names
 
 
-def derive_controller(kind: str, base: dict[str, Any], h_diag: npt.ArrayLike) -> dict[str, Any]:
-    """Gains of controller `kind` comparable with the `base` controller's on one arm.
-
-    Each joint gets the error-dynamics bandwidth ``k`` of the base controller (``sqrt(kp)`` for
-    the kv/kp controllers, ``lambda`` for Slotine-Li and the passivity-based law,
-    ``sqrt(kp / H_ii)`` for PD plus gravity), and the other controller is tuned to the same ``k``
-    with the model's mass-matrix diagonal ``H_ii`` at the start: Slotine-Li and passivity-based
-    ``lambda = k``, ``kd = k H_ii`` (error dynamics ``e'' + 2k e' + k^2 e = 0`` with exact
-    parameters); computed torque, KCO89 and Sadegh-Horowitz keep ``kv, kp`` (else ``2k, k^2``),
-    KCO89's filter pole ``lambda = max k``, Sadegh-Horowitz ``ki = k^3 / 10``, ``kd = k H_ii``;
-    PD plus gravity ``kp = k^2 H_ii``, ``kd = 2k H_ii``. A controller of the base's own kind keeps
-    its gains.
-
-    Parameters
-    ----------
-    kind : str
-        One of `CONTROLLERS`.
-    base : dict
-        The ``[controller]`` table of the case.
-    h_diag : array_like of float
-        ``H_ii`` of the controller's model at the initial state.
-
-    Returns
-    -------
-    dict
-        The ``[controller]`` table for `kind`.
-
-    Examples
-    --------
-    >>> base = {"kind": "kco89", "kv": [40.0, 60.0], "kp": [400.0, 900.0], "lambda": 30.0}
-    >>> derive_controller("slotine_li", base, [0.15, 0.04])
-    {'kind': 'slotine_li', 'lambda': [20.0, 30.0], 'kd': [3.0, 1.2]}
-    """
-    if kind == base["kind"]:
-        return dict(base)
-    h = np.asarray(h_diag, dtype=float)
-    n = h.size
-
-    def each(key: str) -> np.ndarray | None:
-        x = base.get(key)
-        if x is None:
-            return None
-        return np.full(n, float(x)) if isinstance(x, (int, float)) else np.asarray(x, dtype=float)
-
-    kv, kp = each("kv"), each("kp")
-    if kv is not None and kp is not None:
-        k = np.sqrt(kp)
-    elif base["kind"] in ("slotine_li", "passivity_based"):
-        k = each("lambda")
-    elif base["kind"] == "pd_gravity":
-        k = np.sqrt(each("kp") / h)
-    else:
-        raise ValueError(f"cannot derive gains from the controller {base}")
-    if kv is None or kp is None:
-        kv, kp = 2.0 * k, k**2
-    ls = lambda x: [_sig(v) for v in np.asarray(x, dtype=float)]  # noqa: E731
-    if kind in ("slotine_li", "passivity_based"):
-        return {"kind": kind, "lambda": ls(k), "kd": ls(k * h)}
-    if kind == "computed_torque":
-        return {"kind": kind, "kv": ls(kv), "kp": ls(kp)}
-    if kind == "kco89":
-        lam = float(base["lambda"]) if base["kind"] == "kco89" else _sig(float(k.max()))
-        return {"kind": kind, "kv": ls(kv), "kp": ls(kp), "lambda": lam}
-    if kind == "sadegh_horowitz":
-        return {"kind": kind, "kv": ls(kv), "kp": ls(kp), "ki": ls(k**3 / 10.0), "kd": ls(k * h)}
-    if kind == "pd_gravity":
-        return {"kind": kind, "kp": ls(k**2 * h), "kd": ls(2.0 * k * h)}
-    raise ValueError(f"unknown controller kind '{kind}'; known: {', '.join(CONTROLLERS)}")
+def _adaptation_note(runs: dict[str, Run], cases: compare.Cases) -> str:
+    """What adaptation buys: each adaptive controller against its fixed-estimate twin with the
+    same gains (`adaptarm.compare.twins`)."""
+    lines = []
+    for a, b in compare.twins(runs):
+        ga, gb = cases.scenarios[a].get("controller"), cases.scenarios[b].get("controller")
+        shared = kinds.shared_gains(a, b)
+        if any(ga.get(g) != gb.get(h) for g, h in shared.items()):
+            lines.append(f"* {a} and {b} were given different {', '.join(shared)} (--set): not the same law with and without adaptation")
+            continue
+        ma, mb = runs[a].metrics, runs[b].metrics
+        if ma is None or mb is None:
+            continue
+        after = ma["options"]["after"]
+        rms = max(ma["rms_error_after"]) / max(max(mb["rms_error_after"]), 1e-300)
+        peak = max(ma["peak_error_after"]) / max(max(mb["peak_error_after"]), 1e-300)
+        model_error = mb.get("parameter_error_relative")
+        held = f", {model_error:.3g} off the true ones relative" if model_error is not None else ""
+        lines.append(
+            f"* {a} against {b}, the same law with the same {', '.join(shared)} and fixed estimates (the model's parameters{held}): "
+            f"{a}'s max RMS error after {after:g} s is {rms:.3g} x {b}'s, its max peak error after {after:g} s {peak:.3g} x"
+        )
+    return "\n".join(["", "What adaptation buys:", ""] + lines) if lines else ""
 
 
 def _compare(args: argparse.Namespace) -> int:
-    kinds = [k.strip() for k in args.controllers.split(",") if k.strip()]
-    unknown = [k for k in kinds if k not in CONTROLLERS]
-    if not kinds or unknown:
-        print(f"adaptarm compare: unknown controller(s) {unknown}; known: {', '.join(CONTROLLERS)}", file=sys.stderr)
+    chosen = _controllers(args.controllers)
+    known = kinds.controller_kinds()
+    unknown = [k for k in chosen if k not in known]
+    if not chosen or unknown:
+        print(f"adaptarm compare: unknown controller(s) {unknown}; known: {', '.join(known)} (or all)", file=sys.stderr)
         return 2
     try:
         s = _scenario_arg(args.file)
@@ -548,34 +415,9 @@ def _compare(args: argparse.Namespace) -> int:
         common = {path: value for kind, path, value in sets if kind is None}
         if common:
             s = s.with_values(common)
-        # H_ii of the controller's model at the initial state (the first logged row)
-        first = simulate(s.with_values({"duration": s.get("sampling.period"), "output.metrics_after": 0.0, "output.monitors": False}))
-        h_diag = np.diag(s.model().mass_matrix(first.q[0]))
-        base_ctrl = s.get("controller")
-        base_law = s.get("adaptation")
         name = s.name or Path(args.file).stem
-        cases: list[Scenario] = []
-        notes: dict[str, str] = {}
-        for kind in kinds:
-            d = s.to_dict()
-            d["name"] = f"{name}_{kind}"
-            d["controller"] = derive_controller(kind, base_ctrl, h_diag)
-            if kind in ADAPTIVE:
-                d["adaptation"] = base_law
-            else:
-                d["adaptation"] = {"kind": "none"}
-                d.get("initial", {}).pop("theta_hat", None)
-            for k, path, value in sets:
-                if k == kind:
-                    head, _, last = path.rpartition(".")
-                    node = d
-                    for part in head.split(".") if head else []:
-                        node = node.setdefault(part, {})
-                    node[last] = value
-            gains = ", ".join(f"{k}={v}" for k, v in d["controller"].items() if k != "kind")
-            law = f"adaptation {d['adaptation']['kind']}" if kind in ADAPTIVE else "fixed estimates = the model's parameters"
-            notes[kind] = f"{gains}; {law}"
-            cases.append(Scenario.from_dict(d, base_dir=s.base_dir))
+        per_kind = [(k, path, value) for k, path, value in sets if k is not None]
+        c = compare.cases(s, chosen, overrides=per_kind)
     except (ScenarioError, OSError) as e:
         print(f"adaptarm compare: {args.file}: {e}", file=sys.stderr)
         return 2
@@ -583,13 +425,14 @@ def _compare(args: argparse.Namespace) -> int:
         print(f"adaptarm compare: {e}", file=sys.stderr)
         return 2
     out = Path(args.out) if args.out is not None else Path("out") / f"compare_{name}"
-    progress = _Progress("adaptarm compare", quiet=args.quiet)
-    results = simulate_batch(cases, progress=progress.batch, errors="return")
+    progress = Progress("adaptarm compare", quiet=args.quiet)
+    results = simulate_batch(list(c.scenarios.values()), progress=progress.batch, errors="return")
     progress.done()
     runs: dict[str, Run] = {}
+    notes = dict(c.notes)
     failed = []
     written = []
-    for kind, r in zip(kinds, results):
+    for kind, r in zip(c.scenarios, results, strict=True):
         if isinstance(r, SimulationError):
             failed.append(kind)
             notes[kind] = f"STOPPED at t = {r.t:g} s ({r.kind}); " + notes[kind]
@@ -598,10 +441,13 @@ def _compare(args: argparse.Namespace) -> int:
         written.append(out / f"{kind}.npz")
         r.save(written[-1])
     table = report.comparison_table(runs, notes)
-    lines = [f"# {name}: {', '.join(kinds)}", "", table]
-    written.append(_write(out / "compare.md", "\n".join(lines)))
-    written.append(_write(out / "metrics.json", json.dumps({k: r.metrics for k, r in runs.items()}, indent=2)))
-    if not args.no_plots and _plots_available("compare"):
+    lines = [f"# {name}: {', '.join(c.scenarios)}", "", table]
+    buys = _adaptation_note(runs, c)
+    if buys:
+        lines.append(buys)
+    written.append(report.write_text(out / "compare.md", "\n".join(lines)))
+    written.append(report.write_text(out / "metrics.json", json.dumps({k: r.metrics for k, r in runs.items()}, indent=2)))
+    if not args.no_plots and plots.available("compare"):
         written += plots.compare_figures(runs, out)
     print("\n".join(lines))
     print()
@@ -642,14 +488,15 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     run.set_defaults(func=_run)
 
+    listing = "; ".join(f"{n}: {reproduce.module(n).TITLE}" for n in reproduce.names())
     rep = sub.add_parser(
         "reproduce",
-        help="reproduce a paper's simulation: kelly1989 (figures 5-9, metrics, certificate)",
-        description="Reproduce the simulation of Kelly, Carelli & Ortega 1989, section 4.4: figures 5-9 (desired "
-        "trajectory, position errors, velocity errors, torques, parameter estimates) as PNG, a metrics table and the "
-        "passivity/Lyapunov certificate, from the scenario that ships with the package.",
+        help=f"reproduce a paper's simulation: {', '.join(reproduce.names())}",
+        description=f"Reproduce a paper's simulation from the scenarios that ship with the package: its figures (PNG), "
+        f"tables, certificate and report, and check the facts the paper shows. Reproductions: {listing}.",
     )
-    rep.add_argument("paper", choices=["kelly1989", "pagilla2001"], help="which paper (pagilla2001: PT01-exp, see adaptarm.pagilla2001)")
+    rep.add_argument("paper", nargs="?", default=None, choices=reproduce.names(), help="which paper (see --list)")
+    rep.add_argument("--list", action="store_true", help="list the reproductions and exit")
     rep.add_argument("--out", default=None, help="output directory (default out/<paper>)")
     rep.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     rep.set_defaults(func=_reproduce)
@@ -658,11 +505,11 @@ def _parser() -> argparse.ArgumentParser:
         "compare",
         help="the same case with several controllers: overlay plots and a table",
         description="Run the case of a scenario file with each controller (gains derived from the file's controller "
-        "to the same error bandwidth, see adaptarm.cli.derive_controller; override with --set KIND:PATH=VALUE), over "
-        "all cores, and write overlay plots, a table and the runs.",
+        "to the same error bandwidth, gains of the same meaning equal, see adaptarm.compare.derive_controller; override "
+        "with --set KIND:PATH=VALUE), over all cores, and write overlay plots, a table and the runs.",
     )
     cmp_.add_argument("file", help="scenario file (TOML), or the name of a built-in scenario (kco89)")
-    cmp_.add_argument("--controllers", required=True, help=f"comma-separated, from: {','.join(CONTROLLERS)}")
+    cmp_.add_argument("--controllers", required=True, help=f"comma-separated, from: {','.join(kinds.controller_kinds())}; or all")
     cmp_.add_argument("--out", default=None, help="output directory (default out/compare_<name>)")
     cmp_.add_argument(
         "--set",
@@ -677,8 +524,69 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+class _PipeSafe(io.TextIOBase):
+    """A text stream that survives its reader going away (``| head``): the first broken pipe
+    points the file descriptor at the null device (so nothing later, not even the final flush at
+    exit, fails) and every later write is dropped."""
+
+    def __init__(self, stream: TextIO) -> None:
+        self._stream = stream
+        self.broken = False
+
+    def _close_quietly(self) -> None:
+        self.broken = True
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, self._stream.fileno())
+            os.close(devnull)
+        except (OSError, ValueError, io.UnsupportedOperation):
+            pass
+
+    def _guard(self, call: Any, *args: Any) -> Any:
+        if self.broken:
+            return None
+        try:
+            return call(*args)
+        except BrokenPipeError:
+            self._close_quietly()
+        except OSError as e:
+            if e.errno != errno.EPIPE:
+                raise
+            self._close_quietly()
+        return None
+
+    def write(self, text: str) -> int:
+        """Writes `text` (dropped once the pipe is broken)."""
+        self._guard(self._stream.write, text)
+        return len(text)
+
+    def flush(self) -> None:
+        """Flushes (nothing once the pipe is broken)."""
+        self._guard(self._stream.flush)
+
+    def isatty(self) -> bool:
+        """Whether the stream is a terminal."""
+        return (not self.broken) and self._stream.isatty()
+
+    def fileno(self) -> int:
+        """The underlying file descriptor."""
+        return self._stream.fileno()
+
+    @property
+    def encoding(self) -> str:  # type: ignore[override]
+        """The underlying stream's encoding."""
+        return getattr(self._stream, "encoding", "utf-8")
+
+    def writable(self) -> bool:
+        """True."""
+        return True
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line with ``argv`` (default: ``sys.argv[1:]``); returns the exit status.
+
+    Output that nobody reads any more (a closed pipe) is dropped without a traceback and the
+    command finishes with its usual status; Ctrl-C outside a run exits with 130.
 
     Parameters
     ----------
@@ -688,11 +596,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     -------
     int
     """
-    args = _parser().parse_args(argv)
-    if args.command == "info" and args.samples < 1:
-        print("adaptarm info: --samples must be >= 1", file=sys.stderr)
-        return 2
-    return int(args.func(args))
+    out, err = sys.stdout, sys.stderr
+    sys.stdout, sys.stderr = _PipeSafe(out), _PipeSafe(err)
+    try:
+        args = _parser().parse_args(argv)
+        if args.command == "info" and args.samples < 1:
+            print("adaptarm info: --samples must be >= 1", file=sys.stderr)
+            return 2
+        status = int(args.func(args))
+        sys.stdout.flush()
+        return status
+    except KeyboardInterrupt:
+        print("\nadaptarm: interrupted", file=sys.stderr)
+        return 130
+    finally:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        sys.stdout, sys.stderr = out, err
 
 
 if __name__ == "__main__":

@@ -1,5 +1,5 @@
 """Plain-text reports of runs: metrics tables (one run per joint, or several runs side by side),
-the certificate, and the checks of the KCO89 paper's figures.
+the certificate, and the pieces every reproduction (`adaptarm.reproduce`) writes its report with.
 
 Examples
 --------
@@ -8,20 +8,22 @@ Examples
 >>> run = adaptarm.simulate(adaptarm.scenarios.load("kco89"))
 >>> print(report.metrics_table(run).splitlines()[0])
 | joint | RMS error (rad) | peak error (rad) | peak error after 0.5 s (rad) | settling time (s) | RMS velocity error (rad/s) | torque RMS (N m) | torque peak (N m) |
->>> all(ok for _, ok in report.kelly1989_checks(run))
+>>> report.certificate_text(run).startswith("H1: ")
 True
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import os
+from collections.abc import Iterable, Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ._core import Run
 
-__all__ = ["certificate_text", "comparison_table", "kelly1989_checks", "metrics_table", "summary"]
+__all__ = ["certificate_held", "certificate_text", "check_lines", "comparison_table", "metrics_table", "summary", "write_text", "write_texts"]
 
 
 def _num(x: Any, fmt: str = ".3e") -> str:
@@ -87,54 +89,88 @@ def metrics_table(run: Run) -> str:
     return "\n".join(lines)
 
 
-def comparison_table(runs: Mapping[str, Run | None], notes: Mapping[str, str] | None = None) -> str:
+def _after(run: Run) -> float:
+    m = run.metrics or {}
+    return float(m.get("options", {}).get("after", 0.0))
+
+
+def _torque_peak_after(run: Run) -> float | None:
+    sel = run.t >= _after(run)
+    return float(np.max(np.abs(run.tau[sel]))) if np.any(sel) else None
+
+
+def _columns(after: float) -> list[tuple[str, Any]]:
+    """The candidate columns of `comparison_table`: header and cell of a run with metrics."""
+
+    def settle(m: dict[str, Any]) -> str:
+        s = m["settling_time"]
+        return "not settled" if any(x is None for x in s) else _num(max(s), ".3f")
+
+    return [
+        ("status", lambda r, m: r.status + (f" at {r.stop_time:g} s ({r.stop_reason})" if r.status == "stopped" else "")),
+        ("max RMS error (rad)", lambda r, m: _num(max(m["rms_error"]))),
+        (f"max RMS error after {after:g} s (rad)", lambda r, m: _num(max(m["rms_error_after"]))),
+        (f"max peak error after {after:g} s (rad)", lambda r, m: _num(max(m["peak_error_after"]))),
+        ("max settling time (s)", lambda r, m: settle(m)),
+        ("max torque RMS (N m)", lambda r, m: _num(max(m["torque_rms"]), ".3f")),
+        ("max torque peak (N m)", lambda r, m: _num(max(m["torque_peak"]), ".3f")),
+        (f"max torque peak after {after:g} s (N m)", lambda r, m: _num(_torque_peak_after(r), ".3f")),
+        ("parameter error at the end, relative", lambda r, m: _num(m.get("parameter_error_relative"), ".3f")),
+    ]
+
+
+def comparison_table(runs: Mapping[str, Run | None], notes: Mapping[str, str] | None = None, *, keep_constant: bool = False) -> str:
     """Several runs of one case side by side, one row per run (worst joint of each metric).
+
+    A column whose cells are the same for every run says nothing about the difference between
+    them: it is left out of the table and its common value is given in a line below it
+    (``keep_constant=True`` keeps it). The errors after the transient (``output.metrics_after``)
+    and the peak torque after it separate controllers that share the peak at ``t = 0`` (gravity,
+    the first reference). The parameter error is ``|theta^(T) - theta| / |theta|`` in the
+    controller model's parameterisation (base parameters for ``model.parameterisation =
+    "base"``); for a controller without adaptation it is the model's own error.
 
     Parameters
     ----------
     runs : mapping of label to Run (None for a run that failed)
     notes : mapping of label to str, optional
         A remark per run (its gains, why it failed).
+    keep_constant : bool, optional
+        Keep the columns that are the same for every run.
 
     Returns
     -------
     str
+
+    Examples
+    --------
+    >>> import adaptarm
+    >>> s = adaptarm.scenarios.load("kco89")
+    >>> runs = {f"gamma {g}": adaptarm.simulate(s.with_values({"adaptation.gamma": g})) for g in (0.1, 0.2)}
+    >>> print(comparison_table(runs).splitlines()[-1])  # doctest: +ELLIPSIS
+    the same for every run (not in the table): status completed...
     """
-    head = [
-        "controller",
-        "status",
-        "max RMS error (rad)",
-        "max peak error after (rad)",
-        "max settling time (s)",
-        "max torque RMS (N m)",
-        "max torque peak (N m)",
-        "parameter error",
-        "notes",
-    ]
-    lines = [_row(head), _row(["---"] * len(head))]
+    ok = [r for r in runs.values() if r is not None and r.metrics is not None]
+    after = _after(ok[0]) if ok else 0.0
+    columns = _columns(after)
+    cells: dict[str, list[str]] = {}
     for label, run in runs.items():
-        note = (notes or {}).get(label, "")
         if run is None or run.metrics is None:
-            lines.append(_row([label, "failed" if run is None else run.status] + ["-"] * 6 + [note]))
-            continue
-        m = run.metrics
-        settle = m["settling_time"]
-        settle_cell = "not settled" if any(s is None for s in settle) else _num(max(settle), ".3f")
-        lines.append(
-            _row(
-                [
-                    label,
-                    run.status,
-                    _num(max(m["rms_error"])),
-                    _num(max(m["peak_error_after"])),
-                    settle_cell,
-                    _num(max(m["torque_rms"]), ".3f"),
-                    _num(max(m["torque_peak"]), ".3f"),
-                    _num(m.get("parameter_error")),
-                    note,
-                ]
-            )
-        )
+            cells[label] = ["failed" if run is None else run.status] + ["-"] * (len(columns) - 1)
+        else:
+            cells[label] = [f(run, run.metrics) for _, f in columns]
+    keep = list(range(len(columns)))
+    if not keep_constant and len(runs) > 1:
+        keep = [j for j in keep if len({c[j] for c in cells.values()}) > 1]
+    constant = [j for j in range(len(columns)) if j not in keep]
+    head = ["controller"] + [columns[j][0] for j in keep] + ["notes"]
+    lines = [_row(head), _row(["---"] * len(head))]
+    for label, row in cells.items():
+        lines.append(_row([str(label)] + [row[j] for j in keep] + [(notes or {}).get(label, "")]))
+    if constant:
+        first = next(iter(cells.values()))
+        same = ", ".join(f"{columns[j][0]} {first[j]}" for j in constant)
+        lines += ["", f"the same for every run (not in the table): {same}"]
     return "\n".join(lines)
 
 
@@ -155,11 +191,9 @@ def certificate_text(run: Run) -> str:
     return str(c["text"])
 
 
-def kelly1989_checks(run: Run) -> list[tuple[str, bool]]:
-    """What the paper's figures 5-9 show, checked on a run of the KCO89 case.
-
-    Errors converge to zero within the 2 s, the torques stay within a few N m, ``theta1^``
-    approaches 0.15 (the others need not converge).
+def certificate_held(run: Run) -> bool:
+    """Whether every inequality of the certificate that the theory promises for this run held
+    (true when the run has no certificate).
 
     Parameters
     ----------
@@ -167,19 +201,65 @@ def kelly1989_checks(run: Run) -> list[tuple[str, bool]]:
 
     Returns
     -------
-    list of (str, bool)
+    bool
     """
-    e = np.abs(run.q - run.q_ref)
-    ed = np.abs(run.qd - run.qd_ref)
-    late = run.t >= run.t[-1] - 0.25
-    tau = float(np.abs(run.tau).max())
-    th1 = float(run.theta_hat[-1, 0])
-    return [
-        (f"position errors converge: max |e| over the last 0.25 s = {e[late].max():.2e} rad (< 1e-3)", bool(e[late].max() < 1e-3)),
-        (f"velocity errors converge: max |e'| over the last 0.25 s = {ed[late].max():.2e} rad/s (< 1e-2)", bool(ed[late].max() < 1e-2)),
-        (f"torques within a few N m: max |tau| = {tau:.2f} N m (< 10)", tau < 10.0),
-        (f"theta1^ approaches 0.15: theta1^({run.t[-1]:g} s) = {th1:.4f} (within 0.005)", abs(th1 - 0.15) < 5e-3),
-    ]
+    c = run.certificate
+    if c is None:
+        return True
+    keys = ("h1_passive", "h2_output_strictly_passive", "v_l2_bound", "lyapunov_nonincreasing")
+    return all(c[k]["held"] for k in keys if c.get(k) is not None and c[k]["applicable"])
+
+
+def check_lines(checks: Iterable[tuple[str, bool]]) -> list[str]:
+    """Checks as Markdown list items, ``* ok  what`` or ``* FAIL what``.
+
+    Parameters
+    ----------
+    checks : iterable of (str, bool)
+
+    Returns
+    -------
+    list of str
+
+    Examples
+    --------
+    >>> check_lines([("errors converge", True), ("torques small", False)])
+    ['* ok   errors converge', '* FAIL torques small']
+    """
+    return [f"* {'ok  ' if ok else 'FAIL'} {text}" for text, ok in checks]
+
+
+def write_text(path: str | os.PathLike[str], text: str) -> Path:
+    """Writes `text` (with a final newline) to `path`, creating its directory; returns the path.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    text : str
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text if text.endswith("\n") else text + "\n")
+    return out
+
+
+def write_texts(out: str | os.PathLike[str], texts: Mapping[str, str]) -> list[Path]:
+    """Writes each ``name: text`` of `texts` into the directory `out`; returns the paths in order.
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+    texts : mapping of file name to text
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    return [write_text(Path(out) / name, text) for name, text in texts.items()]
 
 
 def summary(run: Run) -> str:

@@ -1,0 +1,136 @@
+"""The source papers' simulations reproduced: one module per paper, one face for all.
+
+``adaptarm reproduce NAME`` runs `main` with a name of `REGISTRY`. Each reproduction module
+defines
+
+* ``TITLE``: one line, shown by ``adaptarm reproduce --list`` and the command's help;
+* ``VERDICT``: the last line printed when every check holds, and when one does not;
+* ``reproduce(out, *, plots=True, progress=None) -> Outcome``: runs the paper's cases, writes
+  the report, tables, runs and figures into ``out`` and says whether the paper's facts hold
+  (`progress` is an ``adaptarm._progress.Progress``: ``progress.run(fraction)`` for one run,
+  ``progress.batch(done, total)`` for a batch).
+
+and draws its figures and writes its report with the shared helpers of `adaptarm.plots`
+(`~adaptarm.plots.new_figure`, `~adaptarm.plots.joint_axes`, `~adaptarm.plots.save_figure`, the
+``plot_*`` functions) and `adaptarm.report` (`~adaptarm.report.check_lines`,
+`~adaptarm.report.write_texts`). Adding a paper is one module here and one line in `REGISTRY`.
+
+Examples
+--------
+>>> from adaptarm import reproduce
+>>> reproduce.names()
+['kelly1989', 'pagilla2001']
+>>> reproduce.module("kelly1989").TITLE  # doctest: +ELLIPSIS
+'Kelly, Carelli & Ortega 1989...'
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import ModuleType
+
+from .. import plots as _plots
+from .._progress import Progress
+
+__all__ = ["REGISTRY", "Outcome", "main", "module", "names"]
+
+REGISTRY: dict[str, str] = {
+    "kelly1989": "kelly1989",
+    "pagilla2001": "pagilla2001",
+}
+"""The reproductions: the name ``adaptarm reproduce`` takes, and its module in this package."""
+
+
+@dataclass
+class Outcome:
+    """What a reproduction did.
+
+    Attributes
+    ----------
+    text : str
+        The report (printed, and written as ``report.md``).
+    written : list of pathlib.Path
+        The files written, in order.
+    ok : bool
+        Whether every check holds.
+    stopped : str, optional
+        Why a run of the reproduction stopped early (then nothing else is reported).
+    """
+
+    text: str = ""
+    written: list[Path] = field(default_factory=list)
+    ok: bool = False
+    stopped: str | None = None
+
+
+def names() -> list[str]:
+    """The names of the reproductions, as ``adaptarm reproduce`` takes them.
+
+    Returns
+    -------
+    list of str
+    """
+    return list(REGISTRY)
+
+
+def module(name: str) -> ModuleType:
+    """The module of reproduction `name`.
+
+    Parameters
+    ----------
+    name : str
+
+    Returns
+    -------
+    module
+
+    Raises
+    ------
+    KeyError
+        An unknown name (the message lists the known ones).
+    """
+    if name not in REGISTRY:
+        raise KeyError(f"unknown reproduction '{name}'; known: {', '.join(REGISTRY)}")
+    return importlib.import_module(f"{__name__}.{REGISTRY[name]}")
+
+
+def main(name: str, out: str | os.PathLike[str] | None = None, *, quiet: bool = False, plots: bool = True) -> int:
+    """``adaptarm reproduce NAME [--out DIR]``: runs the reproduction, prints its report, the
+    files written and its verdict; returns the exit status (0 when every check holds, 1 when one
+    does not or a run stopped early).
+
+    Parameters
+    ----------
+    name : str
+        A name of `REGISTRY`.
+    out : str or os.PathLike, optional
+        The output directory (default ``out/<name>``).
+    quiet : bool, optional
+        No progress on stderr.
+    plots : bool, optional
+        Write the figures (skipped, with a message, when matplotlib is missing).
+
+    Returns
+    -------
+    int
+    """
+    mod = module(name)
+    d = Path(out) if out is not None else Path("out") / name
+    plots = plots and _plots.available("reproduce")
+    progress = Progress(f"adaptarm reproduce {name}", quiet=quiet)
+    try:
+        outcome: Outcome = mod.reproduce(d, plots=plots, progress=progress)
+    finally:
+        progress.done()
+    if outcome.stopped is not None:
+        print(f"adaptarm reproduce: {outcome.stopped}", file=sys.stderr)
+        return 1
+    print(outcome.text)
+    print()
+    print("wrote: " + ", ".join(str(p) for p in outcome.written))
+    print(mod.VERDICT[0] if outcome.ok else mod.VERDICT[1])
+    return 0 if outcome.ok else 1
