@@ -323,8 +323,10 @@ def test_ctrl_c_outside_a_run_exits_130(monkeypatch, capsys):
 
 
 def test_reproduce_lists_the_registry(capsys):
+    from adaptarm import reproduce
+
     assert main(["reproduce", "--list"]) == 0
     out = capsys.readouterr().out
-    for name in adaptarm.reproduce.names():
+    for name in reproduce.names():
         assert out.count(f"{name}: ") == 1
     assert main(["reproduce"]) == 2

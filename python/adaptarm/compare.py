@@ -48,10 +48,10 @@ def _bandwidth(base: Mapping[str, Any], h: np.ndarray) -> np.ndarray:
         return np.sqrt(role["K_p"])
     if "Lambda" in role:
         return role["Lambda"]
-    if "pd_gravity K_p (N m)" in role:
-        return np.sqrt(role["pd_gravity K_p (N m)"] / h)
-    if "pt01 K_p (N m)" in role and "D_tau" in role and "pt01 a" in role:
-        return np.sqrt((role["pt01 K_p (N m)"] + role["pt01 a"] * role["D_tau"]) / h)
+    if "pd_gravity.kp" in role:
+        return np.sqrt(role["pd_gravity.kp"] / h)
+    if "pt01.kp" in role and "D_tau" in role and "pt01.a" in role:
+        return np.sqrt((role["pt01.kp"] + role["pt01.a"] * role["D_tau"]) / h)
     raise ValueError(f"cannot derive gains from the controller {dict(base)}")
 
 
@@ -115,11 +115,11 @@ def derive_controller(kind: str, base: Mapping[str, Any], h_diag: npt.ArrayLike)
         "K_v": ls(2.0 * k),
         "K_p": ls(k**2),
         "K_i": ls(k**3 / 10.0),
-        "kco89 filter pole": _sig(float(k.max())),
-        "pd_gravity K_p (N m)": ls(k**2 * h),
+        "kco89.lambda": _sig(float(k.max())),
+        "pd_gravity.kp": ls(k**2 * h),
         "D_tau": ls(2.0 * k * h),
-        "pt01 K_p (N m)": ls(k**2 * h / 2.0),
-        "pt01 a": _sig(float(k.max()) / 4.0),
+        "pt01.kp": ls(k**2 * h / 2.0),
+        "pt01.a": _sig(float(k.max()) / 4.0),
     }
     for g, role in kinds.gain_roles(base["kind"]).items():
         if g in base:

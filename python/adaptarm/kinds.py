@@ -40,15 +40,15 @@ _CONTROLLERS: tuple[tuple[str, bool, tuple[str, ...]], ...] = (
 #   "K_p"     1/s^2    error-dynamics stiffness per unit inertia (same f1)
 #   "K_i"     1/s^3    Sadegh-Horowitz's integral term in f1
 #   "D_tau"   N m s    damping torque per velocity error, tau = ... - D_tau e'
-#   others are a kind's own (no other kind has a gain of that meaning)
+#   "<kind>.<gain>"    a kind's own (no other kind has a gain of that meaning)
 _ROLES: dict[str, dict[str, str]] = {
     "slotine_li": {"lambda": "Lambda", "kd": "K_D"},
     "passivity_based": {"lambda": "Lambda", "kd": "K_D"},
     "sadegh_horowitz": {"kv": "K_v", "kp": "K_p", "ki": "K_i", "kd": "K_D"},
-    "kco89": {"kv": "K_v", "kp": "K_p", "lambda": "kco89 filter pole"},
+    "kco89": {"kv": "K_v", "kp": "K_p", "lambda": "kco89.lambda"},
     "computed_torque": {"kv": "K_v", "kp": "K_p"},
-    "pd_gravity": {"kp": "pd_gravity K_p (N m)", "kd": "D_tau"},
-    "pt01": {"kv": "D_tau", "kp": "pt01 K_p (N m)", "a": "pt01 a"},
+    "pd_gravity": {"kp": "pd_gravity.kp", "kd": "D_tau"},
+    "pt01": {"kv": "D_tau", "kp": "pt01.kp", "a": "pt01.a"},
 }
 
 
