@@ -329,4 +329,17 @@ def test_reproduce_lists_the_registry(capsys):
     out = capsys.readouterr().out
     for name in reproduce.names():
         assert out.count(f"{name}: ") == 1
+        mod = reproduce.module(name)  # the face every reproduction module offers
+        assert isinstance(mod.TITLE, str) and out.count(mod.TITLE) == 1
+        assert len(mod.VERDICT) == 2 and all(isinstance(v, str) for v in mod.VERDICT)
+        assert callable(mod.reproduce)
     assert main(["reproduce"]) == 2
+    with pytest.raises(KeyError, match="known: kelly1989"):
+        reproduce.module("nope")
+
+
+def test_without_matplotlib_the_commands_write_everything_but_the_plots(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib raises ImportError
+    assert main(["run", str(KCO89_FILE), "--out", str(tmp_path), "-q"]) == 0
+    assert "matplotlib is not installed" in capsys.readouterr().err
+    assert (tmp_path / "kco89.npz").is_file() and not list(tmp_path.glob("*.png"))
