@@ -23,7 +23,7 @@ error and the plant's motion within a sample. `observer_bound` evaluates it samp
 
 Examples
 --------
->>> from adaptarm import pagilla2001
+>>> from adaptarm.reproduce import pagilla2001
 >>> res = pagilla2001.run_all(noise=False)
 >>> all(ok for _, ok in pagilla2001.checks(res))
 True
@@ -42,17 +42,20 @@ from typing import Any
 
 import numpy as np
 
-from . import scenarios
-from ._core import Run, Scenario, simulate_batch
+from .. import plots as _plots
+from .. import report, scenarios
+from .._core import Run, Scenario, simulate_batch
+from . import Outcome
 
 __all__ = [
     "INITIAL_ESTIMATES",
     "NOISE_STD",
+    "TITLE",
     "TRUE_PARAMETERS",
+    "VERDICT",
     "Results",
     "build_scenarios",
     "checks",
-    "cli",
     "estimation_peak",
     "estimation_rms",
     "figures",
@@ -65,6 +68,12 @@ __all__ = [
     "run_all",
     "transient_text",
 ]
+
+TITLE = "Pagilla & Tomizuka 2001 (PT01-exp): adaptive output feedback with a velocity observer, 2-link direct-drive arm, T = 4 ms"
+"""What is reproduced (the report's title)."""
+
+VERDICT = ("the targets hold", "SOME CHECKS FAIL")
+"""The last line printed: every check holds, or one does not."""
 
 TRUE_PARAMETERS = (3.5, 0.3, 0.45)
 """The project's true ``(p1, p2, p3)`` of the PT01 arm (SPEC.md section 4)."""
@@ -445,34 +454,8 @@ def noise_table(res: Results) -> str:
 # figures
 
 
-def _pyplot() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _joint_axes(plt: Any, n: int, title: str, height: float = 1.9) -> tuple[Any, Any]:
-    fig, axes = plt.subplots(n, 1, sharex=True, figsize=(8.5, 1.2 + height * n), squeeze=False)
-    axes[0, 0].set_title(title, fontsize=10)
-    axes[-1, 0].set_xlabel("t (s)")
-    for ax in axes[:, 0]:
-        ax.grid(alpha=0.3)
-    return fig, axes[:, 0]
-
-
-def _save(fig: Any, plt: Any, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
-
-
 def _overlay(runs: Mapping[str, Run], value: Callable[[Run], np.ndarray], title: str, ylabel: str, path: Path, *, band: tuple[float, ...] | None = None, after: float | None = None) -> Path:
-    plt = _pyplot()
-    fig, axes = _joint_axes(plt, 2, title)
+    fig, axes = _plots.joint_axes(2, title, width=8.5, height=1.9, top=1.2, title_size=10)
     for i, ax in enumerate(axes):
         for label, run in runs.items():
             ax.plot(run.t, value(run)[:, i], lw=0.9, label=label)
@@ -484,7 +467,7 @@ def _overlay(runs: Mapping[str, Run], value: Callable[[Run], np.ndarray], title:
         ax.set_ylabel(f"joint {i + 1}\n{ylabel}", fontsize=8)
         ax.axhline(0.0, color="0.6", lw=0.5)
     axes[0].legend(fontsize=7, loc="upper right")
-    return _save(fig, plt, path)
+    return _plots.save_figure(fig, path)
 
 
 def figures(res: Results, out: _Dir) -> list[Path]:
@@ -507,7 +490,6 @@ def figures(res: Results, out: _Dir) -> list[Path]:
     -------
     list of pathlib.Path
     """
-    plt = _pyplot()
     d = Path(out)
     d.mkdir(parents=True, exist_ok=True)
     files: list[Path] = []
@@ -515,7 +497,7 @@ def figures(res: Results, out: _Dir) -> list[Path]:
     pair = {f"p^(0) = {INITIAL_ESTIMATES['A']}": a, f"p^(0) = {INITIAL_ESTIMATES['B']}": b}
 
     # fig. 2: the desired motion
-    fig = plt.figure(figsize=(10.0, 6.0))
+    fig = _plots.new_figure((10.0, 6.0))
     ax = fig.add_subplot(1, 3, 1)
     l1 = l2 = 0.5
     qd = a.q_ref
@@ -540,13 +522,14 @@ def figures(res: Results, out: _Dir) -> list[Path]:
         axk.grid(alpha=0.3)
         axk.set_title("joint 2" if j == 0 else "", fontsize=9)
     fig.suptitle("Fig. 2: desired motion, 14 circles (centre (0.6, 0.2) m, radius 0.15 m) in 16 s, by inverse kinematics (elbow down)", fontsize=9)
-    files.append(_save(fig, plt, d / "fig2_desired_motion.png"))
+    files.append(_plots.save_figure(fig, d / "fig2_desired_motion.png"))
 
     files.append(_overlay(pair, lambda r: r.q - r.q_ref, "Fig. 3: position errors e = q - q_d (PT01, T = 4 ms, 16-bit encoders)", "e (rad)", d / "fig3_position_errors.png", band=(0.01, 0.015), after=2.0))
     files.append(_overlay(pair, lambda r: r.qd_hat - r.qd, "Fig. 4: velocity-estimation errors qd_hat - qd (PT01 observer)", "(rad/s)", d / "fig4_velocity_estimation_errors.png", band=(0.2, 0.2), after=0.5))
     files.append(_overlay(pair, lambda r: r.tau, "Fig. 5: torques", "tau (N m)", d / "fig5_torques.png"))
 
-    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8.5, 6.5))
+    fig = _plots.new_figure((8.5, 6.5))
+    axes = fig.subplots(3, 1, sharex=True)
     for j, ax in enumerate(axes):
         for label, run in pair.items():
             ax.plot(run.t, run.theta_hat[:, j], lw=1.1, label=label)
@@ -557,10 +540,11 @@ def figures(res: Results, out: _Dir) -> list[Path]:
     axes[0].set_title("Fig. 6: parameter estimates (gradient law, Gamma = diag(2, 0.2, 0.5))", fontsize=10)
     axes[0].legend(fontsize=7, ncol=2)
     axes[-1].set_xlabel("t (s)")
-    files.append(_save(fig, plt, d / "fig6_parameter_estimates.png"))
+    files.append(_plots.save_figure(fig, d / "fig6_parameter_estimates.png"))
 
     pbc = {"T = 4 ms": res.runs["passivity_4ms"], "T = 2 ms": res.runs["passivity_2ms"]}
-    fig, axes = plt.subplots(3, 2, sharex=True, figsize=(11.0, 7.5), squeeze=False)
+    fig = _plots.new_figure((11.0, 7.5))
+    axes = fig.subplots(3, 2, sharex=True, squeeze=False)
     for i in range(2):
         for label, run in pbc.items():
             axes[0, i].plot(run.t, (run.q - run.q_ref)[:, i], lw=0.8, label=label)
@@ -575,12 +559,12 @@ def figures(res: Results, out: _Dir) -> list[Path]:
             ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=7)
     fig.suptitle("Figs. 7-12: passivity-based controller, exact parameters, one-step finite differences (Lambda = 20, K_D = diag(30, 5))", fontsize=9)
-    files.append(_save(fig, plt, d / "fig7_12_passivity_based.png"))
+    files.append(_plots.save_figure(fig, d / "fig7_12_passivity_based.png"))
 
     kick = observer_bound(res.runs["kick"])
     t = res.runs["kick"].t
     sel = t <= 1.0
-    fig, axes = _joint_axes(plt, 2, f"Observer transient from x2^(0) = {KICK} rad/s: |qd_hat - qd| and its stated bound")
+    fig, axes = _plots.joint_axes(2, width=8.5, height=1.9, top=1.2, title_size=10, title=f"Observer transient from x2^(0) = {KICK} rad/s: |qd_hat - qd| and its stated bound")
     for i, ax in enumerate(axes):
         ax.semilogy(t[sel], np.maximum(kick["error"][sel, i], 1e-6), lw=1.0, label="|e~2| (run)")
         ax.semilogy(t[sel], kick["bound"][sel, i], "k--", lw=0.9, label="bound (pointwise)")
@@ -589,10 +573,11 @@ def figures(res: Results, out: _Dir) -> list[Path]:
         ax.set_ylim(1e-4, 20.0)
         ax.set_ylabel(f"joint {i + 1}\n(rad/s)", fontsize=8)
     axes[0].legend(fontsize=7, loc="upper right")
-    files.append(_save(fig, plt, d / "observer_transient.png"))
+    files.append(_plots.save_figure(fig, d / "observer_transient.png"))
 
     off = {"e_A (PT01)": res.runs["offset_bounded"], "e (plain, ablation)": res.runs["offset_plain"]}
-    fig, axes = plt.subplots(3, 2, sharex=True, figsize=(11.0, 7.5), squeeze=False)
+    fig = _plots.new_figure((11.0, 7.5))
+    axes = fig.subplots(3, 2, sharex=True, squeeze=False)
     for i in range(2):
         for label, run in off.items():
             sel = run.t <= 2.0
@@ -608,10 +593,11 @@ def figures(res: Results, out: _Dir) -> list[Path]:
             ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=7)
     fig.suptitle(f"What the bounded error buys: initial position error {OFFSET} rad on each joint, first 2 s", fontsize=9)
-    files.append(_save(fig, plt, d / "bounded_error.png"))
+    files.append(_plots.save_figure(fig, d / "bounded_error.png"))
 
     if "noise_pt01_4ms" in res.runs:
-        fig, axes = plt.subplots(1, 2, figsize=(10.0, 4.0), sharey=True)
+        fig = _plots.new_figure((10.0, 4.0))
+        axes = fig.subplots(1, 2, sharey=True)
         kinds = ("pt01", "dirty_derivative", "finite_difference")
         for i, ax in enumerate(axes):
             for k, ms in enumerate((4, 2)):
@@ -623,11 +609,11 @@ def figures(res: Results, out: _Dir) -> list[Path]:
         axes[0].set_ylabel("RMS qd_hat - qd, t >= 0.5 s (rad/s)", fontsize=8)
         axes[0].legend(fontsize=8)
         fig.suptitle(f"Velocity estimation with encoder noise {NOISE_STD:g} rad", fontsize=9)
-        files.append(_save(fig, plt, d / "noise_velocity_estimation.png"))
+        files.append(_plots.save_figure(fig, d / "noise_velocity_estimation.png"))
     return files
 
 
-def reproduce(out: _Dir, *, plots: bool = True, progress: Callable[[int, int], object] | None = None) -> tuple[str, list[Path], bool]:
+def reproduce(out: _Dir, *, plots: bool = True, progress: Any = None) -> Outcome:
     """Runs the whole reproduction and writes its report, tables, runs and figures to ``out``.
 
     Parameters
@@ -636,17 +622,17 @@ def reproduce(out: _Dir, *, plots: bool = True, progress: Callable[[int, int], o
         Output directory (created).
     plots : bool, optional
         Write the PNG figures (needs matplotlib).
-    progress : callable, optional
-        ``progress(done, total)`` over the batch.
+    progress : adaptarm._progress.Progress, optional
+        Shows ``done/total`` of the batch.
 
     Returns
     -------
-    (str, list of pathlib.Path, bool)
+    Outcome
         The report text, the files written, and whether every check holds.
     """
     d = Path(out)
     d.mkdir(parents=True, exist_ok=True)
-    res = run_all(noise=True, progress=progress)
+    res = run_all(noise=True, progress=None if progress is None else progress.batch)
     written: list[Path] = []
     for name in ("pt01_A", "pt01_B", "passivity_4ms", "passivity_2ms"):
         path = d / f"{name}.npz"
@@ -655,9 +641,8 @@ def reproduce(out: _Dir, *, plots: bool = True, progress: Callable[[int, int], o
     for name in ("pt01", "pt01_passivity"):
         written.append(scenarios.write(name, d / f"{name}.toml"))
     cks = checks(res)
-    title = "Pagilla & Tomizuka 2001 (PT01-exp): adaptive output feedback with a velocity observer, 2-link direct-drive arm, T = 4 ms"
     parts = [
-        f"# {title}",
+        f"# {TITLE}",
         "",
         "Scenarios: pt01 (PT01 controller + observer, gradient law) and pt01_passivity (PT01 eq. 29), as shipped with the package.",
         "",
@@ -676,43 +661,9 @@ def reproduce(out: _Dir, *, plots: bool = True, progress: Callable[[int, int], o
         "## Checks (issue 4 targets)",
         "",
     ]
-    parts += [f"* {'ok  ' if ok else 'FAIL'} {text}" for text, ok in cks]
+    parts += report.check_lines(cks)
     text = "\n".join(parts)
-    for name, body in (("report.md", text), ("paper_table.md", paper_table(res)), ("noise_table.md", noise_table(res)), ("transient.md", transient_text(res))):
-        path = d / name
-        path.write_text(body + "\n")
-        written.append(path)
+    written += report.write_texts(d, {"report.md": text, "paper_table.md": paper_table(res), "noise_table.md": noise_table(res), "transient.md": transient_text(res)})
     if plots:
         written += figures(res, d)
-    return text, written, all(ok for _, ok in cks)
-
-
-def cli(*, out: _Dir | None = None, plots: bool = True) -> int:
-    """``adaptarm reproduce pagilla2001 [--out DIR]``: runs `reproduce`, prints the report and
-    the files written; returns the exit status (0 when every check holds, 1 otherwise).
-
-    Parameters
-    ----------
-    out : str or os.PathLike, optional
-        Output directory (default ``out/pagilla2001``).
-    plots : bool, optional
-        Write the figures (skipped with a message when matplotlib is missing).
-
-    Returns
-    -------
-    int
-    """
-    import sys
-
-    if plots:
-        try:
-            import matplotlib  # noqa: F401
-        except ImportError:
-            print("adaptarm reproduce: matplotlib is not installed (pip install adaptarm[plot]); no plots written", file=sys.stderr)
-            plots = False
-    text, written, ok = reproduce(Path(out) if out is not None else Path("out") / "pagilla2001", plots=plots)
-    print(text)
-    print()
-    print("wrote: " + ", ".join(str(p) for p in written))
-    print("the targets hold" if ok else "SOME CHECKS FAIL")
-    return 0 if ok else 1
+    return Outcome(text=text, written=written, ok=all(ok for _, ok in cks))
