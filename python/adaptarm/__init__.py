@@ -14,10 +14,11 @@ Examples
 True
 """
 
-from . import robots, scenarios
+from . import kinds, robots, scenarios
 from ._core import (
     AdaptarmError,
     BaseParameters,
+    Controller,
     ControllerError,
     DynamicsError,
     Mistake,
@@ -30,6 +31,7 @@ from ._core import (
     ScenarioError,
     ShapeError,
     SimulationError,
+    Trajectory,
     TreeError,
     UrdfError,
     __version__,
@@ -42,6 +44,7 @@ from ._core import (
 __all__ = [
     "AdaptarmError",
     "BaseParameters",
+    "Controller",
     "ControllerError",
     "DynamicsError",
     "Mistake",
@@ -54,9 +57,11 @@ __all__ = [
     "ScenarioError",
     "ShapeError",
     "SimulationError",
+    "Trajectory",
     "TreeError",
     "UrdfError",
     "__version__",
+    "kinds",
     "load_run",
     "load_scenario",
     "robots",

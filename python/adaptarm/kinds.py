@@ -1,12 +1,9 @@
-"""What the Python side knows about the controller kinds: their names, which adapt, their gains,
-and which gains of different kinds mean the same thing.
+"""The controller kinds as the core's registry of kinds gives them (``adaptarm.kinds()``): their
+names, which adapt, their gains, and which gains of different kinds mean the same thing.
 
-This is the one place in ``python/adaptarm`` that lists kinds; every other module asks these
-functions. The names, the adaptive flag and the gains mirror the scenario format of the Rust core
-(``crates/sim/src/scenario.rs``); they will come from the core's registry of kinds (exposed as
-``adaptarm._core``) once it exists, and the bodies below will then only read it. The gain roles
-(`gain_roles`) are the Python side's own knowledge of what each gain does in its controller's
-equations, used by ``adaptarm compare`` to give kinds that share a gain the same value.
+Every Python module asks these functions rather than listing kinds itself; the lists come from
+the one registry in the Rust core (``crates/sim/src/registry.rs``) that scenario validation, the
+engine and the certificate use, so a kind added there appears here with no change.
 
 Examples
 --------
@@ -19,42 +16,44 @@ Examples
 
 from __future__ import annotations
 
-__all__ = ["controller_gains", "controller_kinds", "gain_roles", "is_adaptive", "shared_gains"]
+from functools import cache
+from typing import Any
 
-# The controller kinds of the scenario format: (name, adaptive, gains it requires).
-# To come from the core's registry (adaptarm._core), which validation and the runner use.
-_CONTROLLERS: tuple[tuple[str, bool, tuple[str, ...]], ...] = (
-    ("slotine_li", True, ("lambda", "kd")),
-    ("sadegh_horowitz", True, ("kv", "kp", "ki", "kd")),
-    ("kco89", True, ("kv", "kp", "lambda")),
-    ("computed_torque", False, ("kv", "kp")),
-    ("pd_gravity", False, ("kp", "kd")),
-    ("passivity_based", False, ("lambda", "kd")),
-    ("pt01", True, ("kv", "kp", "a")),
-)
+from . import _core
 
-# What each gain is in its controller's equations (e = q - q_d, s = e' + Lambda e):
-#   "Lambda"  1/s      the sliding surface's bandwidth, q'_r = q'_d - Lambda e
-#   "K_D"     N m s    the feedback on s (or on KCO89's v), tau = ... - K_D s
-#   "K_v"     1/s      error-dynamics damping per unit inertia, f1 = q''_d - K_v e' - K_p e - ...
-#   "K_p"     1/s^2    error-dynamics stiffness per unit inertia (same f1)
-#   "K_i"     1/s^3    Sadegh-Horowitz's integral term in f1
-#   "D_tau"   N m s    damping torque per velocity error, tau = ... - D_tau e'
-#   "<kind>.<gain>"    a kind's own (no other kind has a gain of that meaning)
-_ROLES: dict[str, dict[str, str]] = {
-    "slotine_li": {"lambda": "Lambda", "kd": "K_D"},
-    "passivity_based": {"lambda": "Lambda", "kd": "K_D"},
-    "sadegh_horowitz": {"kv": "K_v", "kp": "K_p", "ki": "K_i", "kd": "K_D"},
-    "kco89": {"kv": "K_v", "kp": "K_p", "lambda": "kco89.lambda"},
-    "computed_torque": {"kv": "K_v", "kp": "K_p"},
-    "pd_gravity": {"kp": "pd_gravity.kp", "kd": "D_tau"},
-    "pt01": {"kv": "D_tau", "kp": "pt01.kp", "a": "pt01.a"},
-}
+__all__ = ["controller_gains", "controller_kinds", "gain_roles", "is_adaptive", "registry", "shared_gains"]
 
 
-def _entry(kind: str) -> tuple[str, bool, tuple[str, ...]]:
-    for entry in _CONTROLLERS:
-        if entry[0] == kind:
+@cache
+def _registry() -> dict[str, list[dict[str, Any]]]:
+    return _core.kinds()
+
+
+def _controllers() -> list[dict[str, Any]]:
+    return _registry()["controller.kind"]
+
+
+def registry() -> dict[str, list[dict[str, Any]]]:
+    """The registry of kinds of the core: for every scenario field that names a kind
+    (``"controller.kind"``, ``"adaptation.kind"``, ``"observer.kind"``, ...), its kinds with their
+    summaries, required and optional fields, and for controllers ``adaptive``, ``theory`` (the
+    theorem their certificate applies) and ``gain_roles``.
+
+    Returns
+    -------
+    dict of str to list of dict
+
+    Examples
+    --------
+    >>> [k["name"] for k in registry()["adaptation.kind"]]
+    ['none', 'gradient', 'pi', 'composite']
+    """
+    return {field: [dict(k) for k in entries] for field, entries in _registry().items()}
+
+
+def _entry(kind: str) -> dict[str, Any]:
+    for entry in _controllers():
+        if entry["name"] == kind:
             return entry
     raise ValueError(f"unknown controller kind '{kind}'; known: {', '.join(controller_kinds())}")
 
@@ -66,7 +65,7 @@ def controller_kinds() -> tuple[str, ...]:
     -------
     tuple of str
     """
-    return tuple(name for name, _, _ in _CONTROLLERS)
+    return tuple(entry["name"] for entry in _controllers())
 
 
 def is_adaptive(kind: str) -> bool:
@@ -85,7 +84,7 @@ def is_adaptive(kind: str) -> bool:
     ValueError
         An unknown kind (the message lists the known ones).
     """
-    return _entry(kind)[1]
+    return bool(_entry(kind)["adaptive"])
 
 
 def controller_gains(kind: str) -> tuple[str, ...]:
@@ -104,7 +103,7 @@ def controller_gains(kind: str) -> tuple[str, ...]:
     ValueError
         An unknown kind.
     """
-    return _entry(kind)[2]
+    return tuple(_entry(kind)["required"])
 
 
 def gain_roles(kind: str) -> dict[str, str]:
@@ -132,8 +131,7 @@ def gain_roles(kind: str) -> dict[str, str]:
     ValueError
         An unknown kind.
     """
-    _entry(kind)
-    return dict(_ROLES[kind])
+    return dict(_entry(kind)["gain_roles"])
 
 
 def shared_gains(a: str, b: str) -> dict[str, str]:

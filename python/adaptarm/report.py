@@ -8,7 +8,7 @@ Examples
 >>> run = adaptarm.simulate(adaptarm.scenarios.load("kco89"))
 >>> print(report.metrics_table(run).splitlines()[0])
 | joint | RMS error (rad) | peak error (rad) | peak error after 0.5 s (rad) | settling time (s) | RMS velocity error (rad/s) | torque RMS (N m) | torque peak (N m) |
->>> report.certificate_text(run).startswith("H1: ")
+>>> report.certificate_text(run).startswith("Theory: KCO89 Theorem 3")
 True
 """
 

@@ -9,6 +9,8 @@
 //! * [`errors`]: the exception classes and the mapping from the core error enum.
 //! * [`convert`]: numpy arrays in and out.
 //! * [`sim`]: `Scenario`, `Run`, `simulate`, `simulate_batch`, `load_run` (the closed-loop simulator).
+//! * [`controller`]: `Controller` (the controller stack for a loop of one's own), `Trajectory`,
+//!   `kinds()` (the registry of kinds).
 
 use std::sync::Arc;
 
@@ -16,6 +18,7 @@ use adaptarm_dynamics::closed_form::{Kco89Arm, Pt01Arm};
 use pyo3::prelude::*;
 
 pub mod base;
+pub mod controller;
 pub mod convert;
 pub mod errors;
 pub mod robot;
@@ -55,5 +58,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(pt01_arm, m)?)?;
     errors::register(m)?;
     sim::register(m)?;
+    controller::register(m)?;
     Ok(())
 }

@@ -64,7 +64,7 @@ const BUILTIN_SCENARIOS: [(&str, &str); 3] = [
 // errors
 
 /// An `AdaptarmError` for a panic caught in the core (a bug; it never crosses the boundary).
-fn internal_error(what: &str, payload: Box<dyn std::any::Any + Send>) -> PyErr {
+pub(crate) fn internal_error(what: &str, payload: Box<dyn std::any::Any + Send>) -> PyErr {
     let text = payload
         .downcast_ref::<&str>()
         .map(|s| s.to_string())
@@ -193,7 +193,7 @@ fn to_toml(py: Python<'_>, path: &str, obj: &Bound<'_, PyAny>) -> PyResult<toml:
     Err(unsupported(obj.repr().map(|r| r.to_string()).unwrap_or_else(|_| "an object".into())))
 }
 
-fn table_from_mapping(py: Python<'_>, path: &str, m: &Bound<'_, PyMapping>) -> PyResult<toml::Table> {
+pub(crate) fn table_from_mapping(py: Python<'_>, path: &str, m: &Bound<'_, PyMapping>) -> PyResult<toml::Table> {
     let mut table = toml::Table::new();
     for item in m.items()?.iter() {
         let (k, v): (Bound<'_, PyAny>, Bound<'_, PyAny>) = item.extract()?;
@@ -610,6 +610,24 @@ impl Scenario {
         let built = guarded("Scenario.robot", || adaptarm_sim::robot::build_robot(&self.inner))?
             .map_err(|m| sim_err(py, SimError::Invalid { mistakes: m }, None))?;
         Ok(Robot::new(self.inner.robot.kind.name(), built.plant))
+    }
+
+    /// The scenario's desired motion, callable: ``traj(t)`` gives ``(q_d, qd_d, qdd_d)``.
+    ///
+    /// Returns
+    /// -------
+    /// Trajectory
+    ///
+    /// Examples
+    /// --------
+    /// >>> q_d, qd_d, qdd_d = adaptarm.scenarios.load("kco89").trajectory()(0.0)
+    /// >>> q_d.tolist()
+    /// [0.0, 1.745]
+    fn trajectory(&self, py: Python<'_>) -> PyResult<crate::controller::Trajectory> {
+        let built = guarded("Scenario.trajectory", || {
+            adaptarm_sim::robot::build_robot(&self.inner).map_err(|m| SimError::Invalid { mistakes: m }).and_then(|b| self.inner.trajectory.kind.build(&self.inner.trajectory, b.plant.dof()))
+        })?;
+        built.map(|inner| crate::controller::Trajectory { inner }).map_err(|e| sim_err(py, e, None))
     }
 
     /// The controller's model of the arm (its parameterisation and parameters) as a `Robot`.

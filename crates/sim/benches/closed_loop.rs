@@ -5,6 +5,8 @@
 //! * `panda_slotine_li_1khz`: a Panda (URDF, fingers fixed) Slotine-Li closed loop with gradient
 //!   adaptation on the base parameters, 1 kHz, one RK4 plant step per control step; reported per
 //!   control step (criterion's throughput: 1000 steps per iteration).
+//! * `panda_stack_step`: one `ControllerStack::step` for the Panda (Slotine-Li, gradient law on
+//!   the base parameters, measured velocity): the controller alone, as a user's loop calls it.
 //! * `batch_10000_kco89`: 10,000 KCO89 runs with varied gains over all cores (2e7 plant steps).
 //! * `kco89_floor`: the same KCO89 case hand-fused into one fixed-size function
 //!   (`benches/floor/kco89.rs`), single-thread and as the batch: the floor of this machine, the
@@ -16,7 +18,7 @@
 use std::hint::black_box;
 use std::sync::Arc;
 
-use adaptarm_control::{kco89_reference, Gradient, Kco89Controller, SlotineLi, Sinusoid};
+use adaptarm_control::{kco89_reference, ControllerStack, Gradient, Kco89Controller, SlotineLi, Sinusoid, StackParts};
 use adaptarm_dynamics::base_parameters::BaseParameterArm;
 use adaptarm_dynamics::{Dynamics, Kco89Arm};
 use adaptarm_sim::{run_many, ArmPlant, ClosedLoop, Integrator, Mode, Settings, StrictPassivity};
@@ -84,6 +86,27 @@ fn bench_panda(c: &mut Criterion) {
         })
     });
     group.finish();
+
+    // the controller stack alone: one step per iteration, at a moving state
+    let p = base.num_parameters();
+    let traj = Sinusoid::new(&[0.0, -0.4, 0.0, -2.0, 0.0, 1.6, 0.8], &[0.3; 7], &[0.5; 7], &[std::f64::consts::FRAC_PI_2; 7]).expect("valid sinusoid");
+    let ctrl = SlotineLi::new(&[10.0; 7], &[20.0, 20.0, 10.0, 10.0, 2.0, 2.0, 0.5]).expect("valid gains");
+    let parts = StackParts::new(base.clone(), Arc::new(ctrl), Arc::new(traj))
+        .with_adaptation(Box::new(Gradient::diagonal(&vec![0.5; p]).expect("valid gain")))
+        .with_theta0(base.parameters().iter().map(|x| 1.3 * x).collect());
+    let mut stack = ControllerStack::new(parts).expect("the stack fits together");
+    let mut tau = [0.0; 7];
+    let mut k = 0u64;
+    c.bench_function("panda_stack_step", |b| {
+        b.iter(|| {
+            k += 1;
+            let t = k as f64 * 1e-3;
+            let q = [0.01 * (t.sin()), -0.4, 0.0, -2.0, 0.0, 1.6, 0.8];
+            let qd = [0.01 * t.cos(), 0.1, 0.0, 0.0, 0.0, 0.0, 0.0];
+            stack.step(t, black_box(&q), Some(black_box(&qd)), &mut tau).expect("the step succeeds");
+            black_box(tau[0])
+        })
+    });
 }
 
 /// `(k1, k2)` of run `i` of a batch: a 100 x 100 grid over `[15, 25) x [25, 35)`.

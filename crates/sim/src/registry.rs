@@ -247,6 +247,10 @@ pub struct KindEntry {
     /// Controllers: the theory its certificate applies.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub theory: Option<&'static str>,
+    /// Controllers: what each gain is, as a role several kinds share where a gain has the same
+    /// meaning and units ([`ControllerKind::gain_roles`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gain_roles: Option<&'static [(&'static str, &'static str)]>,
 }
 
 /// One kind enum of the registry.
@@ -258,18 +262,21 @@ pub struct KindCategory {
     pub kinds: Vec<KindEntry>,
 }
 
-fn plain<K: Kind>(_: K) -> (Option<bool>, Option<&'static str>) {
-    (None, None)
+/// What a controller entry adds to the common ones: adaptive flag, theory, gain roles.
+type Extra = (Option<bool>, Option<&'static str>, Option<&'static [(&'static str, &'static str)]>);
+
+fn plain<K: Kind>(_: K) -> Extra {
+    (None, None, None)
 }
 
-fn entries<K: Kind>(extra: impl Fn(K) -> (Option<bool>, Option<&'static str>)) -> KindCategory {
+fn entries<K: Kind>(extra: impl Fn(K) -> Extra) -> KindCategory {
     KindCategory {
         field: K::FIELD,
         kinds: K::ALL
             .iter()
             .map(|&k| {
-                let (adaptive, theory) = extra(k);
-                KindEntry { name: k.name(), summary: k.summary(), required: k.required(), optional: k.optional(), adaptive, theory }
+                let (adaptive, theory, gain_roles) = extra(k);
+                KindEntry { name: k.name(), summary: k.summary(), required: k.required(), optional: k.optional(), adaptive, theory, gain_roles }
             })
             .collect(),
     }
@@ -279,7 +286,7 @@ fn entries<K: Kind>(extra: impl Fn(K) -> (Option<bool>, Option<&'static str>)) -
 pub fn registry() -> Vec<KindCategory> {
     vec![
         entries(plain::<RobotKind>),
-        entries(|k: ControllerKind| (Some(k.is_adaptive()), Some(k.theory()))),
+        entries(|k: ControllerKind| (Some(k.is_adaptive()), Some(k.theory()), Some(k.gain_roles()))),
         entries(plain::<LawKind>),
         entries(plain::<LeakageKind>),
         entries(plain::<VelocityKind>),
@@ -331,6 +338,23 @@ impl ControllerKind {
         match self {
             ControllerKind::SlotineLi | ControllerKind::SadeghHorowitz | ControllerKind::Kco89 | ControllerKind::Pt01 => true,
             ControllerKind::ComputedTorque | ControllerKind::PdGravity | ControllerKind::PassivityBased => false,
+        }
+    }
+
+    /// What each of its gains is, as a role shared by every kind where a gain has the same meaning
+    /// and units (`e = q - q_d`, `s = e' + Lambda e`): `Lambda` (1/s, the sliding surface,
+    /// `q'_r = q'_d - Lambda e`), `K_D` (N m s, the feedback on `s` or on KCO89's `v`), `K_v` and
+    /// `K_p` (1/s, 1/s^2: `f1 = q''_d - K_v e' - K_p e - ...`), `K_i` (1/s^3, Sadegh-Horowitz's
+    /// integral), `D_tau` (N m s, a damping torque per velocity error), and `<kind>.<gain>` for a
+    /// gain no other kind has. Comparisons give gains of one role the same value.
+    pub fn gain_roles(self) -> &'static [(&'static str, &'static str)] {
+        match self {
+            ControllerKind::SlotineLi | ControllerKind::PassivityBased => &[("lambda", "Lambda"), ("kd", "K_D")],
+            ControllerKind::SadeghHorowitz => &[("kv", "K_v"), ("kp", "K_p"), ("ki", "K_i"), ("kd", "K_D")],
+            ControllerKind::Kco89 => &[("kv", "K_v"), ("kp", "K_p"), ("lambda", "kco89.lambda")],
+            ControllerKind::ComputedTorque => &[("kv", "K_v"), ("kp", "K_p")],
+            ControllerKind::PdGravity => &[("kp", "pd_gravity.kp"), ("kd", "D_tau")],
+            ControllerKind::Pt01 => &[("kv", "D_tau"), ("kp", "pt01.kp"), ("a", "pt01.a")],
         }
     }
 

@@ -27,7 +27,7 @@ use crate::plant::{ArmPlant, Friction, PayloadChange};
 use crate::progress::RunProgress;
 use crate::registry::{each, IntegratorKind, ModeKind};
 use crate::robot::build_robot;
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, StackSpec};
 use crate::sensor::{Delay, GaussianNoise, Quantisation, SensorChain};
 
 /// The closed loop a scenario describes, ready to run. Every block comes from its kind's builder
@@ -58,7 +58,7 @@ pub fn build_loop(s: &Scenario) -> Result<ClosedLoop, SimError> {
         plant = plant.with_disturbance(Arc::new(dist));
     }
 
-    let (parts, gain_inv) = stack_parts(s, &robot.model)?;
+    let (parts, gain_inv) = stack_parts(&StackSpec::of(s), &robot.model)?;
     let mut cl = ClosedLoop::from_parts(plant, parts);
     cl.name = s.name.clone();
     cl.theta_true = robot.theta_true.clone();
@@ -105,7 +105,8 @@ pub fn build_loop(s: &Scenario) -> Result<ClosedLoop, SimError> {
     Ok(cl)
 }
 
-/// The parts of the controller stack a scenario describes for the controller's `model`: the
+/// The parts of the controller stack that a scenario's controller-side sections describe for the
+/// controller's `model`: the
 /// controller, law, velocity source, trajectory, torque limits and `theta^(0)`, each from its
 /// kind's builder in the registry; and the `Gamma^-1` of the law's Lyapunov function where the
 /// theory gives one.
@@ -113,7 +114,7 @@ pub fn build_loop(s: &Scenario) -> Result<ClosedLoop, SimError> {
 /// # Errors
 ///
 /// [`SimError::Control`] or [`SimError::BadOption`] for a block that refuses its gains.
-pub fn stack_parts(s: &Scenario, model: &Arc<dyn Dynamics>) -> Result<(StackParts, Option<Vec<f64>>), SimError> {
+pub fn stack_parts(s: &StackSpec, model: &Arc<dyn Dynamics>) -> Result<(StackParts, Option<Vec<f64>>), SimError> {
     let n = model.dof();
     let p = model.num_parameters();
     let c = &s.controller;
@@ -129,7 +130,7 @@ pub fn stack_parts(s: &Scenario, model: &Arc<dyn Dynamics>) -> Result<(StackPart
     }
     let mut parts = StackParts::new(model.clone(), ctrl, traj).with_velocity(s.observer.kind.build(&s.observer, n)?).with_limits(limits);
     parts.adaptation = law;
-    parts.theta0 = s.initial.theta_hat.clone();
+    parts.theta0 = s.theta_hat.clone();
     Ok((parts, gain_inv))
 }
 
@@ -141,7 +142,7 @@ pub fn stack_parts(s: &Scenario, model: &Arc<dyn Dynamics>) -> Result<(StackPart
 /// As [`build_loop`].
 pub fn build_stack(s: &Scenario) -> Result<ControllerStack, SimError> {
     let robot = build_robot(s).map_err(|mistakes| SimError::Invalid { mistakes })?;
-    let (parts, _) = stack_parts(s, &robot.model)?;
+    let (parts, _) = stack_parts(&StackSpec::of(s), &robot.model)?;
     Ok(ControllerStack::new(parts)?)
 }
 
@@ -207,4 +208,15 @@ pub fn run_many<T: Send, F: Fn(usize) -> T + Sync>(count: usize, job: F) -> Vec<
 /// [`SimError::Invalid`] naming the first value that makes the scenario invalid.
 pub fn sweep(base: &Scenario, path: &str, values: &[toml::Value]) -> Result<Vec<Scenario>, SimError> {
     values.iter().map(|v| base.with_value(path, v.clone())).collect()
+}
+
+/// The controller stack of validated controller-side sections for `model` (an arm given apart,
+/// e.g. a Python `Robot`).
+///
+/// # Errors
+///
+/// As [`stack_parts`], and [`SimError::Control`] for parts that do not fit the model.
+pub fn build_stack_for(spec: &StackSpec, model: &Arc<dyn Dynamics>) -> Result<ControllerStack, SimError> {
+    let (parts, _) = stack_parts(spec, model)?;
+    Ok(ControllerStack::new(parts)?)
 }

@@ -558,6 +558,97 @@ pub struct Scenario {
     pub base_dir: PathBuf,
 }
 
+/// The sections of a scenario that make a controller stack, for an arm given apart (a `Robot`
+/// in Python, a model in Rust): `[controller]`, `[adaptation]`, `[observer]`, `[actuator]`,
+/// `[trajectory]` and `theta_hat` (`initial.theta_hat` in a scenario file).
+#[derive(Clone, Debug, PartialEq)]
+pub struct StackSpec {
+    /// The controller.
+    pub controller: ControllerSpec,
+    /// The adaptation law (default none).
+    pub adaptation: AdaptationSpec,
+    /// The velocity source (default measured).
+    pub observer: ObserverSpec,
+    /// The torque limits (default none).
+    pub actuator: ActuatorSpec,
+    /// The desired motion.
+    pub trajectory: TrajectorySpec,
+    /// `theta^(0)` (default the model's parameters).
+    pub theta_hat: Option<Vec<f64>>,
+}
+
+impl StackSpec {
+    /// The controller-side sections of scenario `s`.
+    pub fn of(s: &Scenario) -> StackSpec {
+        StackSpec {
+            controller: s.controller.clone(),
+            adaptation: s.adaptation.clone(),
+            observer: s.observer.clone(),
+            actuator: s.actuator.clone(),
+            trajectory: s.trajectory.clone(),
+            theta_hat: s.initial.theta_hat.clone(),
+        }
+    }
+
+    /// Reads and validates the sections from a table `{controller = {...}, adaptation = {...},
+    /// observer = {...}, actuator = {...}, trajectory = {...}, theta_hat = [...]}` for an arm of
+    /// `n` joints whose model has `p` parameters, collecting every mistake as a scenario file's
+    /// validation does.
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::Invalid`] with every mistake found.
+    pub fn from_table(table: &toml::Table, n: usize, p: usize) -> Result<StackSpec, SimError> {
+        let mut c = Check::default();
+        let top = Section::new("", table);
+        top.unknown(&mut c, &["controller", "adaptation", "observer", "actuator", "trajectory", "theta_hat"]);
+        let controller = section(&mut c, &top, "controller", true).and_then(|t| parse_controller(&mut c, Section::new("controller", t)));
+        let adaptation = match section(&mut c, &top, "adaptation", false) {
+            Some(t) => parse_adaptation(&mut c, Section::new("adaptation", t)),
+            None => Some(AdaptationSpec::default()),
+        };
+        let observer = match section(&mut c, &top, "observer", false) {
+            Some(t) => parse_observer(&mut c, Section::new("observer", t)),
+            None => ObserverSpec::default(),
+        };
+        let actuator = match section(&mut c, &top, "actuator", false) {
+            Some(t) => parse_actuator(&mut c, Section::new("actuator", t)),
+            None => ActuatorSpec::default(),
+        };
+        let trajectory = section(&mut c, &top, "trajectory", true).and_then(|t| parse_trajectory(&mut c, Section::new("trajectory", t)));
+        let theta_hat = top.numbers(&mut c, "theta_hat", Rule::Finite);
+        if let (Some(ctrl), Some(law)) = (&controller, &adaptation) {
+            adaptive_check(&mut c, ctrl, law);
+        }
+        check_stack_dimensions(&mut c, controller.as_ref(), adaptation.as_ref(), &observer, &actuator, trajectory.as_ref(), &theta_hat, n, p);
+        let spec = match (controller, adaptation, trajectory) {
+            (Some(controller), Some(adaptation), Some(trajectory)) => Some(StackSpec { controller, adaptation, observer, actuator, trajectory, theta_hat }),
+            _ => None,
+        };
+        if let Some(spec) = &spec {
+            if spec.trajectory.kind == TrajectoryKind::Circle {
+                if n != 2 {
+                    c.push("trajectory.kind", "\"circle\"", format!("a planar 2-joint arm with relative angles (this arm has {n} joints)"));
+                } else if let Err(e) = crate::registry::circle_trajectory(&spec.trajectory) {
+                    c.push("trajectory.radius", spec.trajectory.radius.map_or("nothing".into(), |r| r.to_string()), e.to_string());
+                }
+            }
+        }
+        match spec {
+            Some(spec) if c.mistakes.is_empty() => Ok(spec),
+            _ => Err(SimError::Invalid { mistakes: c.mistakes }),
+        }
+    }
+}
+
+/// A fixed-parameter controller takes no adaptation law.
+fn adaptive_check(c: &mut Check, ctrl: &ControllerSpec, law: &AdaptationSpec) {
+    if !ctrl.kind.is_adaptive() && law.kind != LawKind::None {
+        let adaptive: Vec<&str> = ControllerKind::ALL.iter().filter(|k| k.is_adaptive()).map(|k| k.name()).collect();
+        c.push("adaptation.kind", format!("\"{}\"", law.kind), format!("\"none\" with the non-adaptive controller \"{}\" (adaptive ones: {})", ctrl.kind, adaptive.join(", ")));
+    }
+}
+
 /// Whether a controller kind is adaptive ([`ControllerKind::is_adaptive`] of the registry).
 pub fn controller_is_adaptive(kind: &str) -> bool {
     ControllerKind::from_name(kind).is_some_and(ControllerKind::is_adaptive)
@@ -736,10 +827,7 @@ fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path) -> Option<Scenario
 
     // combinations that need no robot
     if let (Some(ctrl), Some(law)) = (&controller, &adaptation) {
-        if !ctrl.kind.is_adaptive() && law.kind != LawKind::None {
-            let adaptive: Vec<&str> = ControllerKind::ALL.iter().filter(|k| k.is_adaptive()).map(|k| k.name()).collect();
-            c.push("adaptation.kind", format!("\"{}\"", law.kind), format!("\"none\" with the non-adaptive controller \"{}\" (adaptive ones: {})", ctrl.kind, adaptive.join(", ")));
-        }
+        adaptive_check(c, ctrl, law);
     }
     if sampling.mode == ModeKind::Continuous {
         if observer.kind == VelocityKind::FiniteDifference {
@@ -1167,44 +1255,12 @@ fn check_dimensions(c: &mut Check, s: &Scenario) {
             len_check(c, &format!("plant.disturbance.{key}"), v, n, joints);
         }
     }
-    for (key, v) in [("lambda", &s.controller.lambda), ("kd", &s.controller.kd), ("kv", &s.controller.kv), ("kp", &s.controller.kp), ("ki", &s.controller.ki)] {
-        len_check(c, &format!("controller.{key}"), v, n, joints);
-    }
-    let a = &s.adaptation;
-    for (key, g) in [("gamma", &a.gamma), ("k_i", &a.k_i), ("k", &a.k), ("p0", &a.p0)] {
-        gain_check(c, &format!("adaptation.{key}"), g, p);
-    }
-    if let Some(r) = &a.robust {
-        vec_check(c, "adaptation.robust.center", &r.center, p, "one per model parameter");
-        len_check(c, "adaptation.robust.lower", &r.lower, p, "one per model parameter");
-        len_check(c, "adaptation.robust.upper", &r.upper, p, "one per model parameter");
-        if let (Some(lo), Some(hi)) = (r.lower.as_ref().and_then(|l| l.resolve(p)), r.upper.as_ref().and_then(|u| u.resolve(p))) {
-            if let Some(j) = (0..p).find(|&j| lo[j] > hi[j]) {
-                c.push(&format!("adaptation.robust.lower[{j}]"), lo[j].to_string(), format!("a bound <= upper[{j}] = {}", hi[j]));
-            }
-        }
-    }
-    for (key, v) in [("bandwidth", &s.observer.bandwidth), ("l1", &s.observer.l1), ("l2", &s.observer.l2)] {
-        len_check(c, &format!("observer.{key}"), v, n, joints);
-    }
+    check_stack_dimensions(c, Some(&s.controller), Some(&s.adaptation), &s.observer, &s.actuator, Some(&s.trajectory), &s.initial.theta_hat, n, p);
     for (key, v) in [("quantisation", &s.sensor.quantisation), ("noise_std", &s.sensor.noise_std), ("velocity_noise_std", &s.sensor.velocity_noise_std)] {
         len_check(c, &format!("sensor.{key}"), v, n, joints);
     }
-    len_check(c, "actuator.saturation", &s.actuator.saturation, n, joints);
-    len_check(c, "actuator.rate_limit", &s.actuator.rate_limit, n, joints);
-    let t = &s.trajectory;
-    len_check(c, "trajectory.start", &t.start, n, joints);
-    len_check(c, "trajectory.goal", &t.goal, n, joints);
-    for (key, v) in [("offset", &t.offset), ("amplitude", &t.amplitude), ("frequency", &t.frequency), ("phase", &t.phase)] {
-        len_check(c, &format!("trajectory.{key}"), v, n, joints);
-    }
-    columns_check(c, "trajectory.points", &t.points, n);
-    for (key, m) in [("q", &t.q), ("qd", &t.qd), ("qdd", &t.qdd)] {
-        columns_check(c, &format!("trajectory.{key}"), m, n);
-    }
     vec_check(c, "initial.q", &s.initial.q, n, joints);
     vec_check(c, "initial.qd", &s.initial.qd, n, joints);
-    vec_check(c, "initial.theta_hat", &s.initial.theta_hat, p, "one per model parameter");
     vec_check(c, "model.parameters", &s.model.parameters, p_std, "the robot's standard parameters");
     if let Some(pl) = &s.plant.payload {
         if s.robot.kind == RobotKind::Urdf {
@@ -1218,7 +1274,7 @@ fn check_dimensions(c: &mut Check, s: &Scenario) {
             vec_check(c, "plant.payload.parameters", &pl.parameters, p_std, "the arm's true parameters after the change");
         }
     }
-    len_check(c, "observer.initial_velocity", &s.observer.initial_velocity, n, joints);
+    let t = &s.trajectory;
     if t.kind == TrajectoryKind::Circle {
         if n != 2 || s.robot.kind == RobotKind::Kco89 {
             c.push("trajectory.kind", "\"circle\"", format!("a planar 2-joint arm with relative angles (robot.kind = \"pt01\" or a 2-joint URDF; this robot: \"{}\" with {n} joints{})", s.robot.kind, if s.robot.kind == RobotKind::Kco89 { ", absolute angles" } else { "" }));
@@ -1230,4 +1286,60 @@ fn check_dimensions(c: &mut Check, s: &Scenario) {
             c.push("trajectory.radius", t.radius.map_or("nothing".into(), |r| r.to_string()), e.to_string());
         }
     }
+}
+
+/// The dimension checks of the controller-side sections against an arm of `n` joints whose
+/// model has `p` parameters: gains per joint or per parameter, bounds, the motion's columns,
+/// `theta^(0)`; each section that was read (a section with mistakes of its own is `None`).
+#[allow(clippy::too_many_arguments)]
+fn check_stack_dimensions(
+    c: &mut Check,
+    controller: Option<&ControllerSpec>,
+    adaptation: Option<&AdaptationSpec>,
+    observer: &ObserverSpec,
+    actuator: &ActuatorSpec,
+    trajectory: Option<&TrajectorySpec>,
+    theta_hat: &Option<Vec<f64>>,
+    n: usize,
+    p: usize,
+) {
+    let joints = "one per joint";
+    if let Some(ctrl) = controller {
+        for (key, v) in [("lambda", &ctrl.lambda), ("kd", &ctrl.kd), ("kv", &ctrl.kv), ("kp", &ctrl.kp), ("ki", &ctrl.ki)] {
+            len_check(c, &format!("controller.{key}"), v, n, joints);
+        }
+    }
+    if let Some(a) = adaptation {
+        for (key, g) in [("gamma", &a.gamma), ("k_i", &a.k_i), ("k", &a.k), ("p0", &a.p0)] {
+            gain_check(c, &format!("adaptation.{key}"), g, p);
+        }
+    }
+    if let Some(r) = adaptation.and_then(|a| a.robust.as_ref()) {
+        vec_check(c, "adaptation.robust.center", &r.center, p, "one per model parameter");
+        len_check(c, "adaptation.robust.lower", &r.lower, p, "one per model parameter");
+        len_check(c, "adaptation.robust.upper", &r.upper, p, "one per model parameter");
+        if let (Some(lo), Some(hi)) = (r.lower.as_ref().and_then(|l| l.resolve(p)), r.upper.as_ref().and_then(|u| u.resolve(p))) {
+            if let Some(j) = (0..p).find(|&j| lo[j] > hi[j]) {
+                c.push(&format!("adaptation.robust.lower[{j}]"), lo[j].to_string(), format!("a bound <= upper[{j}] = {}", hi[j]));
+            }
+        }
+    }
+    let o = observer;
+    for (key, v) in [("bandwidth", &o.bandwidth), ("l1", &o.l1), ("l2", &o.l2), ("initial_velocity", &o.initial_velocity)] {
+        len_check(c, &format!("observer.{key}"), v, n, joints);
+    }
+    len_check(c, "actuator.saturation", &actuator.saturation, n, joints);
+    len_check(c, "actuator.rate_limit", &actuator.rate_limit, n, joints);
+    if let Some(t) = trajectory {
+        len_check(c, "trajectory.start", &t.start, n, joints);
+        len_check(c, "trajectory.goal", &t.goal, n, joints);
+        for (key, v) in [("offset", &t.offset), ("amplitude", &t.amplitude), ("frequency", &t.frequency), ("phase", &t.phase)] {
+            len_check(c, &format!("trajectory.{key}"), v, n, joints);
+        }
+        columns_check(c, "trajectory.points", &t.points, n);
+        for (key, m) in [("q", &t.q), ("qd", &t.qd), ("qdd", &t.qdd)] {
+            columns_check(c, &format!("trajectory.{key}"), m, n);
+        }
+    }
+    vec_check(c, "initial.theta_hat", theta_hat, p, "one per model parameter");
 }
