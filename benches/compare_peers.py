@@ -13,6 +13,10 @@
     The peer does not adapt (Pinocchio has no Slotine-Li regressor); adaptarm is timed both
     adapting (gradient law on the base parameters) and with the same fixed-parameter law
     (``passivity_based``), and the latter's trajectory is checked against the peer's.
+(s) One step of the controller alone for the Panda (`adaptarm.Controller.step`: Slotine-Li,
+    gradient law on the base parameters, numpy arrays in), against the same law written in numpy
+    on Pinocchio's ``computeJointTorqueRegressor`` (standard parameters; the loop a user would
+    write without adaptarm).
 (c) A batch of 10,000 KCO89 runs with varied gains over all cores (``simulate_batch``): plant
     steps per second.
 
@@ -47,7 +51,7 @@ import adaptarm  # noqa: E402
 import kco89_reference as ref  # noqa: E402
 from sim_cases import PANDA_FINGERS, PANDA_KD, panda_scenario  # noqa: E402
 
-TARGETS = {"numpy": 1000.0, "solve_ivp": 200.0, "panda_us": 5.0, "batch_steps_per_s": 2e7}
+TARGETS = {"numpy": 1000.0, "solve_ivp": 200.0, "panda_us": 5.0, "batch_steps_per_s": 2e7, "stack_step_us": 4.0}
 
 
 def best_of(f: Callable[[], Any], repeat: int, inner: int = 1) -> tuple[float, Any]:
@@ -236,6 +240,59 @@ def panda_case(repeat: int, duration: float) -> dict[str, Any] | None:
 
 
 # ---------------------------------------------------------------------------------------------
+# (s) the controller stack alone
+
+
+def stack_case(repeat: int, steps: int = 2000) -> dict[str, Any] | None:
+    try:
+        import pinocchio as pin
+        from conftest import robots_dir
+    except ImportError:
+        return None
+    urdf = robots_dir() / "panda_description" / "urdf" / "panda.urdf"
+    s = adaptarm.Scenario.from_dict(panda_scenario(urdf, "slotine_li", duration=1.0, sampling={"mode": "sampled"}))
+    traj = s.trajectory()
+    times = np.arange(steps) * 1e-3
+    q_d, qd_d, qdd_d = traj(times)
+    rng = np.random.default_rng(0)
+    qs = q_d + 0.01 * rng.standard_normal(q_d.shape)
+    qds = qd_d + 0.01 * rng.standard_normal(qd_d.shape)
+
+    def adaptarm_steps() -> np.ndarray:
+        ctrl = adaptarm.Controller.from_scenario(s)
+        step = ctrl.step
+        for k in range(steps):
+            tau = step(times[k], qs[k], qds[k])
+        return tau
+
+    # the same law on Pinocchio: tau = Y(q, qd, qd_r, qdd_r) theta^ - K_D s, theta^' = -Gamma Y^T s
+    full = pin.buildModelFromUrdf(str(urdf))
+    ids = [full.getJointId(j) for j in PANDA_FINGERS]
+    model = pin.buildReducedModel(full, ids, pin.neutral(full))
+    data = model.createData()
+    lam, kd, gamma = 10.0, np.array(PANDA_KD), 0.5
+    theta0 = 1.3 * np.concatenate([model.inertias[i].toDynamicParameters() for i in range(1, model.njoints)])
+
+    def pinocchio_steps() -> np.ndarray:
+        theta = theta0.copy()
+        tau = np.zeros(7)
+        for k in range(steps):
+            # the desired motion precomputed (the peer is not charged for it)
+            e, ed = qs[k] - q_d[k], qds[k] - qd_d[k]
+            qd_r = qd_d[k] - lam * e
+            qdd_r = qdd_d[k] - lam * ed
+            s_ = qds[k] - qd_r
+            y = pin.computeJointTorqueRegressor(model, data, qs[k], qds[k], qdd_r)
+            tau = y @ theta - kd * s_
+            theta -= 1e-3 * gamma * (y.T @ s_)
+        return tau
+
+    t_a, _ = best_of(adaptarm_steps, repeat)
+    t_p, _ = best_of(pinocchio_steps, max(2, repeat // 2))
+    return {"steps": steps, "adaptarm_us_per_step": t_a / steps * 1e6, "pinocchio_numpy_us_per_step": t_p / steps * 1e6, "ratio": t_p / t_a}
+
+
+# ---------------------------------------------------------------------------------------------
 # (c) batch
 
 
@@ -310,13 +367,22 @@ def main(argv: list[str] | None = None) -> int:
         print(f"    ratio Pinocchio loop / adaptarm: {b['ratio_adaptive']:.1f} x adapting, {b['ratio_fixed']:.1f} x fixed; same law, same trajectory: max |q diff| {b['agreement_q']:.1e}, max |tau diff| {b['agreement_tau']:.1e}")
         print(f"    target <= {TARGETS['panda_us']:.0f} us per step: {verdict(b['adaptarm_adaptive_us_per_step'] <= TARGETS['panda_us'])}\n")
 
+    st = stack_case(repeat)
+    if st is None:
+        print("(s) skipped: pinocchio / example-robot-data not installed\n")
+    else:
+        print(f"(s) one controller step for the Panda (Slotine-Li, gradient law, base parameters), {st['steps']} steps from a Python loop")
+        print(f"    adaptarm.Controller.step (numpy arrays in)                     {st['adaptarm_us_per_step']:8.2f} us per step")
+        print(f"    the same law in numpy on pin.computeJointTorqueRegressor       {st['pinocchio_numpy_us_per_step']:8.2f} us per step   ({st['ratio']:.1f} x)")
+        print(f"    target <= {TARGETS['stack_step_us']:.0f} us per step: {verdict(st['adaptarm_us_per_step'] <= TARGETS['stack_step_us'])}\n")
+
     c = batch_case(repeat if not args.quick else 1, 1000 if args.quick else 10_000)
     print(f"(c) batch of {c['runs']} KCO89 runs with varied gains over {info['cores']} cores ({c['plant_steps']:.2e} plant steps)")
     print(f"    simulate_batch {c['wall_s']:.3f} s: {c['plant_steps_per_s']:.3e} plant steps per second, {c['runs_per_s']:.0f} runs per second (all completed: {c['all_completed']})")
     print(f"    target >= {TARGETS['batch_steps_per_s']:.0e} plant steps per second: {verdict(c['plant_steps_per_s'] >= TARGETS['batch_steps_per_s'])}")
     print(f"\nload average at the end {os.getloadavg()[0]:.2f}")
     if args.json is not None:
-        args.json.write_text(json.dumps({"machine": info, "kco89": a, "panda": b, "batch": c, "targets": TARGETS}, indent=2, default=float))
+        args.json.write_text(json.dumps({"machine": info, "kco89": a, "panda": b, "stack": st, "batch": c, "targets": TARGETS}, indent=2, default=float))
     return 0
 
 

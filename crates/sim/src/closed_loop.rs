@@ -319,6 +319,9 @@ impl ClosedLoop {
             }
             _ => {}
         }
+        if s.mode == Mode::Continuous && self.plant.steps_itself() {
+            return Err(bad("sampling.mode", "\"continuous\"".into(), &format!("\"sampled\" for the plant \"{}\", which integrates itself", self.plant.name())));
+        }
         if s.mode == Mode::Continuous {
             if matches!(self.velocity, VelocitySource::FiniteDifference) {
                 return Err(bad("observer.kind", "finite_difference".into(), "a sampled loop for finite differences (sampling.mode = \"sampled\")"));
@@ -766,6 +769,14 @@ impl Engine {
     /// switch inside the interval. `k1_ready`: RK4's first stage at `t0` is already computed.
     fn advance(&mut self, t0: f64, t1: f64, k1_ready: bool) -> Result<(), StepError> {
         let tiny = 1e-9 * self.settings.period;
+        if self.core.plant.steps_itself() {
+            // an outside engine: its own integrator over the period, the torque held
+            self.maybe_switch(t0, tiny);
+            let ns = self.core.ns;
+            let c = &mut self.core;
+            c.evaluations += 1;
+            return c.plant.step(t0, t1, c.stack.torque(), &mut self.x[..ns]);
+        }
         match self.settings.integrator {
             Integrator::Rk4 { substeps } => {
                 let h = (t1 - t0) / substeps as f64;

@@ -161,6 +161,24 @@ pub trait Plant: Send + std::fmt::Debug {
     /// A [`StepError`] when the dynamics cannot be evaluated.
     fn derivative(&mut self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<(), StepError>;
 
+    /// Whether the plant integrates itself (an outside physics engine such as MuJoCo): the engine
+    /// then calls [`Plant::step`] over each control period instead of integrating
+    /// [`Plant::derivative`], and only the sampled mode is allowed. `false` by default.
+    fn steps_itself(&self) -> bool {
+        false
+    }
+
+    /// Advances the state `x` from `t0` to `t1` under the held input `u` by the plant's own
+    /// integrator (a plant that [`Plant::steps_itself`]).
+    ///
+    /// # Errors
+    ///
+    /// A [`StepError`] when the step fails; the default (a plant the engine integrates) always
+    /// refuses.
+    fn step(&mut self, _t0: f64, _t1: f64, _u: &[f64], _x: &mut [f64]) -> Result<(), StepError> {
+        Err(StepError::NonFinite { what: "a step of a plant that does not integrate itself" })
+    }
+
     /// The times at which the plant's parameters switch, increasing (the integrator steps onto
     /// each); empty by default.
     fn switch_times(&self) -> Vec<f64> {

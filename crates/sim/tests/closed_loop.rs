@@ -279,3 +279,79 @@ fn finite_differences_start_at_zero_and_estimate_the_velocity() {
     assert!(m.velocity_estimation_peak_after[0] > 0.0 && m.velocity_estimation_peak_after[0] < 0.1, "{m:?}");
     assert_eq!(run.info.velocity_source, "finite_difference");
 }
+
+/// A plant that integrates itself (as an outside engine does): explicit Euler with 50 sub-steps
+/// on the KCO89 arm.
+#[derive(Debug)]
+struct SelfStepping {
+    arm: ArmPlant,
+}
+
+impl adaptarm_sim::Plant for SelfStepping {
+    fn name(&self) -> &str {
+        "self_stepping"
+    }
+    fn nq(&self) -> usize {
+        2
+    }
+    fn nv(&self) -> usize {
+        2
+    }
+    fn nu(&self) -> usize {
+        2
+    }
+    fn joint_names(&self) -> Vec<String> {
+        self.arm.joint_names()
+    }
+    fn check(&self) -> Result<(), SimError> {
+        self.arm.check()
+    }
+    fn derivative(&mut self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) -> Result<(), adaptarm_sim::StepError> {
+        self.arm.derivative(t, x, u, dx)
+    }
+    fn steps_itself(&self) -> bool {
+        true
+    }
+    fn step(&mut self, t0: f64, t1: f64, u: &[f64], x: &mut [f64]) -> Result<(), adaptarm_sim::StepError> {
+        let h = (t1 - t0) / 50.0;
+        let mut dx = [0.0; 4];
+        for j in 0..50 {
+            self.arm.derivative(t0 + j as f64 * h, x, u, &mut dx)?;
+            for i in 0..4 {
+                x[i] += h * dx[i];
+            }
+        }
+        Ok(())
+    }
+    fn is_ideal(&self) -> bool {
+        true
+    }
+    fn true_parameters(&self, segment: usize, p: usize) -> Option<Vec<f64>> {
+        self.arm.true_parameters(segment, p)
+    }
+    fn mass_matrix(&mut self, x: &[f64], h: &mut nalgebra::DMatrix<f64>) -> Result<bool, adaptarm_sim::StepError> {
+        self.arm.mass_matrix(x, h)
+    }
+}
+
+#[test]
+fn a_plant_that_integrates_itself_is_stepped_once_per_period() {
+    let mut cl = common::kco89_loop();
+    cl.plant = Box::new(SelfStepping { arm: ArmPlant::new(Arc::new(Kco89Arm::paper())) });
+    // continuous time needs a plant the engine integrates
+    let mut continuous = common::kco89_loop();
+    continuous.plant = Box::new(SelfStepping { arm: ArmPlant::new(Arc::new(Kco89Arm::paper())) });
+    let e = continuous.run().unwrap_err();
+    assert!(e.to_string().contains("integrates itself"), "{e}");
+    cl.settings.mode = Mode::Sampled;
+    let own = cl.run().unwrap();
+    let mut reference = common::kco89_loop();
+    reference.settings.mode = Mode::Sampled;
+    let rk4 = reference.run().unwrap();
+    assert_eq!(own.info.control_steps, 2000);
+    assert_eq!(own.info.evaluations, 2000, "one step call per period");
+    // explicit Euler at 20 us against RK4 at 1 ms: the same motion to the Euler error
+    let d = max_abs_diff(&own.log.get("q").unwrap().data, &rk4.log.get("q").unwrap().data);
+    assert!(d < 1e-4 && d > 0.0, "{d:e}");
+    assert!(own.certificate.is_some(), "the monitors use the plant's mass matrix");
+}
