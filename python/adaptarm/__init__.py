@@ -17,6 +17,7 @@ True
 from . import kinds, robots, scenarios
 from ._core import (
     AdaptarmError,
+    Advice,
     BaseParameters,
     Controller,
     ControllerError,
@@ -43,6 +44,7 @@ from ._core import (
 
 __all__ = [
     "AdaptarmError",
+    "Advice",
     "BaseParameters",
     "Controller",
     "ControllerError",

@@ -28,6 +28,7 @@ __all__ = [
     "Scenario",
     "Run",
     "Mistake",
+    "Advice",
     "ScenarioError",
     "SimulationError",
     "load_scenario",
@@ -138,6 +139,17 @@ class BaseParameters:
 def kco89_arm() -> Robot: ...
 def pt01_arm() -> Robot: ...
 
+@final
+class Advice:
+    """One piece of advice about a scenario: the field, what is likely wrong, the fix."""
+
+    @property
+    def path(self) -> str: ...
+    @property
+    def message(self) -> str: ...
+    @property
+    def fix(self) -> str: ...
+
 class ScenarioError(AdaptarmError):
     """A scenario with mistakes; the message lists every one."""
 
@@ -181,6 +193,7 @@ class Scenario:
     def robot(self) -> Robot: ...
     def model(self) -> Robot: ...
     def trajectory(self) -> Trajectory: ...
+    def warnings(self) -> list[Advice]: ...
     @property
     def name(self) -> str: ...
     @property

@@ -318,6 +318,8 @@ def _run(args: argparse.Namespace) -> int:
         print(f"adaptarm run: {args.file}: {e}", file=sys.stderr)
         return 2
     name = s.name or Path(args.file).stem
+    for advice in s.warnings():
+        print(f"adaptarm run: warning: {advice}", file=sys.stderr)
     if args.out is not None:
         out, npz = Path(args.out), Path(args.out) / f"{name}.npz"
     elif s.get("output.file"):

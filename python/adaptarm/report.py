@@ -84,9 +84,17 @@ def metrics_table(run: Run) -> str:
         lines.append("")
         lines.append(
             f"parameter error |theta^(T) - theta| = {m['parameter_error']:.3e} (relative {_num(m.get('parameter_error_relative'), '.3f')}); "
-            f"settling band {m['options']['band']:g} rad"
+            f"settling band {m['settling_band']:.3g} rad ({_band_origin(m)})"
         )
     return "\n".join(lines)
+
+
+def _band_origin(m: dict) -> str:
+    """How the settling band was chosen, in words."""
+    band = m["options"]["band"]
+    if "relative" in band:
+        return f"{100 * band['relative']:g} % of the motion's size {m['motion_size']:.3g}"
+    return "given"
 
 
 def _after(run: Run) -> float:

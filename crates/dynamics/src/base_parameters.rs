@@ -331,6 +331,12 @@ impl Dynamics for BaseParameterArm {
     fn parameter_names(&self) -> Vec<String> {
         self.base.names.clone()
     }
+    fn effort_limits(&self) -> Option<Vec<f64>> {
+        self.inner.effort_limits()
+    }
+    fn velocity_limits(&self) -> Option<Vec<f64>> {
+        self.inner.velocity_limits()
+    }
     fn workspace(&self) -> Workspace {
         let mut ws = self.inner.workspace();
         ws.y_full = DMatrix::zeros(self.inner.dof(), self.inner.num_parameters());

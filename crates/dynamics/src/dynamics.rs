@@ -37,6 +37,18 @@ pub trait Dynamics: Send + Sync + std::fmt::Debug {
     /// One name per parameter.
     fn parameter_names(&self) -> Vec<String>;
 
+    /// The joints' effort limits (N m or N) as the description gives them (`inf` where it gives
+    /// none); `None` for an arm with no description of its actuators (the closed-form arms).
+    fn effort_limits(&self) -> Option<Vec<f64>> {
+        None
+    }
+
+    /// The joints' velocity limits (rad/s or m/s, `inf` where none is given); `None` as for
+    /// [`Dynamics::effort_limits`].
+    fn velocity_limits(&self) -> Option<Vec<f64>> {
+        None
+    }
+
     /// Scratch space for this arm's algorithms; make it once, reuse it for every call.
     fn workspace(&self) -> Workspace;
 

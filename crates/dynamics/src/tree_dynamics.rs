@@ -91,6 +91,14 @@ impl Dynamics for Model {
         Model::parameter_names(self)
     }
 
+    fn effort_limits(&self) -> Option<Vec<f64>> {
+        Some(self.joints.iter().map(|j| j.effort_limit).collect())
+    }
+
+    fn velocity_limits(&self) -> Option<Vec<f64>> {
+        Some(self.joints.iter().map(|j| j.velocity_limit).collect())
+    }
+
     fn workspace(&self) -> Workspace {
         Workspace::new(self.dof())
     }

@@ -299,6 +299,57 @@ fn guarded<T>(what: &str, f: impl FnOnce() -> T) -> PyResult<T> {
 }
 
 // ---------------------------------------------------------------------------------------------
+// Advice
+
+/// One piece of advice about a scenario (`Scenario.warnings()`): the field, what is likely wrong
+/// with the numbers, and the change that would fix it.
+///
+/// Attributes
+/// ----------
+/// path : str
+///     The dotted path of the field, e.g. ``"controller.kd"``.
+/// message : str
+///     What is likely unstable, with the joint and the numbers.
+/// fix : str
+///     The change that would fix it.
+#[pyclass(module = "adaptarm", frozen, eq)]
+#[derive(Clone, PartialEq)]
+pub struct Advice {
+    path: String,
+    message: String,
+    fix: String,
+}
+
+#[pymethods]
+impl Advice {
+    /// The dotted path of the field.
+    #[getter]
+    fn path(&self) -> String {
+        self.path.clone()
+    }
+
+    /// What is likely wrong, with the numbers.
+    #[getter]
+    fn message(&self) -> String {
+        self.message.clone()
+    }
+
+    /// The change that would fix it.
+    #[getter]
+    fn fix(&self) -> String {
+        self.fix.clone()
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Advice(path={}, message={}, fix={})", quoted(&self.path), quoted(&self.message), quoted(&self.fix))
+    }
+
+    fn __str__(&self) -> String {
+        format!("{}: {}; fix: {}", self.path, self.message, self.fix)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
 // Mistake
 
 /// One mistake in a scenario: the field at fault, what was given and what is allowed.
@@ -610,6 +661,25 @@ impl Scenario {
         let built = guarded("Scenario.robot", || adaptarm_sim::robot::build_robot(&self.inner))?
             .map_err(|m| sim_err(py, SimError::Invalid { mistakes: m }, None))?;
         Ok(Robot::new(self.inner.robot.kind.name(), built.plant))
+    }
+
+    /// Advice before a run: where the gains, the period and the arm's inertia make the loop
+    /// likely unstable (a damping past a light joint's limit, a sampled loop whose linearisation
+    /// grows, one adaptation gain over parameters of very different sizes), each with the field,
+    /// the numbers and the change that would fix it. Estimates, not proofs: no advice does not
+    /// prove stability. ``adaptarm run`` prints them before it runs.
+    ///
+    /// Returns
+    /// -------
+    /// list of Advice
+    ///
+    /// Examples
+    /// --------
+    /// >>> adaptarm.scenarios.load("kco89").warnings()
+    /// []
+    fn warnings(&self, py: Python<'_>) -> PyResult<Vec<Advice>> {
+        let out = guarded("Scenario.warnings", || adaptarm_sim::advice::scenario_warnings(&self.inner))?;
+        out.map(|w| w.into_iter().map(|w| Advice { path: w.path, message: w.message, fix: w.fix }).collect()).map_err(|e| sim_err(py, e, None))
     }
 
     /// The scenario's desired motion, callable: ``traj(t)`` gives ``(q_d, qd_d, qdd_d)``.
@@ -1437,6 +1507,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Scenario>()?;
     m.add_class::<Run>()?;
     m.add_class::<Mistake>()?;
+    m.add_class::<Advice>()?;
     m.add("ScenarioError", py.get_type::<ScenarioError>())?;
     m.add("SimulationError", py.get_type::<SimulationError>())?;
     m.add_function(wrap_pyfunction!(load_scenario, m)?)?;

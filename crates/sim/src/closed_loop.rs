@@ -255,15 +255,36 @@ impl ClosedLoop {
         self
     }
 
-    /// Whether the run meets the assumptions of KCO89's passivity theory: no unmodelled plant
-    /// effect, ideal sensors, no torque limit, continuous time, measured velocity.
+    /// Why the run does not meet the assumptions of KCO89's passivity theory (no unmodelled plant
+    /// effect, ideal sensors, no torque limit, continuous time, measured velocity), in words; empty
+    /// when it meets them all.
+    pub fn theory_gaps(&self) -> Vec<String> {
+        let mut gaps = self.plant.unmodelled_effects();
+        if let Some(l) = self.limits.saturation() {
+            gaps.push(format!("torque saturation at {}", crate::passivity::short_list(l)));
+        }
+        if self.limits.rate_limit().is_some() {
+            gaps.push("a torque rate limit".into());
+        }
+        if !self.position_sensor.is_identity() || !self.velocity_sensor.is_identity() {
+            gaps.push("sensor models (noise, quantisation or delay)".into());
+        }
+        if self.settings.mode == Mode::Sampled {
+            gaps.push(format!(
+                "a sampled controller (T = {} ms, zero-order hold, forward Euler): the inequalities are continuous-time ones, and a sampled loop holds them only up to terms that vanish as T -> 0",
+                self.settings.period * 1e3
+            ));
+        }
+        match &self.velocity {
+            VelocitySource::Measured => {}
+            other => gaps.push(format!("the velocity from {} instead of the measured one", other.name())),
+        }
+        gaps
+    }
+
+    /// Whether [`ClosedLoop::theory_gaps`] is empty.
     pub fn is_ideal(&self) -> bool {
-        self.plant.is_ideal()
-            && self.limits.is_empty()
-            && self.position_sensor.is_identity()
-            && self.velocity_sensor.is_identity()
-            && self.settings.mode == Mode::Continuous
-            && matches!(self.velocity, VelocitySource::Measured)
+        self.theory_gaps().is_empty()
     }
 
     /// Checks sizes and settings.
@@ -525,7 +546,7 @@ struct Engine {
     settings: Settings,
     info: RunInfo,
     monitors_config: MonitorConfig,
-    ideal: bool,
+    theory_gaps: Vec<String>,
     switches: Vec<f64>,
     next_switch: usize,
     control_steps: u64,
@@ -535,7 +556,7 @@ struct Engine {
 
 impl Engine {
     fn new(cl: ClosedLoop) -> Result<Self, SimError> {
-        let ideal = cl.is_ideal();
+        let theory_gaps = cl.theory_gaps();
         let ClosedLoop { name, mut plant, model, controller, adaptation, trajectory, velocity, limits, position_sensor, velocity_sensor, monitors: monitors_config, settings, initial, theta_true, progress } = cl;
         let n = model.dof();
         let p = model.num_parameters();
@@ -658,7 +679,7 @@ impl Engine {
             settings,
             info,
             monitors_config,
-            ideal,
+            theory_gaps,
             switches,
             next_switch: 0,
             control_steps: 0,
@@ -956,7 +977,7 @@ impl Engine {
         let mut run = Run { info, log: self.log, metrics: None, certificate: None };
         run.metrics = compute_metrics(&run, self.settings.metrics).ok();
         if self.core.monitors {
-            run.certificate = certify(&run, &self.monitors_config, self.ideal);
+            run.certificate = certify(&run, &self.monitors_config, &self.theory_gaps);
         }
         run
     }

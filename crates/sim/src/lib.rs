@@ -22,6 +22,7 @@
 #![allow(clippy::needless_range_loop)]
 #![warn(missing_docs)]
 
+pub mod advice;
 pub mod error;
 pub mod ode;
 pub mod rk4;
@@ -45,9 +46,10 @@ pub mod npz;
 
 pub use closed_loop::{ClosedLoop, InitialState, Integrator, Mode, Settings};
 pub use dop853::{Dop853, Tolerances};
+pub use advice::Warning;
 pub use error::{Mistake, SimError, StepError};
 pub use log::{Channel, LogLayout, Run, RunInfo, RunLog, RunStatus, Series};
-pub use metrics::{compute_metrics, Metrics, MetricsOptions};
+pub use metrics::{compute_metrics, Metrics, MetricsOptions, SettlingBand};
 pub use ode::{FnSystem, OdeSystem};
 pub use passivity::{certify, Certificate, Inequality, MonitorConfig, StrictPassivity};
 pub use plant::{ArmPlant, Friction, PayloadChange, Plant};

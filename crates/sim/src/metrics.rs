@@ -7,6 +7,8 @@
 //! ```text
 //! e = q - q_d,   rms(x) = sqrt( (1 / (t_N - t_0)) int x^2 dt )      (trapezoidal rule on the logged rows)
 //! peak(x) = max |x|,   settling time t_s = min { t_k : |e(t_j)| <= band for all logged t_j >= t_k }
+//! band = the given one, or (the default) a fraction (2 %) of the motion's size
+//!        max( max_i (max_t q_d,i - min_t q_d,i), max_i |e_i(0)| )
 //! parameter error = |theta^(T) - theta(T)|  (Euclidean; and per parameter)
 //! ```
 
@@ -15,19 +17,41 @@ use serde::Serialize;
 use crate::error::SimError;
 use crate::log::{Run, Series};
 
+/// The settling band on `|e_i|`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SettlingBand {
+    /// A band in the joints' units (rad or m).
+    Absolute(f64),
+    /// A fraction of the motion's size: the largest range of a desired joint motion over the
+    /// run, or the largest initial error where that is larger.
+    Relative(f64),
+}
+
+impl SettlingBand {
+    /// The band in the joints' units for a motion of `size`.
+    pub fn resolve(self, size: f64) -> f64 {
+        match self {
+            SettlingBand::Absolute(b) => b,
+            // a motion of size 0 (holding still from rest) settles at once; take 1 unit then
+            SettlingBand::Relative(f) => f * if size > 0.0 { size } else { 1.0 },
+        }
+    }
+}
+
 /// Options of [`compute_metrics`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct MetricsOptions {
     /// The "after" metrics use the rows with `t >= after` (s).
     pub after: f64,
-    /// Settling band on `|e_i|` (rad or m).
-    pub band: f64,
+    /// Settling band on `|e_i|`.
+    pub band: SettlingBand,
 }
 
 impl Default for MetricsOptions {
-    /// `after = 0.5 s`, `band = 1e-3`.
+    /// `after = 0.5 s`, a band of 2 % of the motion's size.
     fn default() -> Self {
-        MetricsOptions { after: 0.5, band: 1e-3 }
+        MetricsOptions { after: 0.5, band: SettlingBand::Relative(0.02) }
     }
 }
 
@@ -48,6 +72,10 @@ pub struct Metrics {
     pub rms_velocity_error: Vec<f64>,
     /// Settling time of joint `i` within the band (`None`: outside it at the last row).
     pub settling_time: Vec<Option<f64>>,
+    /// The settling band used, in the joints' units.
+    pub settling_band: f64,
+    /// The motion's size the band was taken relative to (rad or m).
+    pub motion_size: f64,
     /// RMS of the applied torque.
     pub torque_rms: Vec<f64>,
     /// Peak of the applied torque.
@@ -156,6 +184,8 @@ pub fn compute_metrics(run: &Run, options: MetricsOptions) -> Result<Metrics, Si
         peak_error_after: (0..n).map(|i| peak(rows, from, e(i))).collect(),
         rms_velocity_error: (0..n).map(|i| rms(t, 0, ed(i))).collect(),
         settling_time: Vec::with_capacity(n),
+        settling_band: 0.0,
+        motion_size: 0.0,
         torque_rms: (0..n).map(|i| rms(t, 0, tq(i))).collect(),
         torque_peak: (0..n).map(|i| peak(rows, 0, tq(i))).collect(),
         velocity_estimation_rms_after: (0..n).map(|i| rms(t, from, vh(i))).collect(),
@@ -164,10 +194,21 @@ pub fn compute_metrics(run: &Run, options: MetricsOptions) -> Result<Metrics, Si
         parameter_error_each: None,
         parameter_error_relative: None,
     };
+    // the motion's size: the largest range of a desired joint motion, or the largest initial error
+    let mut size = 0.0f64;
+    for i in 0..n {
+        let (lo, hi) = (0..rows).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), k| (lo.min(q_ref.data[k * n + i]), hi.max(q_ref.data[k * n + i])));
+        if rows > 0 {
+            size = size.max(hi - lo).max(e(i)(0).abs());
+        }
+    }
+    let band = options.band.resolve(size);
+    m.settling_band = band;
+    m.motion_size = size;
     for i in 0..n {
         let ei = e(i);
         // the last row outside the band decides
-        let settled = match (0..rows).rev().find(|&k| ei(k).abs().is_nan() || ei(k).abs() > options.band) {
+        let settled = match (0..rows).rev().find(|&k| ei(k).abs().is_nan() || ei(k).abs() > band) {
             None => t.first().copied(),
             Some(k) if k + 1 < rows => Some(t[k + 1]),
             Some(_) => None,

@@ -130,6 +130,8 @@ pub struct Certificate {
     pub v_l2_bound: Option<Inequality>,
     /// `V` does not increase (when `V` is logged).
     pub lyapunov_nonincreasing: Option<Inequality>,
+    /// Why the theory promises nothing for this run (empty when it promises what it states).
+    pub assumptions_not_met: Vec<String>,
     /// Everything above as sentences, one per line.
     pub text: String,
 }
@@ -152,17 +154,31 @@ fn worst(t: &[f64], margin: impl Fn(usize) -> f64) -> (f64, f64) {
 }
 
 fn sentence(name: &str, q: &Inequality) -> String {
-    let verdict = if q.held { "held" } else { "did NOT hold" };
-    let promise = if q.applicable { "the theory promises it for this run" } else { "the theory does not promise it for this run" };
+    // "did NOT hold" only where the theory promised it: elsewhere a negative margin is a
+    // measurement of how far the run is from the ideal, not a failure
+    let verdict = match (q.held, q.applicable) {
+        (true, _) => "held",
+        (false, true) => "did NOT hold",
+        (false, false) => "was not met",
+    };
+    let promise = if q.applicable { "promised for this run" } else { "not promised for this run (see below)" };
     format!("{name}: {} {verdict} (worst margin {:.3e} at t = {:.4} s; tolerance {:.1e}; {promise}).", q.statement, q.worst_margin, q.worst_at, q.tolerance)
+}
+
+/// `[a, b, c]` with at most 3 significant digits, for messages.
+pub(crate) fn short_list(v: &[f64]) -> String {
+    let items: Vec<String> = v.iter().map(|x| format!("{x:.3}")).collect();
+    format!("[{}]", items.join(", "))
 }
 
 /// The certificate of `run`, from its monitor arrays; `None` when the run has none.
 ///
-/// `ideal` says whether the run satisfies the theory's assumptions (see the module
-/// documentation); the runner decides it from the plant effects, the mode and the velocity
-/// source.
-pub fn certify(run: &Run, config: &MonitorConfig, ideal: bool) -> Option<Certificate> {
+/// `gaps` says why the run does not satisfy the theory's assumptions (see the module
+/// documentation; empty when it does): the engine gives them from the plant effects, the
+/// sensors, the torque limits, the mode and the velocity source. With gaps, no inequality is
+/// promised and the certificate says which assumptions are missing.
+pub fn certify(run: &Run, config: &MonitorConfig, gaps: &[String]) -> Option<Certificate> {
+    let ideal = gaps.is_empty();
     let t = column(run, "t")?;
     let h2 = column(run, "h2_supply")?;
     let h1 = column(run, "h1_supply")?;
@@ -254,8 +270,11 @@ pub fn certify(run: &Run, config: &MonitorConfig, ideal: bool) -> Option<Certifi
         lines.push(sentence("Lyapunov", &q));
         q
     });
+    if !ideal {
+        lines.push(format!("Not promised for this run, whose set-up leaves the theory's assumptions: {}.", gaps.join("; ")));
+    }
     lines.push(format!("Constants: alpha = {alpha:.6e} (smallest eigenvalue of H along the run), beta2 = {beta2:.6e}{}{}.",
         beta1.map_or(String::new(), |b| format!(", beta1 = {b:.6e}")),
         mu2.map_or(String::new(), |m| format!(", mu2 = {m:.6e}"))));
-    Some(Certificate { theory: config.theory.to_string(), beta1, beta2, alpha, mu2, h1_passive, h2_output_strictly_passive, v_l2_bound, lyapunov_nonincreasing, text: lines.join("\n") })
+    Some(Certificate { theory: config.theory.to_string(), beta1, beta2, alpha, mu2, h1_passive, h2_output_strictly_passive, v_l2_bound, lyapunov_nonincreasing, assumptions_not_met: gaps.to_vec(), text: lines.join("\n") })
 }

@@ -188,9 +188,15 @@ pub trait Plant: Send + std::fmt::Debug {
     /// Switches to parameter segment `segment` (1 after the first switch time, ...).
     fn set_segment(&mut self, _segment: usize) {}
 
-    /// Whether the plant has no effect a controller's model could not know (friction,
-    /// disturbances, parameter switches): a condition of the passivity theory's promises.
-    fn is_ideal(&self) -> bool;
+    /// The effects of the plant a controller's model could not know (friction, disturbances,
+    /// parameter switches), in words; empty for an ideal plant. The passivity theory promises its
+    /// inequalities only for an ideal plant.
+    fn unmodelled_effects(&self) -> Vec<String>;
+
+    /// Whether [`Plant::unmodelled_effects`] is empty.
+    fn is_ideal(&self) -> bool {
+        self.unmodelled_effects().is_empty()
+    }
 
     /// The true parameters of segment `segment` in a parameterisation of `p` entries, where the
     /// plant knows them (for monitors and parameter errors).
@@ -383,8 +389,18 @@ impl Plant for ArmPlant {
         self.segment = segment.min(self.workspaces.len() - 1);
     }
 
-    fn is_ideal(&self) -> bool {
-        self.friction.is_none() && self.disturbance.is_none() && self.payload.is_none()
+    fn unmodelled_effects(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.friction.is_some() {
+            out.push("unmodelled joint friction".to_string());
+        }
+        if self.disturbance.is_some() {
+            out.push("a torque disturbance".to_string());
+        }
+        if let Some(p) = &self.payload {
+            out.push(format!("a payload change at t = {} s", p.time));
+        }
+        out
     }
 
     fn true_parameters(&self, segment: usize, p: usize) -> Option<Vec<f64>> {

@@ -42,6 +42,10 @@ pub trait Kind: Copy + Eq + std::fmt::Debug + 'static {
     /// The fields of its section it accepts besides the required ones.
     fn optional(self) -> &'static [&'static str];
 
+    /// The defaults of its optional fields that have one, as TOML text (`("substeps", "1")`):
+    /// validation fills them in, so a scenario written back out states them.
+    fn defaults(self) -> &'static [(&'static str, &'static str)];
+
     /// The variant called `name`.
     fn from_name(name: &str) -> Option<Self> {
         Self::ALL.iter().copied().find(|k| k.name() == name)
@@ -66,7 +70,7 @@ pub trait Kind: Copy + Eq + std::fmt::Debug + 'static {
 
 macro_rules! kinds {
     ($(#[$meta:meta])* pub enum $enum:ident ($field:literal) {
-        $( $(#[$vmeta:meta])* $variant:ident = $name:literal, $summary:literal, required [$($req:literal),* $(,)?], optional [$($opt:literal),* $(,)?]; )*
+        $( $(#[$vmeta:meta])* $variant:ident = $name:literal, $summary:literal, required [$($req:literal),* $(,)?], optional [$($opt:literal),* $(,)?] $(, defaults [$(($dk:literal, $dv:literal)),* $(,)?])?; )*
     }) => {
         $(#[$meta])*
         #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -88,6 +92,9 @@ macro_rules! kinds {
             }
             fn optional(self) -> &'static [&'static str] {
                 match self { $($enum::$variant => &[$($opt),*],)* }
+            }
+            fn defaults(self) -> &'static [(&'static str, &'static str)] {
+                match self { $($enum::$variant => &[$($(($dk, $dv)),*)?],)* }
             }
         }
 
@@ -113,7 +120,7 @@ kinds! {
         /// Pagilla & Tomizuka 2001's direct-drive arm in closed form.
         Pt01 = "pt01", "the closed-form 2-link direct-drive arm of Pagilla & Tomizuka 2001 (relative angles, horizontal plane)", required [], optional ["parameters"];
         /// Any URDF kinematic tree.
-        Urdf = "urdf", "any URDF tree (revolute, continuous, prismatic and fixed joints)", required ["urdf"], optional ["fixed_joints", "fixed_positions", "gravity", "inertia_check"];
+        Urdf = "urdf", "any URDF tree (revolute, continuous, prismatic and fixed joints)", required ["urdf"], optional ["fixed_joints", "fixed_positions", "gravity", "inertia_check"], defaults [("inertia_check", "\"physical\"")];
     }
 }
 
@@ -126,7 +133,7 @@ kinds! {
         /// Sadegh & Horowitz 1990 (KCO89 eq. 3.6).
         SadeghHorowitz = "sadegh_horowitz", "Sadegh-Horowitz (KCO89 eq. 3.6): PID reference acceleration, f2 = int f1 (adaptive)", required ["kv", "kp", "ki", "kd"], optional [];
         /// Kelly, Carelli & Ortega 1989 eqs. 4.1-4.4.
-        Kco89 = "kco89", "KCO89 computed torque plus compensation with the filter (p + lambda) v = e'' + K_v e' + K_p e (adaptive)", required ["kv", "kp", "lambda"], optional ["filter_start"];
+        Kco89 = "kco89", "KCO89 computed torque plus compensation with the filter (p + lambda) v = e'' + K_v e' + K_p e (adaptive)", required ["kv", "kp", "lambda"], optional ["filter_start"], defaults [("filter_start", "\"zero_output\"")];
         /// Computed torque with fixed parameters.
         ComputedTorque = "computed_torque", "computed torque with fixed parameters: f1 = q''_d - K_v e' - K_p e, f2 = q'", required ["kv", "kp"], optional [];
         /// PD plus gravity compensation.
@@ -134,7 +141,7 @@ kinds! {
         /// Slotine-Li's signals with fixed parameters.
         PassivityBased = "passivity_based", "passivity-based (Slotine-Li signals) with fixed parameters", required ["lambda", "kd"], optional [];
         /// Pagilla & Tomizuka 2001's desired-compensation controller.
-        Pt01 = "pt01", "Pagilla-Tomizuka 2001: desired compensation Y_d theta^ with the bounded error e_A (adaptive, position-only)", required ["kv", "kp", "a"], optional ["bounded_error"];
+        Pt01 = "pt01", "Pagilla-Tomizuka 2001: desired compensation Y_d theta^ with the bounded error e_A (adaptive, position-only)", required ["kv", "kp", "a"], optional ["bounded_error"], defaults [("bounded_error", "true")];
     }
 }
 
@@ -144,11 +151,11 @@ kinds! {
         /// Fixed estimates.
         None = "none", "no adaptation: theta^ stays at theta^(0)", required [], optional [];
         /// `theta^' = -Gamma Phi^T v`.
-        Gradient = "gradient", "gradient: theta^' = -Gamma Phi^T v", required ["gamma"], optional ["robust"];
+        Gradient = "gradient", "gradient: theta^' = -Gamma Phi^T v", required ["gamma"], optional ["gain_scale", "robust"], defaults [("gain_scale", "\"absolute\"")];
         /// KCO89 eq. 4.5.
-        Pi = "pi", "proportional + integral (KCO89 eq. 4.5): theta^ = -K_I int Phi^T v - K Phi^T v + theta^(0)", required ["k_i", "k"], optional ["robust"];
+        Pi = "pi", "proportional + integral (KCO89 eq. 4.5): theta^ = -K_I int Phi^T v - K Phi^T v + theta^(0)", required ["k_i", "k"], optional ["gain_scale", "robust"], defaults [("gain_scale", "\"absolute\"")];
         /// KCO89 eq. 4.6, Slotine & Li 1987b.
-        Composite = "composite", "composite (KCO89 eq. 4.6): theta^' = -P (Phi^T v + W^T eps), P' = -P W^T W P", required ["p0", "omega"], optional ["forgetting", "p_min", "p_max", "robust"];
+        Composite = "composite", "composite (KCO89 eq. 4.6): theta^' = -P (Phi^T v + W^T eps), P' = -P W^T W P", required ["p0", "omega"], optional ["gain_scale", "forgetting", "p_min", "p_max", "robust"], defaults [("gain_scale", "\"absolute\"")];
     }
 }
 
@@ -176,7 +183,7 @@ kinds! {
         /// A dirty derivative.
         DirtyDerivative = "dirty_derivative", "dirty derivative omega p / (p + omega) of the measured positions", required ["bandwidth"], optional [];
         /// Pagilla & Tomizuka 2001's observer.
-        Pt01 = "pt01", "the velocity observer of Pagilla & Tomizuka 2001 (x1^' = x2^ + L1 e, x2^' = q''_d + L2 e)", required ["l1", "l2"], optional ["initial_velocity"];
+        Pt01 = "pt01", "the velocity observer of Pagilla & Tomizuka 2001 (x1^' = x2^ + L1 e, x2^' = q''_d + L2 e)", required ["l1", "l2"], optional ["initial_velocity"], defaults [("initial_velocity", "0.0")];
     }
 }
 
@@ -186,15 +193,16 @@ kinds! {
         /// KCO89 section 4.4's reference.
         Kco89 = "kco89", "the KCO89 reference: joint 1 quintic 0 -> 1 rad in 0.5 s, joint 2 at 1.745 rad", required [], optional [];
         /// A quintic rest-to-rest move.
-        Quintic = "quintic", "quintic rest-to-rest move from start (at t0) to goal (at t1)", required ["start", "goal", "t1"], optional ["t0"];
+        Quintic = "quintic", "quintic rest-to-rest move from start (at t0) to goal (at t1)", required ["start", "goal", "t1"], optional ["t0"], defaults [("t0", "0.0")];
         /// A cubic spline through via points.
         ViaPoints = "via_points", "a C2 cubic spline through points at times", required ["times", "points"], optional [];
         /// Per-joint sinusoids.
-        Sinusoid = "sinusoid", "offset + amplitude sin(2 pi frequency t + phase), per joint", required ["amplitude", "frequency"], optional ["offset", "phase"];
+        Sinusoid = "sinusoid", "offset + amplitude sin(2 pi frequency t + phase), per joint", required ["amplitude", "frequency"], optional ["offset", "phase"], defaults [("offset", "0.0"), ("phase", "0.0")];
         /// A table of samples.
         Table = "table", "a table of times and positions (velocities and accelerations optional), interpolated", required ["t", "q"], optional ["qd", "qdd"];
         /// An end-point circle of a planar 2-link arm.
-        Circle = "circle", "the end point of a planar 2-link arm runs a circle (inverse kinematics, exact derivatives)", required ["center", "radius"], optional ["link_lengths", "start_angle", "ramp", "cruise_cycles", "cycle_period", "elbow"];
+        Circle = "circle", "the end point of a planar 2-link arm runs a circle (inverse kinematics, exact derivatives)", required ["center", "radius"], optional ["link_lengths", "start_angle", "ramp", "cruise_cycles", "cycle_period", "elbow"],
+            defaults [("start_angle", "0.0"), ("ramp", "2.0"), ("cruise_cycles", "12.0"), ("cycle_period", "1.0"), ("elbow", "\"down\"")];
     }
 }
 
@@ -212,9 +220,9 @@ kinds! {
     /// The integrator (`sampling.integrator`).
     pub enum IntegratorKind ("sampling.integrator") {
         /// Classical RK4.
-        Rk4 = "rk4", "classical RK4 with substeps equal steps per period", required [], optional ["substeps"];
+        Rk4 = "rk4", "classical RK4 with substeps equal steps per period", required [], optional ["substeps"], defaults [("substeps", "1")];
         /// Adaptive DOP853.
-        Dop853 = "dop853", "adaptive Dormand-Prince 8(5,3), stepping exactly onto each period's end", required [], optional ["rtol", "atol"];
+        Dop853 = "dop853", "adaptive Dormand-Prince 8(5,3), stepping exactly onto each period's end", required [], optional ["rtol", "atol"], defaults [("rtol", "1e-10"), ("atol", "1e-12")];
     }
 }
 
@@ -282,6 +290,54 @@ fn entries<K: Kind>(extra: impl Fn(K) -> Extra) -> KindCategory {
     }
 }
 
+/// `table` with the defaults of its kind (named at `key`, or `default` when absent) filled in
+/// for the fields it does not give; an unknown kind leaves it as it is (validation reports it).
+pub fn with_defaults<K: Kind>(table: &toml::Table, key: &str, default: Option<K>) -> toml::Table {
+    let kind = match table.get(key) {
+        None => default,
+        Some(toml::Value::String(name)) => K::from_name(name),
+        Some(_) => None,
+    };
+    let mut out = table.clone();
+    if let Some(kind) = kind {
+        for (field, text) in kind.defaults() {
+            if !out.contains_key(*field) {
+                if let Some(v) = default_value(text) {
+                    out.insert((*field).to_string(), v);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// A default's TOML text as a value.
+fn default_value(text: &str) -> Option<toml::Value> {
+    format!("x = {text}").parse::<toml::Table>().ok().and_then(|t| t.get("x").cloned())
+}
+
+/// Removes from `table` the fields its kind (named at `key`, or `default`) does not use that hold
+/// the value another kind of the same enum fills in as its default: what a scenario written back
+/// out carries from an earlier kind, so that changing the kind alone stays valid.
+pub fn drop_stale_defaults<K: Kind>(table: &mut toml::Table, key: &str, default: Option<K>) {
+    let kind = match table.get(key) {
+        None => default,
+        Some(toml::Value::String(name)) => K::from_name(name),
+        Some(_) => None,
+    };
+    let Some(kind) = kind else { return };
+    let stale: Vec<String> = table
+        .iter()
+        .filter(|(field, value)| {
+            !kind.uses(field) && K::ALL.iter().any(|k| k.defaults().iter().any(|(f, text)| f == field && default_value(text).as_ref() == Some(*value)))
+        })
+        .map(|(field, _)| field.clone())
+        .collect();
+    for field in stale {
+        table.remove(&field);
+    }
+}
+
 /// Every kind of the registry, one category per scenario field.
 pub fn registry() -> Vec<KindCategory> {
     vec![
@@ -310,6 +366,19 @@ fn gain_matrix(name: &str, g: &GainSpec, p: usize) -> Result<GainMatrix, SimErro
         GainSpec::Diagonal(d) => GainMatrix::diagonal(name, d)?,
         GainSpec::Full(m) => GainMatrix::full(name, DMatrix::from_fn(m.len(), m.len(), |i, j| m[i][j]))?,
     })
+}
+
+/// `G_jk scale_j scale_k`: the gain in the form it is given when the scale is all ones, else a
+/// diagonal (scalar, diagonal) or a full matrix.
+fn scaled_gain(g: &GainSpec, scale: &[f64]) -> GainSpec {
+    if scale.iter().all(|s| *s == 1.0) {
+        return g.clone();
+    }
+    match g {
+        GainSpec::Scalar(x) => GainSpec::Diagonal(scale.iter().map(|s| x * s * s).collect()),
+        GainSpec::Diagonal(d) => GainSpec::Diagonal(d.iter().zip(scale).map(|(x, s)| x * s * s).collect()),
+        GainSpec::Full(rows) => GainSpec::Full(rows.iter().enumerate().map(|(j, r)| r.iter().enumerate().map(|(k, x)| x * scale[j] * scale[k]).collect()).collect()),
+    }
 }
 
 /// `G^-1` row-major, for a gain given as a scalar, a diagonal or a full matrix.
@@ -448,8 +517,8 @@ pub fn robust(spec: Option<&RobustSpec>, p: usize) -> Result<Robust, SimError> {
     let mut r = Robust::new();
     if let Some(spec) = spec {
         r = spec.leakage.apply(r, spec)?;
-        if let Some(c) = &spec.center {
-            r = r.with_leakage_center(c)?;
+        if spec.center.is_some() {
+            r = r.with_leakage_center(&each(&spec.center, p, 0.0))?;
         }
         if let (Some(lo), Some(hi)) = (&spec.lower, &spec.upper) {
             r = r.with_projection(&each(&Some(lo.clone()), p, 0.0), &each(&Some(hi.clone()), p, 0.0))?;
@@ -472,23 +541,28 @@ impl LawKind {
     /// # Errors
     ///
     /// [`SimError::Control`] for gains the law refuses.
-    pub fn build(self, a: &AdaptationSpec, n: usize, p: usize) -> Result<LawAndGain, SimError> {
+    ///
+    /// `scale` multiplies the gains entry by entry (`G_jk scale_j scale_k`): ones for
+    /// `gain_scale = "absolute"`, each parameter's size for `"relative"`
+    /// ([`crate::advice::relative_gain_scale`]).
+    pub fn build(self, a: &AdaptationSpec, n: usize, p: usize, scale: &[f64]) -> Result<LawAndGain, SimError> {
         let r = robust(a.robust.as_ref(), p)?;
+        let scaled = |g: &GainSpec| scaled_gain(g, scale);
         // the passivity constant beta1 holds with projection but not with leakage or a dead zone
         let keeps_passivity = a.robust.as_ref().is_none_or(|x| x.leakage == LeakageKind::None && x.dead_zone.is_none());
         Ok(match self {
             LawKind::None => (None, None),
             LawKind::Gradient => {
-                let gamma = required(&a.gamma, "adaptation.gamma")?;
-                let law = Gradient::new(gain_matrix("gamma", gamma, p)?).with_robust(r)?;
-                (Some(Box::new(law)), keeps_passivity.then(|| gain_inverse(gamma, p)).flatten())
+                let gamma = scaled(required(&a.gamma, "adaptation.gamma")?);
+                let law = Gradient::new(gain_matrix("gamma", &gamma, p)?).with_robust(r)?;
+                (Some(Box::new(law)), keeps_passivity.then(|| gain_inverse(&gamma, p)).flatten())
             }
             LawKind::Pi => {
-                let law = ProportionalIntegral::new(gain_matrix("k_i", required(&a.k_i, "adaptation.k_i")?, p)?, gain_matrix("k", required(&a.k, "adaptation.k")?, p)?)?.with_robust(r)?;
+                let law = ProportionalIntegral::new(gain_matrix("k_i", &scaled(required(&a.k_i, "adaptation.k_i")?), p)?, gain_matrix("k", &scaled(required(&a.k, "adaptation.k")?), p)?)?.with_robust(r)?;
                 (Some(Box::new(law)), None)
             }
             LawKind::Composite => {
-                let mut law = Composite::new(n, gain_matrix("p0", required(&a.p0, "adaptation.p0")?, p)?, *required(&a.omega, "adaptation.omega")?)?;
+                let mut law = Composite::new(n, gain_matrix("p0", &scaled(required(&a.p0, "adaptation.p0")?), p)?, *required(&a.omega, "adaptation.omega")?)?;
                 if let Some(f) = a.forgetting {
                     law = law.with_forgetting(f)?;
                 }

@@ -112,7 +112,7 @@ fn plant_arms(s: &Scenario) -> Result<(Arm, Option<Arm>, Option<BaseKey>), Vec<M
                     None
                 }
                 Ok((mut m, text)) => {
-                    let positions = r.fixed_positions.clone().unwrap_or_else(|| vec![0.0; r.fixed_joints.len()]);
+                    let positions = r.fixed_positions.as_ref().and_then(|p| p.resolve(r.fixed_joints.len())).unwrap_or_else(|| vec![0.0; r.fixed_joints.len()]);
                     let locked: Vec<(String, f64)> = r.fixed_joints.iter().cloned().zip(positions).collect();
                     if !locked.is_empty() {
                         let pairs: Vec<(&str, f64)> = locked.iter().map(|(j, x)| (j.as_str(), *x)).collect();

@@ -99,9 +99,11 @@ pub fn build_loop(s: &Scenario) -> Result<ClosedLoop, SimError> {
         decimation: s.output.decimation,
         divergence_bound: s.output.divergence_bound,
         seed: s.seed,
-        metrics: MetricsOptions { after: s.output.metrics_after, band: s.output.settling_band },
+        metrics: MetricsOptions { after: s.output.metrics_after, band: s.output.band() },
     };
-    cl.initial = InitialState { q: s.initial.q.clone(), qd: s.initial.qd.clone(), theta_hat: s.initial.theta_hat.clone() };
+    let p = robot.model.num_parameters();
+    let resolve = |v: &Option<crate::toml_reader::PerJoint>, len: usize| v.as_ref().and_then(|x| x.resolve(len));
+    cl.initial = InitialState { q: resolve(&s.initial.q, n), qd: resolve(&s.initial.qd, n), theta_hat: resolve(&s.initial.theta_hat, p) };
     Ok(cl)
 }
 
@@ -119,18 +121,23 @@ pub fn stack_parts(s: &StackSpec, model: &Arc<dyn Dynamics>) -> Result<(StackPar
     let p = model.num_parameters();
     let c = &s.controller;
     let ctrl = c.kind.build(c, n)?;
-    let (law, gain_inv) = s.adaptation.kind.build(&s.adaptation, n, p)?;
+    let theta0 = s.theta_hat.as_ref().and_then(|t| t.resolve(p));
+    let scale = if s.adaptation.gain_scale_relative() { crate::advice::relative_gain_scale(&model.parameters(), theta0.as_deref()) } else { vec![1.0; p] };
+    let (law, gain_inv) = s.adaptation.kind.build(&s.adaptation, n, p, &scale)?;
     let traj = s.trajectory.kind.build(&s.trajectory, n)?;
     let mut limits = TorqueLimits::none();
-    if s.actuator.saturation.is_some() {
-        limits = limits.with_saturation(&each(&s.actuator.saturation, n, f64::INFINITY))?;
+    if let Some(sat) = &s.actuator.saturation {
+        let values = sat.resolve(n, model.effort_limits()).map_err(|reason| SimError::Invalid {
+            mistakes: vec![crate::error::Mistake { path: "actuator.saturation".into(), given: reason, allowed: "numbers > 0, or \"urdf\" for a URDF robot with effort limits".into() }],
+        })?;
+        limits = limits.with_saturation(&values)?;
     }
     if s.actuator.rate_limit.is_some() {
         limits = limits.with_rate_limit(&each(&s.actuator.rate_limit, n, f64::INFINITY))?;
     }
     let mut parts = StackParts::new(model.clone(), ctrl, traj).with_velocity(s.observer.kind.build(&s.observer, n)?).with_limits(limits);
     parts.adaptation = law;
-    parts.theta0 = s.theta_hat.clone();
+    parts.theta0 = theta0;
     Ok((parts, gain_inv))
 }
 

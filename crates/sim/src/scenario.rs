@@ -101,8 +101,9 @@
 //! decimation = 1                  # log every k-th period
 //! # file = "out/kco89.npz"        # where run_scenario_and_save writes the run
 //! monitors = true                 # passivity and Lyapunov monitors
-//! metrics_after = 0.5             # s: the "after" metrics start here
-//! settling_band = 1e-3            # rad: the settling-time band
+//! metrics_after = 0.5             # s: the "after" metrics start here (default min(0.5, duration / 4))
+//! # settling_band = 1e-3          # rad: the settling-time band; default settling_fraction = 0.02
+//!                                 # of the motion's size (its largest joint range or initial error)
 //! divergence_bound = 1e6          # stop when |q| or |q'| exceeds it
 //! ```
 //!
@@ -119,7 +120,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use crate::error::{Mistake, SimError};
-use crate::registry::{ControllerKind, IntegratorKind, Kind, LawKind, LeakageKind, ModeKind, Parameterisation, RobotKind, TrajectoryKind, VelocityKind};
+use crate::registry::{drop_stale_defaults, with_defaults, ControllerKind, IntegratorKind, Kind, LawKind, LeakageKind, ModeKind, Parameterisation, RobotKind, TrajectoryKind, VelocityKind};
 use crate::robot::build_robot;
 use crate::toml_reader::{join, Check, GainSpec, PerJoint, Rule, Section};
 
@@ -134,9 +135,9 @@ pub struct RobotSpec {
     /// Joints locked (URDF).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub fixed_joints: Vec<String>,
-    /// Their positions (default 0).
+    /// Their positions (default 0; one number for all of them, or one per fixed joint).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub fixed_positions: Option<Vec<f64>>,
+    pub fixed_positions: Option<PerJoint>,
     /// True parameters of a closed-form arm.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub parameters: Option<Vec<f64>>,
@@ -275,9 +276,9 @@ pub struct RobustSpec {
     /// e-modification's `nu`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub nu: Option<f64>,
-    /// The leakage centre.
+    /// The leakage centre (one number for every parameter, or one per parameter).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub center: Option<Vec<f64>>,
+    pub center: Option<PerJoint>,
     /// Projection lower bounds.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lower: Option<PerJoint>,
@@ -318,14 +319,25 @@ pub struct AdaptationSpec {
     /// Composite upper bound on `P`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub p_max: Option<f64>,
+    /// `"absolute"` (the gains as given) or `"relative"` (each parameter's entry scaled by its
+    /// size squared, so one number suits parameters of every size).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gain_scale: Option<String>,
     /// Robust modifications.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub robust: Option<RobustSpec>,
 }
 
+impl AdaptationSpec {
+    /// Whether the gains are relative to each parameter's size.
+    pub fn gain_scale_relative(&self) -> bool {
+        self.gain_scale.as_deref() == Some("relative")
+    }
+}
+
 impl Default for AdaptationSpec {
     fn default() -> Self {
-        AdaptationSpec { kind: LawKind::None, gamma: None, k_i: None, k: None, p0: None, omega: None, forgetting: None, p_min: None, p_max: None, robust: None }
+        AdaptationSpec { kind: LawKind::None, gain_scale: None, gamma: None, k_i: None, k: None, p0: None, omega: None, forgetting: None, p_min: None, p_max: None, robust: None }
     }
 }
 
@@ -373,12 +385,47 @@ pub struct SensorSpec {
 /// Actuator models.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct ActuatorSpec {
-    /// Torque limits.
+    /// Torque limits: numbers, or the URDF's effort limits.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub saturation: Option<PerJoint>,
+    pub saturation: Option<LimitSpec>,
     /// Rate limits.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rate_limit: Option<PerJoint>,
+}
+
+/// A per-joint limit given as numbers or taken from the robot's description.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum LimitSpec {
+    /// One number for every joint, or one per joint.
+    Values(PerJoint),
+    /// `"urdf"`: the URDF's `<limit effort=...>` of each joint.
+    #[serde(serialize_with = "serialize_urdf")]
+    Urdf,
+}
+
+fn serialize_urdf<S: serde::Serializer>(s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str("urdf")
+}
+
+impl LimitSpec {
+    /// The limits for an arm of `n` joints whose description gives `from_urdf` (`None` for an
+    /// arm with no description of its actuators).
+    ///
+    /// # Errors
+    ///
+    /// What is wrong, in words: a list of another length, `"urdf"` for an arm without a URDF,
+    /// or a URDF that gives no effort limit at all.
+    pub fn resolve(&self, n: usize, from_urdf: Option<Vec<f64>>) -> Result<Vec<f64>, String> {
+        match self {
+            LimitSpec::Values(v) => v.resolve(n).ok_or_else(|| format!("{} for {n} joints", v.given_len())),
+            LimitSpec::Urdf => match from_urdf {
+                None => Err("\"urdf\" for an arm with no URDF (the closed-form arms have no effort limits)".into()),
+                Some(l) if l.iter().all(|x| x.is_infinite()) => Err("\"urdf\" for a URDF that gives no <limit effort=...> on any moving joint".into()),
+                Some(l) => Ok(l),
+            },
+        }
+    }
 }
 
 /// The desired motion.
@@ -483,15 +530,16 @@ impl Default for SamplingSpec {
 /// The initial state.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct InitialSpec {
-    /// `q(0)` (default `q_d(0)`).
+    /// `q(0)` (default `q_d(0)`; one number for every joint, or one per joint).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub q: Option<Vec<f64>>,
+    pub q: Option<PerJoint>,
     /// `q'(0)` (default `q'_d(0)`).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub qd: Option<Vec<f64>>,
-    /// `theta^(0)` (default the model's parameters).
+    pub qd: Option<PerJoint>,
+    /// `theta^(0)` (default the model's parameters; one number for every parameter, or one per
+    /// parameter).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub theta_hat: Option<Vec<f64>>,
+    pub theta_hat: Option<PerJoint>,
 }
 
 /// Outputs.
@@ -504,17 +552,36 @@ pub struct OutputSpec {
     pub file: Option<String>,
     /// Monitors on.
     pub monitors: bool,
-    /// Start of the "after" metrics (s).
+    /// Start of the "after" metrics (s); default `min(0.5, duration / 4)`.
     pub metrics_after: f64,
-    /// Settling band.
-    pub settling_band: f64,
+    /// Settling band in the joints' units (rad or m); when absent the band is
+    /// `settling_fraction` of the motion's size.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub settling_band: Option<f64>,
+    /// The settling band as a fraction of the motion's size (default 0.02); not with
+    /// `settling_band`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub settling_fraction: Option<f64>,
     /// Divergence bound.
     pub divergence_bound: f64,
 }
 
+impl OutputSpec {
+    /// The settling band the metrics use.
+    pub fn band(&self) -> crate::metrics::SettlingBand {
+        match self.settling_band {
+            Some(b) => crate::metrics::SettlingBand::Absolute(b),
+            None => crate::metrics::SettlingBand::Relative(self.settling_fraction.unwrap_or(DEFAULT_SETTLING_FRACTION)),
+        }
+    }
+}
+
+/// The default settling band: 2 % of the motion's size.
+pub const DEFAULT_SETTLING_FRACTION: f64 = 0.02;
+
 impl Default for OutputSpec {
     fn default() -> Self {
-        OutputSpec { decimation: 1, file: None, monitors: true, metrics_after: 0.5, settling_band: 1e-3, divergence_bound: 1e6 }
+        OutputSpec { decimation: 1, file: None, monitors: true, metrics_after: 0.5, settling_band: None, settling_fraction: Some(DEFAULT_SETTLING_FRACTION), divergence_bound: 1e6 }
     }
 }
 
@@ -574,7 +641,7 @@ pub struct StackSpec {
     /// The desired motion.
     pub trajectory: TrajectorySpec,
     /// `theta^(0)` (default the model's parameters).
-    pub theta_hat: Option<Vec<f64>>,
+    pub theta_hat: Option<PerJoint>,
 }
 
 impl StackSpec {
@@ -616,7 +683,7 @@ impl StackSpec {
             None => ActuatorSpec::default(),
         };
         let trajectory = section(&mut c, &top, "trajectory", true).and_then(|t| parse_trajectory(&mut c, Section::new("trajectory", t)));
-        let theta_hat = top.numbers(&mut c, "theta_hat", Rule::Finite);
+        let theta_hat = top.per_joint(&mut c, "theta_hat", Rule::Finite);
         if let (Some(ctrl), Some(law)) = (&controller, &adaptation) {
             adaptive_check(&mut c, ctrl, law);
         }
@@ -747,6 +814,7 @@ impl Scenario {
                 }
             }
         }
+        drop_all_stale_defaults(&mut table);
         Scenario::from_table(&table, &self.base_dir)
     }
 
@@ -760,6 +828,29 @@ impl Scenario {
                 self.base_dir.join(p)
             }
         })
+    }
+}
+
+/// Drops the defaults a scenario written back out carries for a kind it no longer has (see
+/// [`drop_stale_defaults`]), section by section.
+fn drop_all_stale_defaults(table: &mut toml::Table) {
+    if let Some(toml::Value::Table(t)) = table.get_mut("robot") {
+        drop_stale_defaults::<RobotKind>(t, "kind", None);
+    }
+    if let Some(toml::Value::Table(t)) = table.get_mut("controller") {
+        drop_stale_defaults::<ControllerKind>(t, "kind", None);
+    }
+    if let Some(toml::Value::Table(t)) = table.get_mut("adaptation") {
+        drop_stale_defaults::<LawKind>(t, "kind", Some(LawKind::None));
+    }
+    if let Some(toml::Value::Table(t)) = table.get_mut("observer") {
+        drop_stale_defaults::<VelocityKind>(t, "kind", Some(VelocityKind::Measured));
+    }
+    if let Some(toml::Value::Table(t)) = table.get_mut("trajectory") {
+        drop_stale_defaults::<TrajectoryKind>(t, "kind", None);
+    }
+    if let Some(toml::Value::Table(t)) = table.get_mut("sampling") {
+        drop_stale_defaults::<IntegratorKind>(t, "integrator", Some(IntegratorKind::Rk4));
     }
 }
 
@@ -785,7 +876,11 @@ fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path) -> Option<Scenario
     let duration = top.required_number(c, "duration", Rule::Positive);
     let seed = top.integer(c, "seed", 0).unwrap_or(0) as u64;
 
-    let robot = section(c, &top, "robot", true).and_then(|t| parse_robot(c, Section::new("robot", t)));
+    // each kind's defaults are filled in before its section is read, so that the scenario states
+    // them (to_toml writes every default)
+    let filled = |t: Option<&toml::Table>, fill: &dyn Fn(&toml::Table) -> toml::Table| t.map(fill);
+    let robot_t = filled(section(c, &top, "robot", true), &|t| with_defaults::<RobotKind>(t, "kind", None));
+    let robot = robot_t.as_ref().and_then(|t| parse_robot(c, Section::new("robot", t)));
     let plant = match section(c, &top, "plant", false) {
         Some(t) => parse_plant(c, Section::new("plant", t)),
         None => PlantSpec::default(),
@@ -794,15 +889,13 @@ fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path) -> Option<Scenario
         Some(t) => parse_model(c, Section::new("model", t)),
         None => ModelSpec::default(),
     };
-    let controller = section(c, &top, "controller", true).and_then(|t| parse_controller(c, Section::new("controller", t)));
-    let adaptation = match section(c, &top, "adaptation", false) {
-        Some(t) => parse_adaptation(c, Section::new("adaptation", t)),
-        None => Some(AdaptationSpec::default()),
-    };
-    let observer = match section(c, &top, "observer", false) {
-        Some(t) => parse_observer(c, Section::new("observer", t)),
-        None => ObserverSpec::default(),
-    };
+    let empty = toml::Table::new();
+    let controller_t = filled(section(c, &top, "controller", true), &|t| with_defaults::<ControllerKind>(t, "kind", None));
+    let controller = controller_t.as_ref().and_then(|t| parse_controller(c, Section::new("controller", t)));
+    let adaptation_t = with_defaults::<LawKind>(section(c, &top, "adaptation", false).unwrap_or(&empty), "kind", Some(LawKind::None));
+    let adaptation = parse_adaptation(c, Section::new("adaptation", &adaptation_t));
+    let observer_t = with_defaults::<VelocityKind>(section(c, &top, "observer", false).unwrap_or(&empty), "kind", Some(VelocityKind::Measured));
+    let observer = parse_observer(c, Section::new("observer", &observer_t));
     let sensor = match section(c, &top, "sensor", false) {
         Some(t) => parse_sensor(c, Section::new("sensor", t)),
         None => SensorSpec::default(),
@@ -811,19 +904,22 @@ fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path) -> Option<Scenario
         Some(t) => parse_actuator(c, Section::new("actuator", t)),
         None => ActuatorSpec::default(),
     };
-    let trajectory = section(c, &top, "trajectory", true).and_then(|t| parse_trajectory(c, Section::new("trajectory", t)));
-    let sampling = match section(c, &top, "sampling", false) {
-        Some(t) => parse_sampling(c, Section::new("sampling", t)),
-        None => SamplingSpec::default(),
-    };
+    let trajectory_t = filled(section(c, &top, "trajectory", true), &|t| with_defaults::<TrajectoryKind>(t, "kind", None));
+    let trajectory = trajectory_t.as_ref().and_then(|t| parse_trajectory(c, Section::new("trajectory", t)));
+    let sampling_t = with_defaults::<IntegratorKind>(section(c, &top, "sampling", false).unwrap_or(&empty), "integrator", Some(IntegratorKind::Rk4));
+    let sampling = parse_sampling(c, Section::new("sampling", &sampling_t));
     let initial = match section(c, &top, "initial", false) {
         Some(t) => parse_initial(c, Section::new("initial", t)),
         None => InitialSpec::default(),
     };
-    let output = match section(c, &top, "output", false) {
+    let (mut output, metrics_after_given) = match section(c, &top, "output", false) {
         Some(t) => parse_output(c, Section::new("output", t)),
-        None => OutputSpec::default(),
+        None => (OutputSpec::default(), false),
     };
+    if let (Some(d), false) = (duration, metrics_after_given) {
+        // the default adapts to a short run instead of contradicting it
+        output.metrics_after = output.metrics_after.min(0.25 * d);
+    }
 
     // combinations that need no robot
     if let (Some(ctrl), Some(law)) = (&controller, &adaptation) {
@@ -899,7 +995,7 @@ fn parse_robot(c: &mut Check, s: Section) -> Option<RobotSpec> {
     let kind = s.kind::<RobotKind>(c, "kind", true);
     let urdf = s.string(c, "urdf");
     let fixed_joints = s.strings(c, "fixed_joints").unwrap_or_default();
-    let fixed_positions = s.numbers(c, "fixed_positions", Rule::Finite);
+    let fixed_positions = s.per_joint(c, "fixed_positions", Rule::Finite);
     let parameters = s.numbers(c, "parameters", Rule::Finite);
     let gravity = s.numbers(c, "gravity", Rule::Finite);
     let inertia_check = s.choice(c, "inertia_check", &["physical", "semidefinite"]);
@@ -911,8 +1007,8 @@ fn parse_robot(c: &mut Check, s: Section) -> Option<RobotSpec> {
         }
     }
     if let Some(p) = &fixed_positions {
-        if p.len() != fixed_joints.len() {
-            c.push(&s.at("fixed_positions"), format!("{} numbers", p.len()), format!("{} numbers, one per fixed joint", fixed_joints.len()));
+        if p.resolve(fixed_joints.len()).is_none() {
+            c.push(&s.at("fixed_positions"), p.given_len(), format!("one number or {} numbers, one per fixed joint", fixed_joints.len()));
         }
     }
     Some(RobotSpec { kind, urdf, fixed_joints, fixed_positions, parameters, gravity, inertia_check })
@@ -1016,7 +1112,7 @@ fn parse_robust(c: &mut Check, s: Section) -> RobustSpec {
         sigma0: s.number(c, "sigma0", Rule::Positive),
         m0: s.number(c, "m0", Rule::Positive),
         nu: s.number(c, "nu", Rule::Positive),
-        center: s.numbers(c, "center", Rule::Finite),
+        center: s.per_joint(c, "center", Rule::Finite),
         lower: s.per_joint(c, "lower", Rule::Finite),
         upper: s.per_joint(c, "upper", Rule::Finite),
         dead_zone: s.number(c, "dead_zone", Rule::Positive),
@@ -1030,7 +1126,7 @@ fn parse_robust(c: &mut Check, s: Section) -> RobustSpec {
 }
 
 fn parse_adaptation(c: &mut Check, s: Section) -> Option<AdaptationSpec> {
-    let fields = ["gamma", "k_i", "k", "p0", "omega", "forgetting", "p_min", "p_max", "robust"];
+    let fields = ["gamma", "k_i", "k", "p0", "omega", "forgetting", "p_min", "p_max", "gain_scale", "robust"];
     let mut all = vec!["kind"];
     all.extend(fields);
     s.unknown(c, &all);
@@ -1047,6 +1143,7 @@ fn parse_adaptation(c: &mut Check, s: Section) -> Option<AdaptationSpec> {
         forgetting: s.number(c, "forgetting", Rule::NonNegative),
         p_min: s.number(c, "p_min", Rule::NonNegative),
         p_max: s.number(c, "p_max", Rule::Positive),
+        gain_scale: s.choice(c, "gain_scale", &["absolute", "relative"]),
         robust,
     };
     s.kind_fields(c, "kind", spec.kind, &fields);
@@ -1087,7 +1184,15 @@ fn parse_sensor(c: &mut Check, s: Section) -> SensorSpec {
 
 fn parse_actuator(c: &mut Check, s: Section) -> ActuatorSpec {
     s.unknown(c, &["saturation", "rate_limit"]);
-    ActuatorSpec { saturation: s.per_joint(c, "saturation", Rule::PositiveOrInf), rate_limit: s.per_joint(c, "rate_limit", Rule::PositiveOrInf) }
+    let saturation = match s.get("saturation") {
+        Some(toml::Value::String(text)) if text == "urdf" => Some(LimitSpec::Urdf),
+        Some(toml::Value::String(other)) => {
+            c.push(&s.at("saturation"), format!("\"{other}\""), "numbers > 0 (one for every joint, or one per joint; inf for no limit) or \"urdf\" (the URDF's effort limits)");
+            None
+        }
+        _ => s.per_joint(c, "saturation", Rule::PositiveOrInf).map(LimitSpec::Values),
+    };
+    ActuatorSpec { saturation, rate_limit: s.per_joint(c, "rate_limit", Rule::PositiveOrInf) }
 }
 
 fn parse_trajectory(c: &mut Check, s: Section) -> Option<TrajectorySpec> {
@@ -1174,20 +1279,29 @@ fn parse_sampling(c: &mut Check, s: Section) -> SamplingSpec {
 
 fn parse_initial(c: &mut Check, s: Section) -> InitialSpec {
     s.unknown(c, &["q", "qd", "theta_hat"]);
-    InitialSpec { q: s.numbers(c, "q", Rule::Finite), qd: s.numbers(c, "qd", Rule::Finite), theta_hat: s.numbers(c, "theta_hat", Rule::Finite) }
+    InitialSpec { q: s.per_joint(c, "q", Rule::Finite), qd: s.per_joint(c, "qd", Rule::Finite), theta_hat: s.per_joint(c, "theta_hat", Rule::Finite) }
 }
 
-fn parse_output(c: &mut Check, s: Section) -> OutputSpec {
-    s.unknown(c, &["decimation", "file", "monitors", "metrics_after", "settling_band", "divergence_bound"]);
+/// The `[output]` section, and whether it gave `metrics_after` (whose default depends on the
+/// duration).
+fn parse_output(c: &mut Check, s: Section) -> (OutputSpec, bool) {
+    s.unknown(c, &["decimation", "file", "monitors", "metrics_after", "settling_band", "settling_fraction", "divergence_bound"]);
     let d = OutputSpec::default();
-    OutputSpec {
+    let settling_band = s.number(c, "settling_band", Rule::Positive);
+    let fraction = s.number(c, "settling_fraction", Rule::Positive);
+    if s.has("settling_band") && s.has("settling_fraction") {
+        c.push(&s.at("settling_fraction"), crate::toml_reader::show(s.get("settling_fraction").expect("present")), "nothing with settling_band (one or the other: a band in rad or m, or a fraction of the motion's size)");
+    }
+    let spec = OutputSpec {
         decimation: s.integer(c, "decimation", 1).map(|x| x as usize).unwrap_or(d.decimation),
         file: s.string(c, "file"),
         monitors: s.boolean(c, "monitors").unwrap_or(d.monitors),
         metrics_after: s.number(c, "metrics_after", Rule::NonNegative).unwrap_or(d.metrics_after),
-        settling_band: s.number(c, "settling_band", Rule::Positive).unwrap_or(d.settling_band),
+        settling_fraction: if settling_band.is_some() { None } else { fraction.or(d.settling_fraction) },
+        settling_band,
         divergence_bound: s.number(c, "divergence_bound", Rule::Positive).unwrap_or(d.divergence_bound),
-    }
+    };
+    (spec, s.has("metrics_after"))
 }
 
 fn len_check(c: &mut Check, path: &str, v: &Option<PerJoint>, n: usize, what: &str) {
@@ -1256,11 +1370,16 @@ fn check_dimensions(c: &mut Check, s: &Scenario) {
         }
     }
     check_stack_dimensions(c, Some(&s.controller), Some(&s.adaptation), &s.observer, &s.actuator, Some(&s.trajectory), &s.initial.theta_hat, n, p);
+    if let Some(LimitSpec::Urdf) = &s.actuator.saturation {
+        if let Err(reason) = LimitSpec::Urdf.resolve(n, built.model.effort_limits()) {
+            c.push("actuator.saturation", "\"urdf\"", format!("numbers > 0 here: {reason}"));
+        }
+    }
     for (key, v) in [("quantisation", &s.sensor.quantisation), ("noise_std", &s.sensor.noise_std), ("velocity_noise_std", &s.sensor.velocity_noise_std)] {
         len_check(c, &format!("sensor.{key}"), v, n, joints);
     }
-    vec_check(c, "initial.q", &s.initial.q, n, joints);
-    vec_check(c, "initial.qd", &s.initial.qd, n, joints);
+    len_check(c, "initial.q", &s.initial.q, n, joints);
+    len_check(c, "initial.qd", &s.initial.qd, n, joints);
     vec_check(c, "model.parameters", &s.model.parameters, p_std, "the robot's standard parameters");
     if let Some(pl) = &s.plant.payload {
         if s.robot.kind == RobotKind::Urdf {
@@ -1299,7 +1418,7 @@ fn check_stack_dimensions(
     observer: &ObserverSpec,
     actuator: &ActuatorSpec,
     trajectory: Option<&TrajectorySpec>,
-    theta_hat: &Option<Vec<f64>>,
+    theta_hat: &Option<PerJoint>,
     n: usize,
     p: usize,
 ) {
@@ -1315,7 +1434,7 @@ fn check_stack_dimensions(
         }
     }
     if let Some(r) = adaptation.and_then(|a| a.robust.as_ref()) {
-        vec_check(c, "adaptation.robust.center", &r.center, p, "one per model parameter");
+        len_check(c, "adaptation.robust.center", &r.center, p, "one per model parameter");
         len_check(c, "adaptation.robust.lower", &r.lower, p, "one per model parameter");
         len_check(c, "adaptation.robust.upper", &r.upper, p, "one per model parameter");
         if let (Some(lo), Some(hi)) = (r.lower.as_ref().and_then(|l| l.resolve(p)), r.upper.as_ref().and_then(|u| u.resolve(p))) {
@@ -1328,7 +1447,9 @@ fn check_stack_dimensions(
     for (key, v) in [("bandwidth", &o.bandwidth), ("l1", &o.l1), ("l2", &o.l2), ("initial_velocity", &o.initial_velocity)] {
         len_check(c, &format!("observer.{key}"), v, n, joints);
     }
-    len_check(c, "actuator.saturation", &actuator.saturation, n, joints);
+    if let Some(LimitSpec::Values(v)) = &actuator.saturation {
+        len_check(c, "actuator.saturation", &Some(v.clone()), n, joints);
+    }
     len_check(c, "actuator.rate_limit", &actuator.rate_limit, n, joints);
     if let Some(t) = trajectory {
         len_check(c, "trajectory.start", &t.start, n, joints);
@@ -1341,5 +1462,5 @@ fn check_stack_dimensions(
             columns_check(c, &format!("trajectory.{key}"), m, n);
         }
     }
-    vec_check(c, "initial.theta_hat", theta_hat, p, "one per model parameter");
+    len_check(c, "initial.theta_hat", theta_hat, p, "one per model parameter");
 }

@@ -323,8 +323,8 @@ impl adaptarm_sim::Plant for SelfStepping {
         }
         Ok(())
     }
-    fn is_ideal(&self) -> bool {
-        true
+    fn unmodelled_effects(&self) -> Vec<String> {
+        Vec::new()
     }
     fn true_parameters(&self, segment: usize, p: usize) -> Option<Vec<f64>> {
         self.arm.true_parameters(segment, p)
