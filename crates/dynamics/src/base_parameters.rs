@@ -336,6 +336,9 @@ impl Dynamics for BaseParameterArm {
         ws.y_full = DMatrix::zeros(self.inner.dof(), self.inner.num_parameters());
         ws
     }
+    fn kinematics(&self) -> Option<&crate::model::Model> {
+        self.inner.kinematics()
+    }
     delegate! {
         rnea(q: &[f64], qd: &[f64], qdd: &[f64], tau: &mut [f64]) -> Result<(), DynamicsError>;
         mass_matrix(q: &[f64], h: &mut DMatrix<f64>) -> Result<(), DynamicsError>;

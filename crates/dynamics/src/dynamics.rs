@@ -7,6 +7,7 @@
 use nalgebra::DMatrix;
 
 use crate::error::DynamicsError;
+use crate::model::Model;
 use crate::workspace::Workspace;
 
 /// Rigid-arm dynamics `H(q) q'' + C(q, q') q' + G(q) + F(q') = tau`, linear in a parameter vector
@@ -39,6 +40,14 @@ pub trait Dynamics: Send + Sync + std::fmt::Debug {
 
     /// Scratch space for this arm's algorithms; make it once, reuse it for every call.
     fn workspace(&self) -> Workspace;
+
+    /// The kinematic tree behind this arm, whose frames ([`crate::frames`]) give placements,
+    /// Jacobians and bias accelerations with this arm's workspace; `None` (the default) for an
+    /// arm without one (the closed-form arms). A [`Model`] is its own; a wrapper that keeps the
+    /// kinematics (a base-parameter arm) passes its inner arm's on.
+    fn kinematics(&self) -> Option<&Model> {
+        None
+    }
 
     /// Inverse dynamics `tau = H(q) q'' + C(q, q') q' + G(q) + F(q')`.
     fn rnea(&self, ws: &mut Workspace, q: &[f64], qd: &[f64], qdd: &[f64], tau: &mut [f64]) -> Result<(), DynamicsError>;

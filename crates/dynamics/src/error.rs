@@ -117,6 +117,34 @@ pub enum DynamicsError {
         /// Its value.
         value: f64,
     },
+    /// A frame name or index that no frame of the model has.
+    #[error("{frame} is not a frame of the model; {allowed}")]
+    UnknownFrame {
+        /// The name (quoted) or index (`#k`) asked for.
+        frame: String,
+        /// What is allowed: the closest names, or the range of indices.
+        allowed: String,
+    },
+    /// A frame name that frames of several kinds share (a link and a joint of the same name).
+    #[error("frame name '{frame}' is shared by frames of kinds {kinds}; give the kind (or the frame's index) to choose one")]
+    AmbiguousFrame {
+        /// The name.
+        frame: String,
+        /// The kinds that carry it, comma separated.
+        kinds: String,
+    },
+    /// [`crate::Model::add_frame`] with a name some frame of the model already has.
+    #[error("a frame named '{frame}' already exists; an added frame needs a name no frame of the model has")]
+    DuplicateFrame {
+        /// The name.
+        frame: String,
+    },
+    /// Frames asked of an arm that has none (a closed-form arm has no kinematic tree).
+    #[error("arm '{arm}' has no frames: frames, placements and Jacobians need a kinematic tree (a URDF robot or a Model), not a closed-form arm")]
+    NoFrames {
+        /// The arm's name.
+        arm: String,
+    },
     /// A parameter out of its allowed range (options of an algorithm).
     #[error("{name} = {value}; allowed: {allowed}")]
     BadOption {

@@ -5,6 +5,7 @@
 //!
 //! * [`spatial`]: 6-D motion/force algebra.
 //! * [`model`]: the immutable kinematic tree and its parameter vector; [`urdf`]: loading one.
+//! * [`frames`]: named frames of a tree, their placements, Jacobians and bias accelerations.
 //! * [`rnea`], [`crba`], [`coriolis`], [`aba`], [`forward_dynamics`], [`energy`]: the algorithms, one
 //!   file each.
 //! * [`regressor`]: the Slotine-Li regressor and the pieces composite adaptation needs.
@@ -20,6 +21,7 @@
 pub mod error;
 pub mod spatial;
 pub mod model;
+pub mod frames;
 pub mod workspace;
 pub mod dynamics;
 pub mod urdf;
@@ -36,6 +38,7 @@ pub mod base_parameters;
 
 pub use dynamics::Dynamics;
 pub use error::DynamicsError;
+pub use frames::{Frame, FrameKind, Reference};
 pub use model::{ExtraParameters, InertiaCheck, Joint, JointKind, Model};
 pub use workspace::Workspace;
 pub use closed_form::{Kco89Arm, Pt01Arm};

@@ -12,10 +12,19 @@
 //! in body coordinates; Pinocchio's `toDynamicParameters`), followed by the enabled per-joint blocks:
 //! rotor inertia `I_a` (torque `I_a q''`), viscous friction `F_v` (torque `F_v q'`) and Coulomb
 //! friction `F_c` (torque `F_c sign(q')`), each `n` long, in that order.
+//!
+//! # Frames
+//!
+//! The model also holds named frames ([`crate::frames::Frame`], Pinocchio's `Frame`s), each
+//! rigidly attached to a moving body or to the root: the root link's (frame 0, made by
+//! [`Model::new`]), a joint frame and a link frame per moving joint (made by [`Model::add_joint`]),
+//! the fixed joints and the links they merge (made by the URDF loader), and frames added with
+//! [`Model::add_frame`]. [`Model::locked`] and [`Model::with_parameters`] keep them all.
 
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
 use crate::error::DynamicsError;
+use crate::frames::{Frame, FrameKind};
 use crate::spatial::{axis_angle, Force, Motion, SpatialInertia, Transform};
 
 /// The kind of a moving joint.
@@ -210,6 +219,8 @@ pub struct Model {
     pub inertia_check: InertiaCheck,
     /// For each body, the bodies from the root down to it (inclusive), root first.
     pub(crate) ancestors: Vec<Vec<usize>>,
+    /// The named frames (see the module documentation), in the order they were added.
+    pub(crate) frames: Vec<Frame>,
 }
 
 /// How strictly a body's inertia is checked when it joins a model ([`Model::add_joint`], the URDF
@@ -264,13 +275,22 @@ impl Model {
             joint_names: Vec::new(),
             inertia_check: InertiaCheck::Physical,
             ancestors: Vec::new(),
+            frames: vec![Frame {
+                name: root_name.to_string(),
+                kind: FrameKind::Link,
+                body: None,
+                parent_frame: None,
+                placement: Transform::IDENTITY,
+            }],
         }
     }
 
     /// Adds a moving joint and its body; returns the body index.
     ///
     /// `parent_from_joint` is the pose `(rotation, origin)` of the joint frame in the parent body's
-    /// frame (URDF `<origin>`); `axis` need not be unit length.
+    /// frame (URDF `<origin>`); `axis` need not be unit length. Two frames come with the body, both
+    /// at its origin (URDF puts a joint's child link there): a [`FrameKind::Joint`] frame named
+    /// `name` and a [`FrameKind::Link`] frame named `body_name`.
     ///
     /// # Errors
     ///
@@ -337,6 +357,21 @@ impl Model {
             velocity_limit: f64::INFINITY,
         });
         self.joint_names.push(name.to_string());
+        // the joint's and the body's frames; the joint's hangs from the parent body's link frame
+        let parent_link = match parent {
+            None => 0,
+            Some(p) => self.frames.iter().position(|f| f.kind == FrameKind::Link && f.body == Some(p)).unwrap_or(0),
+        };
+        let joint_frame = self.frames.len();
+        for (frame_name, kind, parent_frame) in [(name, FrameKind::Joint, parent_link), (body_name, FrameKind::Link, joint_frame)] {
+            self.frames.push(Frame {
+                name: frame_name.to_string(),
+                kind,
+                body: Some(index),
+                parent_frame: Some(parent_frame),
+                placement: Transform::IDENTITY,
+            });
+        }
         self.rotor_inertia.push(0.0);
         self.viscous.push(0.0);
         self.coulomb.push(0.0);
@@ -469,6 +504,11 @@ impl Model {
     /// is merged into its parent (as a fixed joint would be) and its children hang from that parent.
     /// This is how the Panda's finger joints are fixed (Pinocchio's `buildReducedModel`).
     ///
+    /// Every frame is kept, in the same order (so frame indices stay valid): a frame of a merged
+    /// body moves to the body it is merged into, with its placement there at the locked position,
+    /// and a locked joint's frame becomes a [`FrameKind::FixedJoint`] frame, as Pinocchio's
+    /// `buildReducedModel` makes it.
+    ///
     /// # Errors
     ///
     /// [`DynamicsError::BadOption`] for a name that is no joint of the model or a non-finite
@@ -532,6 +572,21 @@ impl Model {
         if out.dof() == 0 {
             return Err(DynamicsError::NoJoints);
         }
+        // frames: ^F X_new = ^F X_old ^old X_new for a merged body, the same placement on a kept one
+        out.frames = self
+            .frames
+            .iter()
+            .map(|frame| {
+                let (body, placement) = match frame.body.map(|b| &placed[b]) {
+                    None => (None, frame.placement),
+                    Some(Placed::Kept(k)) => (Some(*k), frame.placement),
+                    Some(Placed::Merged(k, x)) => (*k, frame.placement.compose(x)),
+                };
+                let merged = matches!(frame.body.map(|b| &placed[b]), Some(Placed::Merged(..)));
+                let kind = if merged && frame.kind == FrameKind::Joint { FrameKind::FixedJoint } else { frame.kind };
+                Frame { name: frame.name.clone(), kind, body, parent_frame: frame.parent_frame, placement }
+            })
+            .collect();
         Ok(out)
     }
 }

@@ -95,6 +95,10 @@ impl Dynamics for Model {
         Workspace::new(self.dof())
     }
 
+    fn kinematics(&self) -> Option<&Model> {
+        Some(self)
+    }
+
     fn rnea(&self, ws: &mut Workspace, q: &[f64], qd: &[f64], qdd: &[f64], tau: &mut [f64]) -> Result<(), DynamicsError> {
         self.check_state(ws, &[("q", q), ("qd", qd), ("qdd", qdd)])?;
         check_output("tau", tau, self.dof())?;

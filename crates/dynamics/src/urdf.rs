@@ -11,6 +11,11 @@
 //! sorted by name and Pinocchio's URDF parser walks its child lists, so this numbering is Pinocchio's
 //! (`pinocchio.buildModelFromUrdf(path).names`), which keeps parameter vectors comparable with it.
 //!
+//! Every link and every joint also becomes a [`crate::frames::Frame`], in the same traversal order
+//! (Pinocchio's frame order, without its `universe`): the root link's, then per joint its frame
+//! and its child link's, on the moving body the link belongs to (a fixed joint's two at the child
+//! link's pose in that body).
+//!
 //! # Math
 //!
 //! ```text
@@ -33,6 +38,7 @@ use std::path::Path;
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::DynamicsError;
+use crate::frames::{Frame, FrameKind};
 use crate::model::{validate_rigid_body_as, InertiaCheck, JointKind, Model};
 use crate::spatial::{rpy, SpatialInertia, Transform};
 
@@ -245,10 +251,13 @@ fn model_from_robot(robot: &urdf_rs::Robot, check: InertiaCheck) -> Result<Model
     // frame[l]: the moving body link l is rigidly part of (None: the fixed root) and l's pose in it.
     let mut frame: Vec<(Option<usize>, Pose)> = vec![(None, (Matrix3::identity(), Vector3::zeros())); links.len()];
     let mut bodies: Vec<BodyRecord> = Vec::new();
+    // the joints in traversal order with their parent and child links, for the frames
+    let mut visited: Vec<(&urdf_rs::Joint, usize, usize)> = Vec::with_capacity(joints.len());
     for &l in &order {
         let Some(link) = links.get(l) else { continue };
         if let Some(joint) = parent_joint.get(l).copied().flatten().and_then(|j| joints.get(j)) {
             let parent = link_index.get(joint.parent.link.as_str()).copied().unwrap_or(root);
+            visited.push((joint, parent, l));
             let (body, (r_p, p_p)) =
                 frame.get(parent).copied().unwrap_or((None, (Matrix3::identity(), Vector3::zeros())));
             let (r_o, p_o) = origin_pose(&joint.origin, "joint origin", &joint.name)?;
@@ -306,23 +315,49 @@ fn model_from_robot(robot: &urdf_rs::Robot, check: InertiaCheck) -> Result<Model
     let root_name = links.get(root).map_or("", |r| r.name.as_str());
     let mut model = Model::new(&robot.name, root_name);
     model.inertia_check = check;
-    for record in &bodies {
-        let i = model.add_joint(
-            record.joint,
-            record.link,
-            record.kind,
-            record.parent,
-            record.parent_from_joint,
-            record.axis,
-            record.inertia,
-        )?;
-        if let Some(j) = model.joints.get_mut(i) {
-            j.limits = record.limits;
-            j.effort_limit = record.effort_limit;
-            j.velocity_limit = record.velocity_limit;
+    // frames in traversal order (Pinocchio's): a moving joint's two come with its body; a fixed
+    // joint and its child link sit where the link is, on the body it is merged into
+    let mut link_frame = vec![0usize; links.len()];
+    let mut records = bodies.iter();
+    for &(joint, parent, l) in &visited {
+        let first = model.frames.len();
+        let parent_frame = Some(link_frame.get(parent).copied().unwrap_or(0));
+        if joint.joint_type == urdf_rs::JointType::Fixed {
+            let (body, (r, p)) = frame.get(l).copied().unwrap_or((None, (Matrix3::identity(), Vector3::zeros())));
+            let placement = Transform::from_pose(r, p);
+            let link = links.get(l).map_or("", |x| x.name.as_str());
+            model.frames.push(Frame { name: joint.name.clone(), kind: FrameKind::FixedJoint, body, parent_frame, placement });
+            model.frames.push(Frame { name: link.to_string(), kind: FrameKind::Link, body, parent_frame: Some(first), placement });
+        } else if let Some(record) = records.next() {
+            add_body(&mut model, record)?;
+            if let Some(f) = model.frames.get_mut(first) {
+                f.parent_frame = parent_frame;
+            }
+        }
+        if let Some(slot) = link_frame.get_mut(l) {
+            *slot = first + 1;
         }
     }
     Ok(model)
+}
+
+/// Adds a collected body to the model, with its joint's limits.
+fn add_body(model: &mut Model, record: &BodyRecord) -> Result<(), DynamicsError> {
+    let i = model.add_joint(
+        record.joint,
+        record.link,
+        record.kind,
+        record.parent,
+        record.parent_from_joint,
+        record.axis,
+        record.inertia,
+    )?;
+    if let Some(j) = model.joints.get_mut(i) {
+        j.limits = record.limits;
+        j.effort_limit = record.effort_limit;
+        j.velocity_limit = record.velocity_limit;
+    }
+    Ok(())
 }
 
 /// [`DynamicsError::UnsupportedJoint`] for `joint` of URDF type `kind`.

@@ -4,7 +4,7 @@
 mod common;
 
 use adaptarm_dynamics::base_parameters::BaseParameterArm;
-use adaptarm_dynamics::{Dynamics, Kco89Arm};
+use adaptarm_dynamics::{Dynamics, Kco89Arm, Model, Reference, Workspace};
 use adaptarm_testkit::{count_allocations, CountingAllocator};
 use nalgebra::DMatrix;
 
@@ -57,4 +57,39 @@ fn algorithms_allocate_nothing_after_set_up() {
     assert_eq!(allocations_in_calls(&Kco89Arm::paper(), 100), 0, "KCO89 arm");
     let base = BaseParameterArm::new(std::sync::Arc::new(tree)).unwrap();
     assert_eq!(allocations_in_calls(&base, 100), 0, "base-parameter arm");
+}
+
+/// Calls every frame algorithm of `model` on every frame and reference, `reps` times, with `ws`.
+fn allocations_in_frame_calls(model: &Model, ws: &mut Workspace, reps: usize) -> usize {
+    let n = model.dof();
+    let q: Vec<f64> = (0..n).map(|i| 0.1 * i as f64).collect();
+    let qd: Vec<f64> = (0..n).map(|i| 0.3 - 0.05 * i as f64).collect();
+    let mut j = DMatrix::zeros(6, n);
+    let mut bias = [0.0; 6];
+    count_allocations(|| {
+        for _ in 0..reps {
+            for f in 0..model.frames().len() {
+                for r in Reference::ALL {
+                    let _ = model.frame_placement(ws, &q, f).unwrap();
+                    model.frame_jacobian(ws, &q, f, r, &mut j).unwrap();
+                    model.frame_bias_acceleration(ws, &q, &qd, f, r, &mut bias).unwrap();
+                    let _ = model.frame_kinematics(ws, &q, &qd, f, r, &mut j, &mut bias).unwrap();
+                }
+            }
+        }
+    })
+    .0
+}
+
+#[test]
+fn frame_algorithms_allocate_nothing_after_set_up() {
+    let mut tree = common::random_tree(7, 12);
+    tree.add_frame("grasp", 5, (nalgebra::Matrix3::identity(), nalgebra::Vector3::new(0.1, 0.0, 0.2))).unwrap();
+    let mut ws = tree.workspace();
+    assert_eq!(allocations_in_frame_calls(&tree, &mut ws, 20), 0, "tree");
+    // through a base-parameter arm's kinematics, with its workspace
+    let base = BaseParameterArm::new(std::sync::Arc::new(tree)).unwrap();
+    let mut ws = base.workspace();
+    let model = base.kinematics().unwrap();
+    assert_eq!(allocations_in_frame_calls(model, &mut ws, 20), 0, "base-parameter arm");
 }
