@@ -39,6 +39,8 @@ def good_args(arm: adaptarm.Robot, method: str) -> dict[str, np.ndarray]:
 def test_the_methods_table_covers_every_array_method():
     public = {m for m in dir(adaptarm.Robot) if not m.startswith("_")}
     not_array = {"from_urdf", "from_urdf_string", "name", "dof", "joint_names", "num_parameters", "parameter_names", "parameters", "base_parameters", "base_form"}
+    # the frame methods' errors (closed-form arms have no frames) are provoked in test_frames.py
+    not_array |= {"frame_names", "frame_id", "frame_placement", "frame_jacobian", "frame_bias_acceleration", "add_frame"}
     assert public - not_array == set(METHODS)
 
 

@@ -24,6 +24,7 @@ __all__ = [
     "ModelError",
     "DynamicsError",
     "OptionError",
+    "FrameError",
     "Scenario",
     "Run",
     "Mistake",
@@ -75,6 +76,14 @@ class OptionError(AdaptarmError):
     value: str
     allowed: str
 
+class FrameError(OptionError):
+    """A frame the robot does not have (unknown, ambiguous, already used, or no frames at all)."""
+
+    frame: str
+
+_FrameKind = Literal["link", "joint", "fixed_joint", "operational"]
+_Reference = Literal["world", "local_world_aligned", "local"]
+
 @final
 class Robot:
     """A rigid robot arm: ``H(q) qdd + C(q, qd) qd + G(q) = tau``, linear in its parameters."""
@@ -106,6 +115,13 @@ class Robot:
     def gravity_coriolis_transpose_regressor(self, q: _Vector, qd: _Vector) -> _F64Array: ...
     def base_parameters(self, *, tol: float = 1e-8, seed: int = 0) -> BaseParameters: ...
     def base_form(self, *, tol: float = 1e-8, seed: int = 0) -> Robot: ...
+    @property
+    def frame_names(self) -> list[str]: ...
+    def frame_id(self, name: str, *, kind: _FrameKind | None = None) -> int: ...
+    def frame_placement(self, q: _Vector, frame: str | int) -> _F64Array: ...
+    def frame_jacobian(self, q: _Vector, frame: str | int, reference: _Reference = "world") -> _F64Array: ...
+    def frame_bias_acceleration(self, q: _Vector, qd: _Vector, frame: str | int, reference: _Reference = "local_world_aligned") -> _F64Array: ...
+    def add_frame(self, name: str, parent_frame: str | int, placement: npt.ArrayLike) -> Robot: ...
 
 @final
 class BaseParameters:

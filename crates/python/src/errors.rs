@@ -11,6 +11,7 @@
 //! | `ModelError(UrdfError)` | `BadAxis`, `BadMass`, `BadInertia`, `NotFinite` |
 //! | `DynamicsError` | `SingularMassMatrix` |
 //! | `OptionError` | `BadOption` |
+//! | `FrameError(OptionError)` | `UnknownFrame`, `AmbiguousFrame`, `DuplicateFrame`, `NoFrames` |
 //!
 //! The fields of the Rust variant become attributes of the exception (`argument`, `expected`,
 //! `actual` on a `ShapeError`; `link` or `joint` on a model error; ...), so callers can react to
@@ -63,6 +64,13 @@ create_exception!(
     OptionError,
     AdaptarmError,
     "An option of an algorithm is out of range. Attributes: name, value, allowed."
+);
+
+create_exception!(
+    adaptarm,
+    FrameError,
+    OptionError,
+    "A frame the robot does not have: an unknown or ambiguous name, an index out of range, a name already used (add_frame), or a robot without frames (a closed-form arm). Attributes: frame (the name or index asked for, or the arm's name), and name, value, allowed as an OptionError."
 );
 
 /// Creates `err` and sets the given attributes on its exception value.
@@ -125,12 +133,25 @@ pub fn to_py_err(py: Python<'_>, e: CoreError) -> PyErr {
             with_attrs(py, ModelError::new_err(msg), &[("what", s(py, &what)), ("name", s(py, &name))])
         }
         CoreError::SingularMassMatrix { .. } => DynamicsError::new_err(msg),
+        CoreError::UnknownFrame { frame, allowed } => frame_error(py, msg, &frame, &allowed),
+        CoreError::AmbiguousFrame { frame, kinds } => frame_error(py, msg, &frame, &format!("the name with a kind: one of {kinds}")),
+        CoreError::DuplicateFrame { frame } => frame_error(py, msg, &frame, "a name no frame of the robot has"),
+        CoreError::NoFrames { arm } => frame_error(py, msg, &arm, "a robot with a kinematic tree (from URDF)"),
         CoreError::BadOption { name, value, allowed } => with_attrs(
             py,
             OptionError::new_err(msg),
             &[("name", s(py, &name)), ("value", s(py, &value)), ("allowed", s(py, &allowed))],
         ),
     }
+}
+
+/// A [`FrameError`] with `frame` and the attributes of an `OptionError` (`name = "frame"`).
+fn frame_error(py: Python<'_>, msg: String, frame: &str, allowed: &str) -> PyErr {
+    with_attrs(
+        py,
+        FrameError::new_err(msg),
+        &[("frame", s(py, frame)), ("name", s(py, "frame")), ("value", s(py, frame)), ("allowed", s(py, allowed))],
+    )
 }
 
 /// Adds every exception class to the module.
@@ -144,5 +165,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ModelError", py.get_type::<ModelError>())?;
     m.add("DynamicsError", py.get_type::<DynamicsError>())?;
     m.add("OptionError", py.get_type::<OptionError>())?;
+    m.add("FrameError", py.get_type::<FrameError>())?;
     Ok(())
 }

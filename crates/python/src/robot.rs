@@ -3,9 +3,9 @@
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
-use adaptarm_dynamics::{Dynamics, DynamicsError as CoreError, InertiaCheck, Workspace};
+use adaptarm_dynamics::{Dynamics, DynamicsError as CoreError, FrameKind, InertiaCheck, Model, Reference, Workspace};
 use nalgebra::DMatrix;
-use numpy::{PyArray1, PyArray2};
+use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLikeDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
 use crate::base::BaseParameters;
@@ -69,6 +69,12 @@ impl Robot {
 
     fn p(&self) -> usize {
         self.dynamics.num_parameters()
+    }
+
+    /// As [`Robot::call`] with the arm's kinematic tree, for the frame calls; a closed-form arm
+    /// has none ([`CoreError::NoFrames`]).
+    fn with_model<R>(&self, py: Python<'_>, f: impl FnOnce(&Model, &mut Workspace) -> Result<R, CoreError>) -> PyResult<R> {
+        self.call(py, |d, ws| f(d.kinematics().ok_or_else(|| CoreError::NoFrames { arm: self.name.clone() })?, ws))
     }
 }
 
@@ -492,9 +498,311 @@ impl Robot {
         Ok(Robot::new(&format!("{} (base parameters)", self.name), Arc::new(arm)))
     }
 
+    /// The names of the robot's frames, by frame index: every URDF link (the root link, the
+    /// moving bodies' links, links merged by fixed joints), every joint (moving, fixed, locked),
+    /// and frames added with `add_frame`, in Pinocchio's order (frame ``k`` here is Pinocchio's
+    /// frame ``k + 1``: Pinocchio has ``universe`` first). A link and a joint may share a name;
+    /// `frame_id` with ``kind`` tells them apart. Empty for a closed-form arm, which has no frames.
+    #[getter]
+    fn frame_names(&self) -> Vec<String> {
+        self.dynamics.kinematics().map_or_else(Vec::new, |m| m.frames().iter().map(|f| f.name.clone()).collect())
+    }
+
+    /// The index of a frame in `frame_names`.
+    ///
+    /// Parameters
+    /// ----------
+    /// name : str
+    ///     The frame's name.
+    /// kind : {"link", "joint", "fixed_joint", "operational"}, optional
+    ///     Which kind of frame (Pinocchio's ``FrameType``: ``BODY``, ``JOINT``, ``FIXED_JOINT``,
+    ///     ``OP_FRAME``); needed only when frames of several kinds share the name.
+    ///
+    /// Returns
+    /// -------
+    /// int
+    ///
+    /// Raises
+    /// ------
+    /// FrameError
+    ///     No frame has this name (the message lists the closest names), frames of several kinds
+    ///     share it and no ``kind`` was given, or the robot has no frames (a closed-form arm).
+    /// OptionError
+    ///     An unknown ``kind``.
+    #[pyo3(signature = (name, *, kind = None))]
+    fn frame_id(&self, py: Python<'_>, name: &str, kind: Option<&str>) -> PyResult<usize> {
+        let kind = kind.map(|k| frame_kind_arg(py, k)).transpose()?;
+        self.with_model(py, |m, _| match kind {
+            Some(kind) => m.frame_id_of_kind(name, kind),
+            None => m.frame_id(name),
+        })
+    }
+
+    /// The world placement of a frame at `q`: the 4 x 4 homogeneous transform
+    /// ``[[R, p], [0, 1]]`` with ``R`` mapping frame coordinates to world coordinates and ``p``
+    /// the frame origin in world coordinates (Pinocchio's ``data.oMf[frame]``).
+    ///
+    /// Parameters
+    /// ----------
+    /// q : array_like, shape (dof,)
+    /// frame : str or int
+    ///     A frame name (see `frame_names`) or index.
+    ///
+    /// Returns
+    /// -------
+    /// numpy.ndarray
+    ///     Shape (4, 4).
+    ///
+    /// Raises
+    /// ------
+    /// ShapeError, NonFiniteError
+    /// FrameError
+    ///     An unknown or ambiguous frame, or a closed-form arm.
+    ///
+    /// Examples
+    /// --------
+    /// >>> arm = adaptarm.robots.demo_arm()
+    /// >>> arm.frame_placement(np.zeros(arm.dof), arm.frame_names[-1]).shape
+    /// (4, 4)
+    #[pyo3(signature = (q, frame))]
+    fn frame_placement<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, frame: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let (q, frame) = (self.vec("q", q)?, FrameArg::extract(frame)?);
+        let (r, p) = self.with_model(py, |m, ws| m.frame_placement(ws, &q, frame.resolve(m)?))?;
+        let mut t = DMatrix::identity(4, 4);
+        t.view_mut((0, 0), (3, 3)).copy_from(&r);
+        t.view_mut((0, 3), (3, 1)).copy_from(&p);
+        Ok(matrix_out(py, &t))
+    }
+
+    /// The frame Jacobian ``J(q)``, shape (6, dof), linear rows first as Pinocchio's
+    /// ``getFrameJacobian``: ``J @ qd`` is the frame's velocity ``(v, w)``.
+    ///
+    /// ``reference`` says which velocity, as Pinocchio's ``ReferenceFrame``:
+    ///
+    /// * ``"world"`` (``WORLD``): world axes; ``v`` is the velocity of the body point that is at
+    ///   the world origin (not of the frame origin): the spatial velocity in world coordinates.
+    /// * ``"local_world_aligned"`` (``LOCAL_WORLD_ALIGNED``): world axes; ``v`` is the velocity
+    ///   of the frame origin. For a planar arm in the world x-y plane, rows 0, 1, 5 are the
+    ///   task-space Jacobian of ``(v_x, v_y, w_z)``.
+    /// * ``"local"`` (``LOCAL``): the frame's own axes; ``v`` is the velocity of its origin.
+    ///
+    /// Parameters
+    /// ----------
+    /// q : array_like, shape (dof,)
+    /// frame : str or int
+    ///     A frame name (see `frame_names`) or index.
+    /// reference : {"world", "local_world_aligned", "local"}, optional
+    ///
+    /// Returns
+    /// -------
+    /// numpy.ndarray
+    ///     Shape (6, dof); the columns of joints that do not move the frame are zero.
+    ///
+    /// Raises
+    /// ------
+    /// ShapeError, NonFiniteError
+    /// FrameError
+    ///     An unknown or ambiguous frame, or a closed-form arm.
+    /// OptionError
+    ///     An unknown ``reference``.
+    ///
+    /// Examples
+    /// --------
+    /// >>> arm = adaptarm.robots.demo_arm()
+    /// >>> arm.frame_jacobian(np.zeros(arm.dof), arm.frame_names[-1], "local_world_aligned").shape
+    /// (6, 4)
+    #[pyo3(signature = (q, frame, reference = "world"))]
+    fn frame_jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        frame: &Bound<'py, PyAny>,
+        reference: &str,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let (q, frame, reference) = (self.vec("q", q)?, FrameArg::extract(frame)?, reference_arg(py, reference)?);
+        let mut j = DMatrix::zeros(6, self.n());
+        self.with_model(py, |m, ws| m.frame_jacobian(ws, &q, frame.resolve(m)?, reference, &mut j))?;
+        Ok(matrix_out(py, &j))
+    }
+
+    /// The frame's bias acceleration ``J'(q, qd) qd`` (6 values, linear first): its acceleration
+    /// at ``qdd = 0``, so that the frame's acceleration is ``J @ qdd + bias`` with ``J`` from
+    /// `frame_jacobian` in the same ``reference``. Pinocchio's ``getFrameClassicalAcceleration``
+    /// after ``forwardKinematics(model, data, q, qd, 0 * qd)``:
+    ///
+    /// * ``"local_world_aligned"`` (the default): the classical acceleration of the frame origin
+    ///   and the angular acceleration, world axes; exactly ``d/dt(J) @ qd``.
+    /// * ``"local"``: the same in the frame's axes.
+    /// * ``"world"``: the classical acceleration of the body point at the world origin (and the
+    ///   angular acceleration), world axes; this is ``d/dt(J) @ qd + (w x v, 0)`` with ``(v, w)``
+    ///   the ``"world"`` velocity, not ``d/dt(J) @ qd`` itself.
+    ///
+    /// Parameters
+    /// ----------
+    /// q, qd : array_like, shape (dof,)
+    /// frame : str or int
+    ///     A frame name (see `frame_names`) or index.
+    /// reference : {"local_world_aligned", "local", "world"}, optional
+    ///
+    /// Returns
+    /// -------
+    /// numpy.ndarray
+    ///     Shape (6,).
+    ///
+    /// Raises
+    /// ------
+    /// ShapeError, NonFiniteError
+    /// FrameError
+    ///     An unknown or ambiguous frame, or a closed-form arm.
+    /// OptionError
+    ///     An unknown ``reference``.
+    #[pyo3(signature = (q, qd, frame, reference = "local_world_aligned"))]
+    fn frame_bias_acceleration<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        frame: &Bound<'py, PyAny>,
+        reference: &str,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let (q, qd) = (self.vec("q", q)?, self.vec("qd", qd)?);
+        let (frame, reference) = (FrameArg::extract(frame)?, reference_arg(py, reference)?);
+        let mut bias = vec![0.0; 6];
+        self.with_model(py, |m, ws| m.frame_bias_acceleration(ws, &q, &qd, frame.resolve(m)?, reference, &mut bias))?;
+        Ok(vector_out(py, bias))
+    }
+
+    /// A copy of this robot with one more frame, rigidly attached where ``parent_frame`` is at
+    /// the pose ``placement`` in ``parent_frame``'s coordinates (a grasp frame with an offset, a
+    /// tool centre point). Its kind is ``"operational"`` and its index ``len(frame_names)``.
+    /// The robot itself is unchanged (it is immutable).
+    ///
+    /// Parameters
+    /// ----------
+    /// name : str
+    ///     A name no frame of the robot has.
+    /// parent_frame : str or int
+    ///     A frame name (see `frame_names`) or index.
+    /// placement : array_like, shape (4, 4)
+    ///     ``[[R, p], [0, 0, 0, 1]]``: ``R`` a rotation matrix (orthonormal, determinant 1),
+    ///     ``p`` the new frame's origin, both in ``parent_frame``'s coordinates.
+    ///
+    /// Returns
+    /// -------
+    /// Robot
+    ///
+    /// Raises
+    /// ------
+    /// ShapeError, NonFiniteError
+    /// FrameError
+    ///     A name already used, an unknown parent frame, or a closed-form arm.
+    /// OptionError
+    ///     ``R`` is not a rotation or the last row is not ``[0, 0, 0, 1]``; or the robot is a
+    ///     base-parameter form (add frames before `base_form`, which keeps them).
+    ///
+    /// Examples
+    /// --------
+    /// >>> arm = adaptarm.robots.demo_arm()
+    /// >>> offset = np.eye(4); offset[2, 3] = 0.1
+    /// >>> gripper = arm.add_frame("grasp", "tool", offset)
+    /// >>> gripper.frame_names[-1]
+    /// 'grasp'
+    #[pyo3(signature = (name, parent_frame, placement))]
+    fn add_frame(&self, py: Python<'_>, name: &str, parent_frame: &Bound<'_, PyAny>, placement: &Bound<'_, PyAny>) -> PyResult<Robot> {
+        let parent = FrameArg::extract(parent_frame)?;
+        let pose = pose_arg(py, placement)?;
+        let Some(model) = self.dynamics.kinematics() else {
+            return Err(to_py_err(py, CoreError::NoFrames { arm: self.name.clone() }));
+        };
+        // only a robot whose dynamics are its model can be rebuilt around a changed model
+        if !std::ptr::addr_eq(model as *const Model, Arc::as_ptr(&self.dynamics)) {
+            return Err(to_py_err(
+                py,
+                CoreError::BadOption {
+                    name: "add_frame".into(),
+                    value: format!("robot '{}'", self.name),
+                    allowed: "a robot loaded from URDF; a base-parameter form keeps the frames of the robot it is made from, so add frames before base_form()".into(),
+                },
+            ));
+        }
+        let mut model = model.clone();
+        parent.resolve(&model).and_then(|p| model.add_frame(name, p, pose)).map_err(|e| to_py_err(py, e))?;
+        Ok(Robot::new(&self.name, Arc::new(model)))
+    }
+
     fn __repr__(&self) -> String {
         format!("Robot(name={:?}, dof={}, num_parameters={})", self.name, self.n(), self.p())
     }
+}
+
+/// A frame argument from Python: a name or an index.
+enum FrameArg {
+    Name(String),
+    Index(usize),
+}
+
+impl FrameArg {
+    fn extract(x: &Bound<'_, PyAny>) -> PyResult<Self> {
+        if let Ok(name) = x.extract::<String>() {
+            return Ok(FrameArg::Name(name));
+        }
+        if x.is_instance_of::<pyo3::types::PyBool>() {
+            return Err(pyo3::exceptions::PyTypeError::new_err("frame must be a frame name (str) or index (int), not a bool"));
+        }
+        match x.extract::<i64>() {
+            Ok(k) => Ok(FrameArg::Index(usize::try_from(k).unwrap_or(usize::MAX))),
+            Err(_) => Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                "frame must be a frame name (str) or index (int), not {}",
+                x.get_type().name().map_or_else(|_| "that type".to_string(), |n| n.to_string())
+            ))),
+        }
+    }
+
+    /// The frame index in `m` (an index is checked by the call that takes it).
+    fn resolve(&self, m: &Model) -> Result<usize, CoreError> {
+        match self {
+            FrameArg::Name(name) => m.frame_id(name),
+            FrameArg::Index(k) if *k < m.frames().len() => Ok(*k),
+            FrameArg::Index(k) => Err(CoreError::UnknownFrame {
+                frame: if *k == usize::MAX { "a negative index".into() } else { format!("#{k}") },
+                allowed: format!("frame indices are 0 to {}", m.frames().len().saturating_sub(1)),
+            }),
+        }
+    }
+}
+
+/// The `reference` argument of the frame calls.
+fn reference_arg(py: Python<'_>, name: &str) -> PyResult<Reference> {
+    Reference::from_name(name).ok_or_else(|| {
+        to_py_err(py, CoreError::BadOption { name: "reference".into(), value: format!("{name:?}"), allowed: "\"world\", \"local_world_aligned\" or \"local\"".into() })
+    })
+}
+
+/// The `kind` argument of `frame_id`.
+fn frame_kind_arg(py: Python<'_>, name: &str) -> PyResult<FrameKind> {
+    FrameKind::from_name(name).ok_or_else(|| {
+        to_py_err(py, CoreError::BadOption { name: "kind".into(), value: format!("{name:?}"), allowed: "\"link\", \"joint\", \"fixed_joint\" or \"operational\"".into() })
+    })
+}
+
+/// A 4 x 4 homogeneous transform `[[R, p], [0, 0, 0, 1]]` as `(R, p)` (`R` is checked by
+/// `Model::add_frame`).
+fn pose_arg(py: Python<'_>, x: &Bound<'_, PyAny>) -> PyResult<(nalgebra::Matrix3<f64>, nalgebra::Vector3<f64>)> {
+    let array = x.extract::<PyArrayLikeDyn<'_, f64, AllowTypeChange>>().map_err(|e| {
+        pyo3::exceptions::PyTypeError::new_err(format!("placement must be array-like with float64 entries: {}", e.value(py)))
+    })?;
+    if array.shape() != [4, 4] {
+        return Err(crate::errors::shape_error(py, "placement", "(4, 4)", &crate::convert::shape_string(array.shape())));
+    }
+    let a = array.as_array();
+    let flat: Vec<f64> = a.iter().copied().collect();
+    adaptarm_dynamics::error::check_finite("placement", &flat).map_err(|e| to_py_err(py, e))?;
+    if a[[3, 0]] != 0.0 || a[[3, 1]] != 0.0 || a[[3, 2]] != 0.0 || a[[3, 3]] != 1.0 {
+        let row = format!("[{}, {}, {}, {}]", a[[3, 0]], a[[3, 1]], a[[3, 2]], a[[3, 3]]);
+        return Err(to_py_err(py, CoreError::BadOption { name: "last row of placement".into(), value: row, allowed: "[0, 0, 0, 1]".into() }));
+    }
+    let r = nalgebra::Matrix3::from_fn(|i, j| a[[i, j]]);
+    Ok((r, nalgebra::Vector3::new(a[[0, 3]], a[[1, 3]], a[[2, 3]])))
 }
 
 impl Robot {
