@@ -16,6 +16,11 @@
 (c) A batch of 10,000 KCO89 runs with varied gains over all cores (``simulate_batch``): plant
     steps per second.
 
+Frames (issue 8, part 5): the Panda's end-effector (``panda_hand``) Jacobian, ``Robot.frame_jacobian``
+against ``pin.computeJointJacobians`` + ``pin.getFrameJacobian``, and its bias acceleration,
+``Robot.frame_bias_acceleration`` against ``pin.forwardKinematics(q, v, 0)`` +
+``pin.getFrameClassicalAcceleration``, per call from Python, numpy arrays in.
+
 Every figure is the best of ``--repeat`` repetitions (the machine is shared).
 
     python3 benches/compare_peers.py [--repeat 5] [--quick] [--json out.json]
@@ -265,6 +270,63 @@ def batch_case(repeat: int, runs: int) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------------------------------
+# frames
+
+
+def frames_case(repeat: int) -> dict[str, Any] | None:
+    """Times the Panda hand's frame Jacobian and bias acceleration against Pinocchio's, side by
+    side, and prints the section. None (and a note) without pinocchio / example-robot-data."""
+    try:
+        import pinocchio as pin
+        from conftest import robots_dir
+    except ImportError:
+        print("\nframes: skipped, pinocchio / example-robot-data not installed")
+        return None
+    urdf = robots_dir() / "panda_description" / "urdf" / "panda.urdf"
+    robot = adaptarm.Robot.from_urdf(urdf)
+    model = pin.buildModelFromUrdf(str(urdf))
+    data = model.createData()
+    frame, fid = robot.frame_id("panda_hand"), model.getFrameId("panda_hand")
+    order = np.array([model.joints[model.getJointId(n)].idx_v for n in robot.joint_names])
+    rng = np.random.default_rng(5)
+    q, qd = rng.uniform(-1, 1, robot.dof), rng.uniform(-1, 1, robot.dof)
+    qp, vp = np.zeros(model.nq), np.zeros(model.nv)
+    qp[order], vp[order] = q, qd
+    zero = np.zeros(model.nv)
+    world, lwa = pin.ReferenceFrame.WORLD, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+    def pin_jacobian() -> np.ndarray:
+        pin.computeJointJacobians(model, data, qp)
+        return pin.getFrameJacobian(model, data, fid, world)
+
+    def pin_bias() -> np.ndarray:
+        pin.forwardKinematics(model, data, qp, vp, zero)
+        return pin.getFrameClassicalAcceleration(model, data, fid, lwa).vector
+
+    inner = 2000
+    out: dict[str, Any] = {"dof": robot.dof}
+    for key, f in (
+        ("adaptarm_jacobian_us", lambda: robot.frame_jacobian(q, frame, "world")),
+        ("adaptarm_jacobian_by_name_us", lambda: robot.frame_jacobian(q, "panda_hand", "world")),
+        ("pinocchio_jacobian_us", pin_jacobian),
+        ("adaptarm_bias_us", lambda: robot.frame_bias_acceleration(q, qd, frame)),
+        ("pinocchio_bias_us", pin_bias),
+    ):
+        t, _ = best_of(f, repeat, inner)
+        out[key] = t * 1e6
+    out["agreement_jacobian"] = float(np.abs(robot.frame_jacobian(q, frame, "world") - np.asarray(pin_jacobian())[:, order]).max())
+    out["agreement_bias"] = float(np.abs(robot.frame_bias_acceleration(q, qd, frame) - pin_bias()).max())
+    out["ratio_jacobian"] = out["pinocchio_jacobian_us"] / out["adaptarm_jacobian_us"]
+    out["ratio_bias"] = out["pinocchio_bias_us"] / out["adaptarm_bias_us"]
+    print(f"\nframes: Panda ({robot.dof} joints) panda_hand, per call from Python, numpy arrays in")
+    print(f"    Robot.frame_jacobian(q, index, 'world')        {out['adaptarm_jacobian_us']:6.2f} us  (by name {out['adaptarm_jacobian_by_name_us']:.2f} us)")
+    print(f"    computeJointJacobians + getFrameJacobian(WORLD)  {out['pinocchio_jacobian_us']:6.2f} us   ratio {out['ratio_jacobian']:.2f} x, max |diff| {out['agreement_jacobian']:.1e}")
+    print(f"    Robot.frame_bias_acceleration(q, qd, index)      {out['adaptarm_bias_us']:6.2f} us")
+    print(f"    forwardKinematics(q, v, 0) + getFrameClassicalAcceleration(LWA)  {out['pinocchio_bias_us']:6.2f} us   ratio {out['ratio_bias']:.2f} x, max |diff| {out['agreement_bias']:.1e}")
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
 
 
 def verdict(ok: bool) -> str:
@@ -314,9 +376,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"(c) batch of {c['runs']} KCO89 runs with varied gains over {info['cores']} cores ({c['plant_steps']:.2e} plant steps)")
     print(f"    simulate_batch {c['wall_s']:.3f} s: {c['plant_steps_per_s']:.3e} plant steps per second, {c['runs_per_s']:.0f} runs per second (all completed: {c['all_completed']})")
     print(f"    target >= {TARGETS['batch_steps_per_s']:.0e} plant steps per second: {verdict(c['plant_steps_per_s'] >= TARGETS['batch_steps_per_s'])}")
+    frames = frames_case(repeat)
     print(f"\nload average at the end {os.getloadavg()[0]:.2f}")
     if args.json is not None:
-        args.json.write_text(json.dumps({"machine": info, "kco89": a, "panda": b, "batch": c, "targets": TARGETS}, indent=2, default=float))
+        args.json.write_text(json.dumps({"machine": info, "kco89": a, "panda": b, "batch": c, "frames": frames, "targets": TARGETS}, indent=2, default=float))
     return 0
 
 

@@ -259,8 +259,8 @@ impl Model {
     /// [`DynamicsError::UnknownFrame`] for a frame index out of range.
     pub fn frame_placement(&self, ws: &mut Workspace, q: &[f64], frame: usize) -> Result<Placement, DynamicsError> {
         self.check_frame_call(ws, q, None, frame)?;
-        let x = chain_placements(self, ws, q, &self.frames[frame]);
-        Ok(x.pose())
+        chain_placements(self, ws, q, &self.frames[frame]);
+        Ok(frame_in_world(ws, &self.frames[frame]).pose())
     }
 
     /// The frame Jacobian `J(q)` (6 x n, linear rows first): `J q'` is the frame's velocity in the
@@ -287,8 +287,8 @@ impl Model {
     ) -> Result<(), DynamicsError> {
         self.check_frame_call(ws, q, None, frame)?;
         check_matrix("jacobian", jacobian, 6, self.dof())?;
-        let x = chain_placements(self, ws, q, &self.frames[frame]);
-        columns(self, ws, &self.frames[frame], &x, reference, None, Some(jacobian));
+        chain_placements(self, ws, q, &self.frames[frame]);
+        columns(self, ws, &self.frames[frame], reference, None, Some(jacobian));
         Ok(())
     }
 
@@ -317,8 +317,8 @@ impl Model {
     ) -> Result<(), DynamicsError> {
         self.check_frame_call(ws, q, Some(qd), frame)?;
         check_six(bias)?;
-        let x = chain_placements(self, ws, q, &self.frames[frame]);
-        columns(self, ws, &self.frames[frame], &x, reference, Some((qd, bias)), None);
+        chain_placements(self, ws, q, &self.frames[frame]);
+        columns(self, ws, &self.frames[frame], reference, Some((qd, bias)), None);
         Ok(())
     }
 
@@ -344,9 +344,9 @@ impl Model {
         self.check_frame_call(ws, q, Some(qd), frame)?;
         check_matrix("jacobian", jacobian, 6, self.dof())?;
         check_six(bias)?;
-        let x = chain_placements(self, ws, q, &self.frames[frame]);
-        columns(self, ws, &self.frames[frame], &x, reference, Some((qd, bias)), Some(jacobian));
-        Ok(x.pose())
+        chain_placements(self, ws, q, &self.frames[frame]);
+        columns(self, ws, &self.frames[frame], reference, Some((qd, bias)), Some(jacobian));
+        Ok(frame_in_world(ws, &self.frames[frame]).pose())
     }
 
     fn check_frame_call(&self, ws: &Workspace, q: &[f64], qd: Option<&[f64]>, frame: usize) -> Result<(), DynamicsError> {
@@ -417,10 +417,10 @@ fn edit_distance(a: &str, b: &str) -> usize {
     row[b.len()]
 }
 
-/// `^i X_0` for the frame's body and its ancestors (into `ws.x_world`), and `^F X_0`.
+/// `^i X_0` for the frame's body and its ancestors, into `ws.x_world`.
 #[inline]
-fn chain_placements(model: &Model, ws: &mut Workspace, q: &[f64], frame: &Frame) -> Transform {
-    let Some(b) = frame.body else { return frame.placement };
+fn chain_placements(model: &Model, ws: &mut Workspace, q: &[f64], frame: &Frame) {
+    let Some(b) = frame.body else { return };
     // ^j X_0 = X_J(q_j) X_T,j ^parent X_0, root first
     for &j in model.ancestors_of(b) {
         let joint = &model.joints[j];
@@ -430,8 +430,15 @@ fn chain_placements(model: &Model, ws: &mut Workspace, q: &[f64], frame: &Frame)
             None => x,
         };
     }
-    // ^F X_0 = ^F X_b ^b X_0
-    frame.placement.compose(&ws.x_world[b])
+}
+
+/// `^F X_0 = ^F X_b ^b X_0` (after [`chain_placements`]).
+#[inline]
+fn frame_in_world(ws: &Workspace, frame: &Frame) -> Transform {
+    match frame.body {
+        Some(b) => frame.placement.compose(&ws.x_world[b]),
+        None => frame.placement,
+    }
 }
 
 /// The joint axis in world coordinates, `E^T a` for `E = ^j E_0`.
@@ -457,12 +464,11 @@ fn put(out: &mut [f64], lin: &Vector3<f64>, ang: &Vector3<f64>) {
 }
 
 /// The Jacobian columns and/or the bias acceleration of `frame` in `reference`, after
-/// [`chain_placements`] (`x_frame = ^F X_0`).
+/// [`chain_placements`].
 fn columns(
     model: &Model,
     ws: &Workspace,
     frame: &Frame,
-    x_frame: &Transform,
     reference: Reference,
     mut bias: Option<(&[f64], &mut [f64])>,
     mut jacobian: Option<&mut DMatrix<f64>>,
@@ -476,7 +482,8 @@ fn columns(
         }
         return;
     };
-    // E_F (world to frame axes) and p (frame origin, world coordinates)
+    // E_F (world to frame axes) and p (frame origin, world coordinates); WORLD needs neither
+    let x_frame = if reference == Reference::World { Transform::IDENTITY } else { frame_in_world(ws, frame) };
     let (e_frame, p) = (&x_frame.rot, &x_frame.trans);
     // body velocity (v_o, w) and acceleration at q'' = 0 (a_o, w'): world coordinates, world origin
     let mut v = Motion::ZERO;
