@@ -303,17 +303,19 @@ def frames_case(repeat: int) -> dict[str, Any] | None:
         pin.forwardKinematics(model, data, qp, vp, zero)
         return pin.getFrameClassicalAcceleration(model, data, fid, lwa).vector
 
-    inner = 2000
-    out: dict[str, Any] = {"dof": robot.dof}
-    for key, f in (
-        ("adaptarm_jacobian_us", lambda: robot.frame_jacobian(q, frame, "world")),
-        ("adaptarm_jacobian_by_name_us", lambda: robot.frame_jacobian(q, "panda_hand", "world")),
-        ("pinocchio_jacobian_us", pin_jacobian),
-        ("adaptarm_bias_us", lambda: robot.frame_bias_acceleration(q, qd, frame)),
-        ("pinocchio_bias_us", pin_bias),
-    ):
-        t, _ = best_of(f, repeat, inner)
-        out[key] = t * 1e6
+    calls: dict[str, Callable[[], Any]] = {
+        "adaptarm_jacobian_us": lambda: robot.frame_jacobian(q, frame, "world"),
+        "adaptarm_jacobian_by_name_us": lambda: robot.frame_jacobian(q, "panda_hand", "world"),
+        "pinocchio_jacobian_us": pin_jacobian,
+        "adaptarm_bias_us": lambda: robot.frame_bias_acceleration(q, qd, frame),
+        "pinocchio_bias_us": pin_bias,
+    }
+    # interleaved rounds, so that both sides of a ratio see the same load on a shared machine
+    out: dict[str, Any] = {"dof": robot.dof, **{key: float("inf") for key in calls}}
+    for _ in range(3 * repeat):
+        for key, f in calls.items():
+            t, _ = best_of(f, 1, 2000)
+            out[key] = min(out[key], t * 1e6)
     out["agreement_jacobian"] = float(np.abs(robot.frame_jacobian(q, frame, "world") - np.asarray(pin_jacobian())[:, order]).max())
     out["agreement_bias"] = float(np.abs(robot.frame_bias_acceleration(q, qd, frame) - pin_bias()).max())
     out["ratio_jacobian"] = out["pinocchio_jacobian_us"] / out["adaptarm_jacobian_us"]

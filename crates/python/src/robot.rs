@@ -743,8 +743,9 @@ enum FrameArg {
 
 impl FrameArg {
     fn extract(x: &Bound<'_, PyAny>) -> PyResult<Self> {
-        if let Ok(name) = x.extract::<String>() {
-            return Ok(FrameArg::Name(name));
+        // by type first: a failed extraction builds an exception, which costs more than the call
+        if x.is_instance_of::<pyo3::types::PyString>() {
+            return Ok(FrameArg::Name(x.extract::<String>()?));
         }
         if x.is_instance_of::<pyo3::types::PyBool>() {
             return Err(pyo3::exceptions::PyTypeError::new_err("frame must be a frame name (str) or index (int), not a bool"));
