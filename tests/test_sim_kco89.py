@@ -193,5 +193,9 @@ def test_the_certificate_notices_broken_assumptions(scenario):
     assert not any(c[k]["applicable"] for k in ("h1_passive", "h2_output_strictly_passive", "lyapunov_nonincreasing"))
     assert not c["lyapunov_nonincreasing"]["held"]
     assert not c["h2_output_strictly_passive"]["held"]
-    assert "did NOT hold" in c["text"]
+    # not a failure of the theory: the certificate says the inequality was not met and why
+    # nothing was promised, never "did NOT hold"
+    assert "was not met" in c["text"] and "did NOT hold" not in c["text"]
+    assert c["assumptions_not_met"] == ["a torque disturbance"]
+    assert "Not promised for this run" in c["text"] and "a torque disturbance" in c["text"]
     assert np.diff(run.lyapunov).max() > 0

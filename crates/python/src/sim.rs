@@ -583,7 +583,7 @@ impl Scenario {
             set_path(py, &mut table, &k, &v)?;
         }
         let dir = self.inner.base_dir.clone();
-        let inner = guarded("Scenario.with_values", || CoreScenario::from_table(&table, &dir))?.map_err(|e| sim_err(py, e, None))?;
+        let inner = guarded("Scenario.with_values", || CoreScenario::from_edited_table(table, &dir))?.map_err(|e| sim_err(py, e, None))?;
         Ok(Scenario { inner })
     }
 

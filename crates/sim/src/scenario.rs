@@ -52,6 +52,7 @@
 //! [adaptation]
 //! kind = "gradient"               # "none" | "gradient" (gamma) | "pi" (k_i, k) | "composite" (p0, omega,
 //! gamma = 0.2                     #   forgetting, p_min, p_max); gains: number, list or matrix
+//! # gain_scale = "absolute"       # | "relative": each parameter's gain entry times its size squared
 //! # [adaptation.robust]
 //! # leakage = "sigma"             # "none" | "sigma" (sigma) | "switching_sigma" (sigma0, m0) | "e_modification" (nu)
 //! # center = [...]                # the leakage pulls towards it (default 0)
@@ -70,7 +71,7 @@
 //! # delay = 0                     # in samples
 //!
 //! [actuator]
-//! # saturation = 10.0             # |tau_i| <= saturation_i
+//! # saturation = 10.0             # |tau_i| <= saturation_i; "urdf": the URDF's <limit effort=...>
 //! # rate_limit = 1000.0           # sampled mode: |tau_i[k] - tau_i[k-1]| <= rate_limit_i T
 //!
 //! [trajectory]                    # required
@@ -106,6 +107,9 @@
 //!                                 # of the motion's size (its largest joint range or initial error)
 //! divergence_bound = 1e6          # stop when |q| or |q'| exceeds it
 //! ```
+//!
+//! Every per-joint (or per-parameter) field takes one number for all of them or a list; every
+//! default of the chosen kinds is filled in and written back by `to_toml_string`.
 //!
 //! # Validation
 //!
@@ -767,6 +771,18 @@ impl Scenario {
         }
     }
 
+    /// Reads and validates a table made by editing a scenario's [`Scenario::to_table`]: first the
+    /// defaults it carries for a kind it no longer has are dropped (see
+    /// [`crate::registry::drop_stale_defaults`]), so that changing a kind alone stays valid.
+    ///
+    /// # Errors
+    ///
+    /// As [`Scenario::from_table`].
+    pub fn from_edited_table(mut table: toml::Table, base_dir: &Path) -> Result<Scenario, SimError> {
+        drop_all_stale_defaults(&mut table);
+        Scenario::from_table(&table, base_dir)
+    }
+
     /// The scenario as a TOML table (the same structure the file has).
     pub fn to_table(&self) -> toml::Table {
         toml::Table::try_from(self).expect("a scenario serialises to a TOML table")
@@ -814,8 +830,7 @@ impl Scenario {
                 }
             }
         }
-        drop_all_stale_defaults(&mut table);
-        Scenario::from_table(&table, &self.base_dir)
+        Scenario::from_edited_table(table, &self.base_dir)
     }
 
     /// The URDF path resolved against the scenario's directory.
@@ -851,6 +866,12 @@ fn drop_all_stale_defaults(table: &mut toml::Table) {
     }
     if let Some(toml::Value::Table(t)) = table.get_mut("sampling") {
         drop_stale_defaults::<IntegratorKind>(t, "integrator", Some(IntegratorKind::Rk4));
+    }
+    // a band given in place of the default fraction
+    if let Some(toml::Value::Table(t)) = table.get_mut("output") {
+        if t.contains_key("settling_band") && t.get("settling_fraction") == Some(&toml::Value::Float(DEFAULT_SETTLING_FRACTION)) {
+            t.remove("settling_fraction");
+        }
     }
 }
 
