@@ -57,6 +57,7 @@ pub mod proportional_integral;
 pub mod composite;
 pub mod robust;
 
+pub mod loop_controller;
 pub mod stack;
 pub mod torque_limits;
 pub mod velocity_source;
@@ -89,6 +90,7 @@ pub use composite::Composite;
 pub use gradient::Gradient;
 pub use proportional_integral::ProportionalIntegral;
 pub use robust::{Leakage, Robust};
+pub use loop_controller::{ControllerInfo, LoopController};
 pub use stack::{ControllerStack, StackParts};
 pub use torque_limits::TorqueLimits;
 pub use velocity_source::VelocitySource;

@@ -62,6 +62,7 @@ use nalgebra::DMatrix;
 use crate::adaptation::{AdaptationInputs, AdaptationLaw};
 use crate::controller::{kco89_regressor, kco89_torque_sum, Controller, Measurement, Reference, Signals};
 use crate::error::ControlError;
+use crate::loop_controller::{ControllerInfo, LoopController};
 use crate::observer::ObserverInputs;
 use crate::torque_limits::TorqueLimits;
 use crate::trajectory::Trajectory;
@@ -183,6 +184,8 @@ pub struct ControllerStack {
     qd_d: Vec<f64>,
     qdd_d: Vec<f64>,
     qd_c: Vec<f64>,
+    /// The positions of the last evaluation (what the controller measured).
+    q_last: Vec<f64>,
     signals: Signals,
     phi: DMatrix<f64>,
     y_p: DMatrix<f64>,
@@ -287,6 +290,7 @@ impl ControllerStack {
             qd_d: vec![0.0; n],
             qdd_d: vec![0.0; n],
             qd_c: vec![0.0; n],
+            q_last: vec![0.0; n],
             signals: Signals::new(n),
             phi: DMatrix::zeros(n, p),
             y_p: if needs_filter { DMatrix::zeros(n, p) } else { DMatrix::zeros(0, 0) },
@@ -406,6 +410,11 @@ impl ControllerStack {
             *o = sum;
         }
         Ok(())
+    }
+
+    /// The positions the controller measured in the last evaluation.
+    pub fn measured_positions(&self) -> &[f64] {
+        &self.q_last
     }
 
     /// The velocity the controller used in the last evaluation (`qd_hat`).
@@ -616,6 +625,7 @@ impl ControllerStack {
     /// and law states.
     #[inline]
     fn outputs(&mut self, t: f64, q: &[f64], qd: &[f64], xc: &[f64], xa: &[f64]) -> Result<(), ControlError> {
+        self.q_last.copy_from_slice(q);
         let m = Measurement { t, q, qd };
         let r = Reference { q_d: &self.q_d, qd_d: &self.qd_d, qdd_d: &self.qdd_d };
         self.controller.signals(&m, &r, xc, &mut self.signals);
@@ -883,4 +893,112 @@ impl ControllerStack {
         self.tau_cmd.copy_from_slice(&self.tau_prev);
         Ok(())
     }
+}
+
+impl LoopController for ControllerStack {
+    fn info(&self) -> ControllerInfo {
+        ControllerInfo {
+            controller: self.controller.name().to_string(),
+            adaptation: self.law.as_ref().map_or("none".to_string(), |l| l.name().to_string()),
+            velocity_source: self.velocity.name().to_string(),
+            parameter_names: self.model.parameter_names(),
+        }
+    }
+
+    fn dof(&self) -> usize {
+        self.n
+    }
+
+    fn nu(&self) -> usize {
+        self.n
+    }
+
+    fn num_parameters(&self) -> usize {
+        self.p
+    }
+
+    fn needs_measured_velocity(&self) -> bool {
+        ControllerStack::needs_measured_velocity(self)
+    }
+
+    fn advance(&mut self, t: f64, q: &[f64], qd: Option<&[f64]>) -> Result<(), ControlError> {
+        ControllerStack::advance(self, t, q, qd)
+    }
+
+    fn torque(&self) -> &[f64] {
+        &self.tau
+    }
+
+    fn desired_joint_motion(&self, t: f64, q_d: &mut [f64], qd_d: &mut [f64], qdd_d: &mut [f64]) {
+        self.trajectory.evaluate(t, q_d, qd_d, qdd_d);
+    }
+
+    fn continuous_state_dim(&self) -> usize {
+        ControllerStack::continuous_state_dim(self)
+    }
+
+    fn continuous_initial_state(&mut self, t0: f64, q0: &[f64], qd0: &[f64], z0: &mut [f64]) -> Result<(), ControlError> {
+        ControllerStack::continuous_initial_state(self, t0, q0, qd0, z0)
+    }
+
+    fn continuous_outputs(&mut self, t: f64, q: &[f64], qd: &[f64], z: &[f64]) -> Result<(), ControlError> {
+        ControllerStack::continuous_outputs(self, t, q, qd, z)
+    }
+
+    fn continuous_derivative(&mut self, t: f64, q: &[f64], z: &[f64], dz: &mut [f64]) -> Result<(), ControlError> {
+        ControllerStack::continuous_derivative(self, t, q, z, dz)
+    }
+
+    fn is_finite(&self) -> bool {
+        ControllerStack::is_finite(self)
+    }
+
+    /// `q_ref, qd_ref, qdd_ref` (the desired motion), `q_meas`, `qd_hat` (the velocity used),
+    /// `tau`, `tau_cmd` (before the limits), `v`, `theta_hat`, `controller_state`,
+    /// `adaptation_state` and, with an observer, `observer_state`.
+    fn log_signals(&self) -> Vec<(String, usize)> {
+        let (n, p) = (self.n, self.p);
+        let mut out: Vec<(String, usize)> = [("q_ref", n), ("qd_ref", n), ("qdd_ref", n), ("q_meas", n), ("qd_hat", n), ("tau", n), ("tau_cmd", n), ("v", n), ("theta_hat", p), ("controller_state", self.nc), ("adaptation_state", self.na)]
+            .iter()
+            .map(|(name, w)| (name.to_string(), *w))
+            .collect();
+        if self.no > 0 {
+            out.push(("observer_state".into(), self.no));
+        }
+        out
+    }
+
+    fn log(&self, z: Option<&[f64]>, out: &mut [f64]) {
+        let z = z.unwrap_or(&self.z);
+        let mut k = 0;
+        for part in [&self.q_d[..], &self.qd_d[..], &self.qdd_d[..], &self.q_last[..], &self.qd_c[..], &self.tau[..], &self.tau_cmd[..], &self.signals.v[..], &self.theta_hat[..], z] {
+            out[k..k + part.len()].copy_from_slice(part);
+            k += part.len();
+        }
+    }
+
+    fn theory_gaps(&self) -> Vec<String> {
+        theory_gaps_of(&self.limits, &self.velocity)
+    }
+
+    fn as_stack(&self) -> Option<&ControllerStack> {
+        Some(self)
+    }
+}
+
+/// Why a controller with these torque limits and this velocity source leaves the passivity
+/// theory's assumptions (a saturation, a rate limit, an estimated velocity), in words.
+pub fn theory_gaps_of(limits: &TorqueLimits, velocity: &VelocitySource) -> Vec<String> {
+    let mut gaps = Vec::new();
+    if let Some(l) = limits.saturation() {
+        let items: Vec<String> = l.iter().map(|x| format!("{x:.3}")).collect();
+        gaps.push(format!("torque saturation at [{}]", items.join(", ")));
+    }
+    if limits.rate_limit().is_some() {
+        gaps.push("a torque rate limit".into());
+    }
+    if !velocity.needs_measured_velocity() {
+        gaps.push(format!("the velocity from {} instead of the measured one", velocity.name()));
+    }
+    gaps
 }

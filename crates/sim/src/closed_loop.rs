@@ -64,7 +64,7 @@
 
 use std::sync::Arc;
 
-use adaptarm_control::{AdaptationLaw, ControlError, Controller, ControllerStack, StackParts, TorqueLimits, Trajectory, VelocitySource};
+use adaptarm_control::{AdaptationLaw, ControlError, Controller, ControllerStack, LoopController, StackParts, TorqueLimits, Trajectory, VelocitySource};
 use adaptarm_dynamics::{Dynamics, DynamicsError};
 use nalgebra::DMatrix;
 
@@ -260,25 +260,8 @@ impl ClosedLoop {
     /// when it meets them all.
     pub fn theory_gaps(&self) -> Vec<String> {
         let mut gaps = self.plant.unmodelled_effects();
-        if let Some(l) = self.limits.saturation() {
-            gaps.push(format!("torque saturation at {}", crate::passivity::short_list(l)));
-        }
-        if self.limits.rate_limit().is_some() {
-            gaps.push("a torque rate limit".into());
-        }
-        if !self.position_sensor.is_identity() || !self.velocity_sensor.is_identity() {
-            gaps.push("sensor models (noise, quantisation or delay)".into());
-        }
-        if self.settings.mode == Mode::Sampled {
-            gaps.push(format!(
-                "a sampled controller (T = {} ms, zero-order hold, forward Euler): the inequalities are continuous-time ones, and a sampled loop holds them only up to terms that vanish as T -> 0",
-                self.settings.period * 1e3
-            ));
-        }
-        match &self.velocity {
-            VelocitySource::Measured => {}
-            other => gaps.push(format!("the velocity from {} instead of the measured one", other.name())),
-        }
+        gaps.extend(adaptarm_control::stack::theory_gaps_of(&self.limits, &self.velocity));
+        gaps.extend(loop_gaps(&self.position_sensor, &self.velocity_sensor, &self.settings));
         gaps
     }
 
@@ -320,38 +303,14 @@ impl ClosedLoop {
                 return Err(shape("theta_true", p, th.len()));
             }
         }
+        check_settings(&self.settings, self.plant.as_ref(), &self.position_sensor, &self.velocity_sensor)?;
         let s = &self.settings;
-        if !(s.duration > 0.0 && s.duration.is_finite()) {
-            return Err(bad("duration", s.duration.to_string(), "a finite time > 0"));
-        }
-        if !(s.period > 0.0 && s.period.is_finite()) {
-            return Err(bad("sampling.period", s.period.to_string(), "a finite time > 0"));
-        }
-        if s.decimation == 0 {
-            return Err(bad("output.decimation", "0".into(), "an integer >= 1"));
-        }
-        if s.divergence_bound.is_nan() || s.divergence_bound <= 0.0 {
-            return Err(bad("divergence_bound", s.divergence_bound.to_string(), "a number > 0"));
-        }
-        match s.integrator {
-            Integrator::Rk4 { substeps: 0 } => return Err(bad("sampling.substeps", "0".into(), "an integer >= 1")),
-            Integrator::Dop853 { tol } if !(tol.rtol > 0.0 && tol.atol > 0.0) => {
-                return Err(bad("sampling.rtol/atol", format!("{}/{}", tol.rtol, tol.atol), "numbers > 0"))
-            }
-            _ => {}
-        }
-        if s.mode == Mode::Continuous && self.plant.steps_itself() {
-            return Err(bad("sampling.mode", "\"continuous\"".into(), &format!("\"sampled\" for the plant \"{}\", which integrates itself", self.plant.name())));
-        }
         if s.mode == Mode::Continuous {
             if matches!(self.velocity, VelocitySource::FiniteDifference) {
                 return Err(bad("observer.kind", "finite_difference".into(), "a sampled loop for finite differences (sampling.mode = \"sampled\")"));
             }
             if !self.limits.is_static() {
                 return Err(bad("actuator.rate_limit", "a rate limit".into(), "a sampled loop for rate limits (sampling.mode = \"sampled\")"));
-            }
-            if !self.position_sensor.is_identity() || !self.velocity_sensor.is_identity() {
-                return Err(bad("sensor", "sensor models".into(), "a sampled loop for sensor models (sampling.mode = \"sampled\")"));
             }
         }
         Ok(())
@@ -370,6 +329,120 @@ impl ClosedLoop {
     /// carrying the partial run.
     pub fn run(self) -> Result<Run, SimError> {
         self.validate()?;
+        self.into_simulation()?.run()
+    }
+
+    /// The loop with its controller stack built: a [`Simulation`] of the plant and the stack.
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::Control`] for stack parts that do not fit together.
+    pub fn into_simulation(self) -> Result<Simulation, SimError> {
+        let ClosedLoop { name, plant, model, controller, adaptation, trajectory, velocity, limits, position_sensor, velocity_sensor, monitors, settings, initial, theta_true, progress } =
+            self;
+        let stack = ControllerStack::new(StackParts { model, controller, adaptation, velocity, trajectory, limits, theta0: initial.theta_hat.clone() })?;
+        Ok(Simulation { name, plant, controller: Box::new(stack), position_sensor, velocity_sensor, monitors, settings, initial_q: initial.q, initial_qd: initial.qd, theta_true, progress })
+    }
+}
+
+/// The checks of the settings any simulation needs: duration, period, decimation, bound,
+/// integrator, and what continuous time cannot have (a plant that integrates itself, sensor
+/// models).
+///
+/// # Errors
+///
+/// [`SimError::BadOption`] naming the setting.
+fn check_settings(s: &Settings, plant: &dyn Plant, position_sensor: &SensorChain, velocity_sensor: &SensorChain) -> Result<(), SimError> {
+    let bad = |name: &str, value: String, allowed: &str| SimError::BadOption { name: name.into(), value, allowed: allowed.into() };
+    if !(s.duration > 0.0 && s.duration.is_finite()) {
+        return Err(bad("duration", s.duration.to_string(), "a finite time > 0"));
+    }
+    if !(s.period > 0.0 && s.period.is_finite()) {
+        return Err(bad("sampling.period", s.period.to_string(), "a finite time > 0"));
+    }
+    if s.decimation == 0 {
+        return Err(bad("output.decimation", "0".into(), "an integer >= 1"));
+    }
+    if s.divergence_bound.is_nan() || s.divergence_bound <= 0.0 {
+        return Err(bad("divergence_bound", s.divergence_bound.to_string(), "a number > 0"));
+    }
+    match s.integrator {
+        Integrator::Rk4 { substeps: 0 } => return Err(bad("sampling.substeps", "0".into(), "an integer >= 1")),
+        Integrator::Dop853 { tol } if !(tol.rtol > 0.0 && tol.atol > 0.0) => return Err(bad("sampling.rtol/atol", format!("{}/{}", tol.rtol, tol.atol), "numbers > 0")),
+        _ => {}
+    }
+    if s.mode == Mode::Continuous {
+        if plant.steps_itself() {
+            return Err(bad("sampling.mode", "\"continuous\"".into(), &format!("\"sampled\" for the plant \"{}\", which integrates itself", plant.name())));
+        }
+        if !position_sensor.is_identity() || !velocity_sensor.is_identity() {
+            return Err(bad("sensor", "sensor models".into(), "a sampled loop for sensor models (sampling.mode = \"sampled\")"));
+        }
+    }
+    Ok(())
+}
+
+/// The assumptions a loop's sensors and mode leave, in words (plant and controller add theirs).
+fn loop_gaps(position_sensor: &SensorChain, velocity_sensor: &SensorChain, settings: &Settings) -> Vec<String> {
+    let mut gaps = Vec::new();
+    if !position_sensor.is_identity() || !velocity_sensor.is_identity() {
+        gaps.push("sensor models (noise, quantisation or delay)".into());
+    }
+    if settings.mode == Mode::Sampled {
+        gaps.push(format!(
+            "a sampled controller (T = {} ms, zero-order hold, forward Euler): the inequalities are continuous-time ones, and a sampled loop holds them only up to terms that vanish as T -> 0",
+            settings.period * 1e3
+        ));
+    }
+    gaps
+}
+
+/// Any plant and any [`LoopController`] with sensors, monitors and settings: what the engine runs.
+/// [`ClosedLoop`] makes one with a single arm's controller stack; the cooperative arms make one
+/// with their controller.
+#[derive(Debug)]
+pub struct Simulation {
+    /// A name carried into the run's info.
+    pub name: String,
+    /// What is simulated.
+    pub plant: Box<dyn Plant>,
+    /// What controls it.
+    pub controller: Box<dyn LoopController>,
+    /// Position sensor models (sampled mode).
+    pub position_sensor: SensorChain,
+    /// Velocity sensor models (sampled mode, measured velocity).
+    pub velocity_sensor: SensorChain,
+    /// Monitors and certificate settings (the KCO89 monitors need a controller stack).
+    pub monitors: MonitorConfig,
+    /// Run settings.
+    pub settings: Settings,
+    /// `q(0)`; default the controller's desired `q_d(0)`.
+    pub initial_q: Option<Vec<f64>>,
+    /// `q'(0)`; default `q'_d(0)`.
+    pub initial_qd: Option<Vec<f64>>,
+    /// The true parameters in the controller's parameterisation; default the plant's where their
+    /// count matches.
+    pub theta_true: Option<Vec<f64>>,
+    /// Where the run reports the control steps done.
+    pub progress: Option<Arc<RunProgress>>,
+}
+
+impl Simulation {
+    /// Why the run does not meet the passivity theory's assumptions (plant, sensors, mode,
+    /// controller), in words.
+    pub fn theory_gaps(&self) -> Vec<String> {
+        let mut gaps = self.plant.unmodelled_effects();
+        gaps.extend(self.controller.theory_gaps());
+        gaps.extend(loop_gaps(&self.position_sensor, &self.velocity_sensor, &self.settings));
+        gaps
+    }
+
+    /// Runs the simulation to its final time (see [`ClosedLoop::run`]).
+    ///
+    /// # Errors
+    ///
+    /// As [`ClosedLoop::run`].
+    pub fn run(self) -> Result<Run, SimError> {
         Engine::new(self)?.run()
     }
 }
@@ -394,7 +467,7 @@ struct Core {
     plant: Box<dyn Plant>,
     segment: usize,
     theta_true: Vec<Option<Vec<f64>>>,
-    stack: ControllerStack,
+    ctrl: Box<dyn LoopController>,
     position_sensor: SensorChain,
     velocity_sensor: SensorChain,
     gain_inverse: Option<Vec<f64>>,
@@ -409,18 +482,20 @@ struct Core {
 
 impl std::fmt::Debug for Core {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Core").field("plant", &self.plant).field("stack", &self.stack).finish_non_exhaustive()
+        f.debug_struct("Core").field("plant", &self.plant).field("controller", &self.ctrl).finish_non_exhaustive()
     }
 }
 
 impl Core {
-    /// `[v^T Phi theta~, ||v||^2]` from the stack's last signals, summed in registers.
+    /// `[v^T Phi theta~, ||v||^2]` from the stack's last signals, summed in registers (the
+    /// monitors are on only for a controller stack).
     #[inline]
     fn monitor_rates(&self) -> [f64; 2] {
-        let theta = self.theta_true[self.segment].as_deref().unwrap_or(self.stack.theta0());
-        let v = &self.stack.signals().v[..];
+        let Some(stack) = self.ctrl.as_stack() else { return [0.0; 2] };
+        let theta = self.theta_true[self.segment].as_deref().unwrap_or(stack.theta0());
+        let v = &stack.signals().v[..];
         let mut supply = 0.0;
-        for ((col, th), th_true) in self.stack.phi().as_slice().chunks_exact(v.len()).zip(self.stack.theta_hat()).zip(theta) {
+        for ((col, th), th_true) in stack.phi().as_slice().chunks_exact(v.len()).zip(stack.theta_hat()).zip(theta) {
             let mut col_v = 0.0;
             for (c, vi) in col.iter().zip(v) {
                 col_v += c * vi;
@@ -436,14 +511,14 @@ impl Core {
         let xp = &x[..self.ns];
         self.q_meas.copy_from_slice(self.plant.positions(xp));
         self.position_sensor.measure(&mut self.q_meas);
-        let qd = if self.stack.needs_measured_velocity() {
+        let qd = if self.ctrl.needs_measured_velocity() {
             self.qd_meas.copy_from_slice(self.plant.velocities(xp));
             self.velocity_sensor.measure(&mut self.qd_meas);
             Some(&self.qd_meas[..])
         } else {
             None
         };
-        self.stack.advance(t, &self.q_meas, qd)?;
+        self.ctrl.advance(t, &self.q_meas, qd)?;
         if self.monitors {
             self.monitor_rates = self.monitor_rates();
         }
@@ -457,7 +532,7 @@ impl Core {
         m.fill(0.0);
         let q = self.plant.positions(xp);
         let qd = self.plant.velocities(xp);
-        self.stack.continuous_initial_state(0.0, q, qd, z)?;
+        self.ctrl.continuous_initial_state(0.0, q, qd, z)?;
         Ok(())
     }
 }
@@ -483,7 +558,7 @@ impl OdeSystem for Core {
         self.evaluations += 1;
         let ns = self.ns;
         if self.eval == Eval::PlantOnly {
-            return self.plant.derivative(t, &x[..ns], self.stack.torque(), &mut dx[..ns]);
+            return self.plant.derivative(t, &x[..ns], self.ctrl.torque(), &mut dx[..ns]);
         }
         let (xp, rest) = x.split_at(ns);
         let (z, _) = rest.split_at(self.nz);
@@ -491,9 +566,9 @@ impl OdeSystem for Core {
         let (dz, dm) = drest.split_at_mut(self.nz);
         let q = self.plant.positions(xp);
         let qd = self.plant.velocities(xp);
-        self.stack.continuous_outputs(t, q, qd, z)?;
-        self.plant.derivative(t, xp, self.stack.torque(), dxp)?;
-        self.stack.continuous_derivative(t, q, z, dz)?;
+        self.ctrl.continuous_outputs(t, q, qd, z)?;
+        self.plant.derivative(t, xp, self.ctrl.torque(), dxp)?;
+        self.ctrl.continuous_derivative(t, q, z, dz)?;
         if self.monitors {
             dm[..2].copy_from_slice(&self.monitor_rates());
         }
@@ -501,24 +576,14 @@ impl OdeSystem for Core {
     }
 }
 
-/// The channels of the logged arrays, each declared by the block that fills it.
+/// The channels of the logged arrays, each declared by the block that fills it: the engine's
+/// time, the plant's `q`, `qd` and its own arrays, the controller's arrays, the monitors'.
 struct LogChannels {
     t: Channel,
     q: Channel,
     qd: Channel,
     plant: Vec<Channel>,
-    q_ref: Channel,
-    qd_ref: Channel,
-    qdd_ref: Channel,
-    q_meas: Channel,
-    qd_hat: Channel,
-    tau: Channel,
-    tau_cmd: Channel,
-    v: Channel,
-    theta_hat: Channel,
-    controller_state: Channel,
-    adaptation_state: Channel,
-    observer_state: Option<Channel>,
+    controller: Vec<Channel>,
     monitors: Option<MonitorChannels>,
     lyapunov: Option<Channel>,
 }
@@ -532,6 +597,16 @@ struct MonitorChannels {
     h_min_eig: Channel,
 }
 
+/// Appends the concatenated `row` to `channels` of the given `widths`.
+#[inline]
+fn put_all(log: &mut RunLog, channels: &[Channel], widths: &[usize], row: &[f64]) {
+    let mut k = 0;
+    for (chan, w) in channels.iter().zip(widths) {
+        log.put(*chan, &row[k..k + w]);
+        k += w;
+    }
+}
+
 /// A running simulation: the core, the state, the integrators, the log.
 struct Engine {
     core: Core,
@@ -540,9 +615,11 @@ struct Engine {
     dop: Option<Dop853>,
     log: RunLog,
     channels: LogChannels,
-    /// Scratch for the plant's own logged values.
+    /// Scratch for the plant's and the controller's logged values, and their widths.
     plant_row: Vec<f64>,
     plant_widths: Vec<usize>,
+    controller_row: Vec<f64>,
+    controller_widths: Vec<usize>,
     settings: Settings,
     info: RunInfo,
     monitors_config: MonitorConfig,
@@ -555,29 +632,44 @@ struct Engine {
 }
 
 impl Engine {
-    fn new(cl: ClosedLoop) -> Result<Self, SimError> {
-        let theory_gaps = cl.theory_gaps();
-        let ClosedLoop { name, mut plant, model, controller, adaptation, trajectory, velocity, limits, position_sensor, velocity_sensor, monitors: monitors_config, settings, initial, theta_true, progress } = cl;
-        let n = model.dof();
-        let p = model.num_parameters();
-        let parameter_names = model.parameter_names();
-        let controller_name = controller.name().to_string();
-        let stack = ControllerStack::new(StackParts { model, controller, adaptation, velocity, trajectory, limits, theta0: initial.theta_hat.clone() })?;
-        let (nc, na, no) = stack.state_dims();
-        let nz = stack.continuous_state_dim();
+    fn new(sim: Simulation) -> Result<Self, SimError> {
+        let theory_gaps = sim.theory_gaps();
+        let Simulation { name, mut plant, controller: ctrl, position_sensor, velocity_sensor, monitors: monitors_config, settings, initial_q, initial_qd, theta_true, progress } = sim;
+        plant.check()?;
+        check_settings(&settings, plant.as_ref(), &position_sensor, &velocity_sensor)?;
+        let n = ctrl.dof();
+        let p = ctrl.num_parameters();
+        let info_c = ctrl.info();
+        for (what, size) in [("plant joint positions", plant.nq()), ("plant joint velocities", plant.nv())] {
+            if size != n {
+                return Err(SimError::Shape { argument: format!("{what} (against the controller's)"), expected: format!("({n},)"), actual: format!("({size},)") });
+            }
+        }
+        if plant.nu() != ctrl.nu() {
+            return Err(SimError::Shape { argument: "plant inputs (against the controller's torques)".into(), expected: format!("({},)", ctrl.nu()), actual: format!("({},)", plant.nu()) });
+        }
+        let nz = ctrl.continuous_state_dim();
         let ns = plant.state_dim();
         let switches = plant.switch_times();
         let mut thetas = vec![theta_true.or_else(|| plant.true_parameters(0, p))];
         thetas.extend((1..=switches.len()).map(|k| plant.true_parameters(k, p)));
-        let monitors = monitors_config.enabled && thetas.iter().all(|t| t.is_some());
+        // the KCO89 monitors need the stack's Phi, theta^ and v, and the true parameters
+        let monitors = monitors_config.enabled && ctrl.as_stack().is_some() && thetas.iter().all(|t| t.is_some());
         let dim = ns + if settings.mode == Mode::Continuous { nz } else { 0 } + if monitors { 2 } else { 0 };
         let gain_inverse = monitors_config.gain_inverse.clone().filter(|g| g.len() == p * p);
 
         // the initial plant state: q(0) = q_d(0), q'(0) = q'_d(0) unless given
         let (mut q_d, mut qd_d, mut qdd_d) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-        stack.trajectory().evaluate(0.0, &mut q_d, &mut qd_d, &mut qdd_d);
-        let q0 = initial.q.clone().unwrap_or(q_d);
-        let qd0 = initial.qd.clone().unwrap_or(qd_d);
+        ctrl.desired_joint_motion(0.0, &mut q_d, &mut qd_d, &mut qdd_d);
+        for (name, v) in [("initial.q", &initial_q), ("initial.qd", &initial_qd)] {
+            if let Some(v) = v {
+                if v.len() != n {
+                    return Err(SimError::Shape { argument: name.into(), expected: format!("({n},)"), actual: format!("({},)", v.len()) });
+                }
+            }
+        }
+        let q0 = initial_q.unwrap_or(q_d);
+        let qd0 = initial_qd.unwrap_or(qd_d);
         let mut x = vec![0.0; dim];
         plant.initial_state(&q0, &qd0, &mut x[..ns])?;
 
@@ -585,23 +677,13 @@ impl Engine {
         let rows = steps / settings.decimation + 2;
         let mut layout = LogLayout::new();
         let plant_signals = plant.log_signals();
+        let controller_signals = ctrl.log_signals();
         let channels = LogChannels {
             t: layout.scalar("t"),
             q: layout.array("q", plant.nq()),
             qd: layout.array("qd", plant.nv()),
             plant: plant_signals.iter().map(|(name, width)| layout.array(name, *width)).collect(),
-            q_ref: layout.array("q_ref", n),
-            qd_ref: layout.array("qd_ref", n),
-            qdd_ref: layout.array("qdd_ref", n),
-            q_meas: layout.array("q_meas", n),
-            qd_hat: layout.array("qd_hat", n),
-            tau: layout.array("tau", n),
-            tau_cmd: layout.array("tau_cmd", n),
-            v: layout.array("v", n),
-            theta_hat: layout.array("theta_hat", p),
-            controller_state: layout.array("controller_state", nc),
-            adaptation_state: layout.array("adaptation_state", na),
-            observer_state: (no > 0).then(|| layout.array("observer_state", no)),
+            controller: controller_signals.iter().map(|(name, width)| layout.array(name, *width)).collect(),
             monitors: monitors.then(|| MonitorChannels {
                 h2_supply: layout.scalar("h2_supply"),
                 h1_supply: layout.scalar("h1_supply"),
@@ -614,6 +696,8 @@ impl Engine {
         let log = layout.build(rows)?;
         let plant_widths: Vec<usize> = plant_signals.iter().map(|(_, w)| *w).collect();
         let plant_row = vec![0.0; plant_widths.iter().sum()];
+        let controller_widths: Vec<usize> = controller_signals.iter().map(|(_, w)| *w).collect();
+        let controller_row = vec![0.0; controller_widths.iter().sum()];
         let integrated_dim = match settings.mode {
             Mode::Continuous => dim,
             Mode::Sampled => ns,
@@ -625,7 +709,7 @@ impl Engine {
         let info = RunInfo {
             name,
             joint_names: plant.joint_names(),
-            parameter_names,
+            parameter_names: info_c.parameter_names,
             theta_true: thetas[0].clone(),
             theta_true_final: thetas.last().cloned().flatten(),
             mode: match settings.mode {
@@ -638,9 +722,9 @@ impl Engine {
                 Integrator::Dop853 { .. } => 0,
             },
             integrator: settings.integrator.name().into(),
-            controller: controller_name,
-            adaptation: stack.adaptation().map_or("none".into(), |l| l.name().into()),
-            velocity_source: stack.velocity_source().name().into(),
+            controller: info_c.controller,
+            adaptation: info_c.adaptation,
+            velocity_source: info_c.velocity_source,
             seed: settings.seed,
             status: RunStatus::Completed,
             control_steps: 0,
@@ -655,7 +739,7 @@ impl Engine {
             plant,
             segment: 0,
             theta_true: thetas,
-            stack,
+            ctrl,
             position_sensor,
             velocity_sensor,
             gain_inverse,
@@ -676,6 +760,8 @@ impl Engine {
             channels,
             plant_row,
             plant_widths,
+            controller_row,
+            controller_widths,
             settings,
             info,
             monitors_config,
@@ -693,7 +779,7 @@ impl Engine {
         ((s.duration / s.period) - 1e-9).ceil().max(1.0) as usize
     }
 
-    /// Appends the row of time `t` from the state and the stack's current outputs.
+    /// Appends the row of time `t` from the state and the controller's current outputs.
     fn log_row(&mut self, t: f64) {
         let ns = self.core.ns;
         let ch = &self.channels;
@@ -706,52 +792,28 @@ impl Engine {
         log.put(ch.qd, c.plant.velocities(xp));
         if !ch.plant.is_empty() {
             c.plant.log(t, xp, &mut self.plant_row);
-            let mut k = 0;
-            for (chan, w) in ch.plant.iter().zip(&self.plant_widths) {
-                log.put(*chan, &self.plant_row[k..k + w]);
-                k += w;
-            }
+            put_all(log, &ch.plant, &self.plant_widths, &self.plant_row);
         }
-        let (q_d, qd_d, qdd_d) = c.stack.reference();
-        log.put(ch.q_ref, q_d);
-        log.put(ch.qd_ref, qd_d);
-        log.put(ch.qdd_ref, qdd_d);
         let z = match self.settings.mode {
-            Mode::Continuous => {
-                // the controller saw the state itself (and an observer's estimate, if any)
-                log.put(ch.q_meas, c.plant.positions(xp));
-                &x[ns..ns + c.nz]
-            }
-            Mode::Sampled => {
-                log.put(ch.q_meas, &c.q_meas);
-                c.stack.internal_state()
-            }
+            Mode::Continuous => Some(&x[ns..ns + c.nz]),
+            Mode::Sampled => None,
         };
-        log.put(ch.qd_hat, c.stack.velocity_estimate());
-        log.put(ch.tau, c.stack.torque());
-        log.put(ch.tau_cmd, c.stack.torque_command());
-        log.put(ch.v, &c.stack.signals().v);
-        log.put(ch.theta_hat, c.stack.theta_hat());
-        let (nc, na, _) = c.stack.state_dims();
-        log.put(ch.controller_state, &z[..nc]);
-        log.put(ch.adaptation_state, &z[nc..nc + na]);
-        if let Some(o) = ch.observer_state {
-            log.put(o, &z[nc + na..]);
-        }
-        if let Some(mc) = &ch.monitors {
+        c.ctrl.log(z, &mut self.controller_row);
+        put_all(log, &ch.controller, &self.controller_widths, &self.controller_row);
+        if let (Some(mc), Some(stack)) = (&ch.monitors, c.ctrl.as_stack()) {
             let m = &x[ns + if self.settings.mode == Mode::Continuous { c.nz } else { 0 }..];
             log.put_value(mc.h2_supply, m[0]);
             log.put_value(mc.h1_supply, -m[0]);
             log.put_value(mc.v_norm2, m[1]);
             let ok = matches!(c.plant.mass_matrix(xp, &mut c.h_mat), Ok(true));
-            let v = &c.stack.signals().v;
+            let v = &stack.signals().v;
             let st = if ok { 0.5 * quadratic_form(&c.h_mat, v) } else { f64::NAN };
             let lam = if ok { min_eigenvalue_symmetric(&mut c.h_mat) } else { f64::NAN };
             log.put_value(mc.storage, st);
             log.put_value(mc.h_min_eig, lam);
             if let (Some(li), Some(g)) = (ch.lyapunov, &c.gain_inverse) {
-                let theta = c.theta_true[c.segment].as_deref().unwrap_or(c.stack.theta0());
-                let theta_hat = c.stack.theta_hat();
+                let theta = c.theta_true[c.segment].as_deref().unwrap_or(stack.theta0());
+                let theta_hat = stack.theta_hat();
                 let p = theta_hat.len();
                 let mut w = 0.0;
                 for i in 0..p {
@@ -796,7 +858,7 @@ impl Engine {
             let ns = self.core.ns;
             let c = &mut self.core;
             c.evaluations += 1;
-            return c.plant.step(t0, t1, c.stack.torque(), &mut self.x[..ns]);
+            return c.plant.step(t0, t1, c.ctrl.torque(), &mut self.x[..ns]);
         }
         match self.settings.integrator {
             Integrator::Rk4 { substeps } => {
@@ -851,7 +913,7 @@ impl Engine {
 
     /// The state check after a control step.
     fn check_state(&self) -> Result<(), (&'static str, f64)> {
-        if self.x.iter().any(|v| !v.is_finite()) || (self.settings.mode == Mode::Sampled && !self.core.stack.is_finite()) {
+        if self.x.iter().any(|v| !v.is_finite()) || (self.settings.mode == Mode::Sampled && !self.core.ctrl.is_finite()) {
             return Err(("state", f64::NAN));
         }
         let xp = &self.x[..self.core.ns];

@@ -44,7 +44,7 @@ pub mod robot_cache;
 pub mod runner;
 pub mod npz;
 
-pub use closed_loop::{ClosedLoop, InitialState, Integrator, Mode, Settings};
+pub use closed_loop::{ClosedLoop, InitialState, Integrator, Mode, Settings, Simulation};
 pub use dop853::{Dop853, Tolerances};
 pub use advice::Warning;
 pub use error::{Mistake, SimError, StepError};
@@ -53,7 +53,7 @@ pub use metrics::{compute_metrics, Metrics, MetricsOptions, SettlingBand};
 pub use ode::{FnSystem, OdeSystem};
 pub use passivity::{certify, Certificate, Inequality, MonitorConfig, StrictPassivity};
 pub use plant::{ArmPlant, Friction, PayloadChange, Plant};
-pub use adaptarm_control::{ControllerStack, StackParts, TorqueLimits, VelocitySource};
+pub use adaptarm_control::{ControllerStack, LoopController, StackParts, TorqueLimits, VelocitySource};
 pub use progress::RunProgress;
 pub use rk4::Rk4;
 pub use runner::{build_loop, build_stack, build_stack_for, run_batch, stack_parts, run_many, run_scenario, run_scenario_and_save, run_scenario_with_progress, sweep};

@@ -165,11 +165,7 @@ fn sentence(name: &str, q: &Inequality) -> String {
     format!("{name}: {} {verdict} (worst margin {:.3e} at t = {:.4} s; tolerance {:.1e}; {promise}).", q.statement, q.worst_margin, q.worst_at, q.tolerance)
 }
 
-/// `[a, b, c]` with at most 3 significant digits, for messages.
-pub(crate) fn short_list(v: &[f64]) -> String {
-    let items: Vec<String> = v.iter().map(|x| format!("{x:.3}")).collect();
-    format!("[{}]", items.join(", "))
-}
+
 
 /// The certificate of `run`, from its monitor arrays; `None` when the run has none.
 ///
