@@ -132,3 +132,31 @@ def test_advice_before_the_run(robot_files: dict, tmp_path) -> None:
     f.write_text(s.to_toml())
     r = subprocess.run([sys.executable, "-m", "adaptarm.cli", "run", str(f), "--out", str(tmp_path / "o"), "--no-plots"], capture_output=True, text=True, env={**os.environ})
     assert "warning: controller.kd" in r.stderr, r.stderr
+
+
+def test_a_long_run_is_refused_or_streamed_never_fatal(tmp_path) -> None:
+    import subprocess
+    import sys
+
+    s = adaptarm.scenarios.load("kco89")
+    with pytest.raises(adaptarm.ScenarioError) as e:
+        adaptarm.simulate(s.with_values({"duration": 1e6}))
+    m = e.value.mistakes[0]
+    assert m.path == "output.decimation" and "GB of memory available" in m.allowed
+    f = tmp_path / "soak.npz"
+    streamed = s.with_values({"duration": 10.0, "output.stream": True, "output.file": str(f), "output.keep_rows": 200})
+    run = adaptarm.simulate(streamed)
+    assert run.info["streamed"]["rows"] == 10001 and len(run.t) <= 202
+    back = adaptarm.load_run(f)
+    whole = adaptarm.simulate(s.with_values({"duration": 10.0}))
+    assert back.q.shape == whole.q.shape and np.array_equal(back.q, whole.q) and np.array_equal(back.theta_hat, whole.theta_hat)
+    assert np.array_equal(np.load(f)["tau"], whole.tau)
+    with pytest.raises(adaptarm.ScenarioError):
+        s.with_values({"output.stream": True, "output.file": None})
+    # the command line keeps the streamed file as the engine wrote it
+    g = tmp_path / "cli.npz"
+    case = tmp_path / "case.toml"
+    case.write_text(streamed.with_values({"output.file": str(g)}).to_toml())
+    r = subprocess.run([sys.executable, "-m", "adaptarm.cli", "run", str(case), "--no-plots"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert adaptarm.load_run(g).t.size == 10001

@@ -344,8 +344,13 @@ def _run(args: argparse.Namespace) -> int:
         partial.save(npz)
         print(f"\nadaptarm run: interrupted at t = {partial.stop_time:g} s; the {partial.t.size} rows logged until then are in {npz}", file=sys.stderr)
         return 130
-    run.save(npz)
-    written = [npz]
+    streamed = run.info.get("streamed")
+    if streamed is not None and Path(streamed["file"]).resolve() == npz.resolve():
+        # the engine wrote every row there as the run went; the run here keeps every k-th
+        written = [npz]
+    else:
+        run.save(npz)
+        written = [npz]
     print(report.summary(run))
     if stopped is not None:
         print(f"STOPPED EARLY: {stopped}")

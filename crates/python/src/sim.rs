@@ -106,6 +106,7 @@ pub fn sim_err(py: Python<'_>, e: SimError, scenario_toml: Option<&str>) -> PyEr
             err
         }
         SimError::Io { .. } => PyOSError::new_err(msg),
+        SimError::OutOfMemory { .. } => pyo3::exceptions::PyMemoryError::new_err(msg),
         SimError::Shape { argument, expected, actual } => to_py_err(py, CoreError::Shape { argument, expected, actual }),
         SimError::BadOption { name, value, allowed } => to_py_err(py, CoreError::BadOption { name, value, allowed }),
         SimError::Dynamics(d) => to_py_err(py, d),
@@ -116,6 +117,7 @@ pub fn sim_err(py: Python<'_>, e: SimError, scenario_toml: Option<&str>) -> PyEr
         SimError::ControllerFailed { t, run, .. } => stopped(py, msg, "controller_failed", t, *run, scenario_toml),
         SimError::StepSizeTooSmall { t, run, .. } => stopped(py, msg, "step_size_too_small", t, *run, scenario_toml),
         SimError::Cancelled { t, run } => stopped(py, msg, "cancelled", t, *run, scenario_toml),
+        SimError::StreamFailed { t, run, .. } => stopped(py, msg, "stream_failed", t, *run, scenario_toml),
     }
 }
 

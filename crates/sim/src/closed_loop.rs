@@ -135,6 +135,11 @@ pub struct Settings {
     pub seed: u64,
     /// Options of the metrics computed at the end.
     pub metrics: MetricsOptions,
+    /// Stream the log to this `.npz` while the run goes (bounded memory); the returned run keeps
+    /// at most `keep_rows` rows of it.
+    pub stream: Option<std::path::PathBuf>,
+    /// With `stream`: the most rows the returned run keeps (every k-th, k as small as that allows).
+    pub keep_rows: usize,
 }
 
 impl Default for Settings {
@@ -150,7 +155,29 @@ impl Default for Settings {
             divergence_bound: 1e6,
             seed: 0,
             metrics: MetricsOptions::default(),
+            stream: None,
+            keep_rows: 100_000,
         }
+    }
+}
+
+/// Rows of a streamed log kept in memory between writes to its file.
+const STREAM_CHUNK_ROWS: usize = 4096;
+
+/// The memory the process may still take (bytes): `MemAvailable` of `/proc/meminfo`, and the
+/// room left under a cgroup v2 memory limit; `None` where neither can be read.
+pub fn available_memory() -> Option<u64> {
+    let meminfo = std::fs::read_to_string("/proc/meminfo").ok().and_then(|t| {
+        t.lines().find(|l| l.starts_with("MemAvailable:")).and_then(|l| l.split_whitespace().nth(1)).and_then(|kb| kb.parse::<u64>().ok()).map(|kb| kb * 1024)
+    });
+    let read = |p: &str| std::fs::read_to_string(p).ok().and_then(|t| t.trim().parse::<u64>().ok());
+    let cgroup = match (read("/sys/fs/cgroup/memory.max"), read("/sys/fs/cgroup/memory.current")) {
+        (Some(max), Some(cur)) => Some(max.saturating_sub(cur)),
+        _ => None,
+    };
+    match (meminfo, cgroup) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
     }
 }
 
@@ -629,6 +656,16 @@ struct Engine {
     control_steps: u64,
     scratch: Vec<f64>,
     progress: Option<Arc<RunProgress>>,
+    /// A streamed log: its writer, the rows kept in memory, and how many rows were logged.
+    stream: Option<Stream>,
+}
+
+/// The state of a log streamed to a file.
+struct Stream {
+    writer: crate::npz::StreamWriter,
+    kept: RunLog,
+    keep_every: u64,
+    logged: u64,
 }
 
 impl Engine {
@@ -693,7 +730,37 @@ impl Engine {
             }),
             lyapunov: (monitors && gain_inverse.is_some()).then(|| layout.scalar("lyapunov")),
         };
-        let log = layout.build(rows)?;
+        let row_bytes = 8 * layout.row_width() as u64;
+        let (log, stream) = match &settings.stream {
+            None => {
+                // refuse a log that would not fit before anything is computed
+                let d = settings.decimation;
+                let logged_rows = steps / d + 1 + usize::from(steps % d != 0);
+                let bytes = (logged_rows as u64).saturating_mul(row_bytes);
+                if let Some(avail) = available_memory() {
+                    if bytes > avail / 10 * 8 {
+                        let decimation = ((bytes as f64 / (0.5 * avail as f64)).ceil() as usize).max(2) * settings.decimation;
+                        return Err(SimError::Invalid {
+                            mistakes: vec![crate::error::Mistake {
+                                path: "output.decimation".into(),
+                                given: format!("{} ({} rows of {} values: {:.3} GB for the log)", settings.decimation, logged_rows, layout.row_width(), bytes as f64 / 1e9),
+                                allowed: format!(
+                                    "a log that fits in the {:.3} GB of memory available: output.decimation >= {decimation}, or output.stream = true (with output.file) to write it to disk as the run goes",
+                                    avail as f64 / 1e9
+                                ),
+                            }],
+                        });
+                    }
+                }
+                (layout.build(rows)?, None)
+            }
+            Some(path) => {
+                let keep_every = (rows as u64).div_ceil(settings.keep_rows.max(1) as u64).max(1);
+                let kept_rows = (rows as u64 / keep_every) as usize + 2;
+                let writer = crate::npz::StreamWriter::create(path, &layout.entries())?;
+                (layout.build(STREAM_CHUNK_ROWS)?, Some(Stream { writer, kept: layout.build(kept_rows)?, keep_every, logged: 0 }))
+            }
+        };
         let plant_widths: Vec<usize> = plant_signals.iter().map(|(_, w)| *w).collect();
         let plant_row = vec![0.0; plant_widths.iter().sum()];
         let controller_widths: Vec<usize> = controller_signals.iter().map(|(_, w)| *w).collect();
@@ -730,6 +797,7 @@ impl Engine {
             control_steps: 0,
             plant_steps: 0,
             evaluations: 0,
+            streamed: None,
         };
         let mut core = Core {
             ns,
@@ -771,7 +839,31 @@ impl Engine {
             control_steps: 0,
             scratch: vec![0.0; dim],
             progress,
+            stream,
         })
+    }
+
+    /// With a streamed log: writes the rows in memory to the file once there are a chunk's worth
+    /// (`all`: whatever is there), keeping every `keep_every`-th in the run.
+    fn flush_stream(&mut self, all: bool) -> Result<(), SimError> {
+        let Some(st) = &mut self.stream else { return Ok(()) };
+        let len = self.log.len();
+        if len == 0 || (!all && len < STREAM_CHUNK_ROWS) {
+            return Ok(());
+        }
+        for k in 0..len {
+            let g = st.logged + k as u64;
+            // every keep_every-th row, and the run's last
+            if g.is_multiple_of(st.keep_every) || (all && k + 1 == len) {
+                for (dst, src) in st.kept.series.iter_mut().zip(&self.log.series) {
+                    dst.data.extend_from_slice(src.row(k));
+                }
+            }
+        }
+        st.writer.append(&self.log)?;
+        st.logged += len as u64;
+        self.log.clear();
+        Ok(())
     }
 
     /// Number of periods in the run (the last one may be shortened).
@@ -973,6 +1065,12 @@ impl Engine {
             }
             if logged {
                 self.log_row(t);
+                if let Err(e) = self.flush_stream(false) {
+                    // keep what was computed: the run stops with its rows so far
+                    let reason = e.to_string();
+                    let run = self.finish(RunStatus::Stopped { t, reason: format!("the streamed log could not be written: {reason}") });
+                    return Err(SimError::StreamFailed { t, reason, run: Box::new(run) });
+                }
             }
             if k == k_end {
                 break;
@@ -1029,17 +1127,35 @@ impl Engine {
         }
     }
 
-    /// The run with its info, metrics and certificate.
-    fn finish(self, status: RunStatus) -> Run {
+    /// The run with its info, metrics and certificate; a streamed log is completed in its file
+    /// (the run keeps every `keep_every`-th row, and its metrics and certificate are those of the
+    /// rows it keeps).
+    fn finish(mut self, status: RunStatus) -> Run {
+        let flushed = self.flush_stream(true);
         let mut info = self.info;
         info.status = status;
         info.control_steps = self.control_steps;
         info.plant_steps = self.rk4.steps + self.dop.as_ref().map_or(0, |d| d.stats.accepted);
         info.evaluations = self.core.evaluations;
-        let mut run = Run { info, log: self.log, metrics: None, certificate: None };
+        let (log, stream) = match self.stream {
+            Some(st) => {
+                info.streamed = Some(crate::log::StreamedLog { file: st.writer.path().display().to_string(), rows: st.writer.rows(), keep_every: st.keep_every });
+                (st.kept, Some(st.writer))
+            }
+            None => (self.log, None),
+        };
+        let mut run = Run { info, log, metrics: None, certificate: None };
         run.metrics = compute_metrics(&run, self.settings.metrics).ok();
         if self.core.monitors {
             run.certificate = certify(&run, &self.monitors_config, &self.theory_gaps);
+        }
+        if let Some(w) = stream {
+            // the file gets the metadata of the run as it stands; a file that cannot be written
+            // leaves the run (in memory) intact and says so in its status
+            let outcome = flushed.and_then(|_| w.finish(&crate::npz::run_metadata(&run), None));
+            if let Err(e) = outcome {
+                run.info.status = RunStatus::Stopped { t: run.log.t().last().copied().unwrap_or(0.0), reason: format!("the streamed log could not be written: {e}") };
+            }
         }
         run
     }

@@ -84,6 +84,14 @@ pub enum SimError {
     /// An error of a controller, law or trajectory before the run started.
     #[error(transparent)]
     Control(#[from] adaptarm_control::ControlError),
+    /// An allocation the run needs failed (the log of a run too long for the memory).
+    #[error("cannot allocate {bytes} bytes for {what}; allowed: a log that fits in memory (a larger output.decimation, or output.stream = true)")]
+    OutOfMemory {
+        /// The bytes asked for.
+        bytes: u64,
+        /// What for.
+        what: String,
+    },
     /// A NaN or infinity appeared in the state or in a signal; the run stopped at `t`.
     #[error("the run produced a non-finite value in {what} at t = {t}; {} rows logged up to then", run.log.len())]
     NonFinite {
@@ -136,6 +144,16 @@ pub enum SimError {
         /// Everything logged up to `t`.
         run: Box<Run>,
     },
+    /// Writing a streamed log to its file failed; the run stopped at `t`.
+    #[error("the streamed log could not be written at t = {t}: {reason}; {} rows kept", run.log.len())]
+    StreamFailed {
+        /// Time reached (s).
+        t: f64,
+        /// The I/O error.
+        reason: String,
+        /// The rows kept in memory up to `t`.
+        run: Box<Run>,
+    },
     /// The run was asked to stop ([`crate::RunProgress::cancel`], e.g. on Ctrl-C) and stopped at `t`.
     #[error("the run was cancelled at t = {t}; {} rows logged up to then", run.log.len())]
     Cancelled {
@@ -155,6 +173,7 @@ impl SimError {
             | SimError::DynamicsFailed { run, .. }
             | SimError::ControllerFailed { run, .. }
             | SimError::StepSizeTooSmall { run, .. }
+            | SimError::StreamFailed { run, .. }
             | SimError::Cancelled { run, .. } => Some(run),
             _ => None,
         }
@@ -168,6 +187,7 @@ impl SimError {
             | SimError::DynamicsFailed { run, .. }
             | SimError::ControllerFailed { run, .. }
             | SimError::StepSizeTooSmall { run, .. }
+            | SimError::StreamFailed { run, .. }
             | SimError::Cancelled { run, .. } => Some(*run),
             _ => None,
         }

@@ -131,7 +131,12 @@ impl LogLayout {
             }
         }
         let layout: Vec<(&str, usize, bool)> = self.entries.iter().map(|(n, w, s)| (n.as_str(), *w, *s)).collect();
-        Ok(RunLog::with_layout(&layout, rows))
+        RunLog::try_with_layout(&layout, rows)
+    }
+
+    /// The names and widths of the declared arrays, in order.
+    pub fn entries(&self) -> Vec<(String, usize, bool)> {
+        self.entries.clone()
     }
 }
 
@@ -157,6 +162,27 @@ impl RunLog {
                 .map(|(name, width, scalar)| Series { name: name.to_string(), width: *width, scalar: *scalar, data: Vec::with_capacity(rows * width) })
                 .collect(),
         }
+    }
+
+    /// As [`RunLog::with_layout`], but an allocation that fails is an error instead of an abort.
+    ///
+    /// # Errors
+    ///
+    /// [`crate::SimError::OutOfMemory`] with the bytes asked for.
+    pub fn try_with_layout(layout: &[(&str, usize, bool)], rows: usize) -> Result<Self, crate::SimError> {
+        let mut series = Vec::with_capacity(layout.len());
+        for (name, width, scalar) in layout {
+            let mut data: Vec<f64> = Vec::new();
+            let count = rows.checked_mul(*width).ok_or(crate::SimError::OutOfMemory { bytes: u64::MAX, what: format!("the log's '{name}'") })?;
+            data.try_reserve_exact(count).map_err(|_| crate::SimError::OutOfMemory { bytes: (count as u64).saturating_mul(8), what: format!("the log's '{name}'") })?;
+            series.push(Series { name: name.to_string(), width: *width, scalar: *scalar, data });
+        }
+        Ok(RunLog { series })
+    }
+
+    /// Forgets every row, keeping the arrays and their capacity.
+    pub fn clear(&mut self) {
+        self.series.iter_mut().for_each(|s| s.data.clear());
     }
 
     /// Number of rows logged.
@@ -261,6 +287,21 @@ pub struct RunInfo {
     pub plant_steps: u64,
     /// Right-hand-side evaluations.
     pub evaluations: u64,
+    /// Where the whole log went when it was streamed to a file (`output.stream`): the log here
+    /// then keeps only every `keep_every`-th row.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub streamed: Option<StreamedLog>,
+}
+
+/// A log streamed to a file while the run went.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StreamedLog {
+    /// The `.npz` with every logged row.
+    pub file: String,
+    /// The rows in it.
+    pub rows: u64,
+    /// The run in memory keeps every `keep_every`-th of them (and the last).
+    pub keep_every: u64,
 }
 
 /// A run: its arrays, facts, and (when computed) metrics and passivity certificate.

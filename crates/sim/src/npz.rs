@@ -21,8 +21,9 @@
 //!
 //! Each `.npy` is format version 1.0: the magic `\x93NUMPY`, version `1 0`, a little-endian
 //! `u16` header length, and a Python-literal header dict padded with spaces to a multiple of 64
-//! bytes and ended by a newline. The archive has no zip64 records, so each array must stay below
-//! 4 GiB.
+//! bytes and ended by a newline. Archives written at once ([`save_run`]) have no zip64 records, so
+//! each array stays below 4 GiB; a streamed run ([`StreamWriter`], `output.stream = true`) is
+//! written with zip64 records where an entry or offset needs them, and [`read_npz`] reads both.
 //!
 //! # References
 //!
@@ -39,6 +40,12 @@ use crate::log::Run;
 
 /// The CRC-32 (IEEE 802.3, reflected polynomial `0xEDB88320`) of `data`.
 pub fn crc32(data: &[u8]) -> u32 {
+    crc32_update(0, data)
+}
+
+/// The CRC-32 of `previous || data` from the CRC-32 `crc` of `previous` (0 for none): a CRC
+/// computed in pieces.
+pub fn crc32_update(crc: u32, data: &[u8]) -> u32 {
     static TABLE: std::sync::OnceLock<[u32; 256]> = std::sync::OnceLock::new();
     let table = TABLE.get_or_init(|| {
         let mut t = [0u32; 256];
@@ -51,7 +58,7 @@ pub fn crc32(data: &[u8]) -> u32 {
         }
         t
     });
-    let mut c = 0xFFFF_FFFFu32;
+    let mut c = crc ^ 0xFFFF_FFFF;
     for &b in data {
         c = table[((c ^ b as u32) & 0xFF) as usize] ^ (c >> 8);
     }
@@ -161,18 +168,25 @@ pub fn zip_stored(entries: &[(String, Vec<u8>)]) -> Result<Vec<u8>, SimError> {
 /// As [`zip_stored`].
 pub fn run_to_npz(run: &Run, scenario_toml: Option<&str>) -> Result<Vec<u8>, SimError> {
     let mut entries: Vec<(String, Vec<u8>)> = run.log.series.iter().map(|s| (format!("{}.npy", s.name), npy_f64(&s.shape(), &s.data))).collect();
-    let meta = serde_json::json!({
+    entries.push(("metadata.npy".into(), npy_bytes(&run_metadata(run))));
+    if let Some(text) = scenario_toml {
+        entries.push(("scenario.npy".into(), npy_bytes(text.as_bytes())));
+    }
+    zip_stored(&entries)
+}
+
+/// The JSON metadata of `run` as bytes: `{"format": "adaptarm-run", "version": 1, "info", "metrics",
+/// "certificate"}`.
+pub fn run_metadata(run: &Run) -> Vec<u8> {
+    serde_json::json!({
         "format": "adaptarm-run",
         "version": 1,
         "info": run.info,
         "metrics": run.metrics,
         "certificate": run.certificate,
-    });
-    entries.push(("metadata.npy".into(), npy_bytes(meta.to_string().as_bytes())));
-    if let Some(text) = scenario_toml {
-        entries.push(("scenario.npy".into(), npy_bytes(text.as_bytes())));
-    }
-    zip_stored(&entries)
+    })
+    .to_string()
+    .into_bytes()
 }
 
 /// Writes `run` to `path` as `.npz` (parent directories are created).
@@ -228,10 +242,20 @@ pub fn read_npz(bytes: &[u8]) -> Result<Vec<NpyArray>, SimError> {
         if u16_at(i + 8)? != 0 {
             return Err(bad("a compressed entry"));
         }
-        let size = u32_at(i + 18)? as usize;
+        let mut size = u32_at(i + 18)? as usize;
         let name_len = u16_at(i + 26)? as usize;
         let extra = u16_at(i + 28)? as usize;
         let name = String::from_utf8_lossy(bytes.get(i + 30..i + 30 + name_len).ok_or_else(|| bad("truncated"))?).to_string();
+        if size == 0xFFFF_FFFF {
+            // zip64: the sizes are in the extra field (APPNOTE 4.5.3), id 0x0001
+            let e = i + 30 + name_len;
+            if u16_at(e)? != 0x0001 {
+                return Err(bad("a zip64 entry without its extra field"));
+            }
+            let lo = u32_at(e + 4)? as u64;
+            let hi = u32_at(e + 8)? as u64;
+            size = usize::try_from(lo | (hi << 32)).map_err(|_| bad("an entry larger than this machine's memory"))?;
+        }
         let start = i + 30 + name_len + extra;
         let data = bytes.get(start..start + size).ok_or_else(|| bad("truncated"))?;
         if crc32(data) != u32_at(i + 14)? {
@@ -249,4 +273,235 @@ pub fn read_npz(bytes: &[u8]) -> Result<Vec<NpyArray>, SimError> {
         i = start + size;
     }
     Ok(out)
+}
+
+/// The raw bytes of one `.npy` header for `descr` and `shape` (the data follows it).
+fn npy_header(descr: &str, shape: &[usize]) -> Vec<u8> {
+    npy(descr, shape, &[])
+}
+
+/// A run's log written to an `.npz` while the run goes (`output.stream = true`): each array's
+/// rows are appended to a file of their own in a folder beside the target, in chunks, so the
+/// memory the log takes stays bounded; [`StreamWriter::finish`] assembles the `.npz` (zip64 where
+/// needed) and removes the folder.
+#[derive(Debug)]
+pub struct StreamWriter {
+    path: std::path::PathBuf,
+    parts: std::path::PathBuf,
+    series: Vec<(String, usize, bool, std::io::BufWriter<std::fs::File>)>,
+    rows: u64,
+    /// Entries and offsets at or above this many bytes get zip64 records (the format's limit;
+    /// lower only to test them).
+    zip64_from: u64,
+}
+
+impl StreamWriter {
+    /// A writer for arrays `(name, width, scalar)` into `path`.
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::Io`] when the folder or its files cannot be made.
+    pub fn create(path: &Path, layout: &[(String, usize, bool)]) -> Result<Self, SimError> {
+        let io = |p: &Path, e: std::io::Error| SimError::Io { path: p.display().to_string(), reason: e.to_string() };
+        if let Some(dir) = path.parent() {
+            if !dir.as_os_str().is_empty() {
+                std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+            }
+        }
+        let parts = path.with_extension(format!("parts-{}", std::process::id()));
+        std::fs::create_dir_all(&parts).map_err(|e| io(&parts, e))?;
+        let mut series = Vec::with_capacity(layout.len());
+        for (k, (name, width, scalar)) in layout.iter().enumerate() {
+            let f = parts.join(format!("{k}.f64"));
+            let file = std::fs::File::create(&f).map_err(|e| io(&f, e))?;
+            series.push((name.clone(), *width, *scalar, std::io::BufWriter::with_capacity(1 << 16, file)));
+        }
+        Ok(StreamWriter { path: path.to_path_buf(), parts, series, rows: 0, zip64_from: 0xFFFF_FFFF })
+    }
+
+    /// Gives every entry and offset of at least `bytes` zip64 records (the format needs them from
+    /// 4 GiB; a lower threshold exercises them in tests).
+    pub fn with_zip64_from(mut self, bytes: u64) -> Self {
+        self.zip64_from = bytes.min(0xFFFF_FFFF);
+        self
+    }
+
+    /// The file the run goes to.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Rows written so far.
+    pub fn rows(&self) -> u64 {
+        self.rows
+    }
+
+    /// Appends every row of `log` (same arrays, same order).
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::Io`] when a write fails.
+    pub fn append(&mut self, log: &crate::log::RunLog) -> Result<(), SimError> {
+        for ((name, _, _, w), s) in self.series.iter_mut().zip(&log.series) {
+            let mut buf = [0u8; 8 * 64];
+            for chunk in s.data.chunks(64) {
+                for (k, v) in chunk.iter().enumerate() {
+                    buf[8 * k..8 * k + 8].copy_from_slice(&v.to_le_bytes());
+                }
+                w.write_all(&buf[..8 * chunk.len()]).map_err(|e| SimError::Io { path: format!("{} ({name})", self.parts.display()), reason: e.to_string() })?;
+            }
+        }
+        self.rows += log.len() as u64;
+        Ok(())
+    }
+
+    /// Writes the `.npz` at the path: every array with its final shape, then `metadata` (and
+    /// `scenario`), and removes the folder of parts.
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::Io`] when a file cannot be read or written.
+    pub fn finish(self, metadata: &[u8], scenario_toml: Option<&str>) -> Result<(), SimError> {
+        let StreamWriter { path, parts, series, rows, zip64_from } = self;
+        let io = |p: &Path, e: std::io::Error| SimError::Io { path: p.display().to_string(), reason: e.to_string() };
+        let rows = usize::try_from(rows).map_err(|_| SimError::OutOfMemory { bytes: u64::MAX, what: "the row count".into() })?;
+        let mut out = std::io::BufWriter::with_capacity(1 << 20, std::fs::File::create(&path).map_err(|e| io(&path, e))?);
+        let mut central: Vec<u8> = Vec::new();
+        let mut offset: u64 = 0;
+        let mut count: u64 = 0;
+        let entry = |out: &mut std::io::BufWriter<std::fs::File>, name: &str, header: &[u8], data_file: Option<&Path>, data: &[u8], central: &mut Vec<u8>, offset: &mut u64| -> Result<(), SimError> {
+            // the CRC over the header and the data, in a first pass over the data file
+            let mut crc = crc32_update(0, header);
+            let mut data_len = data.len() as u64;
+            if let Some(f) = data_file {
+                let mut r = std::io::BufReader::with_capacity(1 << 20, std::fs::File::open(f).map_err(|e| io(f, e))?);
+                let mut buf = vec![0u8; 1 << 20];
+                data_len = 0;
+                loop {
+                    let k = std::io::Read::read(&mut r, &mut buf).map_err(|e| io(f, e))?;
+                    if k == 0 {
+                        break;
+                    }
+                    crc = crc32_update(crc, &buf[..k]);
+                    data_len += k as u64;
+                }
+            } else {
+                crc = crc32_update(crc, data);
+            }
+            let size = header.len() as u64 + data_len;
+            let big = size >= zip64_from || *offset >= zip64_from;
+            let name_len = name.len() as u16;
+            let (time, date) = (0u16, 0x21u16);
+            let size32 = if big { 0xFFFF_FFFFu32 } else { size as u32 };
+            let mut local = Vec::with_capacity(64);
+            local.extend_from_slice(&0x0403_4b50u32.to_le_bytes());
+            local.extend_from_slice(&(if big { 45u16 } else { 20u16 }).to_le_bytes());
+            local.extend_from_slice(&0u16.to_le_bytes());
+            local.extend_from_slice(&0u16.to_le_bytes());
+            local.extend_from_slice(&time.to_le_bytes());
+            local.extend_from_slice(&date.to_le_bytes());
+            local.extend_from_slice(&crc.to_le_bytes());
+            local.extend_from_slice(&size32.to_le_bytes());
+            local.extend_from_slice(&size32.to_le_bytes());
+            local.extend_from_slice(&name_len.to_le_bytes());
+            local.extend_from_slice(&(if big { 20u16 } else { 0u16 }).to_le_bytes());
+            local.extend_from_slice(name.as_bytes());
+            if big {
+                local.extend_from_slice(&0x0001u16.to_le_bytes());
+                local.extend_from_slice(&16u16.to_le_bytes());
+                local.extend_from_slice(&size.to_le_bytes());
+                local.extend_from_slice(&size.to_le_bytes());
+            }
+            out.write_all(&local).map_err(|e| io(&path, e))?;
+            out.write_all(header).map_err(|e| io(&path, e))?;
+            if let Some(f) = data_file {
+                let mut r = std::fs::File::open(f).map_err(|e| io(f, e))?;
+                std::io::copy(&mut r, out).map_err(|e| io(&path, e))?;
+            } else {
+                out.write_all(data).map_err(|e| io(&path, e))?;
+            }
+            // central directory entry, with a zip64 extra field for sizes and offset when needed
+            central.extend_from_slice(&0x0201_4b50u32.to_le_bytes());
+            central.extend_from_slice(&(if big { 45u16 } else { 20u16 }).to_le_bytes());
+            central.extend_from_slice(&(if big { 45u16 } else { 20u16 }).to_le_bytes());
+            central.extend_from_slice(&0u16.to_le_bytes());
+            central.extend_from_slice(&0u16.to_le_bytes());
+            central.extend_from_slice(&time.to_le_bytes());
+            central.extend_from_slice(&date.to_le_bytes());
+            central.extend_from_slice(&crc.to_le_bytes());
+            central.extend_from_slice(&size32.to_le_bytes());
+            central.extend_from_slice(&size32.to_le_bytes());
+            central.extend_from_slice(&name_len.to_le_bytes());
+            central.extend_from_slice(&(if big { 28u16 } else { 0u16 }).to_le_bytes());
+            central.extend_from_slice(&[0u8; 6]); // comment length, disk number, internal attributes
+            central.extend_from_slice(&0u32.to_le_bytes()); // external attributes
+            central.extend_from_slice(&(if big { 0xFFFF_FFFFu32 } else { *offset as u32 }).to_le_bytes());
+            central.extend_from_slice(name.as_bytes());
+            if big {
+                central.extend_from_slice(&0x0001u16.to_le_bytes());
+                central.extend_from_slice(&24u16.to_le_bytes());
+                central.extend_from_slice(&size.to_le_bytes());
+                central.extend_from_slice(&size.to_le_bytes());
+                central.extend_from_slice(&offset.to_le_bytes());
+            }
+            *offset += local.len() as u64 + size;
+            Ok(())
+        };
+        for (k, (name, width, scalar, w)) in series.into_iter().enumerate() {
+            let file = w.into_inner().map_err(|e| io(&parts, e.into_error()))?;
+            drop(file);
+            let shape: Vec<usize> = if scalar { vec![rows] } else { vec![rows, width] };
+            entry(&mut out, &format!("{name}.npy"), &npy_header("<f8", &shape), Some(&parts.join(format!("{k}.f64"))), &[], &mut central, &mut offset)?;
+            count += 1;
+        }
+        entry(&mut out, "metadata.npy", &npy_header("|u1", &[metadata.len()]), None, metadata, &mut central, &mut offset)?;
+        count += 1;
+        if let Some(text) = scenario_toml {
+            entry(&mut out, "scenario.npy", &npy_header("|u1", &[text.len()]), None, text.as_bytes(), &mut central, &mut offset)?;
+            count += 1;
+        }
+        let cd_offset = offset;
+        let cd_size = central.len() as u64;
+        out.write_all(&central).map_err(|e| io(&path, e))?;
+        let z64_end = cd_offset >= zip64_from || cd_size >= zip64_from;
+        if z64_end {
+            // zip64 end of central directory record and locator (APPNOTE 4.3.14, 4.3.15)
+            let z64 = cd_offset + cd_size;
+            let mut rec = Vec::new();
+            rec.extend_from_slice(&0x0606_4b50u32.to_le_bytes());
+            rec.extend_from_slice(&44u64.to_le_bytes());
+            rec.extend_from_slice(&45u16.to_le_bytes());
+            rec.extend_from_slice(&45u16.to_le_bytes());
+            rec.extend_from_slice(&0u32.to_le_bytes());
+            rec.extend_from_slice(&0u32.to_le_bytes());
+            rec.extend_from_slice(&count.to_le_bytes());
+            rec.extend_from_slice(&count.to_le_bytes());
+            rec.extend_from_slice(&cd_size.to_le_bytes());
+            rec.extend_from_slice(&cd_offset.to_le_bytes());
+            rec.extend_from_slice(&0x0706_4b50u32.to_le_bytes());
+            rec.extend_from_slice(&0u32.to_le_bytes());
+            rec.extend_from_slice(&z64.to_le_bytes());
+            rec.extend_from_slice(&1u32.to_le_bytes());
+            out.write_all(&rec).map_err(|e| io(&path, e))?;
+        }
+        let mut end = Vec::new();
+        end.extend_from_slice(&0x0605_4b50u32.to_le_bytes());
+        end.extend_from_slice(&0u16.to_le_bytes());
+        end.extend_from_slice(&0u16.to_le_bytes());
+        end.extend_from_slice(&(count.min(0xFFFF) as u16).to_le_bytes());
+        end.extend_from_slice(&(count.min(0xFFFF) as u16).to_le_bytes());
+        end.extend_from_slice(&(if z64_end { 0xFFFF_FFFF } else { cd_size as u32 }).to_le_bytes());
+        end.extend_from_slice(&(if z64_end { 0xFFFF_FFFF } else { cd_offset as u32 }).to_le_bytes());
+        end.extend_from_slice(&0u16.to_le_bytes());
+        out.write_all(&end).map_err(|e| io(&path, e))?;
+        out.flush().map_err(|e| io(&path, e))?;
+        std::fs::remove_dir_all(&parts).map_err(|e| io(&parts, e))?;
+        Ok(())
+    }
+
+    /// Removes the folder of parts without writing the `.npz` (a run that could not finish its
+    /// file).
+    pub fn abandon(self) {
+        let _ = std::fs::remove_dir_all(&self.parts);
+    }
 }

@@ -100,6 +100,8 @@ pub fn build_loop(s: &Scenario) -> Result<ClosedLoop, SimError> {
         divergence_bound: s.output.divergence_bound,
         seed: s.seed,
         metrics: MetricsOptions { after: s.output.metrics_after, band: s.output.band() },
+        stream: if s.output.stream { s.output.file.as_ref().map(std::path::PathBuf::from) } else { None },
+        keep_rows: s.output.keep_rows,
     };
     let p = robot.model.num_parameters();
     let resolve = |v: &Option<crate::toml_reader::PerJoint>, len: usize| v.as_ref().and_then(|x| x.resolve(len));
@@ -184,6 +186,10 @@ pub fn run_scenario_with_progress(s: &Scenario, progress: Arc<RunProgress>) -> R
 /// As [`run_scenario`], and [`SimError::Io`] when the file cannot be written.
 pub fn run_scenario_and_save(s: &Scenario) -> Result<Run, SimError> {
     let result = run_scenario(s);
+    if s.output.stream {
+        // the engine has written the whole log to the file as it went
+        return result;
+    }
     if let Some(file) = &s.output.file {
         let run = match &result {
             Ok(r) => Some(r),

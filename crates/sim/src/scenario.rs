@@ -106,6 +106,8 @@
 //! # settling_band = 1e-3          # rad: the settling-time band; default settling_fraction = 0.02
 //!                                 # of the motion's size (its largest joint range or initial error)
 //! divergence_bound = 1e6          # stop when |q| or |q'| exceeds it
+//! # stream = false                # true: write the log to `file` in chunks as the run goes
+//! # keep_rows = 100000            # with stream: the most rows the returned run keeps in memory
 //! ```
 //!
 //! Every per-joint (or per-parameter) field takes one number for all of them or a list; every
@@ -568,6 +570,11 @@ pub struct OutputSpec {
     pub settling_fraction: Option<f64>,
     /// Divergence bound.
     pub divergence_bound: f64,
+    /// Write the log to `file` in chunks while the run goes, so memory stays bounded (the run
+    /// returned keeps at most `keep_rows` of its rows).
+    pub stream: bool,
+    /// With `stream`: the most rows the returned run keeps.
+    pub keep_rows: usize,
 }
 
 impl OutputSpec {
@@ -585,7 +592,17 @@ pub const DEFAULT_SETTLING_FRACTION: f64 = 0.02;
 
 impl Default for OutputSpec {
     fn default() -> Self {
-        OutputSpec { decimation: 1, file: None, monitors: true, metrics_after: 0.5, settling_band: None, settling_fraction: Some(DEFAULT_SETTLING_FRACTION), divergence_bound: 1e6 }
+        OutputSpec {
+            decimation: 1,
+            file: None,
+            monitors: true,
+            metrics_after: 0.5,
+            settling_band: None,
+            settling_fraction: Some(DEFAULT_SETTLING_FRACTION),
+            divergence_bound: 1e6,
+            stream: false,
+            keep_rows: 100_000,
+        }
     }
 }
 
@@ -1306,7 +1323,7 @@ fn parse_initial(c: &mut Check, s: Section) -> InitialSpec {
 /// The `[output]` section, and whether it gave `metrics_after` (whose default depends on the
 /// duration).
 fn parse_output(c: &mut Check, s: Section) -> (OutputSpec, bool) {
-    s.unknown(c, &["decimation", "file", "monitors", "metrics_after", "settling_band", "settling_fraction", "divergence_bound"]);
+    s.unknown(c, &["decimation", "file", "monitors", "metrics_after", "settling_band", "settling_fraction", "divergence_bound", "stream", "keep_rows"]);
     let d = OutputSpec::default();
     let settling_band = s.number(c, "settling_band", Rule::Positive);
     let fraction = s.number(c, "settling_fraction", Rule::Positive);
@@ -1321,7 +1338,12 @@ fn parse_output(c: &mut Check, s: Section) -> (OutputSpec, bool) {
         settling_fraction: if settling_band.is_some() { None } else { fraction.or(d.settling_fraction) },
         settling_band,
         divergence_bound: s.number(c, "divergence_bound", Rule::Positive).unwrap_or(d.divergence_bound),
+        stream: s.boolean(c, "stream").unwrap_or(d.stream),
+        keep_rows: s.integer(c, "keep_rows", 2).map(|x| x as usize).unwrap_or(d.keep_rows),
     };
+    if spec.stream && spec.file.is_none() {
+        c.push(&s.at("stream"), "true", "true only with output.file (the .npz the log is written to)");
+    }
     (spec, s.has("metrics_after"))
 }
 
