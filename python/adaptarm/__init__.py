@@ -14,7 +14,7 @@ Examples
 True
 """
 
-from . import kinds, robots, scenarios
+from . import kinds, robots, scenarios, sweeps
 from ._core import (
     AdaptarmError,
     BaseParameters,
@@ -40,6 +40,7 @@ from ._core import (
     simulate,
     simulate_batch,
 )
+from .sweeps import SweepError, sweep
 
 __all__ = [
     "AdaptarmError",
@@ -57,6 +58,7 @@ __all__ = [
     "ScenarioError",
     "ShapeError",
     "SimulationError",
+    "SweepError",
     "Trajectory",
     "TreeError",
     "UrdfError",
@@ -68,4 +70,6 @@ __all__ = [
     "scenarios",
     "simulate",
     "simulate_batch",
+    "sweep",
+    "sweeps",
 ]

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import sys
 import tomllib
 from collections.abc import Mapping, Sequence
@@ -54,10 +55,15 @@ __all__ = [
     "plot_position_errors",
     "plot_positions",
     "plot_run",
+    "plot_sweep_heatmap",
+    "plot_sweep_histogram",
+    "plot_sweep_lines",
+    "plot_sweep_scatter",
     "plot_torques",
     "plot_velocity_errors",
     "run_figures",
     "save_figure",
+    "sweep_figures",
 ]
 
 _Dir = str | os.PathLike[str]
@@ -772,4 +778,329 @@ def compare_figures(runs: Mapping[str, Run], out: _Dir, *, prefix: str = "compar
     plot_joints(rs, {k: r.qd - r.qd_ref for k, r in rs.items()}, "Velocity errors e' = q' - q'_d", "e' (rad/s)", zero_line=True, path=files[1])
     plot_joints(rs, {k: r.tau for k, r in rs.items()}, "Applied torques", "tau (N m)", zero_line=True, path=files[2])
     plot_error_norm(rs, files[3])
+    return files
+
+
+# ---------------------------------------------------------------------------------------------
+# sweeps: a table of many runs (adaptarm.sweeps), one row a run
+
+
+def _completed_metric(table: Any, metric: str) -> np.ndarray:
+    """The metric of each row as floats, NaN where the run did not complete."""
+    values = np.asarray(table[metric], dtype=float).copy()
+    values[np.asarray(table["status"] != "completed")] = np.nan
+    return values
+
+
+def _spans_decades(values: np.ndarray, ratio: float = 20.0) -> bool:
+    """Whether positive values span enough for a log axis."""
+    v = values[np.isfinite(values)]
+    return bool(v.size and np.all(v > 0) and v.max() / v.min() > ratio)
+
+
+def _metric_label(table: Any, metric: str) -> str:
+    return f"{metric} (largest over the joints)" if f"{metric}[0]" in table.columns else metric
+
+
+def _axis_values(table: Any, column: str) -> tuple[list[Any], bool]:
+    """The distinct values of a column in order (sorted when numeric), and whether numeric."""
+    col = table[column]
+    numeric = bool(np.issubdtype(col.dtype, np.number))
+    uniq = list(dict.fromkeys(col.tolist()))
+    return (sorted(uniq) if numeric else uniq), numeric
+
+
+def _tick(v: Any) -> str:
+    return f"{v:.3g}" if isinstance(v, (float, np.floating)) else str(v)
+
+
+def plot_sweep_lines(
+    table: Any, field: str, metric: str = "peak_error_after", path: _Path = None, *, log_x: bool | None = None
+) -> Figure:
+    """A metric against one swept field: the median over the runs at each value (other fields,
+    seeds), the band from their smallest to their largest, each joint's median, where runs
+    stopped early, and the best run.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A sweep table (`adaptarm.sweep`).
+    field : str
+        The column swept (numbers, or names drawn as categories).
+    metric : str, optional
+        A metric column; its per-joint columns ``metric[i]``, when there, are drawn thin.
+    path : str or os.PathLike, optional
+    log_x : bool, optional
+        Log scale along the field (default: when the values span more than a factor 20).
+
+    Returns
+    -------
+    Figure
+    """
+    xs, numeric = _axis_values(table, field)
+    pos = np.array(xs, dtype=float) if numeric else np.arange(len(xs), dtype=float)
+    m = _completed_metric(table, metric)
+    col = table[field].tolist()
+    groups = [np.array([j for j, v in enumerate(col) if v == x]) for x in xs]
+    joints = [c for c in table.columns if c.startswith(f"{metric}[") and c.endswith("]")]
+    fig = new_figure((8.0, 4.5))
+    ax = fig.add_subplot(1, 1, 1)
+
+    def stat(values: np.ndarray, f: Any) -> np.ndarray:
+        out = np.full(len(groups), np.nan)
+        for k, g in enumerate(groups):
+            v = values[g]
+            v = v[np.isfinite(v)]
+            if v.size:
+                out[k] = f(v)
+        return out
+
+    med, lo, hi = stat(m, np.median), stat(m, np.min), stat(m, np.max)
+    per_value = max(len(g) for g in groups) if groups else 1
+    for c in joints:
+        jm = np.asarray(table[c], dtype=float).copy()
+        jm[np.isnan(m)] = np.nan
+        ax.plot(pos, stat(jm, np.median), lw=0.9, alpha=0.7, label=f"{c}" + (" (median)" if per_value > 1 else ""))
+    ax.plot(pos, med, "o-", color="k", lw=1.8, label=metric + (f" (median of {per_value} runs)" if per_value > 1 else ""))
+    if per_value > 1:
+        ax.fill_between(pos, lo, hi, color="k", alpha=0.12, label="smallest to largest")
+    stopped = [pos[k] for k, g in enumerate(groups) if np.any(np.asarray(table["status"])[g] != "completed")]
+    if stopped:
+        ax.plot(stopped, [0.02] * len(stopped), "x", color="tab:red", ms=8, mew=2, transform=ax.get_xaxis_transform(), label="a run stopped early", clip_on=False)
+    if np.isfinite(m).any():
+        b = int(np.nanargmin(m))
+        bx = float(table[field].iloc[b]) if numeric else float(xs.index(table[field].iloc[b]))
+        ax.plot([bx], [m[b]], "*", color="tab:red", ms=14, label=f"best: {m[b]:.3g}")
+    if log_x if log_x is not None else (numeric and _spans_decades(pos)):
+        ax.set_xscale("log")
+    if _spans_decades(np.concatenate([lo, hi])):
+        ax.set_yscale("log")
+    if not numeric:
+        ax.set_xticks(pos, [_tick(x) for x in xs], rotation=30 if len(xs) > 4 else 0)
+    ax.set_xlabel(field)
+    ax.set_ylabel(_metric_label(table, metric))
+    ax.set_title(f"{metric} against {field} ({len(table)} runs)")
+    ax.grid(alpha=0.3, which="both")
+    legend_outside(ax)
+    return _finish(fig, path)
+
+
+def plot_sweep_heatmap(
+    table: Any,
+    x: str,
+    y: str,
+    metric: str = "peak_error_after",
+    path: _Path = None,
+    *,
+    reduce: str = "mean",
+) -> Figure:
+    """A metric over two swept fields as a heatmap, one cell per pair of values; cells where a
+    run stopped early (``reduce="mean"``) or none completed are grey, the best cell is framed.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+    x, y : str
+        The columns along the horizontal and the vertical axis.
+    metric : str, optional
+    path : str or os.PathLike, optional
+    reduce : {"mean", "min"}, optional
+        How the runs of a cell combine: their mean (over seeds; a stopped run makes the cell
+        grey) or their smallest (the best over the other fields).
+
+    Returns
+    -------
+    Figure
+    """
+    from matplotlib.colors import LogNorm
+    from matplotlib.patches import Rectangle
+
+    if reduce not in ("mean", "min"):
+        raise ValueError(f"reduce must be 'mean' or 'min', not {reduce!r}")
+    xs, _ = _axis_values(table, x)
+    ys, _ = _axis_values(table, y)
+    m = _completed_metric(table, metric)
+    z = np.full((len(ys), len(xs)), np.nan)
+    ix = {v: i for i, v in enumerate(xs)}
+    iy = {v: i for i, v in enumerate(ys)}
+    cells: dict[tuple[int, int], list[float]] = {}
+    for xv, yv, mv in zip(table[x].tolist(), table[y].tolist(), m):
+        cells.setdefault((iy[yv], ix[xv]), []).append(mv)
+    per_cell = max((len(v) for v in cells.values()), default=1)
+    for (i, j), vals in cells.items():
+        v = np.array(vals)
+        if reduce == "mean":
+            z[i, j] = v.mean()
+        elif np.isfinite(v).any():
+            z[i, j] = np.nanmin(v)
+    fig = new_figure((1.6 + max(4.5, 0.55 * len(xs)), 1.4 + max(3.5, 0.4 * len(ys))))
+    ax = fig.add_subplot(1, 1, 1)
+    import matplotlib
+
+    cmap = matplotlib.colormaps["viridis"].copy()
+    cmap.set_bad("lightgrey")
+    norm = LogNorm(vmin=np.nanmin(z), vmax=np.nanmax(z)) if _spans_decades(z.ravel()) else None
+    image = ax.imshow(np.ma.masked_invalid(z), origin="lower", aspect="auto", cmap=cmap, norm=norm, interpolation="nearest")
+    how = "" if per_cell == 1 else (f"\n(mean of {per_cell} runs a cell)" if reduce == "mean" else f"\n(best of {per_cell} runs a cell)")
+    fig.colorbar(image, ax=ax, label=_metric_label(table, metric) + how)
+    ax.set_xticks(range(len(xs)), [_tick(v) for v in xs], rotation=45 if len(xs) > 6 else 0, ha="right" if len(xs) > 6 else "center")
+    ax.set_yticks(range(len(ys)), [_tick(v) for v in ys])
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    if z.size <= 150:
+        finite = z[np.isfinite(z)]
+        mid = np.sqrt(finite.min() * finite.max()) if norm is not None and finite.size else (np.median(finite) if finite.size else 0.0)
+        for i in range(len(ys)):
+            for j in range(len(xs)):
+                text = "stopped" if not np.isfinite(z[i, j]) else f"{z[i, j]:.2g}"
+                ax.text(j, i, text, ha="center", va="center", fontsize=7, color="k" if not np.isfinite(z[i, j]) or z[i, j] > mid else "w")
+    if np.isfinite(z).any():
+        i, j = np.unravel_index(int(np.nanargmin(z)), z.shape)
+        ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, edgecolor="tab:red", lw=2.5))
+    grey = "; grey: " + ("a run stopped early" if reduce == "mean" else "no run completed") if not np.isfinite(z).all() else ""
+    ax.set_title(f"{metric}, {len(table)} runs{grey}", fontsize=10)
+    return _finish(fig, path)
+
+
+def plot_sweep_histogram(table: Any, metric: str = "peak_error_after", path: _Path = None, *, bins: int | None = None) -> Figure:
+    """The distribution of a metric over a sweep's runs (random draws, seeds): a histogram (log
+    bins when the values span decades), its median and the best run.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+    metric : str, optional
+    path : str or os.PathLike, optional
+    bins : int, optional
+        Number of bins (default: about the square root of the runs, 5 to 50).
+
+    Returns
+    -------
+    Figure
+    """
+    m = _completed_metric(table, metric)
+    v = m[np.isfinite(m)]
+    fig = new_figure((7.0, 4.0))
+    ax = fig.add_subplot(1, 1, 1)
+    n = bins or int(np.clip(np.sqrt(max(v.size, 1)), 5, 50))
+    if v.size:
+        if _spans_decades(v):
+            edges = np.geomspace(v.min(), v.max(), n + 1)
+            ax.set_xscale("log")
+        else:
+            edges = np.linspace(v.min(), v.max() if v.max() > v.min() else v.min() + 1e-12, n + 1)
+        ax.hist(v, bins=edges, color="tab:blue", alpha=0.75)
+        ax.axvline(float(np.median(v)), color="k", ls="--", label=f"median {np.median(v):.3g}")
+        ax.axvline(float(v.min()), color="tab:red", label=f"best {v.min():.3g}")
+        legend_outside(ax)
+    stopped = int(np.sum(np.isnan(m)))
+    ax.set_xlabel(_metric_label(table, metric))
+    ax.set_ylabel("runs")
+    ax.set_title(f"{metric} over {v.size} completed runs" + (f"; {stopped} not shown (stopped early or no value)" if stopped else ""))
+    ax.grid(alpha=0.3)
+    return _finish(fig, path)
+
+
+def plot_sweep_scatter(
+    table: Any, fields: Sequence[str], metric: str = "peak_error_after", path: _Path = None, *, log_fields: Sequence[str] = ()
+) -> Figure:
+    """A metric against each randomly drawn field, one point per run; runs that stopped early
+    are marked along the top, the best run with a star.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+    fields : sequence of str
+        Numeric columns.
+    metric : str, optional
+    path : str or os.PathLike, optional
+    log_fields : sequence of str, optional
+        Fields drawn on a log axis (drawn log-uniformly).
+
+    Returns
+    -------
+    Figure
+    """
+    k = max(1, len(fields))
+    cols = min(k, 3)
+    rows = math.ceil(k / cols)
+    fig = new_figure((3.6 * cols + 1.0, 3.2 * rows + 0.6))
+    axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False, sharey=True)).ravel()
+    m = _completed_metric(table, metric)
+    ok = np.isfinite(m)
+    best = int(np.nanargmin(m)) if ok.any() else None
+    for ax, f in zip(axes, fields):
+        x = np.asarray(table[f], dtype=float)
+        ax.scatter(x[ok], m[ok], s=10, alpha=0.6, color="tab:blue")
+        if (~ok).any():
+            ax.plot(x[~ok], [0.98] * int((~ok).sum()), "x", color="tab:red", transform=ax.get_xaxis_transform(), clip_on=False, label="stopped early")
+        if best is not None:
+            ax.plot([x[best]], [m[best]], "*", color="tab:red", ms=13, label=f"best: {m[best]:.3g}")
+        if f in log_fields:
+            ax.set_xscale("log")
+        if _spans_decades(m):
+            ax.set_yscale("log")
+        ax.set_xlabel(f)
+        ax.grid(alpha=0.3, which="both")
+    for ax in axes[len(fields) :]:
+        ax.set_visible(False)
+    axes[0].set_ylabel(_metric_label(table, metric))
+    axes[0].legend(fontsize=7)
+    fig.suptitle(f"{metric} against the drawn fields ({len(table)} runs)")
+    return _finish(fig, path)
+
+
+def _file_part(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_")
+
+
+def sweep_figures(
+    table: Any,
+    out: _Dir,
+    *,
+    grid: Sequence[str] = (),
+    random: Sequence[str] = (),
+    seeds: int = 1,
+    metric: str = "peak_error_after",
+    log_fields: Sequence[str] = (),
+) -> list[Path]:
+    """Writes a sweep's figures and returns their paths: ``lines_FIELD.png`` for one grid field
+    (and for each of three or more), ``heatmap_X_Y.png`` for two (the first two of more, the
+    best over the others), and over random draws ``histogram_METRIC.png`` and
+    ``scatter_METRIC.png`` (the histogram also over seeds alone).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+    out : str or os.PathLike
+    grid : sequence of str
+        The columns of the grid fields, in order.
+    random : sequence of str
+        The columns of the randomly drawn fields.
+    seeds : int, optional
+        Repeats of each point.
+    metric : str, optional
+    log_fields : sequence of str, optional
+        Columns drawn on a log axis.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    d = Path(out)
+    d.mkdir(parents=True, exist_ok=True)
+    files: list[Path] = []
+    if len(grid) == 1 or len(grid) >= 3:
+        for f in grid:
+            files.append(d / f"lines_{_file_part(f)}.png")
+            plot_sweep_lines(table, f, metric, files[-1], log_x=True if f in log_fields else None)
+    if len(grid) >= 2:
+        files.append(d / f"heatmap_{_file_part(grid[0])}_{_file_part(grid[1])}.png")
+        plot_sweep_heatmap(table, grid[0], grid[1], metric, files[-1], reduce="mean" if len(grid) == 2 else "min")
+    if random or (seeds > 1 and not grid):
+        files.append(d / f"histogram_{_file_part(metric)}.png")
+        plot_sweep_histogram(table, metric, files[-1])
+    if random:
+        files.append(d / f"scatter_{_file_part(metric)}.png")
+        plot_sweep_scatter(table, random, metric, files[-1], log_fields=[f for f in random if f in log_fields])
     return files
