@@ -455,6 +455,75 @@ def _compare(args: argparse.Namespace) -> int:
     return 0 if not failed else 1
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    """``adaptarm sweep``: the definition from the arguments, then `adaptarm.sweeps.sweep` into the
+    folder; the report on stdout."""
+    from . import sweeps
+
+    try:
+        s = _scenario_arg(args.file)
+        changes = {path: value for _, path, value in _overrides(args.set, "sweep")}
+        if changes:
+            s = s.with_values(changes)
+    except (ScenarioError, OSError) as e:
+        print(f"adaptarm sweep: {args.file}: {e}", file=sys.stderr)
+        return 2
+    name = s.name or Path(args.file).stem
+    out = Path(args.out) if args.out is not None else Path("out") / f"sweep_{name}"
+    try:
+        definition = sweeps.Sweep.define(s, args.grid, random=args.random, ranges=args.range, seeds=args.seeds, seed=args.seed)
+        points = definition.build()
+        backend: sweeps.LocalBackend | sweeps.RayBackend
+        if args.backend == "ray":
+            backend = sweeps.RayBackend(args.address, chunk=args.chunk, cpus_per_task=args.cpus_per_task, max_retries=args.max_retries)
+        elif args.address is not None:
+            raise sweeps.SweepError("--address is for the Ray backend: add --backend ray")
+        else:
+            backend = sweeps.LocalBackend(args.chunk)
+    except sweeps.SweepError as e:
+        print(f"adaptarm sweep: {e}", file=sys.stderr)
+        return 2
+    print(f"sweep of {name}: {len(points)} runs into {out}, {args.backend} backend" + (f" ({args.address})" if args.address else ""))
+    for line in definition.describe():
+        print(f"  {line}")
+    if args.dry_run:
+        return 0
+    outcome = sweeps.Outcome()
+    try:
+        sweeps.sweep(
+            definition,
+            folder=out,
+            backend=backend,
+            metric=args.metric,
+            restart=args.restart,
+            plots=not args.no_plots,
+            progress=not args.quiet,
+            outcome=outcome,
+        )
+    except sweeps.BackendError as e:
+        print(f"adaptarm sweep: {e}", file=sys.stderr)
+        return 1
+    except sweeps.SweepError as e:
+        print(f"adaptarm sweep: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(
+            f"\nadaptarm sweep: interrupted; {outcome.done} of {outcome.total} runs are done and kept in {out} (results.parquet, results.csv); "
+            f"the same command again runs only the {outcome.total - outcome.done} missing",
+            file=sys.stderr,
+        )
+        return 130
+    finally:
+        if isinstance(backend, sweeps.RayBackend):
+            backend.shutdown()
+    if outcome.resumed:
+        print(f"resumed: {outcome.resumed} runs were already in {out}, {outcome.ran} run now")
+    print()
+    print(outcome.report)
+    print("wrote: " + ", ".join(str(p) for p in outcome.files))
+    return 0 if outcome.best is not None else 1
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="adaptarm", description="Adaptive motion control of robot manipulators.")
     p.add_argument("--version", action="version", version=f"adaptarm {__version__}")
@@ -521,6 +590,50 @@ def _parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--no-plots", action="store_true", help="do not write plots")
     cmp_.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     cmp_.set_defaults(func=_compare)
+
+    swp = sub.add_parser(
+        "sweep",
+        help="many runs of a scenario over grids, random draws and seeds: a table, plots and the best run",
+        description="Run a scenario over the product of grids of values (--grid), random draws over ranges (--random N --range) "
+        "and noise seeds (--seeds K), in chunks over all cores (or on Ray workers), and write the table (results.parquet, "
+        "results.csv: one row a run, swept values, status, every metric), plots and report.md naming the best run (best.npz) "
+        "into the sweep folder. Finished chunks are kept as they complete: after Ctrl-C the same command runs only what is "
+        "missing. Exit status 0 when the sweep is done and a run completed, 1 when none did or the backend failed, 2 for a "
+        "usage error, a scenario with mistakes or a folder holding another base scenario, 130 when interrupted.",
+    )
+    swp.add_argument("file", help="base scenario file (TOML), or the name of a built-in scenario (kco89)")
+    swp.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUES",
+        help="a swept field (repeatable; several form a product): a list 10,20,30, lin:START:STOP:COUNT, log:START:STOP:COUNT; "
+        "vector fields take arrays, controller.kd=[1,2],[3,4] or lin:[1,1]:[5,9]:3; one element: controller.kp[1]=100,200",
+    )
+    swp.add_argument("--random", type=int, default=0, metavar="N", help="N random draws over the --range fields (the same draws at every grid point)")
+    swp.add_argument(
+        "--range",
+        action="append",
+        default=[],
+        metavar="FIELD=DIST:LOW:HIGH",
+        help="a field drawn at random: uniform:LOW:HIGH or loguniform:LOW:HIGH (arrays elementwise) (repeatable)",
+    )
+    swp.add_argument("--seed", type=int, default=0, help="seed of the random draws (default 0)")
+    swp.add_argument("--seeds", type=int, default=1, metavar="K", help="repeat each point with the scenario's noise seed = 0..K-1 (default 1: the file's seed)")
+    swp.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help="change a field of the base scenario (repeatable)")
+    swp.add_argument("--out", default=None, help="the sweep folder (default out/sweep_<name>); the same folder again resumes")
+    swp.add_argument("--metric", default="peak_error_after", help="what the best run is chosen by, smaller better (default peak_error_after: the largest over the joints; "
+                     "also e.g. rms_error_after, rms_error_after[1], torque_peak, parameter_error_relative)")
+    swp.add_argument("--backend", choices=["local", "ray"], default="local", help="local: chunks over this machine's cores (default); ray: chunks as Ray tasks")
+    swp.add_argument("--address", default=None, help="the Ray cluster, e.g. ray://HOST:10001 (default: RAY_ADDRESS, else Ray started on this machine)")
+    swp.add_argument("--chunk", type=int, default=None, metavar="N", help="runs per chunk (default: local, about 2 s of work; Ray, about four tasks per worker)")
+    swp.add_argument("--cpus-per-task", type=int, default=1, metavar="N", help="Ray: CPUs (engine threads) per task (default 1)")
+    swp.add_argument("--max-retries", type=int, default=3, metavar="N", help="Ray: how often a task whose worker died is run again (default 3)")
+    swp.add_argument("--restart", action="store_true", help="discard what the folder holds and start again")
+    swp.add_argument("--dry-run", action="store_true", help="check the sweep and print what it would run, run nothing")
+    swp.add_argument("--no-plots", action="store_true", help="do not write plots")
+    swp.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    swp.set_defaults(func=_sweep)
     return p
 
 

@@ -937,8 +937,7 @@ def plot_sweep_heatmap(
     ax = fig.add_subplot(1, 1, 1)
     import matplotlib
 
-    cmap = matplotlib.colormaps["viridis"].copy()
-    cmap.set_bad("lightgrey")
+    cmap = matplotlib.colormaps["viridis"].with_extremes(bad="lightgrey")
     norm = LogNorm(vmin=np.nanmin(z), vmax=np.nanmax(z)) if _spans_decades(z.ravel()) else None
     image = ax.imshow(np.ma.masked_invalid(z), origin="lower", aspect="auto", cmap=cmap, norm=norm, interpolation="nearest")
     how = "" if per_cell == 1 else (f"\n(mean of {per_cell} runs a cell)" if reduce == "mean" else f"\n(best of {per_cell} runs a cell)")
@@ -955,8 +954,8 @@ def plot_sweep_heatmap(
                 text = "stopped" if not np.isfinite(z[i, j]) else f"{z[i, j]:.2g}"
                 ax.text(j, i, text, ha="center", va="center", fontsize=7, color="k" if not np.isfinite(z[i, j]) or z[i, j] > mid else "w")
     if np.isfinite(z).any():
-        i, j = np.unravel_index(int(np.nanargmin(z)), z.shape)
-        ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, edgecolor="tab:red", lw=2.5))
+        bi, bj = (int(k) for k in np.unravel_index(int(np.nanargmin(z)), z.shape))
+        ax.add_patch(Rectangle((bj - 0.5, bi - 0.5), 1, 1, fill=False, edgecolor="tab:red", lw=2.5))
     grey = "; grey: " + ("a run stopped early" if reduce == "mean" else "no run completed") if not np.isfinite(z).all() else ""
     ax.set_title(f"{metric}, {len(table)} runs{grey}", fontsize=10)
     return _finish(fig, path)
@@ -989,7 +988,7 @@ def plot_sweep_histogram(table: Any, metric: str = "peak_error_after", path: _Pa
             ax.set_xscale("log")
         else:
             edges = np.linspace(v.min(), v.max() if v.max() > v.min() else v.min() + 1e-12, n + 1)
-        ax.hist(v, bins=edges, color="tab:blue", alpha=0.75)
+        ax.hist(v, bins=list(edges), color="tab:blue", alpha=0.75)
         ax.axvline(float(np.median(v)), color="k", ls="--", label=f"median {np.median(v):.3g}")
         ax.axvline(float(v.min()), color="tab:red", label=f"best {v.min():.3g}")
         legend_outside(ax)

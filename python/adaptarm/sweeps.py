@@ -31,7 +31,7 @@ Examples
 >>> s = adaptarm.scenarios.load("kco89").with_values({"duration": 0.6})
 >>> table = adaptarm.sweep(s, grid={"controller.lambda": [10, 30]}, progress=False)
 >>> list(table["controller.lambda"]), list(table["status"])
-([10.0, 30.0], ['completed', 'completed'])
+([10, 30], ['completed', 'completed'])
 >>> bool(table["peak_error_after"].iloc[1] == max(table["peak_error_after[0]"].iloc[1], table["peak_error_after[1]"].iloc[1]))
 True
 """
@@ -64,6 +64,7 @@ if TYPE_CHECKING:
 __all__ = [
     "DEFAULT_METRIC",
     "Axis",
+    "BackendError",
     "LocalBackend",
     "Outcome",
     "Range",
@@ -91,7 +92,12 @@ _RESULT_HEAD = ("status", "stop_reason", "stop_time")
 
 class SweepError(AdaptarmError):
     """A sweep that cannot be defined or run: a bad grid or range (the message names the token),
-    a point whose scenario has mistakes, a folder holding another sweep, a backend that failed."""
+    a point whose scenario has mistakes, a folder holding another sweep, an unknown metric."""
+
+
+class BackendError(SweepError):
+    """A backend that failed: Ray not installed or not reachable, a Ray task that failed after
+    its retries, workers with another adaptarm or other files."""
 
 
 # ---------------------------------------------------------------------------------------------
@@ -224,21 +230,21 @@ def _spaced(kind: str, parts: list[str], where: str) -> list[Any]:
         raise SweepError(f"{where}: START {parts[1]!r} and STOP {parts[2]!r} are not the same shape; {form}")
     if kind == "log" and (np.any(a <= 0) or np.any(b <= 0)):
         raise SweepError(f"{where}: log ranges need START and STOP > 0, given {parts[1]!r} and {parts[2]!r}; {form}")
-    out: list[Any] = []
+    rows = []
     for i in range(count):
         f = i / (count - 1) if count > 1 else 0.0
         if i == count - 1 and count > 1:
-            row = b.copy()
+            rows.append(b.copy())
         elif i == 0:
-            row = a.copy()
+            rows.append(a.copy())
         elif kind == "lin":
-            row = np.array([_tidy(x) for x in a + f * (b - a)])
+            rows.append(np.array([_tidy(x) for x in a + f * (b - a)]))
         else:
-            row = np.array([_tidy(x) for x in a * (b / a) ** f])
-        if a_int and b_int and kind == "lin" and np.all(row == np.round(row)):
-            vals: list[Any] = [int(x) for x in row]
-        else:
-            vals = [float(x) for x in row]
+            rows.append(np.array([_tidy(x) for x in a * (b / a) ** f]))
+    whole = a_int and b_int and kind == "lin" and all(np.all(r == np.round(r)) for r in rows)
+    out: list[Any] = []
+    for r in rows:
+        vals: list[Any] = [int(x) for x in r] if whole else [float(x) for x in r]
         out.append(tuple(vals) if a_vec else vals[0])
     return out
 
@@ -634,9 +640,9 @@ class Sweep:
             p.text = p.scenario.to_toml()
             p.id = run_identity(p.text, _urdf_digest(p.scenario, digests))
         if bad:
-            p, e = bad[0]
-            values = ", ".join(f"{k} = {v}" for k, v in p.columns.items())
-            raise SweepError(f"{len(bad)} of {len(points)} sweep points are not valid scenarios; the first ({values}): {e}")
+            first, mistake = bad[0]
+            values = ", ".join(f"{k} = {v}" for k, v in first.columns.items())
+            raise SweepError(f"{len(bad)} of {len(points)} sweep points are not valid scenarios; the first ({values}): {mistake}")
         self._built = points
         return points
 
@@ -879,18 +885,16 @@ class RayBackend:
         try:
             import ray  # type: ignore[import-untyped, import-not-found, unused-ignore]
         except ImportError as e:
-            raise SweepError("the Ray backend needs Ray: pip install 'adaptarm[ray]' (or pip install ray)") from e
+            raise BackendError("the Ray backend needs Ray: pip install 'adaptarm[ray]' (or pip install ray)") from e
         if not ray.is_initialized():
-            opts: dict[str, Any] = {}
-            if self.address is None and not os.environ.get("RAY_ADDRESS"):
-                # a new instance on this machine: no dashboard, workers' output kept out of ours
-                opts = {"log_to_driver": False, "include_dashboard": False}
+            local = self.address is None and not os.environ.get("RAY_ADDRESS")
+            opts: dict[str, Any] = {"log_to_driver": False, "include_dashboard": False} if local else {}
             opts.update(self.init)
             try:
                 ray.init(address=self.address, **opts)
             except Exception as e:  # noqa: BLE001 - Ray raises ConnectionError, RuntimeError, ValueError...
                 where = self.address or os.environ.get("RAY_ADDRESS") or "a new local instance"
-                raise SweepError(f"cannot start or reach Ray at {where}: {e}") from e
+                raise BackendError(f"cannot start or reach Ray at {where}: {e}") from e
             self.started = True
         return ray
 
@@ -930,18 +934,18 @@ class RayBackend:
                     try:
                         out = ray.get(ref)
                     except ray.exceptions.RayTaskError as e:
-                        raise SweepError(f"a Ray task of {len(part)} runs (first {part[0].id}) failed: {e}") from e
+                        raise BackendError(f"a Ray task ({len(part)} runs, the first {part[0].id}) failed: {_plain_text(e)}") from e
                     except ray.exceptions.RayError as e:
-                        raise SweepError(f"a Ray task of {len(part)} runs (first {part[0].id}) failed after {self.max_retries} retries: {e}") from e
+                        raise BackendError(f"a Ray task ({len(part)} runs, the first {part[0].id}) failed after {self.max_retries} retries: {_plain_text(e)}") from e
                     if out.get("adaptarm") != __version__:
-                        raise SweepError(
+                        raise BackendError(
                             f"the Ray workers run adaptarm {out.get('adaptarm')}, this process {__version__}: their results would not be this "
                             "version's; install the same adaptarm on every node"
                         )
                     ids = [j.id for j in part]
                     if list(out["ids"]) != ids:
                         wrong = next(j for j, i in zip(part, out["ids"]) if i != j.id)
-                        raise SweepError(
+                        raise BackendError(
                             f"a Ray worker sees run {wrong.id} differently (robot file {wrong.scenario.get('robot.urdf')!r} not the same there?): "
                             "every node needs the same files at the same paths"
                         )
@@ -950,6 +954,11 @@ class RayBackend:
             for ref in pending:
                 ray.cancel(ref, force=True)
             raise
+
+
+def _plain_text(e: BaseException) -> str:
+    """An exception's text without terminal colour codes (Ray colours its task names)."""
+    return re.sub(r"\x1b\[[0-9;]*m", "", str(e))
 
 
 def _backend(backend: str | LocalBackend | RayBackend, address: str | None, chunk: int | None) -> LocalBackend | RayBackend:
@@ -970,7 +979,7 @@ def _backend(backend: str | LocalBackend | RayBackend, address: str | None, chun
 
 def _pandas() -> Any:
     try:
-        import pandas
+        import pandas  # type: ignore[import-untyped, unused-ignore]
     except ImportError as e:
         raise SweepError("sweeps need pandas and pyarrow: pip install 'adaptarm[sweep]'") from e
     return pandas
@@ -1149,7 +1158,9 @@ def load_table(folder: str | os.PathLike[str]) -> Any:
     if path.is_dir():
         path = path / "results.parquet"
     if path.suffix == ".csv":
-        return pd.read_csv(path, float_precision="round_trip")
+        # pandas 3 reads floats exactly by default; before, only the round-trip parser did
+        exact = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
+        return pd.read_csv(path, **exact)
     return pd.read_parquet(path)
 
 
@@ -1203,12 +1214,31 @@ class _Display:
 
 @dataclass
 class Outcome:
-    """What a sweep did, beside its table: how many runs it found done, how many it ran, the
-    files it wrote and the best run."""
+    """What a sweep did, beside its table.
+
+    Attributes
+    ----------
+    total : int
+        Runs of the sweep.
+    resumed : int
+        Runs found finished in the folder.
+    ran : int
+        Runs run by this call (a run that two points share counts once).
+    done : int
+        Runs of the sweep finished now (found or run).
+    seconds : float
+    files : list of pathlib.Path
+        What was written.
+    best : pandas.Series or None
+        The best run's row.
+    report : str
+        The text of ``report.md``.
+    """
 
     total: int = 0
     resumed: int = 0
     ran: int = 0
+    done: int = 0
     seconds: float = 0.0
     files: list[Path] = field(default_factory=list)
     best: Any = None
@@ -1216,7 +1246,7 @@ class Outcome:
 
 
 def sweep(
-    scenario: Scenario | str | os.PathLike[str] | Mapping[str, Any],
+    scenario: Sweep | Scenario | str | os.PathLike[str] | Mapping[str, Any],
     grid: Mapping[str, Any] | Sequence[str] | None = None,
     *,
     random: int = 0,
@@ -1245,8 +1275,8 @@ def sweep(
 
     Parameters
     ----------
-    scenario : Scenario, path, built-in name or dict
-        The base scenario.
+    scenario : Scenario, path, built-in name, dict or Sweep
+        The base scenario (or a whole definition, `Sweep.define`).
     grid : mapping of field to values, or sequence of ``FIELD=VALUES`` texts, optional
         The grids, whose product is swept (see `Sweep.define`, `parse_grid`).
     random : int, optional
@@ -1294,7 +1324,12 @@ def sweep(
     """
     t0 = time.monotonic()
     out = outcome if outcome is not None else Outcome()
-    definition = Sweep.define(scenario, grid, random=random, ranges=ranges, seeds=seeds, seed=seed)
+    if isinstance(scenario, Sweep):
+        if grid or random or ranges or seeds != 1 or seed != 0:
+            raise SweepError("a Sweep already holds its grids, ranges and seeds: give them to Sweep.define, not again to sweep()")
+        definition = scenario
+    else:
+        definition = Sweep.define(scenario, grid, random=random, ranges=ranges, seeds=seeds, seed=seed)
     engine = _backend(backend, address, chunk)
     points = definition.build()
     store = _Store(folder)
@@ -1309,7 +1344,7 @@ def sweep(
             jobs.append(_Job(p.id, p.text, p.scenario))
             queued.add(p.id)
     out.total = len(points)
-    counts = {}
+    counts: dict[str, int] = {}
     for p in points:
         counts[p.id] = counts.get(p.id, 0) + 1
     out.resumed = sum(counts[i] for i in done_ids if i in counts)
@@ -1321,6 +1356,7 @@ def sweep(
         f"adaptarm sweep {definition.base.name}",
     )
     sunk = [out.resumed]
+    out.done = out.resumed
     if len(finished.columns) > 1:
         _check_metric(finished.columns, metric)
 
@@ -1328,6 +1364,7 @@ def sweep(
         store.append(ids, rows)
         sunk[0] += sum(counts[i] for i in ids)
         out.ran += len(ids)
+        out.done = sunk[0]
         _check_metric(rows[0].keys() if rows else [metric], metric)
         display.update(sunk[0])
 
@@ -1472,18 +1509,18 @@ def _write_outputs(folder: Path, definition: Sweep, table: Any, metric: str, bes
         for stale in folder.glob(pattern):
             stale.unlink(missing_ok=True)
     if want_plots and len(table) and plots.available("sweep"):
-        grid_cols = [_plot_column(table, a.path) for a in definition.grid]
+        grid_cols = [c for c in (_plot_column(table, a.path) for a in definition.grid) if c is not None]
         random_cols = [c for r in definition.ranges for c in _value_columns_of(table, r.path)]
-        log_cols = {_plot_column(table, a.path) for a in definition.grid if a.spacing == "log"}
+        log_cols = {c for a in definition.grid if a.spacing == "log" for c in [_plot_column(table, a.path)] if c is not None}
         log_cols |= {c for r in definition.ranges if r.distribution == "loguniform" for c in _value_columns_of(table, r.path)}
         files += plots.sweep_figures(
             table,
             folder,
-            grid=[c for c in grid_cols if c is not None],
+            grid=grid_cols,
             random=random_cols,
             seeds=definition.seeds,
             metric=metric,
-            log_fields=sorted(log_cols - {None}),
+            log_fields=sorted(log_cols),
         )
     names = [f.name for f in files] + ["results.parquet", "results.csv", "report.md"]
     out.report = _report(definition, table, metric, best, out, names)
