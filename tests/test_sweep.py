@@ -325,7 +325,7 @@ def test_an_interrupted_sweep_keeps_its_chunks_and_resumes_with_the_missing_runs
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt) as info:
-        adaptarm.sweep(short, grid=grid, folder=out, chunk=4, progress=stop_after_the_first_chunk)
+        adaptarm.sweep(short, grid=grid, folder=out, chunk=4, progress=stop_after_the_first_chunk, plots=False)
     chunks = sorted((out / "chunks").glob("chunk-*.parquet"))
     assert len(chunks) == 1 and seen[-1][1] == 12 and 4 < seen[-1][0] <= 8  # stopped within the second chunk
     partial = info.value.table
@@ -335,43 +335,43 @@ def test_an_interrupted_sweep_keeps_its_chunks_and_resumes_with_the_missing_runs
     # the same call again runs only the eight missing runs
     seen.clear()
     outcome = sweeps.Outcome()
-    table = adaptarm.sweep(short, grid=grid, folder=out, chunk=4, progress=lambda d, t: seen.append((d, t)), outcome=outcome)
+    table = adaptarm.sweep(short, grid=grid, folder=out, chunk=4, progress=lambda d, t: seen.append((d, t)), outcome=outcome, plots=False)
     assert (outcome.resumed, outcome.ran, outcome.total) == (4, 8, 12)
     assert seen[0][0] > 4 and seen[-1] == (12, 12)
     assert {c: (c.stat().st_mtime_ns, c.read_bytes()) for c in chunks} == stamp  # untouched
     assert len(list((out / "chunks").glob("chunk-*.parquet"))) == 3
     assert f"4 found in the folder, 8 run now" in outcome.report
     # and the result is the sweep run in one go
-    whole = adaptarm.sweep(short, grid=grid, progress=False)
+    whole = adaptarm.sweep(short, grid=grid, progress=False, plots=False)
     pd.testing.assert_frame_equal(table, whole)
     # a third call runs nothing
     again = sweeps.Outcome()
-    adaptarm.sweep(short, grid=grid, folder=out, progress=False, outcome=again)
+    adaptarm.sweep(short, grid=grid, folder=out, progress=False, plots=False, outcome=again)
     assert (again.resumed, again.ran) == (12, 0)
 
 
 def test_a_grown_grid_reuses_the_runs_it_shares(short, tmp_path):
     out = tmp_path / "grow"
-    adaptarm.sweep(short, grid={"controller.lambda": [10, 20]}, folder=out, progress=False)
+    adaptarm.sweep(short, grid={"controller.lambda": [10, 20]}, folder=out, progress=False, plots=False)
     outcome = sweeps.Outcome()
-    table = adaptarm.sweep(short, grid={"controller.lambda": [10, 20, 30]}, folder=out, progress=False, outcome=outcome)
+    table = adaptarm.sweep(short, grid={"controller.lambda": [10, 20, 30]}, folder=out, progress=False, plots=False, outcome=outcome)
     assert (outcome.resumed, outcome.ran) == (2, 1) and len(table) == 3
-    smaller = adaptarm.sweep(short, grid={"controller.lambda": [30]}, folder=out, progress=False)
+    smaller = adaptarm.sweep(short, grid={"controller.lambda": [30]}, folder=out, progress=False, plots=False)
     assert list(smaller["controller.lambda"]) == [30] and list(smaller["run"]) == [0]
 
 
 def test_a_changed_base_scenario_is_refused_until_restart(short, tmp_path, capsys):
     out = tmp_path / "changed"
-    adaptarm.sweep(short, grid={"controller.lambda": [10, 20]}, folder=out, progress=False)
+    adaptarm.sweep(short, grid={"controller.lambda": [10, 20]}, folder=out, progress=False, plots=False)
     changed = short.with_values({"controller.kp": [300.0, 900.0]})
     with pytest.raises(SweepError) as info:
-        adaptarm.sweep(changed, grid={"controller.lambda": [10, 20]}, folder=out, progress=False)
+        adaptarm.sweep(changed, grid={"controller.lambda": [10, 20]}, folder=out, progress=False, plots=False)
     message = str(info.value)
     assert "holds a sweep of another base scenario" in message
     assert "controller.kp: [400.0, 900.0] -> [300.0, 900.0]" in message
     assert "--restart" in message and "--out" in message
     outcome = sweeps.Outcome()
-    table = adaptarm.sweep(changed, grid={"controller.lambda": [10, 20]}, folder=out, progress=False, restart=True, outcome=outcome)
+    table = adaptarm.sweep(changed, grid={"controller.lambda": [10, 20]}, folder=out, progress=False, plots=False, restart=True, outcome=outcome)
     assert (outcome.resumed, outcome.ran) == (0, 2) and len(list((out / "chunks").glob("*.parquet"))) == 1
     assert table.iloc[0]["id"] == sweeps.run_identity(changed.with_values({"controller.lambda": 10}).to_toml())
     # the command line says so with status 2
@@ -436,11 +436,11 @@ def test_adaptarm_sweep_dry_run_and_no_completed_run(tmp_path, capsys):
 
 
 def test_ctrl_c_during_adaptarm_sweep_keeps_the_finished_chunks_and_the_same_command_resumes(tmp_path):
-    # 400 runs of the KCO89 case for 20 s (every 100th row logged): a few seconds on two cores
-    scenario = adaptarm.scenarios.load("kco89").with_values({"duration": 20.0, "output.monitors": False, "output.decimation": 100})
+    # 200 runs of the KCO89 case for 10 s (every 100th row logged): about a second on two cores
+    scenario = adaptarm.scenarios.load("kco89").with_values({"duration": 10.0, "output.monitors": False, "output.decimation": 100})
     (tmp_path / "long.toml").write_text(scenario.to_toml())
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "adaptarm", "sweep", str(tmp_path / "long.toml"), "--grid", "controller.lambda=lin:10:50:40", "--seeds", "10", "--chunk", "10", "--out", str(out), "--no-plots"]
+    cmd = [sys.executable, "-m", "adaptarm", "sweep", str(tmp_path / "long.toml"), "--grid", "controller.lambda=lin:10:50:20", "--seeds", "10", "--chunk", "10", "--out", str(out), "--no-plots"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert proc.stderr is not None
     seen = []
@@ -455,20 +455,20 @@ def test_ctrl_c_during_adaptarm_sweep_keeps_the_finished_chunks_and_the_same_com
     assert "adaptarm sweep: interrupted;" in err and "the same command again runs only the" in err
     chunks = sorted((out / "chunks").glob("chunk-*.parquet"))
     kept = sum(len(pd.read_parquet(c)) for c in chunks)
-    assert 0 < kept < 400
+    assert 0 < kept < 200
     assert len(pd.read_parquet(out / "results.parquet")) == kept
     stamp = {c: c.stat().st_mtime_ns for c in chunks}
     again = subprocess.run(cmd + ["-q"], capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr
-    assert f"resumed: {kept} runs were already in {out}, {400 - kept} run now" in again.stdout
+    assert f"resumed: {kept} runs were already in {out}, {200 - kept} run now" in again.stdout
     assert {c: c.stat().st_mtime_ns for c in chunks} == stamp
     table = sweeps.load_table(out)
-    assert len(table) == 400 and (table["status"] == "completed").all() and list(table["run"]) == list(range(400))
+    assert len(table) == 200 and (table["status"] == "completed").all() and list(table["run"]) == list(range(200))
 
 
 def test_adaptarm_sweep_into_a_closed_pipe(tmp_path):
     proc = subprocess.Popen(
-        [sys.executable, "-m", "adaptarm", "sweep", "kco89", "--set", "duration=0.5", "--grid", "controller.lambda=10,20", "--out", str(tmp_path), "-q"],
+        [sys.executable, "-m", "adaptarm", "sweep", "kco89", "--set", "duration=0.5", "--grid", "controller.lambda=10,20", "--out", str(tmp_path), "-q", "--no-plots"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -593,3 +593,17 @@ def test_adaptarm_sweep_backend_ray_on_the_running_cluster(ray_cluster, tmp_path
     assert main([*args, "--out", str(tmp_path / "local")]) == 0
     a, b = sweeps.load_table(tmp_path / "ray"), sweeps.load_table(tmp_path / "local")
     pd.testing.assert_frame_equal(a, b)
+
+
+def test_the_readme_sweep_example_runs(tmp_path, monkeypatch):
+    readme = (REPO / "README.md").read_text()
+    section = readme.split("### Sweeps", 1)[1]
+    code = section.split("```python\n", 1)[1].split("```", 1)[0]
+    (tmp_path / "scenarios").mkdir()
+    (tmp_path / "scenarios" / "kco89.toml").write_text((REPO / "scenarios" / "kco89.toml").read_text())
+    monkeypatch.chdir(tmp_path)
+    scope: dict = {}
+    exec(compile(code, "README.md", "exec"), scope)
+    table = scope["table"]
+    assert len(table) == 8 * 3 * 3 and (tmp_path / "out" / "tune" / "report.md").is_file()
+    pd.testing.assert_frame_equal(sweeps.load_table(tmp_path / "out" / "tune"), table)

@@ -933,7 +933,7 @@ def plot_sweep_heatmap(
             z[i, j] = v.mean()
         elif np.isfinite(v).any():
             z[i, j] = np.nanmin(v)
-    fig = new_figure((1.6 + max(4.5, 0.55 * len(xs)), 1.4 + max(3.5, 0.4 * len(ys))))
+    fig = new_figure((1.6 + min(10.0, max(4.5, 0.55 * len(xs))), 1.4 + min(7.0, max(3.5, 0.4 * len(ys)))))
     ax = fig.add_subplot(1, 1, 1)
     import matplotlib
 
@@ -942,8 +942,9 @@ def plot_sweep_heatmap(
     image = ax.imshow(np.ma.masked_invalid(z), origin="lower", aspect="auto", cmap=cmap, norm=norm, interpolation="nearest")
     how = "" if per_cell == 1 else (f"\n(mean of {per_cell} runs a cell)" if reduce == "mean" else f"\n(best of {per_cell} runs a cell)")
     fig.colorbar(image, ax=ax, label=_metric_label(table, metric) + how)
-    ax.set_xticks(range(len(xs)), [_tick(v) for v in xs], rotation=45 if len(xs) > 6 else 0, ha="right" if len(xs) > 6 else "center")
-    ax.set_yticks(range(len(ys)), [_tick(v) for v in ys])
+    kx, ky = max(1, math.ceil(len(xs) / 15)), max(1, math.ceil(len(ys) / 15))  # at most 15 labels an axis
+    ax.set_xticks(range(0, len(xs), kx), [_tick(v) for v in xs[::kx]], rotation=45 if len(xs) > 6 else 0, ha="right" if len(xs) > 6 else "center")
+    ax.set_yticks(range(0, len(ys), ky), [_tick(v) for v in ys[::ky]])
     ax.set_xlabel(x)
     ax.set_ylabel(y)
     if z.size <= 150:

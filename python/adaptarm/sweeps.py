@@ -801,37 +801,46 @@ class LocalBackend:
     Parameters
     ----------
     chunk : int, optional
-        Runs per chunk. Default: sized from the runs' speed so that a chunk takes about
-        `target_seconds` (at least one run per core, at most 1000): an interruption loses at
-        most that much work.
+        Runs per chunk. Default: sized from the first chunk so that a chunk takes about
+        `target_seconds` (an interruption loses at most that much work) and its runs' logs
+        together stay under `memory_bytes`; at least one run per core, at most 1000.
     target_seconds : float, optional
+    memory_bytes : int, optional
     """
 
     name = "local"
 
-    def __init__(self, chunk: int | None = None, *, target_seconds: float = 2.0) -> None:
+    def __init__(self, chunk: int | None = None, *, target_seconds: float = 2.0, memory_bytes: int = 512 * 2**20) -> None:
         if chunk is not None and (isinstance(chunk, bool) or int(chunk) < 1):
             raise SweepError(f"chunk must be a whole number >= 1 (runs per chunk), given {chunk!r}")
         self.chunk = None if chunk is None else int(chunk)
         self.target_seconds = float(target_seconds)
+        self.memory_bytes = int(memory_bytes)
 
     def run(self, jobs: Sequence[_Job], base_dir: str, sink: _Sink, in_flight: Callable[[int], None]) -> None:
         """Runs `jobs` in chunks; after each chunk calls ``sink(ids, rows)``; while a chunk runs
         calls ``in_flight(runs of the chunk done so far)``."""
         cores = os.cpu_count() or 1
         size = self.chunk or max(2 * cores, 8)
+        per_run_bytes = 0
         i = 0
         while i < len(jobs):
             part = jobs[i : i + size]
             t0 = time.monotonic()
             results = simulate_batch([j.scenario for j in part], progress=lambda done, total: in_flight(done), errors="return")
+            seconds = time.monotonic() - t0
+            if self.chunk is None and not per_run_bytes:
+                first = results[0].run if isinstance(results[0], SimulationError) else results[0]
+                per_run_bytes = max(1, sum(a.nbytes for a in first.arrays().values()))
             rows = [run_row(r) for r in results]
+            del results
             sink([j.id for j in part], rows)
             i += len(part)
             if self.chunk is None:
-                per_run = max(time.monotonic() - t0, 1e-6) / len(part)
-                size = int(min(1000, max(cores, self.target_seconds / per_run)))
-                size -= size % cores if size > cores else 0
+                by_time = self.target_seconds * len(part) / max(seconds, 1e-6)
+                by_memory = self.memory_bytes / per_run_bytes
+                size = int(min(1000, by_memory, max(cores, by_time)))
+                size = max(1, size - size % cores if size > cores else size)
 
 
 class RayBackend:
@@ -1505,10 +1514,10 @@ def _write_outputs(folder: Path, definition: Sweep, table: Any, metric: str, bes
         files += [folder / "best.npz", folder / "best.toml"]
     from . import plots
 
-    for pattern in ("lines_*.png", "heatmap_*.png", "histogram_*.png", "scatter_*.png"):
-        for stale in folder.glob(pattern):
-            stale.unlink(missing_ok=True)
     if want_plots and len(table) and plots.available("sweep"):
+        for pattern in ("lines_*.png", "heatmap_*.png", "histogram_*.png", "scatter_*.png"):  # of an earlier grid
+            for stale in folder.glob(pattern):
+                stale.unlink(missing_ok=True)
         grid_cols = [c for c in (_plot_column(table, a.path) for a in definition.grid) if c is not None]
         random_cols = [c for r in definition.ranges for c in _value_columns_of(table, r.path)]
         log_cols = {c for a in definition.grid if a.spacing == "log" for c in [_plot_column(table, a.path)] if c is not None}
