@@ -5,6 +5,7 @@ UR5's 36 base parameters, and the error-norm plot scales to the data."""
 from __future__ import annotations
 
 import base64
+import importlib.util
 import warnings
 
 import numpy as np
@@ -119,7 +120,22 @@ def test_every_plot_function_returns_a_figure_and_saves_on_request(kco89_run, tm
         "plot_compare": lambda p: plots.plot_compare(two, p),
         "plot_joints": lambda p: plots.plot_joints(two, {k: r.tau for k, r in two.items()}, "torques", "tau", path=p),
     }
-    assert set(calls) == {n for n in plots.__all__ if n.startswith("plot_")}
+    expected = {n for n in plots.__all__ if n.startswith("plot_")}
+    if importlib.util.find_spec("pandas") and importlib.util.find_spec("pyarrow"):
+        # a sweep's table (adaptarm.sweep), with a row of runs that diverge
+        short = adaptarm.scenarios.load("kco89").with_values({"duration": 0.6, "output.metrics_after": 0.3})
+        table = adaptarm.sweep(short, grid={"controller.lambda": [10, 30], "adaptation.gamma": [0.1, 0.3, 1000.0]}, progress=False)
+        calls.update(
+            {
+                "plot_sweep_lines": lambda p: plots.plot_sweep_lines(table, "adaptation.gamma", path=p),
+                "plot_sweep_heatmap": lambda p: plots.plot_sweep_heatmap(table, "controller.lambda", "adaptation.gamma", path=p),
+                "plot_sweep_histogram": lambda p: plots.plot_sweep_histogram(table, path=p),
+                "plot_sweep_scatter": lambda p: plots.plot_sweep_scatter(table, ["controller.lambda", "adaptation.gamma"], path=p),
+            }
+        )
+    else:
+        expected = {n for n in expected if not n.startswith("plot_sweep_")}
+    assert set(calls) == expected
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         for name, call in calls.items():

@@ -496,10 +496,10 @@ def test_the_module_examples_run():
 def ray_cluster():
     """A Ray instance of two CPUs on this machine, its node on the loopback address so that all
     its traffic stays on 127.0.0.1 (Ray's single-machine switch, read when Ray is imported and
-    inherited by the processes it starts)."""
-    switch = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
-    before = os.environ.get(switch)
-    os.environ[switch] = "0"
+    inherited by the processes it starts), and no usage statistics sent anywhere."""
+    switches = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_USAGE_STATS_ENABLED": "0"}
+    before = {k: os.environ.get(k) for k in switches}
+    os.environ.update(switches)
     ray = pytest.importorskip("ray")
     from ray._private import ray_constants
 
@@ -510,10 +510,11 @@ def ray_cluster():
     assert ray.nodes()[0]["NodeManagerAddress"] == "127.0.0.1"
     yield ray
     ray.shutdown()
-    if before is None:
-        os.environ.pop(switch, None)
-    else:
-        os.environ[switch] = before
+    for k, v in before.items():
+        if v is None:
+            os.environ.pop(k, None)
+        else:
+            os.environ[k] = v
 
 
 @pytest.fixture(scope="module")
