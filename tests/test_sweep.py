@@ -608,3 +608,19 @@ def test_the_readme_sweep_example_runs(tmp_path, monkeypatch):
     table = scope["table"]
     assert len(table) == 8 * 3 * 3 and (tmp_path / "out" / "tune" / "report.md").is_file()
     pd.testing.assert_frame_equal(sweeps.load_table(tmp_path / "out" / "tune"), table)
+
+
+def test_a_changed_urdf_file_is_a_changed_base(tmp_path, robot_files):
+    from sim_cases import panda_scenario
+
+    urdf = tmp_path / "panda.urdf"
+    urdf.write_text(robot_files["panda"].read_text())
+    s = adaptarm.Scenario.from_dict(panda_scenario(urdf, "slotine_li", duration=0.05, output={"metrics_after": 0.0}))
+    out = tmp_path / "panda"
+    table = adaptarm.sweep(s, grid={"controller.lambda": [5, 10]}, folder=out, progress=False, plots=False)
+    assert (table["status"] == "completed").all()
+    urdf.write_text(urdf.read_text() + "<!-- edited -->\n")  # the scenario's text is the same, its robot file is not
+    with pytest.raises(SweepError, match="another base scenario; changed: the URDF file the robot names"):
+        adaptarm.sweep(s, grid={"controller.lambda": [5, 10]}, folder=out, progress=False, plots=False)
+    # and the runs' identities change with it
+    assert Sweep.define(s, {"controller.lambda": [5]}).build()[0].id != table.iloc[0]["id"]
