@@ -14,7 +14,7 @@ Examples
 True
 """
 
-from . import kinds, robots, scenarios
+from . import kinds, robots, scenarios, sweeps
 from ._core import (
     AdaptarmError,
     Advice,
@@ -42,6 +42,7 @@ from ._core import (
     simulate,
     simulate_batch,
 )
+from .sweeps import SweepError, sweep
 
 __all__ = [
     "AdaptarmError",
@@ -61,6 +62,7 @@ __all__ = [
     "ScenarioError",
     "ShapeError",
     "SimulationError",
+    "SweepError",
     "Trajectory",
     "TreeError",
     "UrdfError",
@@ -72,4 +74,6 @@ __all__ = [
     "scenarios",
     "simulate",
     "simulate_batch",
+    "sweep",
+    "sweeps",
 ]
