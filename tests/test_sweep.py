@@ -269,7 +269,7 @@ def test_the_best_run_is_reported_and_saved(folder_sweep, short):
     by_joint = sweeps.best_run(table, "rms_error_after[1]")
     assert by_joint["rms_error_after[1]"] == completed["rms_error_after[1]"].min()
     assert sweeps.best_run(table, "torque_peak", maximize=True)["torque_peak"] == completed["torque_peak"].max()
-    with pytest.raises(SweepError, match="unknown metric 'nope'; the table has: parameter_error, "):
+    with pytest.raises(SweepError, match="unknown metric 'nope'; the table has: motion_size, parameter_error, "):
         sweeps.best_run(table, "nope")
 
 
@@ -421,7 +421,7 @@ def test_adaptarm_sweep_usage_errors_exit_2(tmp_path, capsys):
     assert not (tmp_path / "x").exists()
     # an unknown metric is found with the first chunk; what ran is kept
     assert main(["sweep", "kco89", "--set", "duration=0.6", "--grid", "controller.lambda=10,20", "--out", str(tmp_path / "m"), "-q", "--metric", "nope"]) == 2
-    assert "unknown metric 'nope'; the runs have: parameter_error, " in capsys.readouterr().err
+    assert "unknown metric 'nope'; the runs have: motion_size, parameter_error, " in capsys.readouterr().err
     assert len(list((tmp_path / "m" / "chunks").glob("*.parquet"))) == 1
 
 
