@@ -23,6 +23,8 @@ pub struct Workspace {
     pub(crate) f: Vec<Force>,
     /// Composite inertias.
     pub(crate) ic: Vec<SpatialInertia>,
+    /// Time derivatives of (composite) inertias, world coordinates (Coriolis matrix).
+    pub(crate) dic: Vec<SpatialInertia>,
     /// Articulated-body inertias `I^A_i` (ABA, world coordinates).
     pub(crate) ia: Vec<ArticulatedInertia>,
     /// `U_i = I^A_i S_i` (ABA, world coordinates).
@@ -52,6 +54,7 @@ impl Workspace {
             a: vec![Motion::ZERO; n],
             f: vec![Force::ZERO; n],
             ic: vec![SpatialInertia::ZERO; n],
+            dic: vec![SpatialInertia::ZERO; n],
             ia: vec![ArticulatedInertia::ZERO; n],
             u_aba: vec![Force::ZERO; n],
             blocks: vec![crate::regressor::Block::default(); n],
