@@ -265,6 +265,47 @@ def batch_case(repeat: int, runs: int) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------------------------------
+# (d) the Christoffel matrix alone
+
+
+def coriolis_case(repeat: int, inner: int = 20000) -> dict[str, Any] | None:
+    """`Robot.coriolis_matrix` against `pin.computeCoriolisMatrix` on the Panda, 9 joints (fingers
+    free) and 7 (fingers fixed: in the URDF text for adaptarm, `buildReducedModel` for Pinocchio),
+    numpy arrays in, a new array out on both sides; the two matrices are checked to agree."""
+    try:
+        import pinocchio as pin
+        from conftest import robots_dir
+    except ImportError:
+        return None
+    urdf = robots_dir() / "panda_description" / "urdf" / "panda.urdf"
+    text = urdf.read_text()
+    full = pin.buildModelFromUrdf(str(urdf))
+    out: dict[str, Any] = {}
+    for dof in (9, 7):
+        if dof == 9:
+            robot, model = adaptarm.Robot.from_urdf(urdf), full
+        else:
+            fixed = text
+            for name in PANDA_FINGERS:
+                fixed = fixed.replace(f'<joint name="{name}" type="prismatic">', f'<joint name="{name}" type="fixed">')
+            robot = adaptarm.Robot.from_urdf_string(fixed)
+            lock = [full.getJointId(name) for name in PANDA_FINGERS]
+            model = pin.buildReducedModel(full, lock, pin.neutral(full))
+        data = model.createData()
+        assert robot.dof == model.nv == dof
+        rng = np.random.default_rng(dof)
+        q = rng.uniform(-1.0, 1.0, dof)
+        qd = rng.uniform(-1.0, 1.0, dof)
+        t_ad, c_ad = best_of(lambda robot=robot: robot.coriolis_matrix(q, qd), repeat, inner)
+        t_pin, c_pin = best_of(lambda model=model, data=data: pin.computeCoriolisMatrix(model, data, q, qd), repeat, inner)
+        out[f"adaptarm_{dof}_us"] = t_ad * 1e6
+        out[f"pinocchio_{dof}_us"] = t_pin * 1e6
+        out[f"ratio_{dof}"] = t_pin / t_ad
+        out[f"agreement_{dof}"] = float(np.abs(c_ad - c_pin).max())
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
 
 
 def verdict(ok: bool) -> str:
@@ -314,9 +355,20 @@ def main(argv: list[str] | None = None) -> int:
     print(f"(c) batch of {c['runs']} KCO89 runs with varied gains over {info['cores']} cores ({c['plant_steps']:.2e} plant steps)")
     print(f"    simulate_batch {c['wall_s']:.3f} s: {c['plant_steps_per_s']:.3e} plant steps per second, {c['runs_per_s']:.0f} runs per second (all completed: {c['all_completed']})")
     print(f"    target >= {TARGETS['batch_steps_per_s']:.0e} plant steps per second: {verdict(c['plant_steps_per_s'] >= TARGETS['batch_steps_per_s'])}")
+
+    d = coriolis_case(repeat)
+    if d is None:
+        print("\n(d) skipped: pinocchio / example-robot-data not installed")
+    else:
+        print("\n(d) Christoffel matrix C(q, qd) from Python on the Panda, numpy arrays in, a new array out")
+        for dof in (9, 7):
+            print(
+                f"    {dof} joints: Robot.coriolis_matrix {d[f'adaptarm_{dof}_us']:6.2f} us, pin.computeCoriolisMatrix {d[f'pinocchio_{dof}_us']:6.2f} us:"
+                f" {d[f'ratio_{dof}']:.2f} x (max |C diff| {d[f'agreement_{dof}']:.1e}); target >= 1 x: {verdict(d[f'ratio_{dof}'] >= 1.0)}"
+            )
     print(f"\nload average at the end {os.getloadavg()[0]:.2f}")
     if args.json is not None:
-        args.json.write_text(json.dumps({"machine": info, "kco89": a, "panda": b, "batch": c, "targets": TARGETS}, indent=2, default=float))
+        args.json.write_text(json.dumps({"machine": info, "kco89": a, "panda": b, "batch": c, "coriolis": d, "targets": TARGETS}, indent=2, default=float))
     return 0
 
 
