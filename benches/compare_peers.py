@@ -271,7 +271,8 @@ def batch_case(repeat: int, runs: int) -> dict[str, Any]:
 def coriolis_case(repeat: int, inner: int = 20000) -> dict[str, Any] | None:
     """`Robot.coriolis_matrix` against `pin.computeCoriolisMatrix` on the Panda, 9 joints (fingers
     free) and 7 (fingers fixed: in the URDF text for adaptarm, `buildReducedModel` for Pinocchio),
-    numpy arrays in, a new array out on both sides; the two matrices are checked to agree."""
+    numpy arrays in, a new array out on both sides, the two timed in alternation; the two matrices
+    are checked to agree."""
     try:
         import pinocchio as pin
         from conftest import robots_dir
@@ -296,8 +297,13 @@ def coriolis_case(repeat: int, inner: int = 20000) -> dict[str, Any] | None:
         rng = np.random.default_rng(dof)
         q = rng.uniform(-1.0, 1.0, dof)
         qd = rng.uniform(-1.0, 1.0, dof)
-        t_ad, c_ad = best_of(lambda robot=robot: robot.coriolis_matrix(q, qd), repeat, inner)
-        t_pin, c_pin = best_of(lambda model=model, data=data: pin.computeCoriolisMatrix(model, data, q, qd), repeat, inner)
+        # the two interleaved, repetition by repetition, so that both see the same machine
+        t_ad = t_pin = float("inf")
+        for _ in range(repeat):
+            t, c_ad = best_of(lambda robot=robot: robot.coriolis_matrix(q, qd), 1, inner)
+            t_ad = min(t_ad, t)
+            t, c_pin = best_of(lambda model=model, data=data: pin.computeCoriolisMatrix(model, data, q, qd), 1, inner)
+            t_pin = min(t_pin, t)
         out[f"adaptarm_{dof}_us"] = t_ad * 1e6
         out[f"pinocchio_{dof}_us"] = t_pin * 1e6
         out[f"ratio_{dof}"] = t_pin / t_ad
