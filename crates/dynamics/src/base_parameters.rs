@@ -3,9 +3,10 @@
 //!
 //! The regressor of a real arm has dependent columns (a link's mass moment about a fixed axis does
 //! not move anything; a distal mass adds to a proximal inertia). Stacking inverse-dynamics
-//! regressors `W` at random states and factoring `W P = Q [R11 R12]` with column pivoting gives the
-//! rank `r`, the independent columns (the first `r` pivots) and `K = R11^-1 R12` with
-//! `W_dependent = W_independent K`; then
+//! regressors `W` at random states and keeping, in parameter order, each column that is
+//! independent of the columns kept before it gives the rank `r`, the independent columns and, for
+//! each dependent column, its coefficients on the kept ones (`W_dependent = W_independent K`,
+//! `K = R11^-1 R12` of the QR of `[W_independent W_dependent]`); then
 //!
 //! # Math
 //!
@@ -13,10 +14,16 @@
 //! Y theta = Y_b theta_b,   Y_b = Y[:, independent],   theta_b = theta_independent + K theta_dependent
 //! ```
 //!
+//! The kept set is the first basis of the column space in parameter order, so it is fixed by the
+//! arm's structure (not by the sampled states, nor by a seed), and with it `K` is unique: every
+//! entry point (a `BaseParameterArm`, the simulator, Python's `Robot.base_parameters()`) gives the
+//! same set, names and map. A distal mass is regrouped into the proximal parameters it moves with,
+//! as in Khalil & Dombre's closed-form grouping (`link1.m + link2.m + ...`).
+//!
 //! # References
 //!
 //! Gautier 1991, "Numerical calculation of the base inertial parameters of robots"; Khalil &
-//! Dombre 2002, ch. 12; Golub & Van Loan 2013, section 5.4.1 (QR with column pivoting).
+//! Dombre 2002, ch. 12; Golub & Van Loan 2013, sections 5.2.2 and 5.4.1 (Householder QR, rank).
 
 use std::sync::Arc;
 
@@ -103,58 +110,122 @@ impl SplitMix64 {
     }
 }
 
-/// Householder QR with column pivoting of `a` (m x p, overwritten): returns the column order and
-/// leaves `R` in the upper triangle.
-fn qr_column_pivoting(a: &mut DMatrix<f64>) -> Vec<usize> {
-    let (m, p) = a.shape();
-    let mut perm: Vec<usize> = (0..p).collect();
-    let mut norms: Vec<f64> = (0..p).map(|j| a.column(j).norm_squared()).collect();
-    for k in 0..m.min(p) {
-        // pivot: the remaining column of largest norm
-        let (best, _) = (k..p).map(|j| (j, norms[j])).fold((k, -1.0), |acc, x| if x.1 > acc.1 { x } else { acc });
-        a.swap_columns(k, best);
-        perm.swap(k, best);
-        norms.swap(k, best);
-        // Householder reflector for a[k.., k]
-        let alpha = a.view((k, k), (m - k, 1)).norm();
-        if alpha == 0.0 {
+/// The relative tolerance every entry point uses: [`BaseParameterArm::new`], the simulator and
+/// the Python `Robot.base_parameters()`.
+pub const DEFAULT_TOL: f64 = 1e-8;
+
+/// Seed of the states the regressor is stacked at. The set found does not depend on it (see
+/// [`independent_columns`]); it is fixed so that the map is the same to the last bit everywhere.
+const SAMPLE_SEED: u64 = 0x5EED;
+
+/// The first independent columns of `w` in column order, and the map that writes every column in
+/// them: the `(independent, map)` of a [`BaseParameters`].
+///
+/// Column `j` is kept iff it is independent of the columns kept before it: its residual after
+/// projection onto them is above `tol` times its own norm (and its norm is above `tol` times the
+/// largest column norm; smaller columns are zero up to rounding). The test is relative to each
+/// column's own size, so scaling a column (a parameter's unit) changes nothing; the kept set is the
+/// lexicographically first basis of the column space, a property of the matrix's structure and not
+/// of which rows were sampled, provided the rows span it.
+///
+/// # Math
+///
+/// ```text
+/// Householder reflections in column order, a column whose remaining part is below tol |w_j| is
+/// skipped (no reflection):   W[:, kept] = Q R11,   W[:, j] = Q [R12_j; 0]  for a skipped j
+/// map[:, kept] = I,   map[:, j] = R11(:k_j, :k_j)^-1 R12_j   (k_j columns kept before j)
+/// ```
+///
+/// so a dependent column is a combination of the kept columns before it only, and its map column
+/// is unique (the kept columns are independent). Entries below `1e-10` in size are set to zero.
+///
+/// # References
+///
+/// Gautier 1991; Golub & Van Loan 2013, section 5.2.2 (Householder QR), 5.4.1 (rank).
+pub fn independent_columns(w: &DMatrix<f64>, tol: f64) -> (Vec<usize>, DMatrix<f64>) {
+    let (m, p) = w.shape();
+    let mut a = w.clone();
+    let norms: Vec<f64> = (0..p).map(|j| w.column(j).norm()).collect();
+    let largest = norms.iter().copied().fold(0.0, f64::max);
+    let mut kept: Vec<usize> = Vec::new();
+    // for each column: how many columns were kept before it
+    let mut kept_before = vec![0usize; p];
+    let mut v = vec![0.0; m];
+    for j in 0..p {
+        let k = kept.len();
+        kept_before[j] = k;
+        if k == m {
             continue;
         }
-        let sign = if a[(k, k)] >= 0.0 { 1.0 } else { -1.0 };
-        let mut v: Vec<f64> = (k..m).map(|i| a[(i, k)]).collect();
+        // the part of column j that the kept columns do not explain: a[k.., j]
+        let alpha = a.view((k, j), (m - k, 1)).norm();
+        if norms[j] <= tol * largest || alpha <= tol * norms[j] {
+            continue;
+        }
+        // Householder reflector (I - 2 v v^T / v^T v) mapping a[k.., j] to -sign * alpha e_1,
+        // applied to the columns j.. (column-major storage: a[k.., c] is one slice)
+        let sign = if a[(k, j)] >= 0.0 { 1.0 } else { -1.0 };
+        let v = &mut v[..m - k];
+        v.copy_from_slice(&a.as_slice()[j * m + k..(j + 1) * m]);
         v[0] += sign * alpha;
         let vnorm2: f64 = v.iter().map(|x| x * x).sum();
-        for j in k..p {
-            let dot: f64 = (k..m).map(|i| v[i - k] * a[(i, j)]).sum();
+        for c in j..p {
+            let col = &mut a.as_mut_slice()[c * m + k..(c + 1) * m];
+            let dot: f64 = v.iter().zip(col.iter()).map(|(x, y)| x * y).sum();
             let f = 2.0 * dot / vnorm2;
-            for i in k..m {
-                a[(i, j)] -= f * v[i - k];
+            for (y, x) in col.iter_mut().zip(v.iter()) {
+                *y -= f * x;
             }
         }
-        for j in k + 1..p {
-            norms[j] = (k + 1..m).map(|i| a[(i, j)] * a[(i, j)]).sum();
+        kept.push(j);
+    }
+    let r = kept.len();
+    let mut map = DMatrix::zeros(r, p);
+    let mut x = vec![0.0; r];
+    for j in 0..p {
+        if kept.binary_search(&j).is_ok() {
+            continue;
+        }
+        // R11(:k, :k) x = a[:k, j] by back substitution, k = columns kept before j
+        let k = kept_before[j];
+        for i in (0..k).rev() {
+            let mut s = a[(i, j)];
+            for (l, &xl) in x.iter().enumerate().take(k).skip(i + 1) {
+                s -= a[(i, kept[l])] * xl;
+            }
+            x[i] = s / a[(i, kept[i])];
+        }
+        for (i, &xi) in x.iter().enumerate().take(k) {
+            map[(i, j)] = if xi.abs() < 1e-10 { 0.0 } else { xi };
         }
     }
-    perm
+    for (row, &col) in kept.iter().enumerate() {
+        map[(row, col)] = 1.0;
+    }
+    (kept, map)
 }
 
-/// Computes a base parameter set of `arm` from `samples` random states (0: chosen from the size).
+/// The base parameter set of `arm`: the first independent regressor columns in parameter order,
+/// found from inverse-dynamics regressors stacked at random states (see [`independent_columns`];
+/// `tol` around `1e-8`, [`DEFAULT_TOL`] everywhere in adaptarm).
 ///
-/// A column is independent when its pivot exceeds `tol` times the largest one (`tol` around
-/// `1e-8`). Positions are drawn in `[-pi, pi]`, velocities and accelerations in `[-3, 3]`; the
-/// same seed gives the same set.
+/// The set, its names and its map are a property of the arm's kinematics alone: the same arm
+/// gives the same set from every entry point, and an arm with other inertial parameters but the
+/// same kinematics gives the same set and map (only `values` differ). Positions are drawn in
+/// `[-pi, pi]`, velocities and accelerations in `[-3, 3]`, at `max(3 p / n + 20, 30)` states, the
+/// same states every time.
 ///
 /// # Errors
 ///
 /// [`DynamicsError::BadOption`] for `tol` outside `(0, 1)`; any error of the regressor.
-pub fn base_parameters(arm: &dyn Dynamics, tol: f64, seed: u64) -> Result<BaseParameters, DynamicsError> {
+pub fn base_parameters(arm: &dyn Dynamics, tol: f64) -> Result<BaseParameters, DynamicsError> {
     if !(tol > 0.0 && tol < 1.0) {
         return Err(DynamicsError::BadOption { name: "tol".into(), value: tol.to_string(), allowed: "0 < tol < 1".into() });
     }
     let n = arm.dof();
     let p = arm.num_parameters();
     let samples = (3 * p / n.max(1) + 20).max(30);
-    let mut rng = SplitMix64::new(seed);
+    let mut rng = SplitMix64::new(SAMPLE_SEED);
     let mut ws = arm.workspace();
     let mut y = DMatrix::zeros(n, p);
     let mut w = DMatrix::zeros(samples * n, p);
@@ -168,52 +239,42 @@ pub fn base_parameters(arm: &dyn Dynamics, tol: f64, seed: u64) -> Result<BasePa
         arm.regressor(&mut ws, &q, &qd, &qd, &qdd, &mut y)?;
         w.view_mut((s * n, 0), (n, p)).copy_from(&y);
     }
-    let perm = qr_column_pivoting(&mut w);
-    let r00 = w[(0, 0)].abs();
-    let rank = (0..n * samples).take(p).take_while(|&k| w[(k, k)].abs() > tol * r00).count();
-    // K = R11^-1 R12 by back substitution
-    let mut k_mat = DMatrix::zeros(rank, p - rank);
-    for c in 0..p - rank {
-        for i in (0..rank).rev() {
-            let mut s = w[(i, rank + c)];
-            for j in i + 1..rank {
-                s -= w[(i, j)] * k_mat[(j, c)];
-            }
-            let value = s / w[(i, i)];
-            k_mat[(i, c)] = if value.abs() < 1e-10 { 0.0 } else { value };
-        }
-    }
-    // rows in ascending order of the independent column they stand for
-    let mut order: Vec<usize> = (0..rank).collect();
-    order.sort_by_key(|&i| perm[i]);
-    let mut map = DMatrix::zeros(rank, p);
-    for (row, &i) in order.iter().enumerate() {
-        map[(row, perm[i])] = 1.0;
-        for c in 0..p - rank {
-            map[(row, perm[rank + c])] = k_mat[(i, c)];
-        }
-    }
-    let independent: Vec<usize> = order.iter().map(|&i| perm[i]).collect();
+    let (independent, map) = independent_columns(&w, tol);
     let theta = arm.parameters();
     let values = (&map * nalgebra::DVector::from_column_slice(&theta)).as_slice().to_vec();
-    let pnames = arm.parameter_names();
-    let names = (0..rank)
-        .map(|row| {
-            let mut terms = Vec::new();
-            for col in 0..p {
-                // named as printed to 6 decimals, so that a coefficient off 1 or 0 in its last
-                // bits (from the QR) reads as the 1 or 0 it is
-                let k = format!("{:.6}", map[(row, col)]);
-                match k.as_str() {
-                    "1.000000" => terms.push(pnames[col].clone()),
-                    "0.000000" | "-0.000000" => {}
-                    _ => terms.push(format!("{k}*{}", pnames[col])),
-                }
-            }
-            terms.join(" + ")
-        })
-        .collect();
+    let names = base_names(&map, &arm.parameter_names());
     Ok(BaseParameters { independent, map, values, names })
+}
+
+/// Each row of `map` as a readable combination of the standard parameters' names, its
+/// coefficients rounded to 6 decimals (so one off 1 or 0 in its last bits reads as the 1 or 0 it
+/// is) without trailing zeros: `"link1.Izz + link2.Iyy - 0.425*link2.mcx"`.
+fn base_names(map: &DMatrix<f64>, pnames: &[String]) -> Vec<String> {
+    (0..map.nrows())
+        .map(|row| {
+            let mut out = String::new();
+            for (col, name) in pnames.iter().enumerate().take(map.ncols()) {
+                let k = format!("{:.6}", map[(row, col)].abs());
+                let k = k.trim_end_matches('0').trim_end_matches('.');
+                if k == "0" {
+                    continue;
+                }
+                let negative = map[(row, col)] < 0.0;
+                out.push_str(match (out.is_empty(), negative) {
+                    (true, false) => "",
+                    (true, true) => "-",
+                    (false, false) => " + ",
+                    (false, true) => " - ",
+                });
+                if k != "1" {
+                    out.push_str(k);
+                    out.push('*');
+                }
+                out.push_str(name);
+            }
+            out
+        })
+        .collect()
 }
 
 /// Checks a column map for [`Dynamics::regressor_columns`]: `p` long, every target a column of
@@ -270,13 +331,13 @@ pub struct BaseParameterArm {
 }
 
 impl BaseParameterArm {
-    /// `inner` with its base parameter set computed by [`base_parameters`] (`tol = 1e-8`).
+    /// `inner` with its base parameter set computed by [`base_parameters`] ([`DEFAULT_TOL`]).
     ///
     /// # Errors
     ///
     /// As [`base_parameters`].
     pub fn new(inner: Arc<dyn Dynamics>) -> Result<Self, DynamicsError> {
-        let base = base_parameters(inner.as_ref(), 1e-8, 0x5EED)?;
+        let base = base_parameters(inner.as_ref(), DEFAULT_TOL)?;
         Self::with_base(inner, base)
     }
 
@@ -330,6 +391,9 @@ impl Dynamics for BaseParameterArm {
     }
     fn parameter_names(&self) -> Vec<String> {
         self.base.names.clone()
+    }
+    fn base_parameters(&self) -> Option<&BaseParameters> {
+        Some(&self.base)
     }
     fn workspace(&self) -> Workspace {
         let mut ws = self.inner.workspace();

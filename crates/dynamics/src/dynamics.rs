@@ -61,6 +61,13 @@ pub trait Dynamics: Send + Sync + std::fmt::Debug {
     /// Potential energy `U(q)` with `dU/dq = G(q)`, zero at the root's origin.
     fn potential_energy(&self, ws: &mut Workspace, q: &[f64]) -> Result<f64, DynamicsError>;
 
+    /// The base-parameter set this arm's parameters are, for an arm re-parameterised by its base
+    /// parameters ([`crate::base_parameters::BaseParameterArm`]): `parameters() = map theta_std`.
+    /// `None` (the default) for an arm in its own parameters.
+    fn base_parameters(&self) -> Option<&crate::base_parameters::BaseParameters> {
+        None
+    }
+
     /// The Slotine-Li regressor: `Y(q, q', q'_r, q''_r) theta = H(q) q''_r + C(q, q') q'_r + G(q) + F(q'_r)`
     /// (n x p). With `q'_r = q'`, `q''_r = q''` it is the inverse-dynamics regressor.
     #[allow(clippy::too_many_arguments)]

@@ -222,12 +222,12 @@ fn pt01_closed_form_equals_its_tree() {
 fn base_parameter_counts_match_the_papers() {
     // KCO89 arm as a URDF-like tree: planar 2R, horizontal, link 2 centre of mass off its axis
     let kco = planar_2r(Vector3::new(0.4, 0.1, 0.0));
-    assert_eq!(base_parameters(&kco, 1e-8, 1).unwrap().count(), 4);
-    let names = base_parameters(&kco, 1e-8, 1).unwrap().names;
+    assert_eq!(base_parameters(&kco, 1e-8).unwrap().count(), 4);
+    let names = base_parameters(&kco, 1e-8).unwrap().names;
     assert_eq!(names, ["link1.Izz + link2.m", "link2.mcx", "link2.mcy", "link2.Izz"]);
     // the closed-form arms are minimal already: 4 and 3
-    assert_eq!(base_parameters(&Kco89Arm::paper(), 1e-8, 1).unwrap().count(), 4);
-    assert_eq!(base_parameters(&Pt01Arm::paper(), 1e-8, 1).unwrap().count(), 3);
+    assert_eq!(base_parameters(&Kco89Arm::paper(), 1e-8).unwrap().count(), 4);
+    assert_eq!(base_parameters(&Pt01Arm::paper(), 1e-8).unwrap().count(), 3);
 }
 
 #[test]
@@ -250,7 +250,7 @@ fn base_regressor_reproduces_the_full_one() {
         assert!(max_abs(&full, &reduced) < 1e-9 * (1.0 + full.iter().fold(0.0f64, |a, b| a.max(b.abs()))));
         check_identities(&arm, seed, true);
         // the base set is minimal: computing it again on the base arm keeps every column
-        assert_eq!(base_parameters(&arm, 1e-8, 3).unwrap().count(), r);
+        assert_eq!(base_parameters(&arm, 1e-8).unwrap().count(), r);
     }
 }
 

@@ -19,7 +19,7 @@ use std::collections::VecDeque;
 use std::path::Path;
 use std::sync::Mutex;
 
-use adaptarm_dynamics::base_parameters::{base_parameters, BaseParameters};
+use adaptarm_dynamics::base_parameters::{base_parameters, BaseParameters, DEFAULT_TOL};
 use adaptarm_dynamics::urdf::{model_from_urdf_text, read_urdf_file};
 use adaptarm_dynamics::{Dynamics, DynamicsError, InertiaCheck, Model};
 
@@ -77,7 +77,7 @@ pub fn urdf_model(path: &Path, check: InertiaCheck) -> Result<(Model, String), D
 }
 
 /// The base-parameter set of `arm`, a robot built as `key` says, with its values projected from
-/// `arm`'s parameters: as `base_parameters(arm, 1e-8, 0x5EED)` (what
+/// `arm`'s parameters: as `base_parameters(arm, DEFAULT_TOL)` (what
 /// [`adaptarm_dynamics::base_parameters::BaseParameterArm::new`] computes), computed only when
 /// no robot built the same way was reduced before.
 ///
@@ -88,7 +88,7 @@ pub fn base_set(arm: &dyn Dynamics, key: BaseKey) -> Result<BaseParameters, Dyna
     let mut base = match lookup(&BASES, &key) {
         Some(base) => base,
         None => {
-            let base = base_parameters(arm, 1e-8, 0x5EED)?;
+            let base = base_parameters(arm, DEFAULT_TOL)?;
             insert(&BASES, key, base.clone());
             base
         }
