@@ -44,7 +44,8 @@ use crate::spatial::{rpy, SpatialInertia, Transform};
 /// joints without `<limit>` have no position limits (`-inf, inf`), and a joint without `<limit>` has
 /// infinite effort and velocity limits. (The parser cannot tell a missing `<limit>` from one whose
 /// numbers are all zero; both are read as "no limit".) A link without `<inertial>` is massless. The
-/// root link and the links fixed to it never move: their inertias are ignored and not checked.
+/// root link and the links fixed to it never move: their inertias are ignored, but checked like
+/// every other link's (every number of the file is).
 ///
 /// # Errors
 ///
@@ -55,11 +56,14 @@ use crate::spatial::{rpy, SpatialInertia, Transform};
 /// * [`DynamicsError::NotATree`]: a link is the child of two joints, or joints form a cycle.
 /// * [`DynamicsError::SeveralRoots`]: more than one link is no joint's child.
 /// * [`DynamicsError::UnsupportedJoint`]: a floating, planar or spherical joint.
-/// * [`DynamicsError::BadAxis`]: a moving joint's axis is zero or not finite.
-/// * [`DynamicsError::NotFinite`]: NaN or infinity in an origin, mass or inertia; NaN in a limit, a
-///   lower position limit of `+inf` or an upper one of `-inf` (other infinite limits mean "none").
+/// * [`DynamicsError::BadAxis`]: a moving joint's axis is zero or not finite, or any joint's axis
+///   is not finite.
+/// * [`DynamicsError::NotFinite`]: NaN or infinity in an origin, mass or inertia of any link or
+///   joint; NaN in any limit, a lower position limit of `+inf` or an upper one of `-inf` (other
+///   infinite limits mean "none").
 /// * [`DynamicsError::BadMass`], [`DynamicsError::BadInertia`]: a link's mass is negative, or its
-///   inertia is not positive semidefinite or breaks the triangle inequality.
+///   inertia is not positive semidefinite or breaks the triangle inequality; for every link,
+///   moving or not.
 /// * [`DynamicsError::NoJoints`]: no revolute, continuous or prismatic joint.
 ///
 /// Every error names the link or joint at fault. No input makes this function panic.
@@ -137,7 +141,8 @@ struct BodyRecord<'a> {
     inertia: SpatialInertia,
 }
 
-/// Builds the model from a parsed URDF: checks the graph, walks it, merges fixed joints.
+/// Builds the model from a parsed URDF: checks the graph, walks it, merges fixed joints, checks
+/// every number of the file.
 fn model_from_robot(robot: &urdf_rs::Robot, check: InertiaCheck) -> Result<Model, DynamicsError> {
     let links = &robot.links;
     let joints = &robot.joints;
@@ -299,6 +304,8 @@ fn model_from_robot(robot: &urdf_rs::Robot, check: InertiaCheck) -> Result<Model
             }
         }
     }
+    // the links and joints the walk did not check (the root, links fixed to it, fixed joints)
+    check_every_link_and_joint(robot, check)?;
     if bodies.is_empty() {
         return Err(DynamicsError::NoJoints);
     }
@@ -323,6 +330,38 @@ fn model_from_robot(robot: &urdf_rs::Robot, check: InertiaCheck) -> Result<Model
         }
     }
     Ok(model)
+}
+
+/// Checks the numbers of every `<link>` and `<joint>` in document order, whether it moves or not
+/// (the root link, links on fixed joints, joints the model drops; called after the walk, so a
+/// moving body's error is reported as the walk finds it): each link's inertial as
+/// [`validate_rigid_body_as`] says (mass finite and `>= 0`, origin and inertia finite, inertia
+/// as `check` says), each joint's origin and axis finite, a moving joint's axis non-zero, no NaN
+/// in a `<limit>`. The traversal checks the rest (limits' order and signs of moving joints).
+///
+/// # Errors
+///
+/// The first failure, naming its link or joint: [`DynamicsError::NotFinite`],
+/// [`DynamicsError::BadMass`], [`DynamicsError::BadInertia`], [`DynamicsError::BadAxis`].
+fn check_every_link_and_joint(robot: &urdf_rs::Robot, check: InertiaCheck) -> Result<(), DynamicsError> {
+    for link in &robot.links {
+        link_inertia(link, check)?;
+    }
+    for joint in &robot.joints {
+        origin_pose(&joint.origin, "joint origin", &joint.name)?;
+        let a = joint.axis.xyz.0;
+        let moving = !matches!(joint.joint_type, urdf_rs::JointType::Fixed);
+        if a.iter().any(|v| !v.is_finite()) || (moving && Vector3::new(a[0], a[1], a[2]).norm() < 1e-12) {
+            return Err(DynamicsError::BadAxis { joint: joint.name.clone(), axis: a });
+        }
+        let l = &joint.limit;
+        for (what, v) in [("lower position limit", l.lower), ("upper position limit", l.upper), ("effort limit", l.effort), ("velocity limit", l.velocity)] {
+            if v.is_nan() {
+                return Err(DynamicsError::NotFinite { what: what.into(), name: joint.name.clone(), value: v });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// [`DynamicsError::UnsupportedJoint`] for `joint` of URDF type `kind`.

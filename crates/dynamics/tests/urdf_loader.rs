@@ -276,8 +276,9 @@ fn links_fixed_to_the_root_are_dropped_and_placements_compose() {
         "rooted",
         &[
             r#"<link name="world"/>"#.to_string(),
-            // a root link with an inertia that would be invalid: it never moves, so it is not checked
-            link("pedestal", 50.0, "0 0 0.2", "0 0 0", [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+            // a link fixed to the root never moves: its inertia is checked (tests/urdf_every_link.rs)
+            // but not used
+            link("pedestal", 50.0, "0 0 0.2", "0 0 0", I2),
             link("l1", 2.0, "0.1 0 0.05", "0 0 0", I1),
             joint("world_joint", "fixed", "world", "pedestal", "1 2 0", "0 0 0.5", "1 0 0"),
             joint("j1", "revolute", "pedestal", "l1", "0 0 0.3", "0 0 0.25", "0 0 1"),
