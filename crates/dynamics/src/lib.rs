@@ -9,6 +9,7 @@
 //!   file each.
 //! * [`regressor`]: the Slotine-Li regressor and the pieces composite adaptation needs.
 //! * [`base_parameters`]: a numerical minimal parameter set and its regressor.
+//! * [`identification`]: least-squares base parameters from measured motion and torque.
 //! * [`closed_form`]: the KCO89 and PT01 two-link arms.
 //!
 //! Every algorithm takes the model by shared reference and writes into a caller-owned
@@ -33,6 +34,7 @@ pub mod regressor;
 mod tree_dynamics;
 pub mod closed_form;
 pub mod base_parameters;
+pub mod identification;
 
 pub use dynamics::Dynamics;
 pub use error::DynamicsError;
