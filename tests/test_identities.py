@@ -257,7 +257,7 @@ def test_base_parameters_map_and_project():
     theta = np.random.default_rng(3).normal(size=arm.num_parameters)
     np.testing.assert_allclose(bp.project(theta), bp.map @ theta)
     np.testing.assert_allclose(bp.project(arm.parameters()), bp.values)
-    # the same seed gives the same set
+    # the same arm gives the same set
     again = arm.base_parameters()
     assert again.independent == bp.independent
     np.testing.assert_array_equal(again.map, bp.map)

@@ -988,6 +988,26 @@ impl Run {
         strings(self.info_field("parameter_names"))
     }
 
+    /// The base-parameter set the controller's model is parameterised by (``theta_hat`` and
+    /// ``theta_true`` are base parameters with these `names`, made from the standard ones by
+    /// `map`), or None for a model in standard parameters. It is the set
+    /// ``scenario.robot().base_parameters()`` gives (the same columns, names and map); its
+    /// `values` are the controller model's (the default ``theta_hat[0]``). Saved with the run.
+    #[getter]
+    fn base_parameters(&self) -> Option<crate::base::BaseParameters> {
+        let b = self.info_field("base_parameters");
+        let independent: Vec<usize> = b.get("independent")?.as_array()?.iter().map(|x| x.as_u64().map(|k| k as usize)).collect::<Option<_>>()?;
+        let rows: Vec<Vec<f64>> = b.get("map")?.as_array()?.iter().map(|r| r.as_array().map(|r| r.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect())).collect::<Option<_>>()?;
+        let p = rows.first().map_or(0, Vec::len);
+        if rows.len() != independent.len() || rows.iter().any(|r| r.len() != p) {
+            return None;
+        }
+        let map = nalgebra::DMatrix::from_fn(rows.len(), p, |i, j| rows[i][j]);
+        let values = b.get("values")?.as_array()?.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect();
+        let names = strings(b.get("names")?);
+        Some(crate::base::BaseParameters::new(adaptarm_dynamics::base_parameters::BaseParameters { independent, map, values, names }, p))
+    }
+
     /// True parameters at the start in the controller's parameterisation, or None.
     #[getter]
     fn theta_true<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {

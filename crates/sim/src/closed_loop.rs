@@ -895,6 +895,7 @@ impl Engine {
             name: cl.name.clone(),
             joint_names: cl.plant.dynamics.joint_names().to_vec(),
             parameter_names: cl.model.parameter_names(),
+            base_parameters: cl.model.base_parameters().map(Into::into),
             theta_true: core.theta_true[0].clone(),
             theta_true_final: core.theta_true.last().cloned().flatten(),
             mode: match s.mode {

@@ -27,6 +27,7 @@
 //! The monitor arrays exist when the true parameters are known in the controller's
 //! parameterisation (and `lyapunov` when the adaptation gain is known).
 
+use adaptarm_dynamics::base_parameters::BaseParameters;
 use serde::Serialize;
 
 /// One named array: `rows x width` values, row-major; `scalar` arrays have shape `(rows,)`.
@@ -157,6 +158,27 @@ pub enum RunStatus {
     },
 }
 
+/// The base-parameter set of a run's controller model, as [`BaseParameters`] (the map row by
+/// row): how its parameters (`theta_hat`, `theta_true`) are made from the arm's standard ones.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunBaseParameters {
+    /// Indices of the standard parameters kept as base columns, ascending.
+    pub independent: Vec<usize>,
+    /// The `r x p` map, `r` rows of `p`: `theta_b = map theta`.
+    pub map: Vec<Vec<f64>>,
+    /// The controller model's base parameters, `map theta_model` (the default `theta_hat(0)`).
+    pub values: Vec<f64>,
+    /// Each base parameter as a combination of standard parameter names.
+    pub names: Vec<String>,
+}
+
+impl From<&BaseParameters> for RunBaseParameters {
+    fn from(b: &BaseParameters) -> Self {
+        let map = (0..b.map.nrows()).map(|i| b.map.row(i).iter().copied().collect()).collect();
+        RunBaseParameters { independent: b.independent.clone(), map, values: b.values.clone(), names: b.names.clone() }
+    }
+}
+
 /// Facts about a run besides its arrays.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct RunInfo {
@@ -166,6 +188,9 @@ pub struct RunInfo {
     pub joint_names: Vec<String>,
     /// Parameter names of the controller's parameterisation.
     pub parameter_names: Vec<String>,
+    /// The base-parameter set the controller's model is parameterised by (`None` for a model in
+    /// standard parameters): the same set, names and map as `base_parameters` of the arm.
+    pub base_parameters: Option<RunBaseParameters>,
     /// True parameters at the start, in the controller's parameterisation, where known.
     pub theta_true: Option<Vec<f64>>,
     /// True parameters at the end (after a payload change), where known.
