@@ -25,6 +25,9 @@ METHODS = {
 
 CASES = [(m, a) for m, args in METHODS.items() for a in args]
 
+# methods that also take (N, dof) arrays of N rows (tests/test_batch_identify.py)
+BATCHED = {"rnea", "mass_matrix", "forward_dynamics", "regressor"}
+
 
 @pytest.fixture(scope="module", params=["demo", "kco89"])
 def arm(request) -> adaptarm.Robot:
@@ -76,8 +79,10 @@ def test_wrong_shape_raises_shape_error_with_expected_and_actual(arm, method, ar
         getattr(arm, method)(**args)
     e = info.value
     assert isinstance(e, ValueError)
-    assert (e.argument, e.expected, e.actual) == (argument, f"({n},)", actual)
-    assert str(e) == f"{argument} has shape {actual}; expected ({n},)"
+    # a 2-D first argument of a batched method is n rows of the wrong width
+    expected = f"({n}, {n})" if bad == "matrix" and method in BATCHED and argument == METHODS[method][0] else f"({n},)"
+    assert (e.argument, e.expected, e.actual) == (argument, expected, actual)
+    assert str(e) == f"{argument} has shape {actual}; expected {expected}"
 
 
 @pytest.mark.parametrize(("method", "argument"), CASES)

@@ -52,6 +52,109 @@ pub fn vector(argument: &str, x: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<f6
     Ok(v)
 }
 
+/// An argument given as one row `(n,)` or as a stack of rows `(N, n)`, row-major.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rows {
+    /// The entries, row after row.
+    pub data: Vec<f64>,
+    /// `None` for one row given as a 1-D array, `Some(N)` for a 2-D array of `N` rows.
+    pub count: Option<usize>,
+    /// Entries per row.
+    pub width: usize,
+}
+
+impl Rows {
+    /// Row `k` (`0` for a 1-D argument).
+    pub fn row(&self, k: usize) -> &[f64] {
+        &self.data[k * self.width..(k + 1) * self.width]
+    }
+
+    /// The number of rows (1 for a 1-D argument).
+    pub fn len(&self) -> usize {
+        self.count.unwrap_or(1)
+    }
+
+    /// Whether there are no rows (`(0, n)`).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Its shape as numpy prints it.
+    pub fn shape(&self) -> String {
+        match self.count {
+            None => shape_string(&[self.width]),
+            Some(m) => shape_string(&[m, self.width]),
+        }
+    }
+}
+
+/// Converts an array-like argument to rows of `n` finite float64 entries: a 1-D `(n,)` array is
+/// one row (exactly as [`vector`]), a 2-D `(N, n)` array is `N` rows. With `like`, the argument
+/// must have the shape of that earlier argument (all 1-D, or all `(N, n)` with one `N`).
+///
+/// # Errors
+///
+/// `TypeError` if it cannot be converted to float64; `ShapeError` naming the argument, the shape
+/// expected (`(n,)`, `(N, n)` for a 2-D one of `N` rows, or the shape of `like`) and the actual
+/// one; `NonFiniteError` for NaN or infinity, its `index` an `int` for a 1-D argument and
+/// `(row, column)` for a 2-D one.
+pub fn rows(argument: &str, x: &Bound<'_, PyAny>, n: usize, like: Option<&Rows>) -> PyResult<Rows> {
+    let py = x.py();
+    let array = match x.extract::<PyArrayLikeDyn<'_, f64, AllowTypeChange>>() {
+        Ok(a) => a,
+        Err(e) => {
+            let err = PyTypeError::new_err(format!("{argument} must be array-like with float64 entries: {}", e.value(py)));
+            err.set_cause(py, Some(e));
+            return Err(err);
+        }
+    };
+    let shape = array.shape().to_vec();
+    let count = match (shape.as_slice(), like) {
+        ([w], None) if *w == n => None,
+        ([m, w], None) if *w == n => Some(*m),
+        ([m, _], None) => return Err(shape_error(py, argument, &shape_string(&[*m, n]), &shape_string(&shape))),
+        (_, None) => return Err(shape_error(py, argument, &shape_string(&[n]), &shape_string(&shape))),
+        ([w], Some(l)) if *w == n && l.count.is_none() => None,
+        ([m, w], Some(l)) if *w == n && l.count == Some(*m) => Some(*m),
+        (_, Some(l)) => return Err(shape_error(py, argument, &l.shape(), &shape_string(&shape))),
+    };
+    let view = array.as_array();
+    let data: Vec<f64> = match view.as_slice() {
+        Some(s) => s.to_vec(),
+        None => view.iter().copied().collect(),
+    };
+    if let Some(flat) = data.iter().position(|x| !x.is_finite()) {
+        let value = data[flat];
+        let (index, shown) = match count {
+            None => (pyo3::types::PyInt::new(py, flat).into_any(), flat.to_string()),
+            Some(_) => {
+                let (r, c) = (flat / n.max(1), flat % n.max(1));
+                ((r, c).into_pyobject(py)?.into_any(), format!("({r}, {c})"))
+            }
+        };
+        let err = NonFiniteError::new_err(format!(
+            "{argument} contains a non-finite value at index {shown} ({value}); all entries must be finite"
+        ));
+        let val = err.value(py);
+        let _ = val.setattr("argument", argument);
+        let _ = val.setattr("index", index);
+        let _ = val.setattr("value", value);
+        return Err(err);
+    }
+    Ok(Rows { data, count, width: n })
+}
+
+/// A new C-contiguous float64 array of shape `shape` holding `data` (row-major; no copy).
+///
+/// # Errors
+///
+/// An internal error if `data` does not have the entries of `shape`.
+pub fn array_out<'py>(py: Python<'py>, shape: &[usize], data: Vec<f64>) -> PyResult<Bound<'py, PyAny>> {
+    let a = numpy::ndarray::ArrayD::from_shape_vec(numpy::ndarray::IxDyn(shape), data)
+        .map_err(|e| crate::errors::AdaptarmError::new_err(format!("internal error: an output of shape {shape:?}: {e}")))?;
+    Ok(a.into_pyarray(py).into_any())
+}
+
 /// A new 1-D float64 array holding `v`.
 pub fn vector_out(py: Python<'_>, v: Vec<f64>) -> Bound<'_, PyArray1<f64>> {
     PyArray1::from_vec(py, v)

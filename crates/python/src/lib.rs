@@ -51,6 +51,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<Robot>()?;
     m.add_class::<base::BaseParameters>()?;
+    m.add_class::<base::Identification>()?;
     m.add_function(wrap_pyfunction!(kco89_arm, m)?)?;
     m.add_function(wrap_pyfunction!(pt01_arm, m)?)?;
     errors::register(m)?;

@@ -9,7 +9,7 @@ use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 
 use crate::base::BaseParameters;
-use crate::convert::{matrix_out, vector, vector_out};
+use crate::convert::{array_out, matrix_out, rows, vector, vector_out, Rows};
 use crate::errors::to_py_err;
 
 /// The `inertia_check` argument of the URDF loaders.
@@ -191,13 +191,15 @@ impl Robot {
     ///
     /// Parameters
     /// ----------
-    /// q, qd, qdd : array_like, shape (dof,)
-    ///     Joint positions, velocities and accelerations.
+    /// q, qd, qdd : array_like, shape (dof,) or (N, dof)
+    ///     Joint positions, velocities and accelerations: one state, or `N` states as rows (all
+    ///     three the same shape).
     ///
     /// Returns
     /// -------
     /// numpy.ndarray
-    ///     The joint torques, shape (dof,).
+    ///     The joint torques, shape (dof,), or (N, dof) for `N` rows (computed in Rust with the
+    ///     GIL released, over the cores for large `N`).
     ///
     /// Raises
     /// ------
@@ -208,6 +210,8 @@ impl Robot {
     /// >>> arm = adaptarm.robots.kco89_arm()
     /// >>> arm.rnea(q=[0.0, 1.0], qd=[0.0, 0.0], qdd=[1.0, 0.0]).shape
     /// (2,)
+    /// >>> arm.rnea(np.zeros((5, 2)), np.zeros((5, 2)), np.ones((5, 2))).shape
+    /// (5, 2)
     #[pyo3(signature = (q, qd, qdd))]
     fn rnea<'py>(
         &self,
@@ -215,11 +219,17 @@ impl Robot {
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
         qdd: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let (q, qd, qdd) = (self.vec("q", q)?, self.vec("qd", qd)?, self.vec("qdd", qdd)?);
-        let mut tau = vec![0.0; self.n()];
-        self.call(py, |d, ws| d.rnea(ws, &q, &qd, &qdd, &mut tau))?;
-        Ok(vector_out(py, tau))
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let n = self.n();
+        let q = rows("q", q, n, None)?;
+        let (qd, qdd) = (rows("qd", qd, n, Some(&q))?, rows("qdd", qdd, n, Some(&q))?);
+        let Some(m) = q.count else {
+            let mut tau = vec![0.0; n];
+            self.call(py, |d, ws| d.rnea(ws, &q.data, &qd.data, &qdd.data, &mut tau))?;
+            return Ok(vector_out(py, tau).into_any());
+        };
+        let out = self.batch(py, m, n, (0, 0), |d, ws, _, k, tau| d.rnea(ws, q.row(k), qd.row(k), qdd.row(k), tau))?;
+        array_out(py, &[m, n], out)
     }
 
     /// The joint-space mass matrix `H(q)` (composite rigid body algorithm), symmetric positive
@@ -227,18 +237,27 @@ impl Robot {
     ///
     /// Parameters
     /// ----------
-    /// q : array_like, shape (dof,)
+    /// q : array_like, shape (dof,) or (N, dof)
     ///
     /// Returns
     /// -------
     /// numpy.ndarray
-    ///     Shape (dof, dof).
+    ///     Shape (dof, dof), or (N, dof, dof) for `N` rows of `q`.
     #[pyo3(signature = (q))]
-    fn mass_matrix<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let q = self.vec("q", q)?;
-        let mut h = DMatrix::zeros(self.n(), self.n());
-        self.call(py, |d, ws| d.mass_matrix(ws, &q, &mut h))?;
-        Ok(matrix_out(py, &h))
+    fn mass_matrix<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let n = self.n();
+        let q = rows("q", q, n, None)?;
+        let Some(m) = q.count else {
+            let mut h = DMatrix::zeros(n, n);
+            self.call(py, |d, ws| d.mass_matrix(ws, &q.data, &mut h))?;
+            return Ok(matrix_out(py, &h).into_any());
+        };
+        let out = self.batch(py, m, n * n, (n, n), |d, ws, h, k, out| {
+            d.mass_matrix(ws, q.row(k), h)?;
+            row_major_into(h, out);
+            Ok(())
+        })?;
+        array_out(py, &[m, n, n], out)
     }
 
     /// The Christoffel Coriolis matrix `C(q, qd)`, `C_ij = sum_k Gamma_ijk qd_k`, so that
@@ -287,18 +306,20 @@ impl Robot {
     ///
     /// Parameters
     /// ----------
-    /// q, qd, tau : array_like, shape (dof,)
+    /// q, qd, tau : array_like, shape (dof,) or (N, dof)
+    ///     One state and torque, or `N` of them as rows (all three the same shape).
     ///
     /// Returns
     /// -------
     /// numpy.ndarray
-    ///     The joint accelerations, shape (dof,).
+    ///     The joint accelerations, shape (dof,), or (N, dof) for `N` rows.
     ///
     /// Raises
     /// ------
     /// ShapeError, NonFiniteError
     /// DynamicsError
-    ///     The mass matrix is not positive definite at `q`.
+    ///     The mass matrix is not positive definite at `q` (for rows: at the first such row, named
+    ///     in the exception's note and its `row` attribute).
     #[pyo3(signature = (q, qd, tau))]
     fn forward_dynamics<'py>(
         &self,
@@ -306,11 +327,17 @@ impl Robot {
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let (q, qd, tau) = (self.vec("q", q)?, self.vec("qd", qd)?, self.vec("tau", tau)?);
-        let mut qdd = vec![0.0; self.n()];
-        self.call(py, |d, ws| d.forward_dynamics(ws, &q, &qd, &tau, &mut qdd))?;
-        Ok(vector_out(py, qdd))
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let n = self.n();
+        let q = rows("q", q, n, None)?;
+        let (qd, tau) = (rows("qd", qd, n, Some(&q))?, rows("tau", tau, n, Some(&q))?);
+        let Some(m) = q.count else {
+            let mut qdd = vec![0.0; n];
+            self.call(py, |d, ws| d.forward_dynamics(ws, &q.data, &qd.data, &tau.data, &mut qdd))?;
+            return Ok(vector_out(py, qdd).into_any());
+        };
+        let out = self.batch(py, m, n, (0, 0), |d, ws, _, k, qdd| d.forward_dynamics(ws, q.row(k), qd.row(k), tau.row(k), qdd))?;
+        array_out(py, &[m, n], out)
     }
 
     /// Kinetic energy `qd^T H(q) qd / 2`.
@@ -352,15 +379,17 @@ impl Robot {
     ///
     /// Parameters
     /// ----------
-    /// q, qd : array_like, shape (dof,)
+    /// q, qd : array_like, shape (dof,) or (N, dof)
     ///     Joint positions and velocities.
-    /// qd_r, qdd_r : array_like, shape (dof,)
-    ///     Reference velocity and acceleration.
+    /// qd_r, qdd_r : array_like, shape (dof,) or (N, dof)
+    ///     Reference velocity and acceleration (the same shape as `q`).
     ///
     /// Returns
     /// -------
     /// numpy.ndarray
-    ///     Shape (dof, p).
+    ///     Shape (dof, p), or (N, dof, p) for `N` rows: `Y[k] @ theta` is row `k`'s torque.
+    ///     For least squares over all rows, ``Y.reshape(N * dof, p)`` stacks them (rows in the
+    ///     order of ``tau.reshape(N * dof)``).
     ///
     /// Examples
     /// --------
@@ -368,6 +397,8 @@ impl Robot {
     /// >>> y = arm.regressor(q=[0, 1], qd=[1, 0], qd_r=[1, 0], qdd_r=[0, 1])
     /// >>> np.allclose(y @ arm.parameters(), arm.rnea([0, 1], [1, 0], [0, 1]))
     /// True
+    /// >>> arm.regressor(*np.zeros((4, 3, 2))).shape
+    /// (3, 2, 4)
     #[pyo3(signature = (q, qd, qd_r, qdd_r))]
     fn regressor<'py>(
         &self,
@@ -376,9 +407,13 @@ impl Robot {
         qd: &Bound<'py, PyAny>,
         qd_r: &Bound<'py, PyAny>,
         qdd_r: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let y = self.regressor_matrix(py, q, qd, qd_r, qdd_r)?;
-        Ok(matrix_out(py, &y))
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let args = self.regressor_args(q, qd, qd_r, qdd_r)?;
+        if args[0].count.is_none() {
+            let y = self.regressor_matrix(py, &args)?;
+            return Ok(matrix_out(py, &y).into_any());
+        }
+        self.regressor_rows(py, &args, None)
     }
 
     /// The momentum regressor: `Y_p(q, qd) @ theta = H(q) qd`.
@@ -431,14 +466,16 @@ impl Robot {
 
     /// A minimal (base) parameter set: the identifiable linear combinations of `parameters()`.
     ///
-    /// Found numerically, by QR with column pivoting of regressors stacked at random states.
+    /// The first regressor columns, in parameter order, that are independent of the columns
+    /// before them (found numerically from regressors stacked at fixed random states): a property
+    /// of the arm's kinematics, so the same arm gives the same set, names and map here, in
+    /// `base_form()` and in the simulator (`Run.base_parameters`).
     ///
     /// Parameters
     /// ----------
     /// tol : float, optional
-    ///     Relative rank tolerance.
-    /// seed : int, optional
-    ///     Seed of the random states (the same seed gives the same result).
+    ///     Relative rank tolerance: a column is dependent when the part of it the columns before it
+    ///     do not explain is below `tol` times its norm.
     ///
     /// Returns
     /// -------
@@ -453,9 +490,11 @@ impl Robot {
     /// --------
     /// >>> adaptarm.robots.kco89_arm().base_parameters().count
     /// 4
-    #[pyo3(signature = (*, tol = 1e-8, seed = 0))]
-    fn base_parameters(&self, py: Python<'_>, tol: f64, seed: u64) -> PyResult<BaseParameters> {
-        let bp = adaptarm_dynamics::base_parameters::base_parameters(self.dynamics.as_ref(), tol, seed)
+    // tol: adaptarm_dynamics::base_parameters::DEFAULT_TOL, written out for the signature Python shows
+    #[pyo3(signature = (*, tol = 1e-8))]
+    fn base_parameters(&self, py: Python<'_>, tol: f64) -> PyResult<BaseParameters> {
+        let bp = py
+            .detach(|| adaptarm_dynamics::base_parameters::base_parameters(self.dynamics.as_ref(), tol))
             .map_err(|e| to_py_err(py, e))?;
         Ok(BaseParameters::new(bp, self.p()))
     }
@@ -470,8 +509,6 @@ impl Robot {
     /// ----------
     /// tol : float, optional
     ///     Relative rank tolerance (as `base_parameters`).
-    /// seed : int, optional
-    ///     Seed of the random states (as `base_parameters`).
     ///
     /// Returns
     /// -------
@@ -483,9 +520,10 @@ impl Robot {
     /// >>> base = arm.base_form()
     /// >>> base.num_parameters == arm.base_parameters().count
     /// True
-    #[pyo3(signature = (*, tol = 1e-8, seed = 0))]
-    fn base_form(&self, py: Python<'_>, tol: f64, seed: u64) -> PyResult<Robot> {
-        let base = adaptarm_dynamics::base_parameters::base_parameters(self.dynamics.as_ref(), tol, seed)
+    #[pyo3(signature = (*, tol = 1e-8))]
+    fn base_form(&self, py: Python<'_>, tol: f64) -> PyResult<Robot> {
+        let base = py
+            .detach(|| adaptarm_dynamics::base_parameters::base_parameters(self.dynamics.as_ref(), tol))
             .map_err(|e| to_py_err(py, e))?;
         let arm = adaptarm_dynamics::base_parameters::BaseParameterArm::with_base(Arc::clone(&self.dynamics), base)
             .map_err(|e| to_py_err(py, e))?;
@@ -497,20 +535,113 @@ impl Robot {
     }
 }
 
+// ---------------------------------------------------------------------------------------------
+// Batches: (N, dof) arrays in, stacked results out, the loop in Rust with the GIL released.
+
+/// Rows per task of a batch split over the cores: smaller batches run on one thread.
+const ROWS_PER_TASK: usize = 64;
+
+/// `out = m` in row-major order (`m` is column-major).
+fn row_major_into(m: &DMatrix<f64>, out: &mut [f64]) {
+    let cols = m.ncols();
+    for (j, column) in m.column_iter().enumerate() {
+        for (i, x) in column.iter().enumerate() {
+            out[i * cols + j] = *x;
+        }
+    }
+}
+
 impl Robot {
-    /// The Slotine-Li regressor as a matrix (shared with `BaseParameters.regressor`).
-    pub(crate) fn regressor_matrix(
-        &self,
-        py: Python<'_>,
-        q: &Bound<'_, PyAny>,
-        qd: &Bound<'_, PyAny>,
-        qd_r: &Bound<'_, PyAny>,
-        qdd_r: &Bound<'_, PyAny>,
-    ) -> PyResult<DMatrix<f64>> {
-        let (q, qd) = (self.vec("q", q)?, self.vec("qd", qd)?);
-        let (qd_r, qdd_r) = (self.vec("qd_r", qd_r)?, self.vec("qdd_r", qdd_r)?);
+    /// The four regressor arguments as rows of one shape (that of `q`).
+    pub(crate) fn regressor_args(&self, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>, qd_r: &Bound<'_, PyAny>, qdd_r: &Bound<'_, PyAny>) -> PyResult<[Rows; 4]> {
+        let n = self.n();
+        let q = rows("q", q, n, None)?;
+        let qd = rows("qd", qd, n, Some(&q))?;
+        let qd_r = rows("qd_r", qd_r, n, Some(&q))?;
+        let qdd_r = rows("qdd_r", qdd_r, n, Some(&q))?;
+        Ok([q, qd, qd_r, qdd_r])
+    }
+
+    /// The Slotine-Li regressor of one state as a matrix (shared with `BaseParameters.regressor`).
+    pub(crate) fn regressor_matrix(&self, py: Python<'_>, args: &[Rows; 4]) -> PyResult<DMatrix<f64>> {
+        let [q, qd, qd_r, qdd_r] = args;
         let mut y = DMatrix::zeros(self.n(), self.p());
-        self.call(py, |d, ws| d.regressor(ws, &q, &qd, &qd_r, &qdd_r, &mut y))?;
+        self.call(py, |d, ws| d.regressor(ws, &q.data, &qd.data, &qd_r.data, &qdd_r.data, &mut y))?;
         Ok(y)
+    }
+
+    /// The Slotine-Li regressors of `N` rows, shape (N, dof, p), or of the standard columns
+    /// `columns` only (in that order; ascending), shape (N, dof, len(columns)).
+    pub(crate) fn regressor_rows<'py>(&self, py: Python<'py>, args: &[Rows; 4], columns: Option<&[usize]>) -> PyResult<Bound<'py, PyAny>> {
+        let [q, qd, qd_r, qdd_r] = args;
+        let (n, p) = (self.n(), self.p());
+        let m = q.len();
+        let column_map: Option<Vec<usize>> = columns.map(|cols| {
+            let mut map = vec![adaptarm_dynamics::regressor::SKIP; p];
+            for (b, &k) in cols.iter().enumerate() {
+                map[k] = b;
+            }
+            map
+        });
+        let width = columns.map_or(p, <[usize]>::len);
+        let out = self.batch(py, m, n * width, (n, width), |d, ws, y, k, out| {
+            match &column_map {
+                None => d.regressor(ws, q.row(k), qd.row(k), qd_r.row(k), qdd_r.row(k), y)?,
+                Some(map) => d.regressor_columns(ws, q.row(k), qd.row(k), qd_r.row(k), qdd_r.row(k), map, y)?,
+            }
+            row_major_into(y, out);
+            Ok(())
+        })?;
+        array_out(py, &[m, n, width], out)
+    }
+
+    /// Runs `f(dynamics, workspace, scratch, k, out_k)` for every row `k` of a batch of `m`,
+    /// each writing its `width` entries `out_k` of the result, with the GIL released: on this
+    /// thread for a small batch, else over the cores (rayon) in tasks of [`ROWS_PER_TASK`] rows,
+    /// each task with its own workspace and `scratch` matrix (of shape `scratch`). Every row is
+    /// computed the same way whichever thread runs it, so the result does not depend on the
+    /// split.
+    ///
+    /// # Errors
+    ///
+    /// The error of the first row that fails, with that row as the exception's `row` attribute
+    /// and in a note.
+    fn batch<F>(&self, py: Python<'_>, m: usize, width: usize, scratch: (usize, usize), f: F) -> PyResult<Vec<f64>>
+    where
+        F: Fn(&dyn Dynamics, &mut Workspace, &mut DMatrix<f64>, usize, &mut [f64]) -> Result<(), CoreError> + Sync,
+    {
+        use rayon::prelude::*;
+        let dynamics = self.dynamics.as_ref();
+        let mut out = vec![0.0; m * width];
+        let run_task = |(ws, y): &mut (Workspace, DMatrix<f64>), task: usize, chunk: &mut [f64]| -> Result<(), (usize, CoreError)> {
+            for (i, row) in chunk.chunks_mut(width.max(1)).enumerate() {
+                let k = task * ROWS_PER_TASK + i;
+                f(dynamics, ws, y, k, row).map_err(|e| (k, e))?;
+            }
+            Ok(())
+        };
+        let init = || (dynamics.workspace(), DMatrix::zeros(scratch.0, scratch.1));
+        let result: Result<(), (usize, CoreError)> = py.detach(|| {
+            if width == 0 || m == 0 {
+                return Ok(());
+            }
+            if m <= 2 * ROWS_PER_TASK {
+                let mut state = init();
+                return out.chunks_mut(width * ROWS_PER_TASK).enumerate().try_for_each(|(task, chunk)| run_task(&mut state, task, chunk));
+            }
+            let results: Vec<Result<(), (usize, CoreError)>> =
+                out.par_chunks_mut(width * ROWS_PER_TASK).enumerate().map_init(init, |state, (task, chunk)| run_task(state, task, chunk)).collect();
+            // the first failing row, whichever thread found it
+            results.into_iter().find(Result::is_err).unwrap_or(Ok(()))
+        });
+        match result {
+            Ok(()) => Ok(out),
+            Err((k, e)) => {
+                let err = to_py_err(py, e);
+                let _ = err.value(py).setattr("row", k);
+                let _ = err.add_note(py, format!("in row {k} of {m}"));
+                Err(err)
+            }
+        }
     }
 }
