@@ -15,6 +15,9 @@
     (``passivity_based``), and the latter's trajectory is checked against the peer's.
 (c) A batch of 10,000 KCO89 runs with varied gains over all cores (``simulate_batch``): plant
     steps per second.
+(d) Batched dynamics calls on the Panda (9 joints, fingers free): ``rnea``, ``forward_dynamics``,
+    ``mass_matrix``, ``regressor`` and the base regressor on ``(N, 9)`` arrays, N = 1000, per row,
+    against a Python loop calling them one row at a time (``out[k] = f(q[k], ...)``).
 
 Every figure is the best of ``--repeat`` repetitions (the machine is shared).
 
@@ -47,7 +50,7 @@ import adaptarm  # noqa: E402
 import kco89_reference as ref  # noqa: E402
 from sim_cases import PANDA_FINGERS, PANDA_KD, panda_scenario  # noqa: E402
 
-TARGETS = {"numpy": 1000.0, "solve_ivp": 200.0, "panda_us": 5.0, "batch_steps_per_s": 2e7}
+TARGETS = {"numpy": 1000.0, "solve_ivp": 200.0, "panda_us": 5.0, "batch_steps_per_s": 2e7, "batched_calls_ratio": 5.0}
 
 
 def best_of(f: Callable[[], Any], repeat: int, inner: int = 1) -> tuple[float, Any]:
@@ -265,6 +268,55 @@ def batch_case(repeat: int, runs: int) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------------------------------
+# (d) batched calls
+
+
+def batched_calls_case(repeat: int, rows: int = 1000) -> dict[str, Any] | None:
+    """Per-row time of each batched call on `rows` random Panda states, over the cores and (a
+    batch of 128 rows, which runs on the calling thread) on one, against a Python loop of one
+    call per row; and that the two give the same numbers."""
+    try:
+        sys.path.insert(0, str(HERE.parent / "tests"))
+        from conftest import robots_dir
+
+        arm = adaptarm.Robot.from_urdf(robots_dir() / "panda_description" / "urdf" / "panda.urdf")
+    except (ImportError, FileNotFoundError):
+        return None
+    base = arm.base_parameters()
+    rng = np.random.default_rng(0)
+    q, qd, qdd, x = rng.uniform(-1.5, 1.5, (4, rows, arm.dof))
+    tau = arm.rnea(q, qd, qdd)
+    calls = {
+        "rnea": (arm.rnea, (q, qd, qdd)),
+        "forward_dynamics": (arm.forward_dynamics, (q, qd, tau)),
+        "mass_matrix": (arm.mass_matrix, (q,)),
+        "regressor": (arm.regressor, (q, qd, x, qdd)),
+        "base_regressor": (lambda *a: base.regressor(arm, *a), (q, qd, x, qdd)),
+    }
+    out: dict[str, Any] = {"rows": rows, "dof": arm.dof, "base_count": base.count}
+    for name, (f, args) in calls.items():
+        t_batch, batched = best_of(lambda: f(*args), repeat, inner=5)
+        t_one_thread, _ = best_of(lambda: f(*(a[:128] for a in args)), repeat, inner=20)
+
+        def loop() -> np.ndarray:
+            res = np.empty_like(batched)
+            for k in range(rows):
+                res[k] = f(*(a[k] for a in args))
+            return res
+
+        t_loop, looped = best_of(loop, repeat)
+        out[name] = {
+            "batched_us_per_row": t_batch / rows * 1e6,
+            "batched_one_thread_us_per_row": t_one_thread / 128 * 1e6,
+            "loop_us_per_row": t_loop / rows * 1e6,
+            "ratio": t_loop / t_batch,
+            "ratio_one_thread": (t_loop / rows) / (t_one_thread / 128),
+            "max_difference": float(np.max(np.abs(batched - looped))),
+        }
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
 
 
 def verdict(ok: bool) -> str:
@@ -314,9 +366,22 @@ def main(argv: list[str] | None = None) -> int:
     print(f"(c) batch of {c['runs']} KCO89 runs with varied gains over {info['cores']} cores ({c['plant_steps']:.2e} plant steps)")
     print(f"    simulate_batch {c['wall_s']:.3f} s: {c['plant_steps_per_s']:.3e} plant steps per second, {c['runs_per_s']:.0f} runs per second (all completed: {c['all_completed']})")
     print(f"    target >= {TARGETS['batch_steps_per_s']:.0e} plant steps per second: {verdict(c['plant_steps_per_s'] >= TARGETS['batch_steps_per_s'])}")
+
+    d = batched_calls_case(repeat)
+    if d is None:
+        print("\n(d) skipped: pinocchio / example-robot-data not installed")
+    else:
+        print(f"\n(d) batched calls on the Panda ({d['dof']} joints), N = {d['rows']} rows, per row (one thread: a 128-row batch)")
+        for name in ("rnea", "forward_dynamics", "mass_matrix", "regressor", "base_regressor"):
+            e = d[name]
+            print(
+                f"    {name:<17} batched {e['batched_us_per_row']:6.2f} us (one thread {e['batched_one_thread_us_per_row']:6.2f} us)"
+                f"   loop of single calls {e['loop_us_per_row']:6.2f} us   ratio {e['ratio']:5.1f} x (one thread {e['ratio_one_thread']:4.1f} x)"
+                f"   {verdict(e['ratio'] >= TARGETS['batched_calls_ratio'])} (>= {TARGETS['batched_calls_ratio']:.0f} x); same numbers: {e['max_difference']:.0e}"
+            )
     print(f"\nload average at the end {os.getloadavg()[0]:.2f}")
     if args.json is not None:
-        args.json.write_text(json.dumps({"machine": info, "kco89": a, "panda": b, "batch": c, "targets": TARGETS}, indent=2, default=float))
+        args.json.write_text(json.dumps({"machine": info, "kco89": a, "panda": b, "batch": c, "batched_calls": d, "targets": TARGETS}, indent=2, default=float))
     return 0
 
 

@@ -71,7 +71,7 @@ fn the_kept_columns_are_the_first_basis_by_an_independent_computation() {
             let k = bp.independent.iter().filter(|&&c| c < j).count();
             let qk = q.columns(0, k);
             let wj = w.column(j);
-            let residual = (&wj - &qk * (qk.transpose() * &wj)).norm();
+            let residual = (wj - qk * (qk.transpose() * wj)).norm();
             assert!(residual <= 1e-9 * wj.norm().max(1e-300) || wj.norm() <= 1e-9 * hi, "{name}: column {j} is not in the span of the {k} kept columns before it (residual {residual:e} of {:e})", wj.norm());
         }
     }
