@@ -123,12 +123,12 @@ def test_a_row_that_fails_is_named():
 def test_the_gil_is_released_during_a_batch(robot_files):
     """While a large batch runs in another thread, this thread keeps running Python code."""
     arm = adaptarm.Robot.from_urdf(robot_files["panda"])
-    q, qd, qdd, x = states(arm, 20000)
+    q, qd, tau, _ = states(arm, 100_000)
     t0 = time.perf_counter()
-    arm.regressor(q, qd, x, qdd)
+    arm.forward_dynamics(q, qd, tau)
     took = time.perf_counter() - t0
     done = threading.Event()
-    worker = threading.Thread(target=lambda: (arm.regressor(q, qd, x, qdd), done.set()))
+    worker = threading.Thread(target=lambda: (arm.forward_dynamics(q, qd, tau), done.set()))
     ticks, gaps, last = 0, [], time.perf_counter()
     worker.start()
     while not done.is_set():
