@@ -541,12 +541,14 @@ impl Robot {
 /// Rows per task of a batch split over the cores: smaller batches run on one thread.
 const ROWS_PER_TASK: usize = 64;
 
-/// `out = m` in row-major order (`m` is column-major).
+/// `out = m` in row-major order (`m` is column-major): `out` is written in order (it is the
+/// large, memory-resident buffer), `m` read across its columns (it is small, in cache).
 fn row_major_into(m: &DMatrix<f64>, out: &mut [f64]) {
-    let cols = m.ncols();
-    for (j, column) in m.column_iter().enumerate() {
-        for (i, x) in column.iter().enumerate() {
-            out[i * cols + j] = *x;
+    let (rows, cols) = m.shape();
+    let data = m.as_slice();
+    for (i, out_row) in out.chunks_exact_mut(cols.max(1)).take(rows).enumerate() {
+        for (j, x) in out_row.iter_mut().enumerate() {
+            *x = data[j * rows + i];
         }
     }
 }
