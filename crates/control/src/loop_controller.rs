@@ -34,6 +34,12 @@ pub trait LoopController: Send + std::fmt::Debug {
     /// Names for the run's record.
     fn info(&self) -> ControllerInfo;
 
+    /// The base-parameter set its model is parameterised by (`None` for standard parameters or
+    /// a controller without one model of one arm).
+    fn base_parameters(&self) -> Option<&adaptarm_dynamics::base_parameters::BaseParameters> {
+        None
+    }
+
     /// Number of measured joint positions (and velocities).
     fn dof(&self) -> usize;
 

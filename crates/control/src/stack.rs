@@ -905,6 +905,10 @@ impl LoopController for ControllerStack {
         }
     }
 
+    fn base_parameters(&self) -> Option<&adaptarm_dynamics::base_parameters::BaseParameters> {
+        self.model.base_parameters()
+    }
+
     fn dof(&self) -> usize {
         self.n
     }

@@ -677,6 +677,7 @@ impl Engine {
         let n = ctrl.dof();
         let p = ctrl.num_parameters();
         let info_c = ctrl.info();
+        let base_parameters = ctrl.base_parameters().map(Into::into);
         for (what, size) in [("plant joint positions", plant.nq()), ("plant joint velocities", plant.nv())] {
             if size != n {
                 return Err(SimError::Shape { argument: format!("{what} (against the controller's)"), expected: format!("({n},)"), actual: format!("({size},)") });
@@ -777,6 +778,7 @@ impl Engine {
             name,
             joint_names: plant.joint_names(),
             parameter_names: info_c.parameter_names,
+            base_parameters,
             theta_true: thetas[0].clone(),
             theta_true_final: thetas.last().cloned().flatten(),
             mode: match settings.mode {
