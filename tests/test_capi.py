@@ -235,3 +235,30 @@ def test_an_invalid_scenario_lists_every_mistake(lib: ctypes.CDLL, tmp_path: Pat
     urdf_text = b'duration = 1.0\n[robot]\nkind = "urdf"\nurdf = "missing-arm.urdf"\n[controller]\nkind = "pd_gravity"\nkp = 1.0\nkd = 1.0\n[adaptation]\nkind = "none"\n[trajectory]\nkind = "kco89"\n'
     assert lib.adaptarm_controller_from_toml(urdf_text, str(tmp_path).encode(), ctypes.byref(h)) != st["OK"]
     assert str(tmp_path / "missing-arm.urdf") in lib.adaptarm_last_error().decode()
+
+
+def test_the_readme_c_example_compiles_and_runs(library: Path, robot_files: dict, tmp_path: Path) -> None:
+    cc = shutil.which("cc")
+    if cc is None:
+        pytest.skip("no C compiler (cc) found")
+    readme = (ROOT / "README.md").read_text()
+    block = re.search(r"### From C.*?```c\n(.*?)```", readme, re.S)
+    assert block is not None
+    body = block.group(1).replace('#include "adaptarm.h"\n', "")
+    # the example's robot: the model itself at rest (the measurement stays at q_d(0), qd_d(0))
+    prelude = (
+        '#include <stdio.h>\n#include "adaptarm.h"\n'
+        "static int steps = 0;\n#define running (steps < 50)\n"
+        "static void read_joints(double *q, double *qd) { const double q0[7] = {0.0, -0.4, 0.0, -2.0, 0.0, 1.6, 0.8};"
+        " for (int i = 0; i < 7; i++) { q[i] = q0[i]; qd[i] = 0.0; } }\n"
+        "static void send_torques(const double *tau) { steps++; if (steps == 50) printf(\"tau0 %.6f\\n\", tau[0]); }\n"
+        "int main(void) {\n"
+    )
+    src = tmp_path / "readme.c"
+    src.write_text(prelude + body + "return 0;\n}\n")
+    exe = tmp_path / "readme"
+    libdir = str(library.parent)
+    subprocess.run([cc, "-std=c99", "-Wall", "-Werror", f"-I{ROOT / 'include'}", str(src), f"-L{libdir}", "-ladaptarm", f"-Wl,-rpath,{libdir}", "-o", str(exe)], check=True)
+    (tmp_path / "panda.toml").write_text(_panda(robot_files).to_toml())
+    out = subprocess.run([str(exe)], cwd=tmp_path, check=True, capture_output=True, text=True)
+    assert out.stdout.startswith("tau0 "), (out.stdout, out.stderr)
