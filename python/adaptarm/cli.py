@@ -6,8 +6,10 @@ URDF it uses the built-in demonstration arm; ``--builtin kco89`` or ``--builtin 
 closed-form arm of the papers instead. Exit status: 0 when every identity holds to the
 tolerance, 1 when one does not, 2 for a usage error or a model that cannot be loaded.
 
-``adaptarm run FILE [--out DIR]`` runs a scenario file, prints its metrics and certificate, and
-saves the run (``.npz``) and its plots (PNG) in DIR.
+``adaptarm run FILE [--out DIR] [--plant mujoco]`` runs a scenario file, prints its metrics and
+certificate, and saves the run (``.npz``) and its plots (PNG) in DIR. ``--plant mujoco`` runs the
+scenario's controller against MuJoCo instead of adaptarm's own plant (`adaptarm.mujoco_plant`;
+``reproduce`` and ``compare`` take it too).
 
 ``adaptarm reproduce NAME [--out DIR]`` reproduces a paper's simulation (`adaptarm.reproduce`,
 ``--list`` names them): ``kelly1989`` runs the KCO89 reference case (the scenario that ships with
@@ -48,7 +50,7 @@ from typing import Any, Sequence, TextIO
 
 import numpy as np
 
-from . import compare, kinds, plots, report, reproduce, robots, scenarios
+from . import compare, kinds, mujoco_plant, plots, report, reproduce, robots, scenarios
 from ._core import (
     AdaptarmError,
     Robot,
@@ -308,12 +310,25 @@ def _scenario_arg(name: str) -> Scenario:
     return load_scenario(path)
 
 
+def _with_plant(s: Scenario, plant: str | None) -> Scenario:
+    """`s` with ``--plant`` applied (`adaptarm.mujoco_plant.scenario_with_plant`), its notes and
+    the plant printed."""
+    if plant is None:
+        return s
+    s, notes = mujoco_plant.scenario_with_plant(s, plant)
+    print(f"plant: {mujoco_plant.describe(s)}")
+    for note in notes:
+        print(f"  note: {note}")
+    return s
+
+
 def _run(args: argparse.Namespace) -> int:
     try:
         s = _scenario_arg(args.file)
         changes = {path: value for _, path, value in _overrides(args.set, "run")}
         if changes:
             s = s.with_values(changes)
+        s = _with_plant(s, args.plant)
     except (ScenarioError, OSError) as e:
         print(f"adaptarm run: {args.file}: {e}", file=sys.stderr)
         return 2
@@ -331,7 +346,7 @@ def _run(args: argparse.Namespace) -> int:
         run = _simulate_with_progress(s, f"adaptarm run {name}", quiet=args.quiet)
     except SimulationError as e:
         stopped, run = e, e.run
-    except AdaptarmError as e:
+    except (AdaptarmError, ImportError) as e:
         print(f"adaptarm run: {args.file}: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as e:
@@ -366,7 +381,7 @@ def _reproduce(args: argparse.Namespace) -> int:
             print("adaptarm reproduce: name a reproduction (above), e.g. adaptarm reproduce kelly1989", file=sys.stderr)
             return 2
         return 0
-    return reproduce.main(args.paper, args.out, quiet=args.quiet)
+    return reproduce.main(args.paper, args.out, quiet=args.quiet, plant=args.plant or "adaptarm")
 
 
 def _controllers(text: str) -> list[str]:
@@ -415,6 +430,7 @@ def _compare(args: argparse.Namespace) -> int:
         common = {path: value for kind, path, value in sets if kind is None}
         if common:
             s = s.with_values(common)
+        s = _with_plant(s, args.plant)
         name = s.name or Path(args.file).stem
         per_kind = [(k, path, value) for k, path, value in sets if k is not None]
         c = compare.cases(s, chosen, overrides=per_kind)
@@ -455,6 +471,17 @@ def _compare(args: argparse.Namespace) -> int:
     return 0 if not failed else 1
 
 
+def _plant_option(p: argparse.ArgumentParser) -> None:
+    engines = [k["name"] for k in kinds.registry()["plant.engine"]]
+    p.add_argument(
+        "--plant",
+        choices=engines,
+        default=None,
+        help="what integrates the arm: adaptarm's own plant or MuJoCo (pip install 'adaptarm[mujoco]'; a continuous-time "
+        "scenario then runs its controller sampled at its period with a zero-order hold); default: the scenario's plant.engine",
+    )
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="adaptarm", description="Adaptive motion control of robot manipulators.")
     p.add_argument("--version", action="version", version=f"adaptarm {__version__}")
@@ -486,6 +513,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help="change a field, e.g. --set controller.lambda=20 (repeatable)")
     run.add_argument("--no-plots", action="store_true", help="do not write plots")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    _plant_option(run)
     run.set_defaults(func=_run)
 
     listing = "; ".join(f"{n}: {reproduce.module(n).TITLE}" for n in reproduce.names())
@@ -499,6 +527,7 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--list", action="store_true", help="list the reproductions and exit")
     rep.add_argument("--out", default=None, help="output directory (default out/<paper>)")
     rep.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    _plant_option(rep)
     rep.set_defaults(func=_reproduce)
 
     cmp_ = sub.add_parser(
@@ -520,6 +549,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     cmp_.add_argument("--no-plots", action="store_true", help="do not write plots")
     cmp_.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    _plant_option(cmp_)
     cmp_.set_defaults(func=_compare)
     return p
 

@@ -11,6 +11,8 @@
 //! * [`sim`]: `Scenario`, `Run`, `simulate`, `simulate_batch`, `load_run` (the closed-loop simulator).
 //! * [`controller`]: `Controller` (the controller stack for a loop of one's own), `Trajectory`,
 //!   `kinds()` (the registry of kinds).
+//! * [`mujoco_plant`]: MuJoCo as the engine's plant (`plant.engine = "mujoco"`), stepping a Python
+//!   `adaptarm.mujoco_plant.MujocoArm`.
 
 use std::sync::Arc;
 
@@ -21,6 +23,7 @@ pub mod base;
 pub mod controller;
 pub mod convert;
 pub mod errors;
+pub mod mujoco_plant;
 pub mod robot;
 pub mod sim;
 

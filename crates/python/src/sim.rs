@@ -27,7 +27,7 @@ use adaptarm_dynamics::DynamicsError as CoreError;
 use adaptarm_sim::registry::Kind;
 use adaptarm_sim::log::Series;
 use adaptarm_sim::npz::{npy_bytes, npy_f64, read_npz, zip_stored};
-use adaptarm_sim::{run_many, run_scenario, run_scenario_with_progress, Mistake as CoreMistake, Run as CoreRun, RunProgress, Scenario as CoreScenario, SimError};
+use adaptarm_sim::{run_many, Mistake as CoreMistake, Run as CoreRun, RunProgress, Scenario as CoreScenario, SimError};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::create_exception;
@@ -37,6 +37,7 @@ use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyMapping, PyString, P
 use serde_json::Value as Json;
 
 use crate::errors::{to_py_err, AdaptarmError};
+use crate::mujoco_plant;
 use crate::robot::Robot;
 
 create_exception!(
@@ -49,7 +50,7 @@ create_exception!(
     adaptarm,
     SimulationError,
     AdaptarmError,
-    "A run that stopped early (divergence, NaN, a failed dynamics call). Attributes: run (the partial Run with everything logged so far), t (s), kind ('diverged', 'non_finite', 'dynamics_failed', 'step_size_too_small'), index (position in a batch, or None)."
+    "A run that stopped early (divergence, NaN, a failed dynamics call, a failed MuJoCo step). Attributes: run (the partial Run with everything logged so far), t (s), kind ('diverged', 'non_finite', 'dynamics_failed', 'controller_failed', 'step_size_too_small', 'plant_failed', 'cancelled'), index (position in a batch, or None)."
 );
 
 /// The scenario files that ship inside the package, compiled in from the repository's
@@ -115,6 +116,7 @@ pub fn sim_err(py: Python<'_>, e: SimError, scenario_toml: Option<&str>) -> PyEr
         SimError::DynamicsFailed { t, run, .. } => stopped(py, msg, "dynamics_failed", t, *run, scenario_toml),
         SimError::ControllerFailed { t, run, .. } => stopped(py, msg, "controller_failed", t, *run, scenario_toml),
         SimError::StepSizeTooSmall { t, run, .. } => stopped(py, msg, "step_size_too_small", t, *run, scenario_toml),
+        SimError::PlantFailed { t, run, .. } => stopped(py, msg, "plant_failed", t, *run, scenario_toml),
         SimError::Cancelled { t, run } => stopped(py, msg, "cancelled", t, *run, scenario_toml),
     }
 }
@@ -1187,6 +1189,7 @@ pub fn builtin_scenarios() -> Vec<String> {
 pub fn simulate(py: Python<'_>, scenario: &Bound<'_, PyAny>, progress: Option<Py<PyAny>>) -> PyResult<Run> {
     let s = Scenario::from_any(py, scenario)?;
     let text = guarded("simulate", || s.to_toml_string())?;
+    let mut prepared = Some(mujoco_plant::prepare(py, &s)?);
     let watched = progress.is_some() || s.duration / s.sampling.period > WATCHED_STEPS;
     let result = if watched {
         // the run goes on a worker thread; this (main) thread, the one Python delivers signals
@@ -1197,9 +1200,9 @@ pub fn simulate(py: Python<'_>, scenario: &Bound<'_, PyAny>, progress: Option<Py
             let (tx, rx) = mpsc::channel();
             std::thread::scope(|scope| {
                 {
-                    let (s, counter) = (&s, counter.clone());
+                    let (s, counter, plant) = (&s, counter.clone(), prepared.take().flatten());
                     scope.spawn(move || {
-                        let _ = tx.send(catch_unwind(AssertUnwindSafe(|| run_scenario_with_progress(s, counter))));
+                        let _ = tx.send(catch_unwind(AssertUnwindSafe(|| mujoco_plant::run(s, plant, Some(counter)))));
                     });
                 }
                 let mut reported = -1.0;
@@ -1247,7 +1250,8 @@ pub fn simulate(py: Python<'_>, scenario: &Bound<'_, PyAny>, progress: Option<Py
         }
         out
     } else {
-        py.detach(|| catch_unwind(AssertUnwindSafe(|| run_scenario(&s))))
+        let plant = prepared.take().flatten();
+        py.detach(|| catch_unwind(AssertUnwindSafe(|| mujoco_plant::run(&s, plant, None))))
     };
     match result {
         Ok(Ok(run)) => Ok(Run::from_core(run, Some(text))),
@@ -1302,6 +1306,8 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
         list.push(Scenario::from_any(py, &item?)?);
     }
     let texts: Vec<String> = list.iter().map(|s| guarded("simulate_batch", || s.to_toml_string())).collect::<PyResult<_>>()?;
+    // MuJoCo plants are made here, with the GIL held; each run takes its own
+    let plants: Vec<Mutex<Option<mujoco_plant::MujocoHandles>>> = list.iter().map(|s| mujoco_plant::prepare(py, s).map(Mutex::new)).collect::<PyResult<_>>()?;
     let total = list.len();
     let done = AtomicUsize::new(0);
     let cancel = AtomicBool::new(false);
@@ -1311,14 +1317,15 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
     let outcomes: Vec<Outcome> = py.detach(|| {
         let rx = rx;
         std::thread::scope(|scope| {
-            let list = &list;
+            let (list, plants) = (&list, &plants);
             let (done, cancel) = (&done, &cancel);
             scope.spawn(move || {
                 let out = run_many(total, |i| {
                     if cancel.load(Ordering::Relaxed) {
                         return None;
                     }
-                    let r = catch_unwind(AssertUnwindSafe(|| run_scenario(&list[i])));
+                    let plant = plants[i].lock().ok().and_then(|mut p| p.take());
+                    let r = catch_unwind(AssertUnwindSafe(|| mujoco_plant::run(&list[i], plant, None)));
                     done.fetch_add(1, Ordering::Relaxed);
                     Some(r)
                 });

@@ -344,8 +344,8 @@ impl ClosedLoop {
     ///
     /// Before the run: as [`ClosedLoop::validate`], and [`SimError::Control`] for stack parts that
     /// do not fit together. During the run: [`SimError::NonFinite`], [`SimError::Diverged`],
-    /// [`SimError::DynamicsFailed`], [`SimError::ControllerFailed`], [`SimError::StepSizeTooSmall`]
-    /// or (on a cancel request through [`ClosedLoop::progress`]) [`SimError::Cancelled`], each
+    /// [`SimError::DynamicsFailed`], [`SimError::ControllerFailed`], [`SimError::StepSizeTooSmall`],
+    /// [`SimError::PlantFailed`] (a plant that integrates itself failed its step) or (on a cancel request through [`ClosedLoop::progress`]) [`SimError::Cancelled`], each
     /// carrying the partial run.
     pub fn run(self) -> Result<Run, SimError> {
         self.validate()?;
@@ -603,6 +603,7 @@ impl Engine {
         };
         let info = RunInfo {
             name,
+            plant: plant.name().to_string(),
             joint_names: plant.joint_names(),
             parameter_names,
             theta_true: thetas[0].clone(),
@@ -942,6 +943,10 @@ impl Engine {
             StepError::StepSizeTooSmall { h_min } => {
                 let run = self.finish(RunStatus::Stopped { t, reason: "step size too small".into() });
                 SimError::StepSizeTooSmall { t, h_min, run: Box::new(run) }
+            }
+            StepError::Plant { message } => {
+                let run = self.finish(RunStatus::Stopped { t, reason: format!("the plant failed: {message}") });
+                SimError::PlantFailed { t, message, run: Box::new(run) }
             }
         }
     }

@@ -2,8 +2,9 @@
 //!
 //! A run that stops early (NaN, divergence, a singular mass matrix, a step size that underflows)
 //! returns an error that **keeps everything logged up to that point**: the variants
-//! [`SimError::NonFinite`], [`SimError::Diverged`], [`SimError::DynamicsFailed`] and
-//! [`SimError::StepSizeTooSmall`] carry the partial [`Run`], reachable through
+//! [`SimError::NonFinite`], [`SimError::Diverged`], [`SimError::DynamicsFailed`],
+//! [`SimError::ControllerFailed`], [`SimError::StepSizeTooSmall`], [`SimError::PlantFailed`] and
+//! [`SimError::Cancelled`] carry the partial [`Run`], reachable through
 //! [`SimError::partial_run`] / [`SimError::into_partial_run`].
 
 use thiserror::Error;
@@ -136,6 +137,17 @@ pub enum SimError {
         /// Everything logged up to `t`.
         run: Box<Run>,
     },
+    /// A plant that integrates itself (an outside engine such as MuJoCo) failed a step; the run
+    /// stopped at `t`.
+    #[error("the plant failed at t = {t}: {message}; {} rows logged up to then", run.log.len())]
+    PlantFailed {
+        /// Time of the last good state (s).
+        t: f64,
+        /// The plant's message (for MuJoCo: the Python exception, its type and text).
+        message: String,
+        /// Everything logged up to `t`.
+        run: Box<Run>,
+    },
     /// The run was asked to stop ([`crate::RunProgress::cancel`], e.g. on Ctrl-C) and stopped at `t`.
     #[error("the run was cancelled at t = {t}; {} rows logged up to then", run.log.len())]
     Cancelled {
@@ -155,6 +167,7 @@ impl SimError {
             | SimError::DynamicsFailed { run, .. }
             | SimError::ControllerFailed { run, .. }
             | SimError::StepSizeTooSmall { run, .. }
+            | SimError::PlantFailed { run, .. }
             | SimError::Cancelled { run, .. } => Some(run),
             _ => None,
         }
@@ -168,6 +181,7 @@ impl SimError {
             | SimError::DynamicsFailed { run, .. }
             | SimError::ControllerFailed { run, .. }
             | SimError::StepSizeTooSmall { run, .. }
+            | SimError::PlantFailed { run, .. }
             | SimError::Cancelled { run, .. } => Some(*run),
             _ => None,
         }
@@ -203,5 +217,11 @@ pub enum StepError {
     StepSizeTooSmall {
         /// The minimum step.
         h_min: f64,
+    },
+    /// A plant that integrates itself failed its step ([`crate::Plant::step`]).
+    #[error("{message}")]
+    Plant {
+        /// What failed, in the plant's words.
+        message: String,
     },
 }

@@ -54,7 +54,7 @@ pub use plant::{ArmPlant, Friction, PayloadChange, Plant};
 pub use adaptarm_control::{ControllerStack, StackParts, TorqueLimits, VelocitySource};
 pub use progress::RunProgress;
 pub use rk4::Rk4;
-pub use runner::{build_loop, build_stack, build_stack_for, run_batch, stack_parts, run_many, run_scenario, run_scenario_and_save, run_scenario_with_progress, sweep};
+pub use runner::{build_loop, build_loop_with, build_stack, build_stack_for, run_batch, stack_parts, run_many, run_scenario, run_scenario_and_save, run_scenario_with_progress, sweep};
 pub use registry::{registry, Kind, KindCategory, KindEntry};
 pub use scenario::{load_scenario, Scenario, StackSpec};
 pub use npz::{read_npz, save_run};

@@ -229,6 +229,8 @@ pub enum RunStatus {
 pub struct RunInfo {
     /// The scenario's name (empty when built from Rust).
     pub name: String,
+    /// The plant's name ([`crate::Plant::name`]: `"arm"` for adaptarm's own, `"mujoco/rk4"`, ...).
+    pub plant: String,
     /// Joint names.
     pub joint_names: Vec<String>,
     /// Parameter names of the controller's parameterisation.

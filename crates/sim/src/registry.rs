@@ -1,5 +1,5 @@
-//! The one registry of kinds: every robot, controller, adaptation law, leakage, velocity source,
-//! trajectory, sampling mode, integrator and parameterisation a scenario can name is a variant of
+//! The one registry of kinds: every robot, plant engine, controller, adaptation law, leakage,
+//! velocity source, trajectory, sampling mode, integrator and parameterisation a scenario can name is a variant of
 //! one enum here, with its name, a one-line summary, the fields it requires and the ones it
 //! accepts. Scenario validation, the runner's builders (exhaustive `match`es, no fallback), the
 //! adaptive flag, the certificate's theory and constants, the Python and command-line lists and
@@ -118,6 +118,31 @@ kinds! {
 }
 
 kinds! {
+    /// What integrates the plant (`plant.engine`).
+    pub enum PlantEngine ("plant.engine") {
+        /// adaptarm's own plant (`ArmPlant` under the engine's integrator).
+        Adaptarm = "adaptarm", "adaptarm's own plant: the true arm's forward dynamics integrated by sampling.integrator", required [], optional [];
+        /// MuJoCo, built and stepped by the Python package.
+        Mujoco = "mujoco", "MuJoCo (the Python package mujoco, pip install adaptarm[mujoco]): the arm as an MJCF model (URDF inertias kept exactly), mj_step at sampling.period / substeps, the controller sampled with a zero-order hold; run from Python (adaptarm.simulate, adaptarm run)", required [], optional ["mujoco_integrator"];
+    }
+}
+
+kinds! {
+    /// MuJoCo's integrator for `plant.engine = "mujoco"` (`plant.mujoco_integrator`, MuJoCo's
+    /// `opt.integrator`).
+    pub enum MujocoIntegrator ("plant.mujoco_integrator") {
+        /// mjINT_RK4.
+        Rk4 = "rk4", "MuJoCo's classical 4th-order Runge-Kutta (mjINT_RK4): the same scheme as adaptarm's RK4 at the same step (the default here)", required [], optional [];
+        /// mjINT_EULER, MuJoCo's own default.
+        Euler = "euler", "MuJoCo's default, semi-implicit Euler (mjINT_EULER: velocity first, then position with the new velocity; joint damping implicit)", required [], optional [];
+        /// mjINT_IMPLICITFAST.
+        Implicitfast = "implicitfast", "MuJoCo's implicit-in-velocity Euler without the Coriolis derivatives (mjINT_IMPLICITFAST)", required [], optional [];
+        /// mjINT_IMPLICIT.
+        Implicit = "implicit", "MuJoCo's implicit-in-velocity Euler (mjINT_IMPLICIT)", required [], optional [];
+    }
+}
+
+kinds! {
     /// The controller (`controller.kind`), every one of the KCO89 structure
     /// `tau = Phi(q, q', f1, f2) theta^ - K_D f3`.
     pub enum ControllerKind ("controller.kind") {
@@ -228,6 +253,13 @@ kinds! {
     }
 }
 
+impl Default for PlantEngine {
+    /// adaptarm's own plant.
+    fn default() -> Self {
+        PlantEngine::Adaptarm
+    }
+}
+
 /// The registry as data: for every kind enum, its field and its variants with their summaries,
 /// fields and flags (`adaptive` for controllers), for the Python and command-line lists and the
 /// documentation of the scenario format.
@@ -286,6 +318,8 @@ fn entries<K: Kind>(extra: impl Fn(K) -> Extra) -> KindCategory {
 pub fn registry() -> Vec<KindCategory> {
     vec![
         entries(plain::<RobotKind>),
+        entries(plain::<PlantEngine>),
+        entries(plain::<MujocoIntegrator>),
         entries(|k: ControllerKind| (Some(k.is_adaptive()), Some(k.theory()), Some(k.gain_roles()))),
         entries(plain::<LawKind>),
         entries(plain::<LeakageKind>),

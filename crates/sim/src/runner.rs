@@ -23,10 +23,10 @@ use crate::error::SimError;
 use crate::log::Run;
 use crate::metrics::MetricsOptions;
 use crate::passivity::MonitorConfig;
-use crate::plant::{ArmPlant, Friction, PayloadChange};
+use crate::plant::{ArmPlant, Friction, PayloadChange, Plant};
 use crate::progress::RunProgress;
-use crate::registry::{each, IntegratorKind, ModeKind};
-use crate::robot::build_robot;
+use crate::registry::{each, IntegratorKind, ModeKind, PlantEngine};
+use crate::robot::{build_robot, BuiltRobot};
 use crate::scenario::{Scenario, StackSpec};
 use crate::sensor::{Delay, GaussianNoise, Quantisation, SensorChain};
 
@@ -37,11 +37,23 @@ use crate::sensor::{Delay, GaussianNoise, Quantisation, SensorChain};
 ///
 /// [`SimError::Invalid`] for mistakes that need the robot to be found (the scenario was
 /// validated when read); [`SimError::Control`] or [`SimError::BadOption`] for a block that
-/// refuses its gains.
+/// refuses its gains; [`SimError::BadOption`] for `plant.engine = "mujoco"`, whose plant this
+/// crate cannot build (the Python package builds it and passes it to [`build_loop_with`]).
 pub fn build_loop(s: &Scenario) -> Result<ClosedLoop, SimError> {
-    let robot = build_robot(s).map_err(|mistakes| SimError::Invalid { mistakes })?;
-    let n = robot.plant.dof();
+    if s.plant.engine != PlantEngine::Adaptarm {
+        return Err(SimError::BadOption {
+            name: "plant.engine".into(),
+            value: format!("\"{}\"", s.plant.engine),
+            allowed: "\"adaptarm\" here: an outside engine's plant is built by its own package (for \"mujoco\": adaptarm.simulate in Python) and given to adaptarm_sim::build_loop_with".into(),
+        });
+    }
+    build_loop_with(s, |_, arm| Ok(Box::new(arm)))
+}
 
+/// The scenario's plant as adaptarm simulates it: the true arm with its friction, payload change
+/// and disturbance.
+fn arm_plant(s: &Scenario, robot: &BuiltRobot) -> Result<ArmPlant, SimError> {
+    let n = robot.plant.dof();
     let mut plant = ArmPlant::new(robot.plant.clone());
     if s.plant.viscous.is_some() || s.plant.coulomb.is_some() {
         let mut f = Friction::new(each(&s.plant.viscous, n, 0.0), each(&s.plant.coulomb, n, 0.0))?;
@@ -57,9 +69,25 @@ pub fn build_loop(s: &Scenario) -> Result<ClosedLoop, SimError> {
         dist.end = d.end.unwrap_or(f64::INFINITY);
         plant = plant.with_disturbance(Arc::new(dist));
     }
+    Ok(plant)
+}
+
+/// [`build_loop`] with the plant made by `plant` from the scenario's [`ArmPlant`] (whatever
+/// `plant.engine` says): the way an outside engine's plant (MuJoCo, built by the Python package)
+/// enters the loop, with everything else (controller stack, sensors, monitors, settings, initial
+/// state, true parameters) exactly as for adaptarm's own plant.
+///
+/// # Errors
+///
+/// As [`build_loop`] (except the refusal of `plant.engine`), and whatever `plant` returns.
+pub fn build_loop_with(s: &Scenario, plant: impl FnOnce(&Scenario, ArmPlant) -> Result<Box<dyn Plant>, SimError>) -> Result<ClosedLoop, SimError> {
+    let robot = build_robot(s).map_err(|mistakes| SimError::Invalid { mistakes })?;
+    let n = robot.plant.dof();
+    let arm = arm_plant(s, &robot)?;
 
     let (parts, gain_inv) = stack_parts(&StackSpec::of(s), &robot.model)?;
-    let mut cl = ClosedLoop::from_parts(plant, parts);
+    let mut cl = ClosedLoop::from_parts(arm.clone(), parts);
+    cl.plant = plant(s, arm)?;
     cl.name = s.name.clone();
     cl.theta_true = robot.theta_true.clone();
 

@@ -20,6 +20,9 @@
 //! # inertia_check = "physical"    # urdf: "physical" (triangle inequality too) | "semidefinite"
 //!
 //! [plant]                         # effects on the simulated arm only
+//! # engine = "adaptarm"           # | "mujoco": MuJoCo integrates the arm (sampled mode; run from
+//! #                               #   Python; see adaptarm.mujoco_plant)
+//! # mujoco_integrator = "rk4"     # mujoco: | "euler" (MuJoCo's default) | "implicitfast" | "implicit"
 //! # viscous = 0.1                 # unmodelled friction per joint (one number or a list)
 //! # coulomb = 0.05
 //! # coulomb_smoothing = 0.0       # velocity scale of tanh(q'/eps); 0: exact sign
@@ -119,7 +122,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use crate::error::{Mistake, SimError};
-use crate::registry::{ControllerKind, IntegratorKind, Kind, LawKind, LeakageKind, ModeKind, Parameterisation, RobotKind, TrajectoryKind, VelocityKind};
+use crate::registry::{ControllerKind, IntegratorKind, Kind, LawKind, LeakageKind, ModeKind, MujocoIntegrator, Parameterisation, PlantEngine, RobotKind, TrajectoryKind, VelocityKind};
 use crate::robot::build_robot;
 use crate::toml_reader::{join, Check, GainSpec, PerJoint, Rule, Section};
 
@@ -190,9 +193,14 @@ pub struct DisturbanceSpec {
     pub end: Option<f64>,
 }
 
-/// Effects on the simulated arm only.
+/// Effects on the simulated arm only, and what integrates it.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct PlantSpec {
+    /// What integrates the plant (default adaptarm's own).
+    pub engine: PlantEngine,
+    /// MuJoCo's integrator (`engine = "mujoco"` only; default RK4 there).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mujoco_integrator: Option<MujocoIntegrator>,
     /// Viscous friction.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub viscous: Option<PerJoint>,
@@ -829,6 +837,7 @@ fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path) -> Option<Scenario
     if let (Some(ctrl), Some(law)) = (&controller, &adaptation) {
         adaptive_check(c, ctrl, law);
     }
+    mujoco_check(c, &plant, &sampling);
     if sampling.mode == ModeKind::Continuous {
         if observer.kind == VelocityKind::FiniteDifference {
             c.push("observer.kind", "\"finite_difference\"", "\"none\", \"dirty_derivative\" or \"pt01\" in continuous mode (finite differences need sampling.mode = \"sampled\")");
@@ -919,7 +928,11 @@ fn parse_robot(c: &mut Check, s: Section) -> Option<RobotSpec> {
 }
 
 fn parse_plant(c: &mut Check, s: Section) -> PlantSpec {
-    s.unknown(c, &["viscous", "coulomb", "coulomb_smoothing", "payload", "disturbance"]);
+    s.unknown(c, &["engine", "mujoco_integrator", "viscous", "coulomb", "coulomb_smoothing", "payload", "disturbance"]);
+    let engine = s.kind::<PlantEngine>(c, "engine", false).unwrap_or_default();
+    let mujoco_integrator = s.kind::<MujocoIntegrator>(c, "mujoco_integrator", false);
+    s.kind_fields(c, "engine", engine, &["mujoco_integrator"]);
+    let mujoco_integrator = (engine == PlantEngine::Mujoco).then(|| mujoco_integrator.unwrap_or(MujocoIntegrator::Rk4));
     let viscous = s.per_joint(c, "viscous", Rule::NonNegative);
     let coulomb = s.per_joint(c, "coulomb", Rule::NonNegative);
     let coulomb_smoothing = s.number(c, "coulomb_smoothing", Rule::NonNegative).unwrap_or(0.0);
@@ -966,7 +979,33 @@ fn parse_plant(c: &mut Check, s: Section) -> PlantSpec {
         }
         spec
     });
-    PlantSpec { viscous, coulomb, coulomb_smoothing, payload, disturbance }
+    PlantSpec { engine, mujoco_integrator, viscous, coulomb, coulomb_smoothing, payload, disturbance }
+}
+
+/// What MuJoCo cannot run as adaptarm's plant would (`plant.engine = "mujoco"`): a continuous-time
+/// controller (MuJoCo steps itself), an adaptive integrator, and Coulomb friction (MuJoCo's
+/// `frictionloss` is a soft constraint with stiction, not `Fc sgn(q')` or `Fc tanh(q'/eps)`).
+fn mujoco_check(c: &mut Check, plant: &PlantSpec, sampling: &SamplingSpec) {
+    if plant.engine != PlantEngine::Mujoco {
+        return;
+    }
+    if sampling.mode == ModeKind::Continuous {
+        c.push("sampling.mode", "\"continuous\"", "\"sampled\" with plant.engine = \"mujoco\" (MuJoCo integrates the arm itself; the controller runs every sampling.period with a zero-order hold)");
+    }
+    if sampling.integrator != IntegratorKind::Rk4 {
+        c.push(
+            "sampling.integrator",
+            format!("\"{}\"", sampling.integrator),
+            "\"rk4\" with plant.engine = \"mujoco\" (MuJoCo's step is sampling.period / sampling.substeps; plant.mujoco_integrator chooses MuJoCo's integrator)",
+        );
+    }
+    if plant.coulomb.is_some() {
+        c.push(
+            "plant.coulomb",
+            "Coulomb friction",
+            "nothing with plant.engine = \"mujoco\": MuJoCo's dry friction (frictionloss) is a soft constraint with stiction, not adaptarm's Fc sgn(q') or Fc tanh(q'/eps) (viscous friction is carried over as joint damping)",
+        );
+    }
 }
 
 fn parse_model(c: &mut Check, s: Section) -> ModelSpec {

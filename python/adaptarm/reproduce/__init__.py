@@ -5,10 +5,11 @@ defines
 
 * ``TITLE``: one line, shown by ``adaptarm reproduce --list`` and the command's help;
 * ``VERDICT``: the last line printed when every check holds, and when one does not;
-* ``reproduce(out, *, plots=True, progress=None) -> Outcome``: runs the paper's cases, writes
-  the report, tables, runs and figures into ``out`` and says whether the paper's facts hold
-  (`progress` is an ``adaptarm._progress.Progress``: ``progress.run(fraction)`` for one run,
-  ``progress.batch(done, total)`` for a batch).
+* ``reproduce(out, *, plots=True, progress=None, plant="adaptarm") -> Outcome``: runs the
+  paper's cases, writes the report, tables, runs and figures into ``out`` and says whether the
+  paper's facts hold (`progress` is an ``adaptarm._progress.Progress``: ``progress.run(fraction)``
+  for one run, ``progress.batch(done, total)`` for a batch; ``plant = "mujoco"`` runs every case
+  against MuJoCo, `plant_scenario`).
 
 and draws its figures and writes its report with the shared helpers of `adaptarm.plots`
 (`~adaptarm.plots.new_figure`, `~adaptarm.plots.joint_axes`, `~adaptarm.plots.save_figure`, the
@@ -32,11 +33,12 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 from .. import plots as _plots
 from .._progress import Progress
 
-__all__ = ["REGISTRY", "Outcome", "main", "module", "names"]
+__all__ = ["REGISTRY", "Outcome", "main", "module", "names", "plant_scenario"]
 
 REGISTRY: dict[str, str] = {
     "kelly1989": "kelly1989",
@@ -98,10 +100,40 @@ def module(name: str) -> ModuleType:
     return importlib.import_module(f"{__name__}.{REGISTRY[name]}")
 
 
-def main(name: str, out: str | os.PathLike[str] | None = None, *, quiet: bool = False, plots: bool = True) -> int:
-    """``adaptarm reproduce NAME [--out DIR]``: runs the reproduction, prints its report, the
-    files written and its verdict; returns the exit status (0 when every check holds, 1 when one
-    does not or a run stopped early).
+def plant_scenario(scenario: Any, plant: str) -> tuple[Any, list[str]]:
+    """A reproduction's scenario with ``plant.engine = plant`` (unchanged for ``"adaptarm"``) and
+    the notes on what else changed (`adaptarm.mujoco_plant.scenario_with_plant`).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    plant : {"adaptarm", "mujoco"}
+
+    Returns
+    -------
+    (Scenario, list of str)
+    """
+    if plant == "adaptarm":
+        return scenario, []
+    from ..mujoco_plant import scenario_with_plant
+
+    return scenario_with_plant(scenario, plant)
+
+
+def plant_lines(scenario: Any, notes: list[str]) -> list[str]:
+    """The report's lines on the plant of a reproduction run against an outside engine (none for
+    adaptarm's own plant)."""
+    if scenario.get("plant.engine", "adaptarm") == "adaptarm":
+        return []
+    from ..mujoco_plant import describe
+
+    return [f"Plant: {describe(scenario)}.", *[f"Note: {n}." for n in notes], ""]
+
+
+def main(name: str, out: str | os.PathLike[str] | None = None, *, quiet: bool = False, plots: bool = True, plant: str = "adaptarm") -> int:
+    """``adaptarm reproduce NAME [--out DIR] [--plant mujoco]``: runs the reproduction, prints its
+    report, the files written and its verdict; returns the exit status (0 when every check holds,
+    1 when one does not or a run stopped early).
 
     Parameters
     ----------
@@ -113,17 +145,21 @@ def main(name: str, out: str | os.PathLike[str] | None = None, *, quiet: bool = 
         No progress on stderr.
     plots : bool, optional
         Write the figures (skipped, with a message, when matplotlib is missing).
+    plant : {"adaptarm", "mujoco"}, optional
+        What integrates the arms (default adaptarm's own plant; the default output directory is
+        then ``out/<name>_mujoco``).
 
     Returns
     -------
     int
     """
     mod = module(name)
-    d = Path(out) if out is not None else Path("out") / name
+    default = name if plant == "adaptarm" else f"{name}_{plant}"
+    d = Path(out) if out is not None else Path("out") / default
     plots = plots and _plots.available("reproduce")
     progress = Progress(f"adaptarm reproduce {name}", quiet=quiet)
     try:
-        outcome: Outcome = mod.reproduce(d, plots=plots, progress=progress)
+        outcome: Outcome = mod.reproduce(d, plots=plots, progress=progress, plant=plant)
     finally:
         progress.done()
     if outcome.stopped is not None:

@@ -27,7 +27,7 @@ import numpy as np
 from .. import plots as _plots
 from .. import report, scenarios
 from .._core import Run, SimulationError, simulate
-from . import Outcome
+from . import Outcome, plant_lines, plant_scenario
 
 __all__ = ["TITLE", "VERDICT", "checks", "figures", "reproduce"]
 
@@ -112,7 +112,7 @@ def figures(run: Run, out: str | os.PathLike[str]) -> list[Path]:
     return paths
 
 
-def reproduce(out: str | os.PathLike[str], *, plots: bool = True, progress: Any = None) -> Outcome:
+def reproduce(out: str | os.PathLike[str], *, plots: bool = True, progress: Any = None, plant: str = "adaptarm") -> Outcome:
     """Runs the KCO89 case and writes its run, scenario, report, metrics, certificate and figures
     to `out`.
 
@@ -124,24 +124,32 @@ def reproduce(out: str | os.PathLike[str], *, plots: bool = True, progress: Any 
         Write the figures (needs matplotlib).
     progress : adaptarm._progress.Progress, optional
         Shows the fraction of the run done.
+    plant : {"adaptarm", "mujoco"}, optional
+        What integrates the arm: adaptarm's own plant (the paper's continuous-time case) or MuJoCo
+        (the controller then sampled at 1 kHz with a zero-order hold; see
+        `adaptarm.reproduce.plant_scenario`).
 
     Returns
     -------
     Outcome
     """
     d = Path(out)
+    scenario, notes = plant_scenario(scenarios.load("kco89"), plant)
     try:
-        run = simulate(scenarios.load("kco89"), progress=None if progress is None else progress.run)
+        run = simulate(scenario, progress=None if progress is None else progress.run)
     except SimulationError as e:
         e.run.save(d / "kelly1989_partial.npz")
         return Outcome(stopped=f"the KCO89 case stopped early: {e}")
     written = [d / "kelly1989.npz"]
     run.save(written[0])
-    written.append(scenarios.write("kco89", d / "scenario.toml"))
+    if plant == "adaptarm":
+        written.append(scenarios.write("kco89", d / "scenario.toml"))
+    else:
+        written += report.write_texts(d, {"scenario.toml": scenario.to_toml()})
     cks = checks(run)
     table = report.metrics_table(run)
     cert = report.certificate_text(run)
-    lines = [f"# {TITLE}", "", report.summary(run), "", "## Metrics", "", table, "", "## Certificate", "", cert, "", "## The paper's figures 5-9", ""]
+    lines = [f"# {TITLE}", "", *plant_lines(scenario, notes), report.summary(run), "", "## Metrics", "", table, "", "## Certificate", "", cert, "", "## The paper's figures 5-9", ""]
     lines += report.check_lines(cks)
     text = "\n".join(lines)
     written += report.write_texts(

@@ -45,7 +45,7 @@ import numpy as np
 from .. import plots as _plots
 from .. import report, scenarios
 from .._core import Run, Scenario, simulate_batch
-from . import Outcome
+from . import Outcome, plant_lines, plant_scenario
 
 __all__ = [
     "INITIAL_ESTIMATES",
@@ -133,20 +133,23 @@ def _desired_start() -> np.ndarray:
     return np.array([q1, q2])
 
 
-def build_scenarios(*, noise: bool = True) -> dict[str, Scenario]:
+def build_scenarios(*, noise: bool = True, plant: str = "adaptarm") -> dict[str, Scenario]:
     """The scenarios of the reproduction (see `Results.runs` for the names).
 
     Parameters
     ----------
     noise : bool, optional
         Include the noise comparison (12 more runs).
+    plant : {"adaptarm", "mujoco"}, optional
+        What integrates the arm (`adaptarm.reproduce.plant_scenario`; PT01's cases are sampled
+        already, so nothing else changes).
 
     Returns
     -------
     dict of str to Scenario
     """
-    pt01 = scenarios.load("pt01")
-    pbc = scenarios.load("pt01_passivity")
+    pt01, _ = plant_scenario(scenarios.load("pt01"), plant)
+    pbc, _ = plant_scenario(scenarios.load("pt01_passivity"), plant)
     out: dict[str, Scenario] = {}
     for label, theta in INITIAL_ESTIMATES.items():
         out[f"pt01_{label}"] = pt01.with_values({"initial.theta_hat": list(theta)})
@@ -165,7 +168,7 @@ def build_scenarios(*, noise: bool = True) -> dict[str, Scenario]:
     return out
 
 
-def run_all(*, noise: bool = True, progress: Callable[[int, int], object] | None = None) -> Results:
+def run_all(*, noise: bool = True, progress: Callable[[int, int], object] | None = None, plant: str = "adaptarm") -> Results:
     """Runs every scenario of the reproduction over all cores.
 
     Parameters
@@ -174,12 +177,14 @@ def run_all(*, noise: bool = True, progress: Callable[[int, int], object] | None
         Include the noise comparison.
     progress : callable, optional
         ``progress(done, total)``, as for `adaptarm.simulate_batch`.
+    plant : {"adaptarm", "mujoco"}, optional
+        What integrates the arm.
 
     Returns
     -------
     Results
     """
-    scen = build_scenarios(noise=noise)
+    scen = build_scenarios(noise=noise, plant=plant)
     runs = simulate_batch(list(scen.values()), progress=progress)
     return Results(runs=dict(zip(scen, runs, strict=True)), scenarios=scen)
 
@@ -613,7 +618,7 @@ def figures(res: Results, out: _Dir) -> list[Path]:
     return files
 
 
-def reproduce(out: _Dir, *, plots: bool = True, progress: Any = None) -> Outcome:
+def reproduce(out: _Dir, *, plots: bool = True, progress: Any = None, plant: str = "adaptarm") -> Outcome:
     """Runs the whole reproduction and writes its report, tables, runs and figures to ``out``.
 
     Parameters
@@ -624,6 +629,8 @@ def reproduce(out: _Dir, *, plots: bool = True, progress: Any = None) -> Outcome
         Write the PNG figures (needs matplotlib).
     progress : adaptarm._progress.Progress, optional
         Shows ``done/total`` of the batch.
+    plant : {"adaptarm", "mujoco"}, optional
+        What integrates the arm (`adaptarm.reproduce.plant_scenario`).
 
     Returns
     -------
@@ -632,20 +639,24 @@ def reproduce(out: _Dir, *, plots: bool = True, progress: Any = None) -> Outcome
     """
     d = Path(out)
     d.mkdir(parents=True, exist_ok=True)
-    res = run_all(noise=True, progress=None if progress is None else progress.batch)
+    res = run_all(noise=True, progress=None if progress is None else progress.batch, plant=plant)
     written: list[Path] = []
     for name in ("pt01_A", "pt01_B", "passivity_4ms", "passivity_2ms"):
         path = d / f"{name}.npz"
         res.runs[name].save(path)
         written.append(path)
     for name in ("pt01", "pt01_passivity"):
-        written.append(scenarios.write(name, d / f"{name}.toml"))
+        if plant == "adaptarm":
+            written.append(scenarios.write(name, d / f"{name}.toml"))
+        else:
+            written += report.write_texts(d, {f"{name}.toml": plant_scenario(scenarios.load(name), plant)[0].to_toml()})
     cks = checks(res)
     parts = [
         f"# {TITLE}",
         "",
         "Scenarios: pt01 (PT01 controller + observer, gradient law) and pt01_passivity (PT01 eq. 29), as shipped with the package.",
         "",
+        *plant_lines(res.scenarios["pt01_A"], []),
         "## Beside the paper's figures",
         "",
         paper_table(res),
