@@ -19,6 +19,10 @@
     write without adaptarm).
 (c) A batch of 10,000 KCO89 runs with varied gains over all cores (``simulate_batch``): plant
     steps per second.
+(m) The Panda case of (b) (adapting) with MuJoCo as the plant (``plant.engine = "mujoco"``, RK4 and
+    semi-implicit Euler at the same 1 ms step), per control step beside adaptarm's own plant, with
+    MuJoCo's own ``mj_step`` and a plain Python loop of `adaptarm.Controller` and
+    `adaptarm.mujoco_plant.MujocoArm` (``examples/mujoco_loop.py``'s loop) beside them.
 
 Every figure is the best of ``--repeat`` repetitions (the machine is shared).
 
@@ -324,6 +328,70 @@ def batch_case(repeat: int, runs: int) -> dict[str, Any]:
 # ---------------------------------------------------------------------------------------------
 
 
+# ---------------------------------------------------------------------------------------------
+# (m) MuJoCo as the plant
+
+
+def mujoco_case(repeat: int, duration: float) -> dict[str, Any] | None:
+    """The Panda Slotine-Li case (adapting, sampled at 1 kHz, one plant step per control step),
+    per control step: adaptarm's own plant (RK4) against MuJoCo's (RK4 and Euler) in the same
+    engine, MuJoCo's bare ``mj_step`` (RK4) on the same model, and the same loop written in
+    Python around `adaptarm.Controller` and `MujocoArm`; and how far the RK4 runs' ``q`` differ."""
+    try:
+        import mujoco
+        from conftest import robots_dir
+
+        from adaptarm.mujoco_plant import MujocoArm
+    except ImportError:
+        return None
+    urdf = robots_dir() / "panda_description" / "urdf" / "panda.urdf"
+    lean = {"output": {"decimation": 1, "monitors": False, "metrics_after": 0.0}, "sampling": {"mode": "sampled", "substeps": 1}}
+    own = adaptarm.Scenario.from_dict(panda_scenario(urdf, "slotine_li", duration=duration, **lean))
+    variants = {
+        "adaptarm": own,
+        "mujoco_rk4": own.with_values({"plant.engine": "mujoco", "plant.mujoco_integrator": "rk4"}),
+        "mujoco_euler": own.with_values({"plant.engine": "mujoco", "plant.mujoco_integrator": "euler"}),
+    }
+    out: dict[str, Any] = {"steps": int(round(duration / 1e-3)), "mujoco": mujoco.__version__}
+    runs = {}
+    for key, sc in variants.items():
+        short = sc.with_values({"duration": 0.01})
+        t_short, _ = best_of(lambda short=short: adaptarm.simulate(short), repeat)
+        t, run = best_of(lambda sc=sc: adaptarm.simulate(sc), repeat)
+        out[f"{key}_us_per_step"] = (t - t_short) / (run.info["control_steps"] - 10) * 1e6
+        runs[key] = run
+    out["rk4_max_q_difference"] = float(np.abs(runs["adaptarm"].q - runs["mujoco_rk4"].q).max())
+    out["euler_max_q_difference"] = float(np.abs(runs["adaptarm"].q - runs["mujoco_euler"].q).max())
+
+    arm = MujocoArm.from_scenario(variants["mujoco_rk4"])
+    steps = out["steps"]
+    m, d = arm.model, arm.data
+
+    def bare() -> None:
+        for _ in range(steps):
+            mujoco.mj_step(m, d)
+
+    arm.reset(np.zeros(7), np.zeros(7))
+    t_bare, _ = best_of(bare, repeat)
+    out["bare_mj_step_rk4_us"] = t_bare / steps * 1e6
+
+    def python_loop() -> np.ndarray:
+        ctrl = adaptarm.Controller.from_scenario(variants["mujoco_rk4"])
+        q, qd, _ = variants["mujoco_rk4"].trajectory()(0.0)
+        arm.reset(q, qd)
+        for k in range(steps):
+            t = k * 1e-3
+            q, qd = arm.state()
+            arm.set_torque(ctrl.step(t, q, qd))
+            arm.step(t, t + 1e-3)
+        return q
+
+    t_loop, _ = best_of(python_loop, max(2, repeat // 2))
+    out["python_loop_us_per_step"] = t_loop / steps * 1e6
+    out["ratio_mujoco_rk4"] = out["mujoco_rk4_us_per_step"] / out["adaptarm_us_per_step"]
+    return out
+
+
 def verdict(ok: bool) -> str:
     return "meets target" if ok else "MISSES target"
 
@@ -376,13 +444,24 @@ def main(argv: list[str] | None = None) -> int:
         print(f"    the same law in numpy on pin.computeJointTorqueRegressor       {st['pinocchio_numpy_us_per_step']:8.2f} us per step   ({st['ratio']:.1f} x)")
         print(f"    target <= {TARGETS['stack_step_us']:.0f} us per step: {verdict(st['adaptarm_us_per_step'] <= TARGETS['stack_step_us'])}\n")
 
+    mj = mujoco_case(repeat, 0.5 if args.quick else 2.0)
+    if mj is None:
+        print("(m) skipped: mujoco / example-robot-data not installed\n")
+    else:
+        print(f"(m) the Panda case of (b), adapting, with MuJoCo {mj['mujoco']} as the plant ({mj['steps']} control steps, one plant step of 1 ms each)")
+        print(f"    adaptarm.simulate, adaptarm's own plant (RK4)                  {mj['adaptarm_us_per_step']:8.2f} us per control step")
+        print(f"    adaptarm.simulate, plant.engine = \"mujoco\" (MuJoCo RK4)        {mj['mujoco_rk4_us_per_step']:8.2f} us per control step   ({mj['ratio_mujoco_rk4']:.1f} x; max |q diff| {mj['rk4_max_q_difference']:.1e} rad)")
+        print(f"    adaptarm.simulate, plant.engine = \"mujoco\" (MuJoCo Euler)      {mj['mujoco_euler_us_per_step']:8.2f} us per control step   (max |q diff| {mj['euler_max_q_difference']:.1e} rad)")
+        print(f"    MuJoCo's bare mj_step (RK4) on the same model, from Python      {mj['bare_mj_step_rk4_us']:8.2f} us per step")
+        print(f"    a Python loop: Controller.step + MujocoArm.set_torque/step/state {mj['python_loop_us_per_step']:7.2f} us per control step\n")
+
     c = batch_case(repeat if not args.quick else 1, 1000 if args.quick else 10_000)
     print(f"(c) batch of {c['runs']} KCO89 runs with varied gains over {info['cores']} cores ({c['plant_steps']:.2e} plant steps)")
     print(f"    simulate_batch {c['wall_s']:.3f} s: {c['plant_steps_per_s']:.3e} plant steps per second, {c['runs_per_s']:.0f} runs per second (all completed: {c['all_completed']})")
     print(f"    target >= {TARGETS['batch_steps_per_s']:.0e} plant steps per second: {verdict(c['plant_steps_per_s'] >= TARGETS['batch_steps_per_s'])}")
     print(f"\nload average at the end {os.getloadavg()[0]:.2f}")
     if args.json is not None:
-        args.json.write_text(json.dumps({"machine": info, "kco89": a, "panda": b, "stack": st, "batch": c, "targets": TARGETS}, indent=2, default=float))
+        args.json.write_text(json.dumps({"machine": info, "kco89": a, "panda": b, "stack": st, "mujoco": mj, "batch": c, "targets": TARGETS}, indent=2, default=float))
     return 0
 
 

@@ -66,7 +66,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     arm.reset(q, qd)
     viewer = None
     if args.viewer:
-        import mujoco.viewer
+        import mujoco.viewer  # type: ignore[import-untyped]
 
         viewer = mujoco.viewer.launch_passive(arm.model, arm.data)
 

@@ -95,7 +95,7 @@ class MujocoError(AdaptarmError):
 def _mujoco() -> Any:
     """The ``mujoco`` module, or an ImportError that says how to install it."""
     try:
-        import mujoco
+        import mujoco  # type: ignore[import-untyped]
     except ImportError as e:  # pragma: no cover - the test suite installs mujoco
         raise ImportError("plant.engine = \"mujoco\" needs the MuJoCo Python package: pip install 'adaptarm[mujoco]' (or pip install mujoco)") from e
     return mujoco
@@ -149,7 +149,7 @@ def _num(x: float) -> str:
     return repr(float(x))
 
 
-def _nums(v: Sequence[float]) -> str:
+def _nums(v: Sequence[float] | np.ndarray) -> str:
     return " ".join(_num(x) for x in v)
 
 
@@ -224,9 +224,9 @@ def _parse_urdf(text: str) -> tuple[str, dict[str, _Link], list[_Joint]]:
         name = el.get("name", "")
         parent, child = el.find("parent"), el.find("child")
         xyz, rot = _origin(el.find("origin"), f"joint '{name}' origin")
-        axis = _floats(el.find("axis").get("xyz") if el.find("axis") is not None else None, 3, 0.0, f"joint '{name}' axis")
-        if el.find("axis") is None:
-            axis = np.array([1.0, 0.0, 0.0])
+        axis_el = el.find("axis")
+        # URDF's default axis is x
+        axis = np.array([1.0, 0.0, 0.0]) if axis_el is None else _floats(axis_el.get("xyz"), 3, 0.0, f"joint '{name}' axis")
         joints.append(
             _Joint(
                 name,
@@ -727,7 +727,7 @@ class MujocoArm:
         """A closed-form arm of the papers (`mjcf_two_link`), in adaptarm's coordinates (KCO89:
         absolute angles ``q1_absolute``, ``q2_absolute``; PT01: ``joint1``, ``joint2``); `after`:
         its parameters after a payload change."""
-        kw = dict(link_lengths=link_lengths, timestep=timestep, integrator=integrator, damping=damping)
+        kw: dict[str, Any] = dict(link_lengths=link_lengths, timestep=timestep, integrator=integrator, damping=damping)
         mjcf = mjcf_two_link(kind, parameters, **kw)
         after_mjcf = None if after is None else mjcf_two_link(kind, after, **kw)
         if kind == "kco89":
