@@ -148,12 +148,19 @@ def test_a_locked_joint_away_from_zero_and_a_gravity_override_are_carried_over(r
 
 def test_the_closed_form_bodies_reproduce_any_feasible_parameters_and_refuse_the_others(rng):
     for theta in ([0.15, 0.04, 0.03, 0.025], [1.0, 0.5, -0.3, 0.4], [0.2, 0.1, 0.0, 0.0]):
-        arm, paper = MujocoArm.two_link("kco89", theta), adaptarm.Robot
-        ref = adaptarm.Scenario.from_dict({"duration": 1.0, "robot": {"kind": "kco89", "parameters": theta}, "controller": {"kind": "pd_gravity", "kp": 1.0, "kd": 1.0}, "trajectory": {"kind": "kco89"}}).robot()
+        arm = MujocoArm.two_link("kco89", theta)
+        ref = adaptarm.Scenario.from_dict(
+            {"duration": 1.0, "robot": {"kind": "kco89", "parameters": theta}, "controller": {"kind": "pd_gravity", "kp": 1.0, "kd": 1.0}, "trajectory": {"kind": "kco89"}}
+        ).robot()
         for _ in range(5):
             q, qd, qdd = rng.uniform(-3, 3, 2), rng.uniform(-2, 2, 2), rng.uniform(-2, 2, 2)
             np.testing.assert_allclose(arm.inverse_dynamics(q, qd, qdd), ref.rnea(q, qd, qdd), rtol=0, atol=1e-12)
-        assert paper is adaptarm.Robot
+    arm = MujocoArm.two_link("pt01", [4.0, 0.5, 0.6])
+    ref = adaptarm.Scenario.from_dict(
+        {"duration": 1.0, "robot": {"kind": "pt01", "parameters": [4.0, 0.5, 0.6]}, "controller": {"kind": "pd_gravity", "kp": 1.0, "kd": 1.0}, "trajectory": {"kind": "kco89"}}
+    ).robot()
+    q, qd, qdd = rng.uniform(-3, 3, 2), rng.uniform(-2, 2, 2), rng.uniform(-2, 2, 2)
+    np.testing.assert_allclose(arm.inverse_dynamics(q, qd, qdd), ref.rnea(q, qd, qdd), rtol=0, atol=1e-12)
     with pytest.raises(MujocoError, match="positive definite"):
         mujoco_plant.mjcf_two_link("kco89", [0.1, 0.1, 0.1, 0.1])  # theta3^2 + theta4^2 > theta1 theta2
     with pytest.raises(MujocoError, match="4 parameters"):
@@ -415,6 +422,19 @@ def test_reproduce_with_plant_mujoco(paper, tmp_path):
     text = (tmp_path / "report.md").read_text()
     assert "Plant: MuJoCo" in text
     assert 'engine = "mujoco"' in (tmp_path / ("scenario.toml" if paper == "kelly1989" else "pt01.toml")).read_text()
+
+
+def test_the_module_examples_and_the_readme_example_run():
+    import doctest
+
+    result = doctest.testmod(mujoco_plant, extraglobs={"np": np, "adaptarm": adaptarm}, optionflags=doctest.ELLIPSIS)
+    assert result.failed == 0 and result.attempted > 0
+    readme = (REPO / "README.md").read_text()
+    code = readme.split("### MuJoCo as the plant", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
+    scope: dict[str, Any] = {}
+    exec(compile(code, "README.md", "exec"), scope)
+    assert np.abs(scope["theirs"].q - scope["ours"].q).max() < 1e-6
+    assert scope["theirs"].info["plant"] == "mujoco/rk4" and scope["arm"].model.nv == 2
 
 
 def test_the_mujoco_loop_example_runs_and_reproduces_the_engines_mujoco_run():

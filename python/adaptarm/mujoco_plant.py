@@ -38,9 +38,9 @@ Examples
 --------
 >>> import numpy as np
 >>> from adaptarm import mujoco_plant, robots
->>> arm = mujoco_plant.MujocoArm.two_link("kco89", robots.kco89_arm().parameters())  # doctest: +SKIP
->>> q, qd, qdd = np.array([0.3, 1.2]), np.array([0.5, -1.0]), np.array([2.0, 1.0])  # doctest: +SKIP
->>> bool(np.allclose(arm.inverse_dynamics(q, qd, qdd), robots.kco89_arm().rnea(q, qd, qdd)))  # doctest: +SKIP
+>>> arm = mujoco_plant.MujocoArm.two_link("kco89", robots.kco89_arm().parameters())
+>>> q, qd, qdd = np.array([0.3, 1.2]), np.array([0.5, -1.0]), np.array([2.0, 1.0])
+>>> bool(np.allclose(arm.inverse_dynamics(q, qd, qdd), robots.kco89_arm().rnea(q, qd, qdd), rtol=0, atol=1e-14))
 True
 """
 

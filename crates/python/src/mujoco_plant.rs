@@ -23,8 +23,8 @@
 //!
 //! # Threads and errors
 //!
-//! Runs execute with the GIL released; each step attaches to the interpreter
-//! ([`Python::attach`]), writes the torque straight into `data.qfrc_applied`, calls
+//! Runs execute with the GIL released; the run's thread keeps a Python thread state for the whole
+//! run and each step attaches to the interpreter ([`Python::attach`]), writes the torque straight into `data.qfrc_applied`, calls
 //! `MujocoArm.step(t0, t1, n)` and reads `data.qpos` and `data.qvel` (numpy views of MuJoCo's
 //! buffers, held from the start): one Python call per control period. A Python exception in the
 //! step (MuJoCo flagging a NaN or a huge acceleration, or anything else) becomes
@@ -394,5 +394,8 @@ pub(crate) fn run(s: &CoreScenario, prepared: Option<MujocoHandles>, progress: O
     let substeps = s.sampling.substeps.unwrap_or(1);
     let mut cl = build_loop_with(s, |_, arm| Ok(Box::new(MujocoPlant::new(handles, arm, substeps)?) as Box<dyn Plant>))?;
     cl.progress = progress;
-    cl.run()
+    // attached once for the whole run, then detached: the thread keeps its Python thread state,
+    // so each step's attach only takes the GIL (on a thread Python did not start, an attach
+    // without one creates and destroys a thread state every time, tens of microseconds)
+    Python::attach(|py| py.detach(|| cl.run()))
 }

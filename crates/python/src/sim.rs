@@ -1158,8 +1158,11 @@ pub fn builtin_scenarios() -> Vec<String> {
 ///
 /// Ctrl-C, or an exception raised by ``progress``, stops the run at its next control step and is
 /// raised with ``err.run``, the run logged up to then. This holds for every run with a
-/// ``progress`` callback and for every run of more than 20,000 control steps (shorter ones take
-/// a few milliseconds to a few tenths of a second and are not worth a watcher thread).
+/// ``progress`` callback, every run of more than 20,000 control steps (shorter ones take a few
+/// milliseconds to a few tenths of a second and are not worth a watcher thread) and every run
+/// with ``plant.engine = "mujoco"`` (MuJoCo's plant is built here, as an
+/// ``adaptarm.mujoco_plant.MujocoArm``, and stepped from the engine; a failed MuJoCo step raises
+/// ``SimulationError`` of kind ``"plant_failed"`` with the partial run).
 ///
 /// Returns
 /// -------
@@ -1190,7 +1193,10 @@ pub fn simulate(py: Python<'_>, scenario: &Bound<'_, PyAny>, progress: Option<Py
     let s = Scenario::from_any(py, scenario)?;
     let text = guarded("simulate", || s.to_toml_string())?;
     let mut prepared = Some(mujoco_plant::prepare(py, &s)?);
-    let watched = progress.is_some() || s.duration / s.sampling.period > WATCHED_STEPS;
+    // a MuJoCo run calls Python every step: on this (main) thread Ctrl-C would surface inside a
+    // step as a plant failure; on a watched worker thread it cancels the run like any other
+    let outside = matches!(prepared, Some(Some(_)));
+    let watched = outside || progress.is_some() || s.duration / s.sampling.period > WATCHED_STEPS;
     let result = if watched {
         // the run goes on a worker thread; this (main) thread, the one Python delivers signals
         // to, wakes on the result at once or every 100 ms to check for Ctrl-C and to report
