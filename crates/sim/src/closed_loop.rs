@@ -345,8 +345,9 @@ impl ClosedLoop {
     /// Before the run: as [`ClosedLoop::validate`], and [`SimError::Control`] for stack parts that
     /// do not fit together. During the run: [`SimError::NonFinite`], [`SimError::Diverged`],
     /// [`SimError::DynamicsFailed`], [`SimError::ControllerFailed`], [`SimError::StepSizeTooSmall`],
-    /// [`SimError::PlantFailed`] (a plant that integrates itself failed its step) or (on a cancel request through [`ClosedLoop::progress`]) [`SimError::Cancelled`], each
-    /// carrying the partial run.
+    /// [`SimError::PlantFailed`] (a plant that integrates itself failed its step) or (on a cancel
+    /// request through [`ClosedLoop::progress`]) [`SimError::Cancelled`], each carrying the
+    /// partial run.
     pub fn run(self) -> Result<Run, SimError> {
         self.validate()?;
         Engine::new(self)?.run()

@@ -1,7 +1,7 @@
 //! The one registry of kinds: every robot, plant engine, controller, adaptation law, leakage,
-//! velocity source, trajectory, sampling mode, integrator and parameterisation a scenario can name is a variant of
-//! one enum here, with its name, a one-line summary, the fields it requires and the ones it
-//! accepts. Scenario validation, the runner's builders (exhaustive `match`es, no fallback), the
+//! velocity source, trajectory, sampling mode, integrator and parameterisation a scenario can
+//! name is a variant of one enum here, with its name, a one-line summary, the fields it requires
+//! and the ones it accepts. Scenario validation, the runner's builders (exhaustive `match`es, no fallback), the
 //! adaptive flag, the certificate's theory and constants, the Python and command-line lists and
 //! the documentation of the scenario format all come from these enums.
 //!
