@@ -274,10 +274,14 @@ def summary(run: Run) -> str:
     str
     """
     info = run.info
+    plant = info.get("plant", "arm")
+    if plant == "arm":
+        how = f"{info['integrator']} (period {info['period']:g} s, {info['substeps']} substeps); {info['control_steps']} control steps, {info['plant_steps']} plant steps"
+    else:  # an outside engine (MuJoCo) steps itself
+        how = f"plant {plant} (period {info['period']:g} s, {info['substeps']} of its steps each); {info['control_steps']} control steps"
     lines = [
         f"run '{run.name}': {run.status}"
         + (f" at t = {run.stop_time:g} s ({run.stop_reason})" if run.status == "stopped" else "")
-        + f"; {info['controller']} + {info['adaptation']}, {info['mode']}, {info['integrator']}"
-        + f" (period {info['period']:g} s, {info['substeps']} substeps); {info['control_steps']} control steps, {info['plant_steps']} plant steps",
+        + f"; {info['controller']} + {info['adaptation']}, {info['mode']}, {how}",
     ]
     return "\n".join(lines)
