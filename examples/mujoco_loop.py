@@ -11,7 +11,8 @@ looks like: only the two lines marked "the robot" change.
     python examples/mujoco_loop.py                 # 2 s, prints the tracking and parameter errors
     python examples/mujoco_loop.py --viewer        # watch it (needs a display; MuJoCo's viewer)
     python examples/mujoco_loop.py --check         # also run the same case in adaptarm's engine
-                                                   # with plant.engine = "mujoco" and compare
+                                                   # with plant.engine = "mujoco": the same run,
+                                                   # bit for bit
 
 Needs ``pip install 'adaptarm[mujoco]'``.
 """
@@ -82,7 +83,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         if k == steps:
             break
         arm.set_torque(tau)  # the robot: send the torque ...
-        arm.step(t, t + period)  # ... and let one period pass
+        arm.step(t, (k + 1) * period)  # ... and let one period pass
         if viewer is not None:
             viewer.sync()
             time.sleep(max(0.0, wall + t + period - time.perf_counter()))

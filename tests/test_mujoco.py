@@ -443,7 +443,7 @@ def test_the_mujoco_loop_example_runs_and_reproduces_the_engines_mujoco_run():
     out = ns["main"](["--duration", "1.0", "--check"])
     assert out["max_error_after_0.5s"] < 0.05
     # the loop is what the engine does with plant.engine = "mujoco", operation for operation
-    assert out["difference_from_the_engine"] < 1e-12
+    assert out["difference_from_the_engine"] == 0.0
 
 
 def test_the_mujoco_loop_example_as_a_script():
