@@ -132,6 +132,15 @@ def test_the_mjcf_has_no_geometry_damping_armature_or_limits(cases):
     assert MujocoArm.from_scenario(_mujoco(cases["panda"])).model.nv == 7
 
 
+def test_the_viewers_shapes_change_no_dynamics(cases, rng):
+    plain = MujocoArm.from_scenario(_mujoco(cases["ur5"]))
+    shown = MujocoArm.from_scenario(_mujoco(cases["ur5"]), visual=True)
+    assert shown.model.ngeom > 0 and plain.model.ngeom == 0
+    assert not np.any(shown.model.geom_contype) and not np.any(shown.model.geom_conaffinity)
+    q, qd, qdd = rng.uniform(-2, 2, 6), rng.uniform(-2, 2, 6), rng.uniform(-2, 2, 6)
+    np.testing.assert_array_equal(shown.inverse_dynamics(q, qd, qdd), plain.inverse_dynamics(q, qd, qdd))
+
+
 def test_a_locked_joint_away_from_zero_and_a_gravity_override_are_carried_over(robot_files, rng):
     d = panda_scenario(robot_files["panda"], "slotine_li")
     d["robot"].update(fixed_joints=["panda_finger_joint1", "panda_finger_joint2", "panda_joint7"], fixed_positions=[0.02, 0.03, 0.7], gravity=[0.5, -1.0, -9.0])
