@@ -335,8 +335,11 @@ def batch_case(repeat: int, runs: int) -> dict[str, Any]:
 def mujoco_case(repeat: int, duration: float) -> dict[str, Any] | None:
     """The Panda Slotine-Li case (adapting, sampled at 1 kHz, one plant step per control step),
     per control step: adaptarm's own plant (RK4) against MuJoCo's (RK4 and Euler) in the same
-    engine, MuJoCo's bare ``mj_step`` (RK4) on the same model, and the same loop written in
-    Python around `adaptarm.Controller` and `MujocoArm`; and how far the RK4 runs' ``q`` differ."""
+    engine, MuJoCo's bare ``mj_step`` (RK4, Euler) on the same model, and the same loop written in
+    Python around `adaptarm.Controller` and `MujocoArm`; and how far the runs' ``q`` differ.
+
+    Timed by the process's CPU time (best of `repeat`; a MuJoCo run's engine thread is the only
+    busy one), which a shared machine distorts less than wall time."""
     try:
         import mujoco
         from conftest import robots_dir
@@ -344,6 +347,15 @@ def mujoco_case(repeat: int, duration: float) -> dict[str, Any] | None:
         from adaptarm.mujoco_plant import MujocoArm
     except ImportError:
         return None
+
+    def best_cpu(f: Callable[[], Any], n: int) -> tuple[float, Any]:
+        best, out = float("inf"), None
+        for _ in range(n):
+            t = time.process_time()
+            out = f()
+            best = min(best, time.process_time() - t)
+        return best, out
+
     urdf = robots_dir() / "panda_description" / "urdf" / "panda.urdf"
     lean = {"output": {"decimation": 1, "monitors": False, "metrics_after": 0.0}, "sampling": {"mode": "sampled", "substeps": 1}}
     own = adaptarm.Scenario.from_dict(panda_scenario(urdf, "slotine_li", duration=duration, **lean))
@@ -352,41 +364,46 @@ def mujoco_case(repeat: int, duration: float) -> dict[str, Any] | None:
         "mujoco_rk4": own.with_values({"plant.engine": "mujoco", "plant.mujoco_integrator": "rk4"}),
         "mujoco_euler": own.with_values({"plant.engine": "mujoco", "plant.mujoco_integrator": "euler"}),
     }
-    out: dict[str, Any] = {"steps": int(round(duration / 1e-3)), "mujoco": mujoco.__version__}
+    steps = int(round(duration / 1e-3))
+    out: dict[str, Any] = {"steps": steps, "mujoco": mujoco.__version__}
     runs = {}
     for key, sc in variants.items():
+        # per control step: the cost of the steps alone (a run of 10 steps gives the set-up)
         short = sc.with_values({"duration": 0.01})
-        t_short, _ = best_of(lambda short=short: adaptarm.simulate(short), repeat)
-        t, run = best_of(lambda sc=sc: adaptarm.simulate(sc), repeat)
+        t_short, _ = best_cpu(lambda short=short: adaptarm.simulate(short), repeat)
+        t, run = best_cpu(lambda sc=sc: adaptarm.simulate(sc), repeat)
         out[f"{key}_us_per_step"] = (t - t_short) / (run.info["control_steps"] - 10) * 1e6
         runs[key] = run
     out["rk4_max_q_difference"] = float(np.abs(runs["adaptarm"].q - runs["mujoco_rk4"].q).max())
     out["euler_max_q_difference"] = float(np.abs(runs["adaptarm"].q - runs["mujoco_euler"].q).max())
 
     arm = MujocoArm.from_scenario(variants["mujoco_rk4"])
-    steps = out["steps"]
+    q0, qd0, _ = own.trajectory()(0.0)
     m, d = arm.model, arm.data
+    for key, integrator in (("rk4", mujoco.mjtIntegrator.mjINT_RK4), ("euler", mujoco.mjtIntegrator.mjINT_EULER)):
+        m.opt.integrator = integrator
 
-    def bare() -> None:
-        for _ in range(steps):
-            mujoco.mj_step(m, d)
+        def bare() -> None:
+            arm.reset(q0, qd0)
+            for _ in range(steps):
+                mujoco.mj_step(m, d)
 
-    arm.reset(np.zeros(7), np.zeros(7))
-    t_bare, _ = best_of(bare, repeat)
-    out["bare_mj_step_rk4_us"] = t_bare / steps * 1e6
+        t_bare, _ = best_cpu(bare, repeat)
+        out[f"bare_mj_step_{key}_us"] = t_bare / steps * 1e6
+    m.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
 
     def python_loop() -> np.ndarray:
         ctrl = adaptarm.Controller.from_scenario(variants["mujoco_rk4"])
-        q, qd, _ = variants["mujoco_rk4"].trajectory()(0.0)
-        arm.reset(q, qd)
+        arm.reset(q0, qd0)
+        q = q0
         for k in range(steps):
             t = k * 1e-3
             q, qd = arm.state()
             arm.set_torque(ctrl.step(t, q, qd))
-            arm.step(t, t + 1e-3)
+            arm.step(t, (k + 1) * 1e-3)
         return q
 
-    t_loop, _ = best_of(python_loop, max(2, repeat // 2))
+    t_loop, _ = best_cpu(python_loop, max(2, repeat // 2))
     out["python_loop_us_per_step"] = t_loop / steps * 1e6
     out["ratio_mujoco_rk4"] = out["mujoco_rk4_us_per_step"] / out["adaptarm_us_per_step"]
     return out
@@ -448,11 +465,11 @@ def main(argv: list[str] | None = None) -> int:
     if mj is None:
         print("(m) skipped: mujoco / example-robot-data not installed\n")
     else:
-        print(f"(m) the Panda case of (b), adapting, with MuJoCo {mj['mujoco']} as the plant ({mj['steps']} control steps, one plant step of 1 ms each)")
+        print(f"(m) the Panda case of (b), adapting, with MuJoCo {mj['mujoco']} as the plant ({mj['steps']} control steps, one plant step of 1 ms each; CPU time)")
         print(f"    adaptarm.simulate, adaptarm's own plant (RK4)                  {mj['adaptarm_us_per_step']:8.2f} us per control step")
         print(f"    adaptarm.simulate, plant.engine = \"mujoco\" (MuJoCo RK4)        {mj['mujoco_rk4_us_per_step']:8.2f} us per control step   ({mj['ratio_mujoco_rk4']:.1f} x; max |q diff| {mj['rk4_max_q_difference']:.1e} rad)")
         print(f"    adaptarm.simulate, plant.engine = \"mujoco\" (MuJoCo Euler)      {mj['mujoco_euler_us_per_step']:8.2f} us per control step   (max |q diff| {mj['euler_max_q_difference']:.1e} rad)")
-        print(f"    MuJoCo's bare mj_step (RK4) on the same model, from Python      {mj['bare_mj_step_rk4_us']:8.2f} us per step")
+        print(f"    MuJoCo's bare mj_step on the same model, from Python: RK4       {mj['bare_mj_step_rk4_us']:8.2f} us, Euler {mj['bare_mj_step_euler_us']:.2f} us per step")
         print(f"    a Python loop: Controller.step + MujocoArm.set_torque/step/state {mj['python_loop_us_per_step']:7.2f} us per control step\n")
 
     c = batch_case(repeat if not args.quick else 1, 1000 if args.quick else 10_000)
