@@ -2,8 +2,9 @@
 //!
 //! A run that stops early (NaN, divergence, a singular mass matrix, a step size that underflows)
 //! returns an error that **keeps everything logged up to that point**: the variants
-//! [`SimError::NonFinite`], [`SimError::Diverged`], [`SimError::DynamicsFailed`] and
-//! [`SimError::StepSizeTooSmall`] carry the partial [`Run`], reachable through
+//! [`SimError::NonFinite`], [`SimError::Diverged`], [`SimError::DynamicsFailed`],
+//! [`SimError::ControllerFailed`], [`SimError::StepSizeTooSmall`], [`SimError::PlantFailed`] and
+//! [`SimError::Cancelled`] carry the partial [`Run`], reachable through
 //! [`SimError::partial_run`] / [`SimError::into_partial_run`].
 
 use thiserror::Error;
@@ -154,6 +155,17 @@ pub enum SimError {
         /// The rows kept in memory up to `t`.
         run: Box<Run>,
     },
+    /// A plant that integrates itself (an outside engine such as MuJoCo) failed a step; the run
+    /// stopped at `t`.
+    #[error("the plant failed at t = {t}: {message}; {} rows logged up to then", run.log.len())]
+    PlantFailed {
+        /// Time of the last good state (s).
+        t: f64,
+        /// The plant's message (for MuJoCo: the Python exception, its type and text).
+        message: String,
+        /// Everything logged up to `t`.
+        run: Box<Run>,
+    },
     /// The run was asked to stop ([`crate::RunProgress::cancel`], e.g. on Ctrl-C) and stopped at `t`.
     #[error("the run was cancelled at t = {t}; {} rows logged up to then", run.log.len())]
     Cancelled {
@@ -174,6 +186,7 @@ impl SimError {
             | SimError::ControllerFailed { run, .. }
             | SimError::StepSizeTooSmall { run, .. }
             | SimError::StreamFailed { run, .. }
+            | SimError::PlantFailed { run, .. }
             | SimError::Cancelled { run, .. } => Some(run),
             _ => None,
         }
@@ -188,6 +201,7 @@ impl SimError {
             | SimError::ControllerFailed { run, .. }
             | SimError::StepSizeTooSmall { run, .. }
             | SimError::StreamFailed { run, .. }
+            | SimError::PlantFailed { run, .. }
             | SimError::Cancelled { run, .. } => Some(*run),
             _ => None,
         }
@@ -223,5 +237,11 @@ pub enum StepError {
     StepSizeTooSmall {
         /// The minimum step.
         h_min: f64,
+    },
+    /// A plant that integrates itself failed its step ([`crate::Plant::step`]).
+    #[error("{message}")]
+    Plant {
+        /// What failed, in the plant's words.
+        message: String,
     },
 }
