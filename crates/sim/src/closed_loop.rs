@@ -70,7 +70,7 @@ use nalgebra::DMatrix;
 
 use crate::dop853::{Dop853, Tolerances};
 use crate::error::{SimError, StepError};
-use crate::log::{Channel, LogLayout, Run, RunInfo, RunLog, RunStatus};
+use crate::log::{Channel, LogLayout, Run, RunBaseParameters, RunInfo, RunLog, RunStatus};
 use crate::progress::RunProgress;
 use crate::lyapunov::{min_eigenvalue_symmetric, quadratic_form};
 use crate::metrics::{compute_metrics, MetricsOptions};
@@ -140,6 +140,10 @@ pub struct Settings {
     pub stream: Option<std::path::PathBuf>,
     /// With `stream`: the most rows the returned run keeps (every k-th, k as small as that allows).
     pub keep_rows: usize,
+    /// For a controller in standard parameters of a URDF arm: the arm's base-parameter set, so
+    /// that the metrics report the parameter error in the identifiable directions too
+    /// (`RunInfo::identifiable`).
+    pub identifiable: Option<RunBaseParameters>,
 }
 
 impl Default for Settings {
@@ -157,6 +161,7 @@ impl Default for Settings {
             metrics: MetricsOptions::default(),
             stream: None,
             keep_rows: 100_000,
+            identifiable: None,
         }
     }
 }
@@ -678,7 +683,8 @@ impl Engine {
         let n = ctrl.dof();
         let p = ctrl.num_parameters();
         let info_c = ctrl.info();
-        let base_parameters = ctrl.base_parameters().map(Into::into);
+        let base_parameters: Option<RunBaseParameters> = ctrl.base_parameters().map(Into::into);
+        let base_parameters_known = base_parameters.is_some();
         for (what, size) in [("plant joint positions", plant.nq()), ("plant joint velocities", plant.nv())] {
             if size != n {
                 return Err(SimError::Shape { argument: format!("{what} (against the controller's)"), expected: format!("({n},)"), actual: format!("({size},)") });
@@ -781,6 +787,7 @@ impl Engine {
             joint_names: plant.joint_names(),
             parameter_names: info_c.parameter_names,
             base_parameters,
+            identifiable: if base_parameters_known { None } else { settings.identifiable.clone() },
             theta_true: thetas[0].clone(),
             theta_true_final: thetas.last().cloned().flatten(),
             mode: match settings.mode {

@@ -286,6 +286,11 @@ pub struct RunInfo {
     /// The base-parameter set the controller's model is parameterised by (`None` for a model in
     /// standard parameters): the same set, names and map as `base_parameters` of the arm.
     pub base_parameters: Option<RunBaseParameters>,
+    /// For a controller in standard parameters of a URDF arm: the arm's base-parameter set (its
+    /// `map` takes standard parameters to the identifiable combinations), through which the
+    /// metrics give the parameter error in base parameters. `None` when `base_parameters` is set
+    /// (the estimate is in base parameters already) or for a closed-form arm.
+    pub identifiable: Option<RunBaseParameters>,
     /// True parameters at the start, in the controller's parameterisation, where known.
     pub theta_true: Option<Vec<f64>>,
     /// True parameters at the end (after a payload change), where known.

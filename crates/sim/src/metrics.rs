@@ -90,6 +90,14 @@ pub struct Metrics {
     pub parameter_error_each: Option<Vec<f64>>,
     /// `parameter_error / |theta(T)|`, where known and `theta != 0`.
     pub parameter_error_relative: Option<f64>,
+    /// The parameter error in the identifiable (base) parameters, `|B (theta^(T) - theta(T))|`
+    /// with `B` the arm's base map (`RunInfo::identifiable`) for an estimate in standard
+    /// parameters, `parameter_error` itself for one in base parameters (`RunInfo::base_parameters`)
+    /// or of a closed-form arm (a minimal set); where the true parameters are known. Unlike
+    /// `parameter_error`, no combination that no motion can identify enters it.
+    pub parameter_error_base: Option<f64>,
+    /// `parameter_error_base / |B theta(T)|`, where known and not zero.
+    pub parameter_error_base_relative: Option<f64>,
 }
 
 fn need<'a>(run: &'a Run, name: &str) -> Result<&'a Series, SimError> {
@@ -193,6 +201,8 @@ pub fn compute_metrics(run: &Run, options: MetricsOptions) -> Result<Metrics, Si
         parameter_error: None,
         parameter_error_each: None,
         parameter_error_relative: None,
+        parameter_error_base: None,
+        parameter_error_base_relative: None,
     };
     // the motion's size: the largest range of a desired joint motion, or the largest initial error
     let mut size = 0.0f64;
@@ -223,6 +233,29 @@ pub fn compute_metrics(run: &Run, options: MetricsOptions) -> Result<Metrics, Si
             m.parameter_error = Some(norm);
             m.parameter_error_relative = (scale > 0.0).then(|| norm / scale);
             m.parameter_error_each = Some(each);
+            match run.info.identifiable.as_ref() {
+                Some(base) if base.map.iter().all(|row| row.len() == theta.len()) => {
+                    // B (theta^ - theta) and B theta, one base row at a time
+                    let (mut err2, mut scale2) = (0.0, 0.0);
+                    for row in &base.map {
+                        let (mut e, mut b) = (0.0, 0.0);
+                        for ((w, a), x) in row.iter().zip(last.iter()).zip(theta) {
+                            e += w * (a - x);
+                            b += w * x;
+                        }
+                        err2 += e * e;
+                        scale2 += b * b;
+                    }
+                    m.parameter_error_base = Some(err2.sqrt());
+                    m.parameter_error_base_relative = (scale2 > 0.0).then(|| err2.sqrt() / scale2.sqrt());
+                }
+                Some(_) => {}
+                // already in base parameters, or a closed-form arm's minimal set
+                None => {
+                    m.parameter_error_base = m.parameter_error;
+                    m.parameter_error_base_relative = m.parameter_error_relative;
+                }
+            }
         }
     }
     Ok(m)

@@ -20,7 +20,7 @@
 
 use std::sync::Arc;
 
-use adaptarm_dynamics::base_parameters::BaseParameterArm;
+use adaptarm_dynamics::base_parameters::{BaseParameterArm, BaseParameters};
 use adaptarm_dynamics::spatial::SpatialInertia;
 use adaptarm_dynamics::{Dynamics, InertiaCheck, Kco89Arm, Model, Pt01Arm};
 use nalgebra::{Matrix3, Vector3};
@@ -43,6 +43,10 @@ pub struct BuiltRobot {
     pub theta_true: Option<Vec<f64>>,
     /// True parameters after the payload change, in the model's parameterisation.
     pub theta_true_after: Option<Vec<f64>>,
+    /// For a URDF arm whose model is in standard parameters: the arm's base-parameter set, through
+    /// which the metrics read the identifiable part of the estimate (`None` otherwise: the model
+    /// is in base parameters already, or a closed-form arm with a minimal set).
+    pub identifiable: Option<BaseParameters>,
 }
 
 fn mistake(path: &str, given: impl Into<String>, allowed: impl Into<String>) -> Mistake {
@@ -178,6 +182,7 @@ pub fn build_robot(s: &Scenario) -> Result<BuiltRobot, Vec<Mistake>> {
     };
     let model_arm = plant.with_parameters(&model_theta).map_err(|m| vec![m])?;
     let model_std = model_arm.dynamics();
+    let mut identifiable = None;
     let (model, theta_true, theta_true_after): (Arc<dyn Dynamics>, _, _) = if s.model.parameterisation == Parameterisation::Base {
         let base = match key {
             // a URDF robot: the set computed for the same robot before, if any
@@ -189,7 +194,11 @@ pub fn build_robot(s: &Scenario) -> Result<BuiltRobot, Vec<Mistake>> {
         let ta = theta_after.as_ref().and_then(|t| base.base.project(t).ok());
         (Arc::new(base), tt, ta)
     } else {
+        // the identifiable directions of a URDF arm's standard parameters (the same set the base
+        // parameterisation would use; computed once per robot and cached); a set that cannot be
+        // computed only leaves the base-parameter metrics out
+        identifiable = key.and_then(|key| robot_cache::base_set(model_std.as_ref(), key).ok());
         (model_std, Some(theta_plant), theta_after)
     };
-    Ok(BuiltRobot { plant: plant.dynamics(), plant_after: after.map(Arm::dynamics), model, theta_true, theta_true_after })
+    Ok(BuiltRobot { plant: plant.dynamics(), plant_after: after.map(Arm::dynamics), model, theta_true, theta_true_after, identifiable })
 }

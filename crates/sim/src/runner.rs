@@ -130,6 +130,7 @@ pub fn build_loop_with(s: &Scenario, plant: impl FnOnce(&Scenario, ArmPlant) -> 
         metrics: MetricsOptions { after: s.output.metrics_after, band: s.output.band() },
         stream: if s.output.stream { s.output.file.as_ref().map(std::path::PathBuf::from) } else { None },
         keep_rows: s.output.keep_rows,
+        identifiable: robot.identifiable.as_ref().map(Into::into),
     };
     let p = robot.model.num_parameters();
     let resolve = |v: &Option<crate::toml_reader::PerJoint>, len: usize| v.as_ref().and_then(|x| x.resolve(len));
