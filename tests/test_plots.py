@@ -100,8 +100,19 @@ def test_a_standard_parameter_run_says_so(ur5_runs):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         fig = plots.plot_parameters(run)
-    title = [ax for ax in fig.axes if ax.axison][0].get_title()
-    assert "standard parameters" in title and "no motion identifies" in title
+    err_ax, est_ax = [ax for ax in fig.axes if ax.axison][:2]
+    # the estimates are in standard parameters, and say so ...
+    assert "standard parameters" in est_ax.get_title() and "no motion identifies" in est_ax.get_title()
+    # ... and the error is read in the identifiable combinations, B (theta^ - theta)
+    assert "base parameters" in err_ax.get_title()
+    b = np.asarray(run.info["identifiable"]["map"])
+    assert b.shape == (36, 60)
+    total = np.linalg.norm((run.theta_hat - run.theta_true) @ b.T, axis=1) / np.linalg.norm(b @ run.theta_true)
+    thick = max(err_ax.lines, key=lambda line: line.get_linewidth())
+    np.testing.assert_allclose(thick.get_ydata(), total, rtol=1e-12)
+    m = run.metrics
+    assert m["parameter_error_base_relative"] == pytest.approx(total[-1], rel=1e-9)
+    assert m["parameter_error_base"] < m["parameter_error"]
 
 
 def test_every_plot_function_returns_a_figure_and_saves_on_request(kco89_run, tmp_path):

@@ -415,7 +415,7 @@ def _adaptation_note(runs: dict[str, Run], cases: compare.Cases) -> str:
         after = ma["options"]["after"]
         rms = max(ma["rms_error_after"]) / max(max(mb["rms_error_after"]), 1e-300)
         peak = max(ma["peak_error_after"]) / max(max(mb["peak_error_after"]), 1e-300)
-        model_error = mb.get("parameter_error_relative")
+        model_error = mb.get("parameter_error_base_relative", mb.get("parameter_error_relative"))
         held = f", {model_error:.3g} off the true ones relative" if model_error is not None else ""
         lines.append(
             f"* {a} against {b}, the same law with the same {', '.join(shared)} and fixed estimates (the model's parameters{held}): "

@@ -382,9 +382,17 @@ def parameter_basis(run: Run) -> str:
 _BASIS_TEXT = {
     "base": "in the base parameters (the identifiable ones)",
     "standard": "in the standard parameters (they include directions no motion identifies)",
+    "standard, read in base": "in the base parameters (the identifiable combinations of the standard estimate)",
     "closed form": "in the arm's parameters (a minimal set)",
     "unknown": "",
 }
+
+
+def _error_basis_text(run: Run) -> str:
+    """What the relative parameter error of `_relative_errors` is measured in, for titles."""
+    if _identifiable_map(run) is not None:
+        return _BASIS_TEXT["standard, read in base"]
+    return _BASIS_TEXT[parameter_basis(run)]
 
 
 def _short(name: str, width: int) -> str:
@@ -411,12 +419,30 @@ def _colours(p: int) -> list[Any]:
     return [cmap(0.05 + 0.9 * j / (p - 1)) for j in range(p)]
 
 
+def _identifiable_map(run: Run) -> np.ndarray | None:
+    """The base map ``B`` (``theta_b = B theta``) of a run whose estimate is in a URDF arm's
+    standard parameters (``run.info["identifiable"]``), else None."""
+    ident = run.info.get("identifiable")
+    if not ident or not ident.get("map"):
+        return None
+    b = np.asarray(ident["map"], dtype=float)
+    return b if b.ndim == 2 and b.shape[1] == run.theta_hat.shape[1] else None
+
+
 def _relative_errors(run: Run, true: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``|theta^ - theta| / |theta|`` over time, the per-parameter relative errors (each over
+    """The relative parameter error over time in the identifiable parameters, ``|B (theta^ -
+    theta)| / |B theta|`` for an estimate in standard parameters (``B`` the arm's base map) and
+    ``|theta^ - theta| / |theta|`` for one in base parameters or of a closed-form arm; the
+    per-parameter relative errors of the estimate's own entries (each over
     ``max(|theta_j|, 0.01 max |theta|)``) and those scales."""
     err = run.theta_hat - true
-    norm = float(np.linalg.norm(true))
-    total = np.linalg.norm(err, axis=1) / (norm if norm > 0 else 1.0)
+    b = _identifiable_map(run)
+    if b is not None:
+        norm = float(np.linalg.norm(b @ true))
+        total = np.linalg.norm(err @ b.T, axis=1) / (norm if norm > 0 else 1.0)
+    else:
+        norm = float(np.linalg.norm(true))
+        total = np.linalg.norm(err, axis=1) / (norm if norm > 0 else 1.0)
     scale = np.maximum(np.abs(true), 1e-2 * float(np.max(np.abs(true))) if true.size and np.max(np.abs(true)) > 0 else 1.0)
     return total, np.abs(err) / scale, scale
 
@@ -501,13 +527,13 @@ def plot_parameters(run: Run, path: _Path = None, *, title: str = "Parameter est
         total, each, _ = _relative_errors(run, true)
         for j in range(p):
             ax_err.semilogy(t, _positive(each[:, j]), color=colours[j], lw=0.7, alpha=0.8)
-        ax_err.semilogy(t, _positive(total), color="k", lw=2.0, label="|theta^ - theta| / |theta|")
+        ax_err.semilogy(t, _positive(total), color="k", lw=2.0, label="|B (theta^ - theta)| / |B theta|, B the base map" if _identifiable_map(run) is not None else "|theta^ - theta| / |theta|")
         final = run.info.get("theta_true_final")
         if final is not None and not np.allclose(final, true):
             f = np.asarray(final, dtype=float)
             ax_err.semilogy(t, _positive(np.linalg.norm(th - f, axis=1) / np.linalg.norm(f)), "k--", lw=1.2, label="against the parameters after the payload change")
         _log_limits(ax_err, [(t, total)] + [(t, each[:, j]) for j in range(p)], _after(run))
-        ax_err.set_title(f"Relative parameter error {basis}".strip(), fontsize=10)
+        ax_err.set_title(f"Relative parameter error {_error_basis_text(run)}".strip(), fontsize=10)
         ax_err.set_ylabel("relative error\n(thin: each parameter)", fontsize=8)
         ax_err.grid(alpha=0.3, which="both")
         ax_err.legend(fontsize=7, loc="lower left")
@@ -518,7 +544,8 @@ def plot_parameters(run: Run, path: _Path = None, *, title: str = "Parameter est
             assert true is not None
             ax_est.axhline(true[j], color=colours[j], ls="--", lw=0.7)
     est_title = title + (" (dashed: true values)" if has_true else "")
-    if not has_true and basis:
+    if basis and (not has_true or _identifiable_map(run) is not None):
+        # said here when the error axes above speak of other parameters than the estimates'
         est_title += f", {basis}"
     ax_est.set_title(est_title, fontsize=10)
     ax_est.set_xlabel("t (s)")
@@ -626,7 +653,7 @@ def plot_run(run: Run, path: _Path = None) -> Figure:
         axes[2].semilogy(t, _positive(total), "k", lw=1.5)
         _log_limits(axes[2], [(t, total)], _after(run))
         axes[2].set_ylabel("|theta^ - theta| / |theta|")
-        axes[2].set_title(f"relative parameter error {_BASIS_TEXT[parameter_basis(run)]}".strip(), fontsize=9)
+        axes[2].set_title(f"relative parameter error {_error_basis_text(run)}".strip(), fontsize=9)
     else:
         axes[2].plot(t, run.theta_hat, lw=1.0)
         axes[2].set_ylabel("theta^")

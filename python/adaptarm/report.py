@@ -82,10 +82,17 @@ def metrics_table(run: Run) -> str:
         )
     if m.get("parameter_error") is not None:
         lines.append("")
-        lines.append(
-            f"parameter error |theta^(T) - theta| = {m['parameter_error']:.3e} (relative {_num(m.get('parameter_error_relative'), '.3f')}); "
-            f"settling band {m['settling_band']:.3g} rad ({_band_origin(m)})"
-        )
+        base = m.get("parameter_error_base")
+        if base is not None and base != m["parameter_error"]:
+            # an estimate in standard parameters: the identifiable part first, the whole beside it
+            text = (
+                f"parameter error in base parameters |B (theta^(T) - theta)| = {base:.3e} (relative {_num(m.get('parameter_error_base_relative'), '.3f')}), "
+                f"in standard parameters |theta^(T) - theta| = {m['parameter_error']:.3e} (relative {_num(m.get('parameter_error_relative'), '.3f')}, "
+                "including directions no motion identifies)"
+            )
+        else:
+            text = f"parameter error |theta^(T) - theta| = {m['parameter_error']:.3e} (relative {_num(m.get('parameter_error_relative'), '.3f')})"
+        lines.append(f"{text}; settling band {m['settling_band']:.3g} rad ({_band_origin(m)})")
     return "\n".join(lines)
 
 
@@ -123,7 +130,7 @@ def _columns(after: float) -> list[tuple[str, Any]]:
         ("max torque RMS (N m)", lambda r, m: _num(max(m["torque_rms"]), ".3f")),
         ("max torque peak (N m)", lambda r, m: _num(max(m["torque_peak"]), ".3f")),
         (f"max torque peak after {after:g} s (N m)", lambda r, m: _num(_torque_peak_after(r), ".3f")),
-        ("parameter error at the end, relative", lambda r, m: _num(m.get("parameter_error_relative"), ".3f")),
+        ("parameter error at the end, relative, in base parameters", lambda r, m: _num(m.get("parameter_error_base_relative", m.get("parameter_error_relative")), ".3f")),
     ]
 
 

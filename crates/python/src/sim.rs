@@ -1015,7 +1015,11 @@ impl Run {
     /// ``settling_time`` (s, None when not settled), ``torque_rms``, ``torque_peak``,
     /// ``velocity_estimation_rms_after``, ``velocity_estimation_peak_after``; and
     /// ``parameter_error`` (``|theta^(T) - theta(T)|``), ``parameter_error_each``,
-    /// ``parameter_error_relative`` where the true parameters are known. None if not computed.
+    /// ``parameter_error_relative`` where the true parameters are known, and the same in the
+    /// identifiable (base) parameters, ``parameter_error_base`` (``|B (theta^(T) - theta(T))|``
+    /// for an estimate in a URDF arm's standard parameters, ``B`` its base map in
+    /// ``info["identifiable"]``; otherwise equal to ``parameter_error``) and
+    /// ``parameter_error_base_relative``. None if not computed.
     #[getter]
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         json_to_py(py, self.meta.get("metrics").unwrap_or(&Json::Null))
