@@ -22,6 +22,11 @@ figures and a table beside the paper's reported figures.
 with each controller (gains derived from the file's, shared gains equal: see
 `adaptarm.compare.derive_controller`), over all cores, and writes overlay plots and a table.
 
+``adaptarm scenario --template URDF [--out FILE]`` prints (or writes) a commented starting scenario
+file for any URDF that runs as it is (`adaptarm.templates.scenario_template`); ``adaptarm scenario
+--format-doc`` prints the reference of the scenario format (``docs/scenario-format.md``,
+`adaptarm.docs.scenario_format`).
+
 Exit status of the simulation commands: 0 when the runs complete (and, for ``reproduce``, the
 paper's facts and the certificate hold), 1 when a run stops early or a check fails, 2 for a
 usage error or a scenario with mistakes, 130 when interrupted (Ctrl-C; ``run`` saves the partial
@@ -547,6 +552,28 @@ def _sweep(args: argparse.Namespace) -> int:
     return 0 if outcome.best is not None else 1
 
 
+def _scenario(args: argparse.Namespace) -> int:
+    """``adaptarm scenario``: a starting file for a URDF, or the format's reference."""
+    from . import docs, templates
+
+    if args.format_doc:
+        text = docs.scenario_format()
+    else:
+        try:
+            text = templates.scenario_template(args.template, duration=args.duration)
+        except (AdaptarmError, OSError) as e:
+            print(f"adaptarm scenario: {args.template}: {e}", file=sys.stderr)
+            return 2
+    if args.out is not None:
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text)
+        print(f"wrote {out}")
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
 def _plant_option(p: argparse.ArgumentParser) -> None:
     engines = [k["name"] for k in kinds.registry()["plant.engine"]]
     p.add_argument(
@@ -671,6 +698,21 @@ def _parser() -> argparse.ArgumentParser:
     swp.add_argument("--no-plots", action="store_true", help="do not write plots")
     swp.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     swp.set_defaults(func=_sweep)
+
+    scn = sub.add_parser(
+        "scenario",
+        help="a commented starting scenario file for a URDF (--template), or the scenario format's reference (--format-doc)",
+        description="--template URDF prints a commented scenario file for the arm that runs as it is: the URDF's joints and "
+        "their limits as comments (a gripper's mimic joints locked), Slotine-Li with gradient adaptation on the base parameters, "
+        "gains sized from the arm's inertias, a sinusoid inside the joint limits, sampled at 1 kHz. --format-doc prints every "
+        "field of the scenario format with its default and allowed values (docs/scenario-format.md).",
+    )
+    what = scn.add_mutually_exclusive_group(required=True)
+    what.add_argument("--template", metavar="URDF", default=None, help="the arm to write a starting scenario for")
+    what.add_argument("--format-doc", action="store_true", help="the reference of the scenario format (Markdown)")
+    scn.add_argument("--duration", type=float, default=5.0, help="--template: seconds of the run (default 5)")
+    scn.add_argument("--out", default=None, metavar="FILE", help="write to FILE instead of stdout")
+    scn.set_defaults(func=_scenario)
     return p
 
 
