@@ -90,12 +90,15 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     p = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n")[0])
     p.add_argument("--duration", type=float, default=2.0, help="seconds (default 2)")
     p.add_argument("--urdf", default=None, help="the arm (default: the Panda of example-robot-data, fingers locked)")
-    p.add_argument("--fixed-joints", default=None, help="comma-separated joints to lock (default: the Panda's fingers with the Panda)")
+    p.add_argument("--fixed-joints", default=None, help="comma-separated joints to lock (default: the Panda's fingers where the arm has them)")
     p.add_argument("--check", action="store_true", help="compare with adaptarm.simulate of the same scenario")
     args = p.parse_args(argv)
 
     urdf = Path(args.urdf) if args.urdf else example_robot_data(PANDA)
-    fixed = [j for j in (args.fixed_joints or "").split(",") if j] if args.fixed_joints is not None or args.urdf else PANDA_FINGERS
+    if args.fixed_joints is not None:
+        fixed = [j for j in args.fixed_joints.split(",") if j]
+    else:  # the Panda's fingers where the arm has them
+        fixed = PANDA_FINGERS if set(PANDA_FINGERS) <= set(adaptarm.Robot.from_urdf(urdf).joint_names) else []
     s = scenario(urdf, fixed, args.duration)
 
     arm = s.robot()  # the true arm (fingers locked): here the robot is its forward dynamics
@@ -104,7 +107,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     T = s.get("sampling.period")
     steps = int(round(s.duration / T))
 
-    theta0 = np.array(ctrl.theta_hat)
+    theta0 = s.model().parameters()  # where the estimates start: the model's (base) parameters
     q, qd, _ = desired(0.0)  # start on the motion
     t_log, q_log = np.empty(steps + 1), np.empty((steps + 1, arm.dof))
     for k in range(steps + 1):

@@ -198,9 +198,10 @@ def test_every_documented_example_validates(field: docs.Field, folder: Path) -> 
 @pytest.mark.parametrize("field", [f for f in docs.FIELDS if f.has_value], ids=lambda f: f.path)
 def test_every_documented_default_is_what_validation_fills_in(field: docs.Field, folder: Path) -> None:
     d = base()
-    del d["adaptation"]
-    d["controller"] = {"kind": "pd_gravity", "kp": 10.0, "kd": 1.0}
     d["sampling"] = {}
+    if field.section == "adaptation":  # the law's defaults: no [adaptation] at all, for a fixed-parameter controller
+        del d["adaptation"]
+        d["controller"] = {"kind": "pd_gravity", "kp": 10.0, "kd": 1.0}
     if field.section in SUBTABLES:
         set_path(d, field.section, SUBTABLES[field.section])
     table = get_table(d, field.section)

@@ -282,7 +282,7 @@ def scenario_template(urdf: str | os.PathLike[str], *, duration: float = 5.0) ->
         "",
         "[output]",
         "decimation = 10                     # log every 10th period",
-        f"metrics_after = {_num(min(1.0, duration / 4))}                 # s: the \"after\" metrics skip the transient",
+        "# metrics_after = 1.0               # s: where the \"after\" metrics start (default min(0.5, duration / 4))",
         "",
     ]
     text = "\n".join(lines)
