@@ -12,6 +12,7 @@ import pytest
 import adaptarm
 import adaptarm.cli
 import adaptarm.compare
+import adaptarm.docs
 import adaptarm.kinds
 import adaptarm.plots
 import adaptarm.report
@@ -19,14 +20,17 @@ import adaptarm.reproduce
 import adaptarm.reproduce.kelly1989
 import adaptarm.robots
 import adaptarm.scenarios
+import adaptarm.templates
 from adaptarm import _core
 
 MODULES = [
     adaptarm.robots,
     adaptarm.cli,
     adaptarm.compare,
+    adaptarm.docs,
     adaptarm.kinds,
     adaptarm.scenarios,
+    adaptarm.templates,
     adaptarm.plots,
     adaptarm.report,
     adaptarm.reproduce,

@@ -11,7 +11,7 @@ Examples
 >>> from adaptarm import robots, templates, Scenario
 >>> text = templates.scenario_template(robots.demo_urdf_path())
 >>> print(text.splitlines()[0])
-# A starting scenario for demo_arm (4 moving joints), written by adaptarm scenario --template.
+# A starting scenario for adaptarm_demo (4 moving joints), written by adaptarm scenario --template.
 >>> Scenario.from_toml(text).get("controller.kind")
 'slotine_li'
 """
