@@ -400,7 +400,7 @@ def scenario_format() -> str:
             if f.path in registry:
                 names = ", ".join(f'`"{k["name"]}"`' for k in registry[f.path])
                 allowed = f"one of {names} (below)"
-            users = used_by(sec.path, f.key) if f.path not in registry else {}
+            users = used_by(sec.path, f.key)
             used = ", ".join(f"`{k}`" + (" (required)" if how == "required" else "") for k, how in users.items())
             if not used:
                 used = "every kind" if has_kinds and f.path not in registry else "-"
