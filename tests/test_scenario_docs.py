@@ -198,12 +198,15 @@ def test_every_documented_example_validates(field: docs.Field, folder: Path) -> 
 @pytest.mark.parametrize("field", [f for f in docs.FIELDS if f.has_value], ids=lambda f: f.path)
 def test_every_documented_default_is_what_validation_fills_in(field: docs.Field, folder: Path) -> None:
     d = base()
-    d["sampling"] = {}
-    if field.section == "adaptation":  # the law's defaults: no [adaptation] at all, for a fixed-parameter controller
+    if field.path == "adaptation.kind":  # the law's default: no [adaptation] at all, for a fixed-parameter controller
         del d["adaptation"]
         d["controller"] = {"kind": "pd_gravity", "kp": 10.0, "kd": 1.0}
     if field.section in SUBTABLES:
         set_path(d, field.section, SUBTABLES[field.section])
+    users = docs.used_by(field.section, field.key)
+    if users:  # a default of a kind: a scenario with the first kind that uses the field
+        kind_path = next(p for p in kinds.registry() if p.rpartition(".")[0] == field.section and any(k["name"] in users for k in kinds.registry()[p]))
+        d = with_kind(d, kind_path, next(k["name"] for k in kinds.registry()[kind_path] if k["name"] in users))
     table = get_table(d, field.section)
     table.pop(field.key, None)
     s = validate(d, folder)
