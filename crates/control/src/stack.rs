@@ -263,6 +263,7 @@ impl ControllerStack {
         let keep_previous_torque = needs_filter || matches!(velocity, VelocitySource::Observer(_));
         let ws = model.workspace();
         let k_d = controller.k_d().to_vec();
+        let theta_hat0 = theta0.clone();
         let stack = ControllerStack {
             n,
             p,
@@ -295,7 +296,8 @@ impl ControllerStack {
             phi: DMatrix::zeros(n, p),
             y_p: if needs_filter { DMatrix::zeros(n, p) } else { DMatrix::zeros(0, 0) },
             y_g: if needs_filter { DMatrix::zeros(n, p) } else { DMatrix::zeros(0, 0) },
-            theta_hat: vec![0.0; p],
+            // the estimate reads theta^(0) from the start, before any reset
+            theta_hat: theta_hat0,
             tau_cmd: vec![0.0; n],
             tau: vec![0.0; n],
             model,
@@ -303,6 +305,11 @@ impl ControllerStack {
         if let Some(law) = &stack.law {
             let inputs = AdaptationInputs { t: 0.0, phi: &stack.phi, v: &stack.signals.v, y_p: &stack.y_p, y_g: &stack.y_g, tau: &stack.tau };
             law.check_inputs(&inputs)?;
+        }
+        let mut stack = stack;
+        if let Some(law) = &stack.law {
+            let (_, rest) = stack.z.split_at_mut(stack.nc);
+            law.initial_state(&stack.theta0, &mut rest[..stack.na]);
         }
         Ok(stack)
     }

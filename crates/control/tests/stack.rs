@@ -217,3 +217,21 @@ fn step_allocates_nothing() {
     let (counted, _) = count_allocations(|| vec![1.0f64; 3]);
     assert_eq!(counted, 1, "the counting allocator counts");
 }
+
+#[test]
+fn a_new_stack_reads_its_initial_estimate_before_any_reset() {
+    let arm: Arc<dyn Dynamics> = Arc::new(Kco89Arm::paper());
+    let law = Gradient::new(GainMatrix::scalar("gamma", 0.2, 4).unwrap());
+    let theta0 = vec![0.1, 0.02, 0.03, 0.04];
+    let parts = StackParts::new(arm.clone(), Arc::new(Kco89Controller::paper()), Arc::new(kco89_reference())).with_adaptation(Box::new(law)).with_theta0(theta0.clone());
+    let mut st = ControllerStack::new(parts).unwrap();
+    assert_eq!(st.theta_hat(), &theta0[..], "theta^(0) from the start");
+    let (nc, na, _) = st.state_dims();
+    let before = st.state()[nc..nc + na].to_vec();
+    st.reset(0.0, &[0.0, 0.0], Some(&[0.0, 0.0])).unwrap();
+    assert_eq!(st.theta_hat(), &theta0[..]);
+    assert_eq!(&st.state()[nc..nc + na], &before[..], "the law's state starts as reset makes it");
+    // without a theta0: the model's parameters
+    let parts = StackParts::new(arm.clone(), Arc::new(Kco89Controller::paper()), Arc::new(kco89_reference()));
+    assert_eq!(ControllerStack::new(parts).unwrap().theta_hat(), &arm.parameters()[..]);
+}
