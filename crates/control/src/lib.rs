@@ -26,6 +26,8 @@
 //! * Trajectories ([`Trajectory`]): [`Quintic`] (and [`kco89_reference`]), [`ViaPoints`],
 //!   [`Sinusoid`], [`Table`], [`PlanarCircle`] (an end-point circle of a planar two-link arm by
 //!   inverse kinematics, PT01's experiment).
+//! * Cooperative control of several arms carrying one object ([`cooperative`]: Zribi & Ahmad
+//!   1991): [`CooperativeController`], a [`LoopController`] like the one-arm [`ControllerStack`].
 
 #![warn(missing_docs)]
 // index loops read as the equations they implement (`f1[i] = qdd_d[i] - lambda[i] e'[i]`)
@@ -58,6 +60,7 @@ pub mod composite;
 pub mod robust;
 
 pub mod loop_controller;
+pub mod cooperative;
 pub mod stack;
 pub mod torque_limits;
 pub mod velocity_source;
@@ -91,6 +94,7 @@ pub use gradient::Gradient;
 pub use proportional_integral::ProportionalIntegral;
 pub use robust::{Leakage, Robust};
 pub use loop_controller::{ControllerInfo, LoopController};
+pub use cooperative::{CooperativeController, CooperativeParts};
 pub use stack::{ControllerStack, StackParts};
 pub use torque_limits::TorqueLimits;
 pub use velocity_source::VelocitySource;

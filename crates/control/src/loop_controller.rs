@@ -99,6 +99,17 @@ pub trait LoopController: Send + std::fmt::Debug {
     /// velocity), in words.
     fn theory_gaps(&self) -> Vec<String>;
 
+    /// Number of extra measured values it takes before each sampled step (besides `q` and `q'`):
+    /// the grasp wrenches of the cooperative controller's internal-force loop. 0 by default.
+    fn extra_measurement_dim(&self) -> usize {
+        0
+    }
+
+    /// The extra measurement of [`LoopController::extra_measurement_dim`] values, given before
+    /// the [`LoopController::advance`] of the same sample (the plant's
+    /// `measure`). Ignored by default.
+    fn set_extra_measurement(&mut self, _y: &[f64]) {}
+
     /// The controller as one arm's stack, where it is one (the KCO89 monitors need its `Phi`,
     /// `theta^` and `v`).
     fn as_stack(&self) -> Option<&ControllerStack> {

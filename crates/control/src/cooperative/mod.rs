@@ -10,8 +10,11 @@
 //! * [`reference`]: [`ReferenceSolver`], `J q'_r = w` by a damped pseudo-inverse with a null
 //!   space, and the exact `q''_r`.
 //! * [`object_trajectory`]: [`ObjectTrajectory`] ([`HoldPose`], [`CircleTilt`], [`PoseWaypoints`]).
+//! * [`controller`]: [`CooperativeController`] (and [`ZeroTorque`]), a
+//!   [`crate::LoopController`].
 //! * [`linalg`]: the small allocation-free Cholesky routines they share with the plant.
 
+pub mod controller;
 pub mod grasp;
 pub mod kinematics;
 pub mod linalg;
@@ -20,6 +23,7 @@ pub mod object_trajectory;
 pub mod pose;
 pub mod reference;
 
+pub use controller::{CooperativeArm, CooperativeController, CooperativeObject, CooperativeParts, ReferenceVariant, ZeroTorque};
 pub use grasp::LoadDistribution;
 pub use kinematics::ArmKinematics;
 pub use object::RigidObject;
