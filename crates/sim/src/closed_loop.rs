@@ -791,6 +791,7 @@ impl Engine {
         log.put(ch.q, c.plant.positions(xp));
         log.put(ch.qd, c.plant.velocities(xp));
         if !ch.plant.is_empty() {
+            c.plant.set_logged_input(c.ctrl.torque());
             c.plant.log(t, xp, &mut self.plant_row);
             put_all(log, &ch.plant, &self.plant_widths, &self.plant_row);
         }

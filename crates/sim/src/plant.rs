@@ -209,6 +209,11 @@ pub trait Plant: Send + std::fmt::Debug {
         Vec::new()
     }
 
+    /// The input held at the instant about to be logged, given by the engine before each
+    /// [`Plant::log`] (a plant whose logged arrays depend on the input, such as contact
+    /// wrenches, keeps it). Ignored by default.
+    fn set_logged_input(&mut self, _u: &[f64]) {}
+
     /// The values of [`Plant::log_signals`] at `(t, x)`, concatenated into `out`.
     fn log(&mut self, _t: f64, _x: &[f64], _out: &mut [f64]) {}
 
