@@ -478,6 +478,10 @@ struct Core {
     monitor_rates: [f64; 2],
     h_mat: DMatrix<f64>,
     evaluations: u64,
+    /// The plant's extra measurement the controller takes (grasp wrenches), and whether a sample
+    /// has been taken (the first sample has no held torque to measure under).
+    extra: Vec<f64>,
+    sampled_once: bool,
 }
 
 impl std::fmt::Debug for Core {
@@ -511,6 +515,13 @@ impl Core {
         let xp = &x[..self.ns];
         self.q_meas.copy_from_slice(self.plant.positions(xp));
         self.position_sensor.measure(&mut self.q_meas);
+        if !self.extra.is_empty() {
+            if self.sampled_once {
+                self.plant.extra_measurement(t, xp, self.ctrl.torque(), &mut self.extra);
+                self.ctrl.set_extra_measurement(&self.extra);
+            }
+            self.sampled_once = true;
+        }
         let qd = if self.ctrl.needs_measured_velocity() {
             self.qd_meas.copy_from_slice(self.plant.velocities(xp));
             self.velocity_sensor.measure(&mut self.qd_meas);
@@ -650,6 +661,14 @@ impl Engine {
         }
         let nz = ctrl.continuous_state_dim();
         let ns = plant.state_dim();
+        let extra_dim = ctrl.extra_measurement_dim();
+        if extra_dim > 0 && plant.extra_measurement_dim() != extra_dim {
+            return Err(SimError::Shape {
+                argument: format!("the measurement the controller takes from the plant \"{}\" (grasp wrenches)", plant.name()),
+                expected: format!("({extra_dim},)"),
+                actual: format!("({},)", plant.extra_measurement_dim()),
+            });
+        }
         let switches = plant.switch_times();
         let mut thetas = vec![theta_true.or_else(|| plant.true_parameters(0, p))];
         thetas.extend((1..=switches.len()).map(|k| plant.true_parameters(k, p)));
@@ -748,6 +767,8 @@ impl Engine {
             monitor_rates: [0.0; 2],
             h_mat: DMatrix::zeros(n, n),
             evaluations: 0,
+            extra: vec![0.0; extra_dim],
+            sampled_once: false,
         };
         core.position_sensor.reset(settings.seed);
         core.velocity_sensor.reset(settings.seed.wrapping_add(1));

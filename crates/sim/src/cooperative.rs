@@ -586,6 +586,18 @@ impl Plant for CooperativePlant {
         ]
     }
 
+    /// The grasp wrenches `F` (`N m`, world axes), measured.
+    fn extra_measurement_dim(&self) -> usize {
+        self.arms.len() * self.m
+    }
+
+    fn extra_measurement(&mut self, t: f64, x: &[f64], u: &[f64], out: &mut [f64]) {
+        match self.solve(t, x, u) {
+            Ok(()) => out.copy_from_slice(&self.f),
+            Err(_) => out.fill(f64::NAN),
+        }
+    }
+
     fn set_logged_input(&mut self, u: &[f64]) {
         if u.len() == self.logged_input.len() {
             self.logged_input.copy_from_slice(u);

@@ -209,6 +209,16 @@ pub trait Plant: Send + std::fmt::Debug {
         Vec::new()
     }
 
+    /// Number of extra measured values the plant offers a controller besides `q` and `q'` (the
+    /// cooperative plant's grasp wrenches, `N m`); 0 by default.
+    fn extra_measurement_dim(&self) -> usize {
+        0
+    }
+
+    /// The extra measurement at `(t, x)` under the input `u` held until `t` (a sensor reads the
+    /// instant before the new torque), into `out`. Nothing by default.
+    fn extra_measurement(&mut self, _t: f64, _x: &[f64], _u: &[f64], _out: &mut [f64]) {}
+
     /// The input held at the instant about to be logged, given by the engine before each
     /// [`Plant::log`] (a plant whose logged arrays depend on the input, such as contact
     /// wrenches, keeps it). Ignored by default.

@@ -32,7 +32,8 @@
 //!            q'_ir = q_id' - Lambda_i (q_i - q_id),  q''_ir = q_id'' - Lambda_i (q'_i - q_id')
 //! arms:      s_i = q'_i - q'_ir
 //!            tau_i = Y_i(q_i, q'_i, q'_ir, q''_ir) a_i^ - K_i s_i + J_i^T F_id
-//!                    [+ J_i^T (P K_F (F_int^d - P F_measured))_i   internal-force loop, sampled]
+//!                    [+ J_i^T (P (K_F e_F + x_I))_i,  e_F = F_int^d - P F_measured,
+//!                     x_I' = K_FI e_F                 internal-force loop, sampled]
 //! laws:      a_i^' = -Gamma_i Y_i^T s_i,  a_o^' = -Gamma_o Y_o^T s_o   (+ robust modifications)
 //! ```
 //!
@@ -156,8 +157,13 @@ pub struct CooperativeParts {
     pub moment_scale: f64,
     /// The squeeze `sigma` (N, > 0 compresses).
     pub squeeze: f64,
-    /// The internal-force loop's gain `K_F` (0: no loop; sampled use only).
+    /// The internal-force loop's proportional gain `K_F` (0: none; sampled use only).
     pub internal_force_gain: f64,
+    /// The internal-force loop's integral gain `K_FI` (1/s; 0: none; sampled use only). The
+    /// proportional loop alone leaves an offset (the arms' parameter errors load the grasps;
+    /// with the measurement one sample old, `K_F < 1` divides it only by `1 + K_F`); the integral
+    /// removes it.
+    pub internal_force_integral_gain: f64,
     /// The pseudo-inverse's damping `lambda` (0: exact).
     pub damping: f64,
 }
@@ -217,6 +223,10 @@ pub struct CooperativeController {
     distribution: LoadDistribution,
     squeeze: f64,
     internal_force_gain: f64,
+    internal_force_integral_gain: f64,
+    /// `x_I`, the internal-force loop's integral (`N m`), and the error at the last sample.
+    force_integral: Vec<f64>,
+    force_error: Vec<f64>,
     damping: f64,
     /// The configuration holding the desired start pose, and its consistent velocity.
     q_start: Vec<f64>,
@@ -279,7 +289,7 @@ impl CooperativeController {
     /// enters it), a desired start pose an arm cannot reach (the inverse kinematics' residual
     /// above `1e-9`), or grasps that do not hold the object.
     pub fn new(parts: CooperativeParts) -> Result<Self, ControlError> {
-        let CooperativeParts { space, arms: arm_parts, object, trajectory, reference, load_shares, moment_scale, squeeze, internal_force_gain, damping } = parts;
+        let CooperativeParts { space, arms: arm_parts, object, trajectory, reference, load_shares, moment_scale, squeeze, internal_force_gain, internal_force_integral_gain, damping } = parts;
         let m = space.dim();
         let na = arm_parts.len();
         if na == 0 {
@@ -293,6 +303,9 @@ impl CooperativeController {
         }
         if !(internal_force_gain.is_finite() && internal_force_gain >= 0.0) {
             return Err(bad("internal_force_gain", internal_force_gain.to_string(), "a finite number >= 0"));
+        }
+        if !(internal_force_integral_gain.is_finite() && internal_force_integral_gain >= 0.0) {
+            return Err(bad("internal_force_integral_gain", internal_force_integral_gain.to_string(), "a finite rate >= 0 (1/s)"));
         }
         if let ReferenceVariant::Joint { clik_gain } = reference {
             if !(clik_gain.is_finite() && clik_gain > 0.0) {
@@ -409,6 +422,9 @@ impl CooperativeController {
             distribution: LoadDistribution::new(space, &load_shares, moment_scale)?,
             squeeze,
             internal_force_gain,
+            internal_force_integral_gain,
+            force_integral: vec![0.0; na * m],
+            force_error: vec![0.0; na * m],
             damping,
             q_start: vec![0.0; n_total],
             qd_start: vec![0.0; n_total],
@@ -590,13 +606,16 @@ impl CooperativeController {
         for (f, fi) in self.f_d.iter_mut().zip(&self.f_int_d) {
             *f += fi;
         }
-        // the internal-force loop: P K_F (F_int^d - P F_measured)
-        let force_loop = self.internal_force_gain > 0.0 && self.has_measurement;
+        // the internal-force loop: e_F = F_int^d - P F_measured, P (K_F e_F + x_I)
+        let force_loop = self.has_force_loop() && self.has_measurement;
         if force_loop {
-            self.df.copy_from_slice(&self.f_meas);
-            self.distribution.project_internal(&mut self.df);
-            for (d, fi) in self.df.iter_mut().zip(&self.f_int_d) {
-                *d = self.internal_force_gain * (fi - *d);
+            self.force_error.copy_from_slice(&self.f_meas);
+            self.distribution.project_internal(&mut self.force_error);
+            for (e, fi) in self.force_error.iter_mut().zip(&self.f_int_d) {
+                *e = fi - *e;
+            }
+            for ((d, e), xi) in self.df.iter_mut().zip(&self.force_error).zip(&self.force_integral) {
+                *d = self.internal_force_gain * e + xi;
             }
             self.distribution.project_internal(&mut self.df);
         }
@@ -726,11 +745,16 @@ impl CooperativeController {
         Ok(())
     }
 
+    /// Whether the internal-force loop is on (either gain > 0).
+    fn has_force_loop(&self) -> bool {
+        self.internal_force_gain > 0.0 || self.internal_force_integral_gain > 0.0
+    }
+
     fn continuous_allowed(&self) -> Result<(), ControlError> {
-        if self.internal_force_gain > 0.0 {
+        if self.has_force_loop() {
             return Err(bad(
                 "internal_force_gain",
-                self.internal_force_gain.to_string(),
+                format!("{} (integral {})", self.internal_force_gain, self.internal_force_integral_gain),
                 "0 in continuous time: the internal-force loop feeds back the measured contact wrench, which depends on the torque itself (an algebraic loop); run it sampled",
             ));
         }
@@ -786,6 +810,13 @@ impl LoopController for CooperativeController {
                 let dt = t - self.t_last;
                 for (zi, di) in z.iter_mut().zip(dz.iter()) {
                     *zi += dt * di;
+                }
+                // x_I by forward Euler on the last sample's force error
+                let ki = self.internal_force_integral_gain;
+                if ki > 0.0 {
+                    for (xi, e) in self.force_integral.iter_mut().zip(&self.force_error) {
+                        *xi += dt * ki * e;
+                    }
                 }
             }
             self.evaluate(t, q, qd, &z, &mut dz)
@@ -922,7 +953,7 @@ impl LoopController for CooperativeController {
     }
 
     fn extra_measurement_dim(&self) -> usize {
-        if self.internal_force_gain > 0.0 {
+        if self.has_force_loop() {
             self.arms.len() * self.m
         } else {
             0
