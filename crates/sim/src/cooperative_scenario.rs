@@ -1,0 +1,780 @@
+//! Cooperative scenario files: several arms (`[[arms]]`) carrying one rigid object (`[object]`)
+//! along a desired object motion (`[object.trajectory]`), with the cooperative controller
+//! (`[controller]`, `[adaptation]`), the load distribution and squeeze (`[load]`), a torque
+//! disturbance, the plant's constraint stabilisation, sampling and output. Read field by field,
+//! every mistake collected at once (toml_reader.rs), then checked against the arms (a grasp
+//! frame that does not exist, an unreachable grasp, a planar arm in a spatial task), and built
+//! into a [`crate::Simulation`] of a [`CooperativePlant`] and a [`CooperativeController`] (or zero
+//! torque, `controller.kind = "none"`).
+//!
+//! # Format (planar poses `[x, y, angle]`; spatial `[x, y, z, roll, pitch, yaw]`)
+//!
+//! ```toml
+//! name = "za91-coop"
+//! duration = 20.0
+//! space = "planar"                  # or "spatial"
+//! gravity = [0.0, -9.81, 0.0]
+//! [[arms]]
+//! name = "arm1"
+//! kind = "planar_rods"              # lengths, masses; or "urdf": urdf (path), frame
+//! lengths = [0.45, 0.40, 0.15]
+//! masses = [2.0, 1.5, 0.5]
+//! base = [0.0, 0.0, 0.0]
+//! grasp = [-0.2, 0.0, 0.0]          # the grasp frame in the object frame
+//! posture = [1.9, -1.84, -0.06]     # inverse kinematics' seed (and a redundant arm's posture)
+//! kd = 8.0                          # K_i (one number or one per joint)
+//! lambda = 10.0                     # Lambda_i (reference = "joint")
+//! estimate_scale = 1.4              # a_i^(0) = scale * the true parameters
+//! gamma = 2.0                       # Gamma_i (one number)
+//! [object]
+//! mass = 1.5
+//! com = [0.0, 0.0, 0.0]
+//! inertia = [1e-9, 0.02, 0.02]      # principal moments about the centre of mass, object axes
+//! estimate_scale = 1.4
+//! gamma = 2.0
+//! lambda = 10.0
+//! kd = [30.0, 30.0, 3.0]
+//! [object.trajectory]
+//! kind = "circle_tilt"              # or "hold"
+//! start = [0.6, 0.45, 0.0]
+//! radius = 0.06
+//! period = 4.0
+//! ramp = 1.0
+//! tilt = 0.15
+//! [controller]
+//! kind = "za91"                     # or "none" (zero torque)
+//! reference = "consistent"          # or "joint" (clik_gain)
+//! [adaptation]
+//! kind = "gradient"                 # or "none"
+//! robust = "switching_sigma"        # or "none"; sigma0, m0 (M0 = m0 |a^(0)| per law)
+//! [load]
+//! shares = [1.0, 1.0]
+//! moment_scale = 0.2
+//! squeeze = 5.0
+//! force_gain = 0.0
+//! force_integral_gain = 0.0
+//! [disturbance]                     # tau_d = constant + amplitude sin(2 pi frequency t)
+//! constant = 0.5
+//! [plant]
+//! baumgarte = 20.0
+//! [sampling]
+//! mode = "continuous"
+//! period = 0.001
+//! [output]
+//! decimation = 1
+//! ```
+//!
+//! # References
+//!
+//! SPEC.md section 3 (ZA91-coop); Zribi & Ahmad 1991.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use adaptarm_control::cooperative::pose::rotation_rpy;
+use adaptarm_control::cooperative::{
+    ArmKinematics, CircleTilt, CooperativeArm, CooperativeController, CooperativeObject, CooperativeParts, HoldPose, ObjectTrajectory, Pose, ReferenceVariant, RigidObject, TaskSpace,
+    ZeroTorque,
+};
+use adaptarm_control::{AdaptationLaw, Gradient, LoopController, Robust};
+use adaptarm_dynamics::{Dynamics, Model};
+use nalgebra::{Matrix3, Vector3};
+
+use crate::closed_loop::{Integrator, Mode, Settings, Simulation};
+use crate::cooperative::{holding_configuration, planar_rod_arm, CooperativePlant, CooperativePlantParts, PlantArm};
+use crate::disturbance::{Disturbance, SinusoidDisturbance};
+use crate::error::SimError;
+use crate::passivity::MonitorConfig;
+use crate::toml_reader::{show, Check, PerJoint, Rule, Section};
+
+/// One arm of a cooperative scenario.
+#[derive(Clone, Debug)]
+pub struct ArmSpec {
+    /// Its name (`arm1`, ... by default).
+    pub name: String,
+    /// The arm's model (true parameters).
+    pub model: Arc<Model>,
+    /// The grasp frame's index.
+    pub frame: usize,
+    /// Base placement.
+    pub base: Pose,
+    /// The grasp frame in the object frame.
+    pub grasp: Pose,
+    /// The inverse kinematics' seed.
+    pub posture: Vec<f64>,
+    /// `K_i`.
+    pub kd: Vec<f64>,
+    /// `Lambda_i`.
+    pub lambda: Vec<f64>,
+    /// `a_i^(0) / a_i`.
+    pub estimate_scale: f64,
+    /// `Gamma_i`.
+    pub gamma: f64,
+}
+
+/// A cooperative scenario, validated (see the module documentation).
+#[derive(Clone, Debug)]
+pub struct CooperativeScenario {
+    /// Name.
+    pub name: String,
+    /// Description.
+    pub description: String,
+    /// Final time (s).
+    pub duration: f64,
+    /// Planar or spatial.
+    pub space: TaskSpace,
+    /// Gravity (world).
+    pub gravity: Vector3<f64>,
+    /// The arms.
+    pub arms: Vec<ArmSpec>,
+    /// The object's true parameters.
+    pub object_parameters: Vec<f64>,
+    /// `a_o^(0) / a_o`.
+    pub object_estimate_scale: f64,
+    /// `Gamma_o`.
+    pub object_gamma: f64,
+    /// `Lambda_o`.
+    pub object_lambda: Vec<f64>,
+    /// `K_o`.
+    pub object_kd: Vec<f64>,
+    /// The desired object motion.
+    pub trajectory: Arc<dyn ObjectTrajectory>,
+    /// `"za91"` or `"none"`.
+    pub controller: String,
+    /// Consistent or joint references.
+    pub reference: ReferenceVariant,
+    /// The pseudo-inverse's damping.
+    pub damping: f64,
+    /// Adapting or not.
+    pub adapt: bool,
+    /// Switching sigma `(sigma0, m0)`: each law's `M0` is `m0` times the norm of its starting
+    /// estimate (one relative setting for laws of very different sizes).
+    pub switching_sigma: Option<(f64, f64)>,
+    /// Load shares.
+    pub shares: Vec<f64>,
+    /// Moment scale (m).
+    pub moment_scale: f64,
+    /// Squeeze (N).
+    pub squeeze: f64,
+    /// `K_F`, `K_FI`.
+    pub force_gains: (f64, f64),
+    /// Disturbance `(constant, amplitude, frequency)` per joint.
+    pub disturbance: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
+    /// Baumgarte's `alpha`.
+    pub baumgarte: f64,
+    /// Sampling mode, period, RK4 substeps.
+    pub mode: Mode,
+    /// Period (s).
+    pub period: f64,
+    /// RK4 substeps.
+    pub substeps: usize,
+    /// Log decimation.
+    pub decimation: usize,
+    /// The file's text (for the run's record).
+    pub text: String,
+}
+
+const TOP: [&str; 14] = ["name", "description", "duration", "space", "gravity", "arms", "object", "controller", "adaptation", "load", "disturbance", "plant", "sampling", "output"];
+
+/// Whether a scenario table describes several arms carrying an object (it has `[[arms]]`).
+pub fn is_cooperative(table: &toml::Table) -> bool {
+    table.contains_key("arms")
+}
+
+fn pose_from(space: TaskSpace, v: &[f64]) -> Pose {
+    match space {
+        TaskSpace::Planar => Pose::planar(v[0], v[1], v[2]),
+        TaskSpace::Spatial => Pose::new(rotation_rpy(v[3], v[4], v[5]), Vector3::new(v[0], v[1], v[2])),
+    }
+}
+
+fn pose_field(c: &mut Check, s: &Section, key: &str, space: TaskSpace, required: bool) -> Option<Pose> {
+    let want = if space == TaskSpace::Planar { 3 } else { 6 };
+    if !s.has(key) {
+        if required {
+            c.push(&s.at(key), "nothing", format!("{want} numbers (required): {}", pose_words(space)));
+        }
+        return None;
+    }
+    let v = s.numbers(c, key, Rule::Finite)?;
+    if v.len() != want {
+        c.push(&s.at(key), format!("{} numbers", v.len()), format!("{want} numbers in the {} task: {}", space.name(), pose_words(space)));
+        return None;
+    }
+    Some(pose_from(space, &v))
+}
+
+fn pose_words(space: TaskSpace) -> &'static str {
+    match space {
+        TaskSpace::Planar => "x, y (m), angle (rad)",
+        TaskSpace::Spatial => "x, y, z (m), roll, pitch, yaw (rad)",
+    }
+}
+
+fn per_joint(c: &mut Check, s: &Section, key: &str, n: Option<usize>, default: f64) -> Vec<f64> {
+    match s.per_joint(c, key, Rule::Positive) {
+        None => vec![default; n.unwrap_or(0)],
+        Some(p) => match n {
+            Some(n) => p.resolve(n).unwrap_or_else(|| {
+                c.push(&s.at(key), p.given_len(), format!("one number or {n} (one per joint)"));
+                vec![default; n]
+            }),
+            None => match p {
+                PerJoint::One(x) => vec![x],
+                PerJoint::Each(v) => v,
+            },
+        },
+    }
+}
+
+impl CooperativeScenario {
+    /// Reads and validates a cooperative scenario from TOML text; relative URDF paths are
+    /// resolved against `base_dir`.
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::Parse`] for text that is not TOML; [`SimError::Invalid`] with every mistake.
+    pub fn from_toml_str(text: &str, base_dir: &Path) -> Result<Self, SimError> {
+        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| SimError::Parse { path: "<scenario>".into(), reason: e.to_string() })?;
+        Self::from_table(&table, base_dir, text)
+    }
+
+    /// Reads a cooperative scenario file.
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::Io`] for a file that cannot be read; as [`CooperativeScenario::from_toml_str`].
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self, SimError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| SimError::Io { path: path.display().to_string(), reason: e.to_string() })?;
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+        Self::from_toml_str(&text, &dir)
+    }
+
+    /// Reads and validates a parsed table (see [`CooperativeScenario::from_toml_str`]).
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::Invalid`] with every mistake.
+    pub fn from_table(table: &toml::Table, base_dir: &Path, text: &str) -> Result<Self, SimError> {
+        let mut c = Check::default();
+        let s = parse(&mut c, table, base_dir, text);
+        match s {
+            Some(s) if c.mistakes.is_empty() => {
+                // the second pass: every grasp reachable at the trajectory's start
+                let mut c2 = Check::default();
+                s.check_reach(&mut c2);
+                if c2.mistakes.is_empty() {
+                    Ok(s)
+                } else {
+                    Err(SimError::Invalid { mistakes: c2.mistakes })
+                }
+            }
+            _ => Err(SimError::Invalid { mistakes: c.mistakes }),
+        }
+    }
+
+    fn plant_arms(&self) -> Vec<PlantArm> {
+        self.arms.iter().map(|a| PlantArm { name: a.name.clone(), model: a.model.clone(), frame: a.frame, base: a.base, grasp: a.grasp }).collect()
+    }
+
+    fn check_reach(&self, c: &mut Check) {
+        let (start, _, _) = self.trajectory.evaluate(0.0);
+        for (i, a) in self.arms.iter().enumerate() {
+            let arm = &self.plant_arms()[i..i + 1];
+            let m = self.space.dim();
+            if let Err(e) = holding_configuration(self.space, arm, &start, &vec![0.0; m], &[a.posture.clone()]) {
+                c.push(&format!("arms[{i}].grasp"), format!("a grasp out of reach of {} at the object's start pose ({e})", a.name), "a grasp the arm reaches from its base (move the base, the object's start or the grasp, or give a posture near a solution)");
+            }
+        }
+    }
+
+    /// The joint positions and velocities holding the object at the desired start.
+    ///
+    /// # Errors
+    ///
+    /// An unreachable grasp ([`SimError::BadOption`]).
+    pub fn start_state(&self) -> Result<(Vec<f64>, Vec<f64>), SimError> {
+        let (start, nu6, _) = self.trajectory.evaluate(0.0);
+        let mut nu = vec![0.0; self.space.dim()];
+        self.space.select(&nu6, &mut nu);
+        let seeds: Vec<Vec<f64>> = self.arms.iter().map(|a| a.posture.clone()).collect();
+        holding_configuration(self.space, &self.plant_arms(), &start, &nu, &seeds)
+    }
+
+    /// The simulation of the scenario: the cooperative plant and the controller.
+    ///
+    /// # Errors
+    ///
+    /// The builders' errors (parts that do not fit together).
+    pub fn build(&self) -> Result<Simulation, SimError> {
+        let space = self.space;
+        let n: usize = self.arms.iter().map(|a| a.model.dof()).sum();
+        let disturbance: Option<Arc<dyn Disturbance>> = match &self.disturbance {
+            Some((c0, amp, freq)) => Some(Arc::new(SinusoidDisturbance::new(c0.clone(), amp.clone(), freq.clone(), vec![0.0; n])?)),
+            None => None,
+        };
+        let plant = CooperativePlant::new(CooperativePlantParts {
+            space,
+            arms: self.plant_arms(),
+            object_parameters: self.object_parameters.clone(),
+            gravity: self.gravity,
+            baumgarte: self.baumgarte,
+            load_shares: self.shares.clone(),
+            moment_scale: self.moment_scale,
+            disturbance,
+        })?;
+        let (q0, qd0) = self.start_state()?;
+        let controller: Box<dyn LoopController> = if self.controller == "none" {
+            Box::new(ZeroTorque::new(q0.clone()))
+        } else {
+            let law = |p: usize, gamma: f64, start_norm: f64| -> Result<Option<Box<dyn AdaptationLaw>>, SimError> {
+                if !self.adapt {
+                    return Ok(None);
+                }
+                let mut g = Gradient::diagonal(&vec![gamma; p])?;
+                if let Some((sigma0, m0)) = self.switching_sigma {
+                    g = g.with_robust(Robust::new().with_switching_sigma(sigma0, m0 * start_norm.max(1e-12))?)?;
+                }
+                Ok(Some(Box::new(g)))
+            };
+            let mut arms = Vec::new();
+            for a in &self.arms {
+                let model: Arc<dyn Dynamics> = {
+                    let mut m = (*a.model).clone();
+                    m.gravity = a.base.rot.transpose() * self.gravity;
+                    Arc::new(m)
+                };
+                let theta0: Vec<f64> = model.parameters().iter().map(|v| a.estimate_scale * v).collect();
+                let norm = theta0.iter().map(|v| v * v).sum::<f64>().sqrt();
+                arms.push(CooperativeArm {
+                    name: a.name.clone(),
+                    kinematics: ArmKinematics::new(a.model.clone(), a.frame, a.base, space)?,
+                    grasp: a.grasp,
+                    kd: a.kd.clone(),
+                    lambda: a.lambda.clone(),
+                    law: law(model.num_parameters(), a.gamma, norm)?,
+                    theta0: Some(theta0),
+                    posture: a.posture.clone(),
+                    null_space_gain: 0.0,
+                    model,
+                });
+            }
+            let theta_o: Vec<f64> = self.object_parameters.iter().map(|v| self.object_estimate_scale * v).collect();
+            let norm_o = theta_o.iter().map(|v| v * v).sum::<f64>().sqrt();
+            let object = CooperativeObject {
+                model: RigidObject::new(space, self.gravity),
+                law: law(theta_o.len(), self.object_gamma, norm_o)?,
+                theta0: theta_o,
+                lambda: self.object_lambda.clone(),
+                kd: self.object_kd.clone(),
+            };
+            Box::new(CooperativeController::new(CooperativeParts {
+                space,
+                arms,
+                object,
+                trajectory: self.trajectory.clone(),
+                reference: self.reference,
+                load_shares: self.shares.clone(),
+                moment_scale: self.moment_scale,
+                squeeze: self.squeeze,
+                internal_force_gain: self.force_gains.0,
+                internal_force_integral_gain: self.force_gains.1,
+                damping: self.damping,
+            })?)
+        };
+        Ok(Simulation {
+            name: self.name.clone(),
+            plant: Box::new(plant),
+            controller,
+            position_sensor: Default::default(),
+            velocity_sensor: Default::default(),
+            monitors: MonitorConfig { enabled: false, ..Default::default() },
+            settings: Settings { duration: self.duration, mode: self.mode, period: self.period, integrator: Integrator::Rk4 { substeps: self.substeps }, decimation: self.decimation, ..Default::default() },
+            initial_q: Some(q0),
+            initial_qd: Some(qd0),
+            theta_true: None,
+            progress: None,
+        })
+    }
+
+    /// Builds and runs the scenario.
+    ///
+    /// # Errors
+    ///
+    /// As [`CooperativeScenario::build`] and [`Simulation::run`].
+    pub fn run(&self) -> Result<crate::Run, SimError> {
+        self.build()?.run()
+    }
+}
+
+fn arm_model(c: &mut Check, s: &Section, i: usize, space: TaskSpace, gravity: Vector3<f64>, base_dir: &Path) -> Option<(Arc<Model>, usize)> {
+    let kind = s.choice(c, "kind", &["planar_rods", "urdf"]);
+    if !s.has("kind") {
+        c.push(&s.at("kind"), "nothing", "one of \"planar_rods\", \"urdf\" (required)");
+    }
+    match kind.as_deref() {
+        Some("planar_rods") => {
+            if space != TaskSpace::Planar {
+                c.push(&s.at("kind"), "\"planar_rods\"", "an arm that moves in space (kind = \"urdf\"): the task is spatial, and planar and spatial arms do not mix");
+            }
+            for f in ["urdf", "frame"] {
+                if s.has(f) {
+                    c.push(&s.at(f), s.get(f).map(show).unwrap_or_default(), "nothing: kind = \"planar_rods\" uses lengths, masses (its grasp frame is the tip)");
+                }
+            }
+            let lengths = s.numbers(c, "lengths", Rule::Positive);
+            let masses = s.numbers(c, "masses", Rule::Positive);
+            for (f, v) in [("lengths", &lengths), ("masses", &masses)] {
+                if !s.has(f) {
+                    c.push(&s.at(f), "nothing", "a list of numbers > 0 (required by kind = \"planar_rods\")");
+                }
+                let _ = v;
+            }
+            let (l, m) = (lengths?, masses?);
+            if l.len() != m.len() || l.is_empty() {
+                c.push(&s.at("masses"), format!("{} numbers", m.len()), format!("{} numbers, one per link of lengths", l.len()));
+                return None;
+            }
+            let model = planar_rod_arm(&format!("arm{}", i + 1), &l, &m, gravity).ok()?;
+            let frame = model.frame_id("tip").ok()?;
+            Some((Arc::new(model), frame))
+        }
+        Some("urdf") => {
+            for f in ["lengths", "masses"] {
+                if s.has(f) {
+                    c.push(&s.at(f), s.get(f).map(show).unwrap_or_default(), "nothing: kind = \"urdf\" uses urdf, frame");
+                }
+            }
+            let (Some(path), Some(frame)) = (s.string(c, "urdf"), s.string(c, "frame")) else {
+                for f in ["urdf", "frame"] {
+                    if !s.has(f) {
+                        c.push(&s.at(f), "nothing", "a string (required by kind = \"urdf\")");
+                    }
+                }
+                return None;
+            };
+            let p = Path::new(&path);
+            let p = if p.is_absolute() { p.to_path_buf() } else { base_dir.join(p) };
+            match adaptarm_dynamics::urdf::model_from_urdf_file(&p) {
+                Ok(mut model) => {
+                    model.gravity = gravity;
+                    match model.frame_id(&frame) {
+                        Ok(id) => Some((Arc::new(model), id)),
+                        Err(_) => {
+                            let names: Vec<String> = model.frames().iter().map(|f| format!("\"{}\"", f.name)).collect();
+                            c.push(&s.at("frame"), format!("\"{frame}\" (not a frame of {})", p.display()), format!("one of the URDF's frames: {}", names.join(", ")));
+                            None
+                        }
+                    }
+                }
+                Err(e) => {
+                    c.push(&s.at("urdf"), format!("\"{path}\" ({e})"), "a readable URDF file (relative paths from the scenario's folder)");
+                    None
+                }
+            }
+        }
+        _ => None,
+    }
+}
+
+fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path, text: &str) -> Option<CooperativeScenario> {
+    let top = Section::new("", table);
+    top.unknown(c, &TOP);
+    let name = top.string(c, "name").unwrap_or_else(|| "cooperative".into());
+    let description = top.string(c, "description").unwrap_or_default();
+    let duration = top.required_number(c, "duration", Rule::Positive);
+    let space = match top.choice(c, "space", &["planar", "spatial"]).as_deref() {
+        Some("spatial") => TaskSpace::Spatial,
+        _ => TaskSpace::Planar,
+    };
+    let gravity = match top.numbers(c, "gravity", Rule::Finite) {
+        Some(g) if g.len() == 3 => Vector3::new(g[0], g[1], g[2]),
+        Some(g) => {
+            c.push("gravity", format!("{} numbers", g.len()), "3 numbers (m/s^2, world axes)");
+            Vector3::zeros()
+        }
+        None => match space {
+            TaskSpace::Planar => Vector3::new(0.0, -9.81, 0.0),
+            TaskSpace::Spatial => Vector3::new(0.0, 0.0, -9.81),
+        },
+    };
+    if space == TaskSpace::Planar && gravity.z != 0.0 {
+        c.push("gravity", format!("{:?}", gravity.as_slice()), "gravity in the x-y plane for a planar task (z = 0)");
+    }
+    // arms
+    let mut arms = Vec::new();
+    let arm_tables: Vec<&toml::Table> = match table.get("arms") {
+        Some(toml::Value::Array(a)) if !a.is_empty() => a
+            .iter()
+            .enumerate()
+            .filter_map(|(i, v)| match v {
+                toml::Value::Table(t) => Some(t),
+                other => {
+                    c.push(&format!("arms[{i}]"), show(other), "a table ([[arms]])");
+                    None
+                }
+            })
+            .collect(),
+        Some(other) => {
+            c.push("arms", show(other), "at least one [[arms]] table");
+            Vec::new()
+        }
+        None => {
+            c.push("arms", "nothing", "at least one [[arms]] table (required)");
+            Vec::new()
+        }
+    };
+    let paths: Vec<String> = (0..arm_tables.len()).map(|i| format!("arms[{i}]")).collect();
+    let mut names = Vec::new();
+    for (i, t) in arm_tables.iter().enumerate() {
+        let s = Section::new(&paths[i], t);
+        s.unknown(c, &["name", "kind", "lengths", "masses", "urdf", "frame", "base", "grasp", "posture", "kd", "lambda", "estimate_scale", "gamma"]);
+        let arm_name = s.string(c, "name").unwrap_or_else(|| format!("arm{}", i + 1));
+        if names.contains(&arm_name) {
+            c.push(&s.at("name"), format!("\"{arm_name}\" (a second time)"), "a name no other arm has");
+        }
+        names.push(arm_name.clone());
+        let model = arm_model(c, &s, i, space, gravity, base_dir);
+        let n = model.as_ref().map(|(m, _)| m.dof());
+        let base = pose_field(c, &s, "base", space, false).unwrap_or(Pose::IDENTITY);
+        let grasp = pose_field(c, &s, "grasp", space, true);
+        let posture = match (s.numbers(c, "posture", Rule::Finite), n) {
+            (Some(p), Some(n)) if p.len() != n => {
+                c.push(&s.at("posture"), format!("{} numbers", p.len()), format!("{n} numbers (one per joint of {arm_name})"));
+                None
+            }
+            (Some(p), _) => Some(p),
+            (None, Some(n)) => Some(vec![0.1; n]),
+            (None, None) => None,
+        };
+        let kd = per_joint(c, &s, "kd", n, 5.0);
+        let lambda = per_joint(c, &s, "lambda", n, 10.0);
+        let estimate_scale = s.number(c, "estimate_scale", Rule::Positive).unwrap_or(1.0);
+        let gamma = s.number(c, "gamma", Rule::Positive).unwrap_or(1.0);
+        if let (Some((model, frame)), Some(grasp), Some(posture)) = (model, grasp, posture) {
+            arms.push(ArmSpec { name: arm_name, model, frame, base, grasp, posture, kd, lambda, estimate_scale, gamma });
+        }
+    }
+    // object
+    let m = space.dim();
+    let object_table = top.table(c, "object");
+    if object_table.is_none() && !top.has("object") {
+        c.push("object", "nothing", "an [object] table (required: mass, inertia, trajectory)");
+    }
+    let empty = toml::Table::new();
+    let o = Section::new("object", object_table.unwrap_or(&empty));
+    o.unknown(c, &["mass", "com", "inertia", "estimate_scale", "gamma", "lambda", "kd", "trajectory"]);
+    let mass = o.required_number(c, "mass", Rule::Positive);
+    let com = match o.numbers(c, "com", Rule::Finite) {
+        Some(v) if v.len() == 3 => Vector3::new(v[0], v[1], v[2]),
+        Some(v) => {
+            c.push(&o.at("com"), format!("{} numbers", v.len()), "3 numbers (m, object frame)");
+            Vector3::zeros()
+        }
+        None => Vector3::zeros(),
+    };
+    let inertia = match o.numbers(c, "inertia", Rule::NonNegative) {
+        Some(v) if v.len() == 3 => Some(Matrix3::from_diagonal(&Vector3::new(v[0], v[1], v[2]))),
+        Some(v) => {
+            c.push(&o.at("inertia"), format!("{} numbers", v.len()), "3 principal moments (kg m^2) about the centre of mass, object axes");
+            None
+        }
+        None => {
+            c.push(&o.at("inertia"), "nothing", "3 principal moments (kg m^2, required)");
+            None
+        }
+    };
+    let object_parameters = match (mass, inertia) {
+        (Some(mass), Some(i)) => match RigidObject::new(space, gravity).parameters_of(mass, &com, &i) {
+            Ok(p) => Some(p),
+            Err(e) => {
+                c.push(&o.at("inertia"), format!("{:?}", [i[(0, 0)], i[(1, 1)], i[(2, 2)]]), format!("a physical rigid body ({e})"));
+                None
+            }
+        },
+        _ => None,
+    };
+    let object_estimate_scale = o.number(c, "estimate_scale", Rule::Positive).unwrap_or(1.0);
+    let object_gamma = o.number(c, "gamma", Rule::Positive).unwrap_or(1.0);
+    let object_lambda = per_joint(c, &o, "lambda", Some(m), 10.0);
+    let object_kd = per_joint(c, &o, "kd", Some(m), 10.0);
+    // object trajectory
+    let tr_table = o.table(c, "trajectory");
+    if tr_table.is_none() && !o.has("trajectory") {
+        c.push("object.trajectory", "nothing", "an [object.trajectory] table (required: kind, start)");
+    }
+    let tr = Section::new("object.trajectory", tr_table.unwrap_or(&empty));
+    let tkind = tr.choice(c, "kind", &["circle_tilt", "hold"]);
+    if !tr.has("kind") && tr_table.is_some() {
+        c.push(&tr.at("kind"), "nothing", "one of \"circle_tilt\", \"hold\" (required)");
+    }
+    let start = pose_field(c, &tr, "start", space, tr_table.is_some());
+    let trajectory: Option<Arc<dyn ObjectTrajectory>> = match tkind.as_deref() {
+        Some("hold") => {
+            tr.unknown(c, &["kind", "start"]);
+            start.map(|p| Arc::new(HoldPose::new(p)) as Arc<dyn ObjectTrajectory>)
+        }
+        Some("circle_tilt") => {
+            tr.unknown(c, &["kind", "start", "radius", "period", "ramp", "tilt", "start_angle", "normal", "tilt_axis"]);
+            let radius = tr.number(c, "radius", Rule::NonNegative).unwrap_or(0.06);
+            let period = tr.number(c, "period", Rule::Positive).unwrap_or(4.0);
+            let ramp = tr.number(c, "ramp", Rule::NonNegative).unwrap_or(1.0);
+            let tilt = tr.number(c, "tilt", Rule::Finite).unwrap_or(0.0);
+            let start_angle = tr.number(c, "start_angle", Rule::Finite).unwrap_or(-std::f64::consts::FRAC_PI_2);
+            let axis = |c: &mut Check, key: &str| match tr.numbers(c, key, Rule::Finite) {
+                Some(v) if v.len() == 3 && v.iter().any(|x| *x != 0.0) => Vector3::new(v[0], v[1], v[2]),
+                Some(v) => {
+                    c.push(&tr.at(key), format!("{v:?}"), "3 numbers, not all zero (world axes)");
+                    Vector3::z()
+                }
+                None => Vector3::z(),
+            };
+            let normal = axis(c, "normal");
+            let tilt_axis = axis(c, "tilt_axis");
+            if space == TaskSpace::Planar && (normal.x != 0.0 || normal.y != 0.0 || tilt_axis.x != 0.0 || tilt_axis.y != 0.0) {
+                c.push(&tr.at("normal"), "an axis out of the z direction", "the z axis for a planar task (the motion stays in the x-y plane)");
+            }
+            match start {
+                Some(p) => match CircleTilt::new(p, normal, radius, start_angle, period, ramp, tilt, tilt_axis) {
+                    Ok(t) => Some(Arc::new(t) as Arc<dyn ObjectTrajectory>),
+                    Err(e) => {
+                        c.push("object.trajectory", e.to_string(), "a valid circle");
+                        None
+                    }
+                },
+                None => None,
+            }
+        }
+        _ => None,
+    };
+    // controller
+    let ct = top.table(c, "controller").unwrap_or(&empty);
+    let cs = Section::new("controller", ct);
+    cs.unknown(c, &["kind", "reference", "clik_gain", "damping"]);
+    let controller = cs.choice(c, "kind", &["za91", "none"]).unwrap_or_else(|| "za91".into());
+    let reference = match cs.choice(c, "reference", &["consistent", "joint"]).as_deref() {
+        Some("joint") => ReferenceVariant::Joint { clik_gain: cs.number(c, "clik_gain", Rule::Positive).unwrap_or(20.0) },
+        _ => {
+            if cs.has("clik_gain") {
+                c.push("controller.clik_gain", cs.get("clik_gain").map(show).unwrap_or_default(), "nothing: reference = \"consistent\" uses no planner (clik_gain is for reference = \"joint\")");
+            }
+            ReferenceVariant::Consistent
+        }
+    };
+    let damping = cs.number(c, "damping", Rule::NonNegative).unwrap_or(0.0);
+    // adaptation
+    let at = top.table(c, "adaptation").unwrap_or(&empty);
+    let asec = Section::new("adaptation", at);
+    asec.unknown(c, &["kind", "robust", "sigma0", "m0"]);
+    let adapt = asec.choice(c, "kind", &["gradient", "none"]).map_or(true, |k| k == "gradient");
+    let switching_sigma = match asec.choice(c, "robust", &["none", "switching_sigma"]).as_deref() {
+        Some("switching_sigma") => {
+            let s0 = asec.required_number(c, "sigma0", Rule::Positive);
+            let m0 = asec.required_number(c, "m0", Rule::Positive);
+            s0.zip(m0)
+        }
+        _ => {
+            for f in ["sigma0", "m0"] {
+                if asec.has(f) {
+                    c.push(&asec.at(f), asec.get(f).map(show).unwrap_or_default(), "nothing: robust = \"none\" (sigma0 and m0 are for robust = \"switching_sigma\")");
+                }
+            }
+            None
+        }
+    };
+    // load
+    let lt = top.table(c, "load").unwrap_or(&empty);
+    let ls = Section::new("load", lt);
+    ls.unknown(c, &["shares", "moment_scale", "squeeze", "force_gain", "force_integral_gain"]);
+    let na = arm_tables.len();
+    let shares = match ls.numbers(c, "shares", Rule::Positive) {
+        Some(v) if v.len() == na => v,
+        Some(v) => {
+            c.push("load.shares", format!("{} numbers", v.len()), format!("{na} numbers > 0, one per arm"));
+            vec![1.0; na]
+        }
+        None => vec![1.0; na],
+    };
+    let moment_scale = ls.number(c, "moment_scale", Rule::Positive).unwrap_or(0.2);
+    let squeeze = ls.number(c, "squeeze", Rule::Finite).unwrap_or(0.0);
+    let force_gains = (ls.number(c, "force_gain", Rule::NonNegative).unwrap_or(0.0), ls.number(c, "force_integral_gain", Rule::NonNegative).unwrap_or(0.0));
+    // disturbance
+    let n_total: usize = arms.iter().map(|a| a.model.dof()).sum();
+    let disturbance = match top.table(c, "disturbance") {
+        Some(dt) => {
+            let ds = Section::new("disturbance", dt);
+            ds.unknown(c, &["constant", "amplitude", "frequency"]);
+            let constant = per_joint_any(c, &ds, "constant", n_total, Rule::Finite);
+            let amplitude = per_joint_any(c, &ds, "amplitude", n_total, Rule::NonNegative);
+            let frequency = per_joint_any(c, &ds, "frequency", n_total, Rule::NonNegative);
+            Some((constant, amplitude, frequency))
+        }
+        None => None,
+    };
+    // plant, sampling, output
+    let pt = top.table(c, "plant").unwrap_or(&empty);
+    let ps = Section::new("plant", pt);
+    ps.unknown(c, &["baumgarte"]);
+    let baumgarte = ps.number(c, "baumgarte", Rule::NonNegative).unwrap_or(20.0);
+    let st = top.table(c, "sampling").unwrap_or(&empty);
+    let ss = Section::new("sampling", st);
+    ss.unknown(c, &["mode", "period", "substeps"]);
+    let mode = match ss.choice(c, "mode", &["continuous", "sampled"]).as_deref() {
+        Some("sampled") => Mode::Sampled,
+        _ => Mode::Continuous,
+    };
+    let period = ss.number(c, "period", Rule::Positive).unwrap_or(1e-3);
+    let substeps = ss.integer(c, "substeps", 1).unwrap_or(1) as usize;
+    if mode == Mode::Continuous && (force_gains.0 > 0.0 || force_gains.1 > 0.0) {
+        c.push("load.force_gain", format!("{} (integral {})", force_gains.0, force_gains.1), "0 in continuous time (the internal-force loop feeds back the measured wrench, which depends on the torque itself): set sampling.mode = \"sampled\"");
+    }
+    let ot = top.table(c, "output").unwrap_or(&empty);
+    let os = Section::new("output", ot);
+    os.unknown(c, &["decimation"]);
+    let decimation = os.integer(c, "decimation", 1).unwrap_or(1) as usize;
+    if arms.len() != arm_tables.len() {
+        return None;
+    }
+    Some(CooperativeScenario {
+        name,
+        description,
+        duration: duration?,
+        space,
+        gravity,
+        arms,
+        object_parameters: object_parameters?,
+        object_estimate_scale,
+        object_gamma,
+        object_lambda,
+        object_kd,
+        trajectory: trajectory?,
+        controller,
+        reference,
+        damping,
+        adapt,
+        switching_sigma,
+        shares,
+        moment_scale,
+        squeeze,
+        force_gains,
+        disturbance,
+        baumgarte,
+        mode,
+        period,
+        substeps,
+        decimation,
+        text: text.to_string(),
+    })
+}
+
+/// A per-joint field that may be zero (disturbance levels): one number or one per joint.
+fn per_joint_any(c: &mut Check, s: &Section, key: &str, n: usize, rule: Rule) -> Vec<f64> {
+    match s.per_joint(c, key, rule) {
+        None => vec![0.0; n],
+        Some(p) => p.resolve(n).unwrap_or_else(|| {
+            c.push(&s.at(key), p.given_len(), format!("one number or {n} (one per joint of all arms)"));
+            vec![0.0; n]
+        }),
+    }
+}
