@@ -308,7 +308,50 @@ def _scenario_arg(name: str) -> Scenario:
     return load_scenario(path)
 
 
+def _is_cooperative_file(name: str) -> bool:
+    """Whether `name` is a scenario file of several arms carrying an object (``[[arms]]``)."""
+    path = Path(name)
+    if not path.is_file():
+        return False
+    try:
+        return "arms" in tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, OSError, UnicodeDecodeError):
+        return False
+
+
+def _run_cooperative(args: argparse.Namespace) -> int:
+    """``adaptarm run`` of a cooperative scenario: the run, its arrays in an ``.npz`` and a summary
+    (no ``--set`` overrides yet)."""
+    if args.set:
+        print(f"adaptarm run: {args.file}: --set is not available for cooperative scenarios ([[arms]]); edit the file", file=sys.stderr)
+        return 2
+    name = Path(args.file).stem
+    out = Path(args.out) if args.out is not None else Path("out") / name
+    npz = out / f"{name}.npz"
+    stopped: SimulationError | None = None
+    try:
+        run = simulate(args.file)
+    except SimulationError as e:
+        stopped, run = e, e.run
+    except AdaptarmError as e:
+        print(f"adaptarm run: {args.file}: {e}", file=sys.stderr)
+        return 2
+    run.save(npz)
+    err = run["object_pose_error"] if "object_pose_error" in run else None
+    print(f"{name}: {len(run.joint_names)} joints of {len({j.split('/')[0] for j in run.joint_names})} arms, {run.t[-1]:g} s, controller {run.info['controller']}")
+    if err is not None:
+        lin = 2 if err.shape[1] == 3 else 3
+        print(f"object pose error at the end: {np.abs(err[-1, :lin]).max():.3e} m, {np.abs(err[-1, lin:]).max():.3e} rad (largest {np.abs(err[:, :lin]).max():.3e} m)")
+    print(f"largest grasp residual {run['grasp_residual'].max():.2e}; largest torque {np.abs(run.tau).max():.2f} N m")
+    if stopped is not None:
+        print(f"STOPPED EARLY: {stopped}")
+    print(f"wrote: {npz}")
+    return 0 if stopped is None else 1
+
+
 def _run(args: argparse.Namespace) -> int:
+    if _is_cooperative_file(args.file):
+        return _run_cooperative(args)
     try:
         s = _scenario_arg(args.file)
         changes = {path: value for _, path, value in _overrides(args.set, "run")}

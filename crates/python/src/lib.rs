@@ -9,6 +9,7 @@
 //! * [`errors`]: the exception classes and the mapping from the core error enum.
 //! * [`convert`]: numpy arrays in and out.
 //! * [`sim`]: `Scenario`, `Run`, `simulate`, `simulate_batch`, `load_run` (the closed-loop simulator).
+//! * [`cooperative`]: `CooperativePlant`, `za91_coop_plant` (several arms holding one object).
 //! * [`controller`]: `Controller` (the controller stack for a loop of one's own), `Trajectory`,
 //!   `kinds()` (the registry of kinds).
 
@@ -18,6 +19,7 @@ use adaptarm_dynamics::closed_form::{Kco89Arm, Pt01Arm};
 use pyo3::prelude::*;
 
 pub mod base;
+pub mod cooperative;
 pub mod controller;
 pub mod convert;
 pub mod errors;
@@ -59,5 +61,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     sim::register(m)?;
     controller::register(m)?;
+    cooperative::register(m)?;
     Ok(())
 }

@@ -787,7 +787,7 @@ pub struct Run {
 }
 
 impl Run {
-    fn from_core(run: CoreRun, scenario_toml: Option<String>) -> Self {
+    pub(crate) fn from_core(run: CoreRun, scenario_toml: Option<String>) -> Self {
         let to = |x: serde_json::Result<Json>| x.unwrap_or(Json::Null);
         let meta = serde_json::json!({
             "format": "adaptarm-run",
@@ -1255,6 +1255,10 @@ pub fn builtin_scenarios() -> Vec<String> {
 #[pyfunction]
 #[pyo3(signature = (scenario, *, progress = None))]
 pub fn simulate(py: Python<'_>, scenario: &Bound<'_, PyAny>, progress: Option<Py<PyAny>>) -> PyResult<Run> {
+    // several arms carrying an object ([[arms]]): the cooperative engine
+    if let Some(run) = crate::cooperative::simulate_cooperative(py, scenario)? {
+        return Ok(run);
+    }
     let s = Scenario::from_any(py, scenario)?;
     let text = guarded("simulate", || s.to_toml_string())?;
     let watched = progress.is_some() || s.duration / s.sampling.period > WATCHED_STEPS;

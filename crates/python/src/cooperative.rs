@@ -1,0 +1,219 @@
+//! `CooperativePlant`: the closed chain of several arms holding one rigid object (Zribi & Ahmad
+//! 1991's system, `adaptarm_sim::cooperative`), for checks of its dynamics against other
+//! software (Pinocchio's `constraintDynamics`) and for a loop of one's own: the consistent state
+//! of given joints, and the accelerations and grasp wrenches at a state and torque.
+
+use std::sync::Mutex;
+
+use adaptarm_control::cooperative::{Pose, TaskSpace};
+use adaptarm_sim::cooperative::{holding_configuration, za91_coop, PlantArm};
+use std::path::{Path, PathBuf};
+
+use adaptarm_sim::{is_cooperative, CooperativePlantParts, CooperativeScenario, Plant, StepError};
+use pyo3::types::PyMapping;
+use nalgebra::Vector3;
+use numpy::PyArray1;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+
+use crate::convert::{vector, vector_out};
+use crate::errors::{control_err, to_py_err};
+use crate::sim::{sim_err, table_from_mapping, Run};
+
+fn step_err(py: Python<'_>, e: StepError) -> PyErr {
+    match e {
+        StepError::Dynamics(d) => to_py_err(py, d),
+        StepError::Control(c) => control_err(py, c),
+        other => PyRuntimeError::new_err(other.to_string()),
+    }
+}
+
+/// N arms rigidly holding one rigid object: a closed chain with the grasp wrenches as Lagrange
+/// multipliers (Baumgarte-stabilised grasps). Made by :func:`za91_coop_plant`.
+///
+/// The state is ``x = [q (all arms), object pose, qd (all arms), object twist]``: the pose is
+/// ``x, y, angle`` (planar) or position and quaternion ``w, x, y, z``; the twist ``[v; w]`` is the
+/// velocity of the object frame's origin and the angular velocity, world axes. Wrenches are
+/// ``[force; moment]`` (planar ``f_x, f_y, m_z``) that arm ``i`` applies to the object at its grasp
+/// point, world axes.
+#[pyclass(module = "adaptarm")]
+pub struct CooperativePlant {
+    inner: Mutex<adaptarm_sim::CooperativePlant>,
+    arms: Vec<PlantArm>,
+    seeds: Vec<Vec<f64>>,
+    space: TaskSpace,
+}
+
+impl CooperativePlant {
+    fn lock(&self) -> std::sync::MutexGuard<'_, adaptarm_sim::CooperativePlant> {
+        self.inner.lock().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
+#[pymethods]
+impl CooperativePlant {
+    /// Number of joints of all arms.
+    #[getter]
+    fn dof(&self) -> usize {
+        self.lock().nq()
+    }
+
+    /// Length of the state ``x``.
+    #[getter]
+    fn state_dim(&self) -> usize {
+        self.lock().state_dim()
+    }
+
+    /// ``"planar"`` or ``"spatial"``.
+    #[getter]
+    fn space(&self) -> &'static str {
+        self.space.name()
+    }
+
+    /// The joints' names, ``arm/joint``.
+    #[getter]
+    fn joint_names(&self) -> Vec<String> {
+        self.lock().joint_names()
+    }
+
+    /// The object's true parameters (planar ``[m, mc_x, mc_y, I_zz]``, about the object frame).
+    #[getter]
+    fn object_parameters<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vector_out(py, self.lock().object().1.to_vec())
+    }
+
+    /// The joint positions and velocities that hold the object at ``pose`` moving at ``twist``
+    /// (inverse kinematics of every grasp from the case's seeds).
+    ///
+    /// Parameters
+    /// ----------
+    /// pose : array_like
+    ///     Planar ``(x, y, angle)``.
+    /// twist : array_like
+    ///     Planar ``(v_x, v_y, w_z)``.
+    ///
+    /// Returns
+    /// -------
+    /// (numpy.ndarray, numpy.ndarray)
+    ///     ``q`` and ``qd``.
+    fn holding_configuration<'py>(&self, py: Python<'py>, pose: &Bound<'py, PyAny>, twist: &Bound<'py, PyAny>) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+        if self.space != TaskSpace::Planar {
+            return Err(PyValueError::new_err("holding_configuration takes planar poses; this plant is spatial"));
+        }
+        let p = vector("pose", pose, 3)?;
+        let nu = vector("twist", twist, 3)?;
+        let (q, qd) = holding_configuration(self.space, &self.arms, &Pose::planar(p[0], p[1], p[2]), &nu, &self.seeds).map_err(|e| sim_err(py, e, None))?;
+        Ok((vector_out(py, q), vector_out(py, qd)))
+    }
+
+    /// The state of joint positions ``q`` and velocities ``qd`` that hold the object (the object
+    /// where arm 1's grasp puts it).
+    fn consistent_state<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, qd: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let mut plant = self.lock();
+        let n = plant.nq();
+        let (q, qd) = (vector("q", q, n)?, vector("qd", qd, n)?);
+        let mut x = vec![0.0; plant.state_dim()];
+        plant.consistent_state(&q, &qd, &mut x).map_err(|e| sim_err(py, e, None))?;
+        Ok(vector_out(py, x))
+    }
+
+    /// The closed chain's accelerations and grasp wrenches at state ``x`` under joint torques ``tau``.
+    ///
+    /// Returns
+    /// -------
+    /// (numpy.ndarray, numpy.ndarray, numpy.ndarray)
+    ///     ``qdd`` (all joints), the object's ``nu'`` (``d/dt [v; w]``, world axes) and the grasp
+    ///     wrenches (arm after arm).
+    #[pyo3(signature = (x, tau, t = 0.0))]
+    fn forward_dynamics<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>, tau: &Bound<'py, PyAny>, t: f64) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+        let mut plant = self.lock();
+        let (n, m, na) = (plant.nq(), plant.space().dim(), plant.arms());
+        let x = vector("x", x, plant.state_dim())?;
+        let tau = vector("tau", tau, n)?;
+        let (mut qdd, mut nu_dot, mut f) = (vec![0.0; n], vec![0.0; m], vec![0.0; na * m]);
+        plant.forward_dynamics(t, &x, &tau, &mut qdd, &mut nu_dot, &mut f).map_err(|e| step_err(py, e))?;
+        Ok((vector_out(py, qdd), vector_out(py, nu_dot), vector_out(py, f)))
+    }
+
+    /// The largest grasp residual (m and rad) at state ``x``.
+    fn grasp_residual(&self, x: &Bound<'_, PyAny>) -> PyResult<f64> {
+        let mut plant = self.lock();
+        let x = vector("x", x, plant.state_dim())?;
+        Ok(plant.constraint_residual(&x).unwrap_or(f64::NAN))
+    }
+
+    /// The total energy (arms and object, J) at state ``x``.
+    fn energy(&self, x: &Bound<'_, PyAny>) -> PyResult<f64> {
+        let mut plant = self.lock();
+        let x = vector("x", x, plant.state_dim())?;
+        Ok(plant.energy(&x).unwrap_or(f64::NAN))
+    }
+
+    fn __repr__(&self) -> String {
+        format!("CooperativePlant({} arms, {}, {} joints)", self.arms.len(), self.space.name(), self.lock().nq())
+    }
+}
+
+/// The plant of the reference case ZA91-coop (SPEC.md section 3): two planar 3-link arms of
+/// uniform rods in the vertical x-y plane (gravity -9.81 along y), bases at (0, 0) and (1.2, 0) m,
+/// links 0.45, 0.40, 0.15 m, masses 2.0, 1.5, 0.5 kg (arm 2: 2.2, 1.3, 0.6 kg), holding the ends of
+/// a 0.4 m, 1.5 kg bar with their tips (arm 1's last link along the bar, arm 2's against it).
+///
+/// Parameters
+/// ----------
+/// baumgarte : float
+///     The grasps' Baumgarte rate ``alpha`` (1/s).
+///
+/// Returns
+/// -------
+/// CooperativePlant
+#[pyfunction]
+#[pyo3(signature = (baumgarte = 20.0))]
+fn za91_coop_plant(py: Python<'_>, baumgarte: f64) -> PyResult<CooperativePlant> {
+    let (arms, bar, _, seeds) = za91_coop().map_err(|e| sim_err(py, e, None))?;
+    let plant = adaptarm_sim::CooperativePlant::new(CooperativePlantParts {
+        space: TaskSpace::Planar,
+        arms: arms.clone(),
+        object_parameters: bar,
+        gravity: Vector3::new(0.0, -9.81, 0.0),
+        baumgarte,
+        load_shares: vec![1.0; arms.len()],
+        moment_scale: 0.2,
+        disturbance: None,
+    })
+    .map_err(|e| sim_err(py, e, None))?;
+    Ok(CooperativePlant { inner: Mutex::new(plant), arms, seeds, space: TaskSpace::Planar })
+}
+
+/// Runs `obj` with the cooperative engine when it is a cooperative scenario (a path to a file, or
+/// a mapping, with `[[arms]]`); `None` for anything else (a one-arm scenario).
+pub(crate) fn simulate_cooperative(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Option<Run>> {
+    let (table, text, dir) = if let Ok(m) = obj.cast::<PyMapping>() {
+        let table = table_from_mapping(py, "", m)?;
+        let text = toml::to_string(&table).unwrap_or_default();
+        (table, text, std::env::current_dir().unwrap_or_else(|_| PathBuf::from(".")))
+    } else if let Ok(p) = obj.extract::<PathBuf>() {
+        let Ok(text) = std::fs::read_to_string(&p) else { return Ok(None) };
+        let Ok(table) = text.parse::<toml::Table>() else { return Ok(None) };
+        (table, text, p.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from(".")))
+    } else {
+        return Ok(None);
+    };
+    if !is_cooperative(&table) {
+        return Ok(None);
+    }
+    let scenario = CooperativeScenario::from_table(&table, &dir, &text).map_err(|e| sim_err(py, e, None))?;
+    let result = py.detach(|| std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| scenario.run())));
+    match result {
+        Ok(Ok(run)) => Ok(Some(Run::from_core(run, Some(text)))),
+        Ok(Err(e)) => Err(sim_err(py, e, Some(&text))),
+        Err(p) => Err(crate::sim::internal_error("simulate (cooperative)", p)),
+    }
+}
+
+/// Registers the class and the function.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<CooperativePlant>()?;
+    m.add_function(wrap_pyfunction!(za91_coop_plant, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,62 @@
+"""Several arms carrying one object from Python (Zribi & Ahmad 1991): `adaptarm.simulate` of a
+cooperative scenario (file or dict with ``[[arms]]``), its named arrays, its validation errors,
+`adaptarm run` on the file, and the reproduction's Lyapunov balance on a short run."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import adaptarm
+from adaptarm.reproduce import zribi1991
+
+
+def test_a_cooperative_dict_runs_with_named_arrays() -> None:
+    run = adaptarm.simulate(zribi1991.scenario(duration=0.3, output__decimation=1))
+    n = run.t.size
+    assert run.q.shape == (n, 6) and run.tau.shape == (n, 6)
+    assert run.joint_names[:2] == ["arm1/joint1", "arm1/joint2"] and run.joint_names[-1] == "arm2/joint3"
+    assert run.theta_hat.shape == (n, 64) and run.parameter_names[-1] == "object/I_zz"
+    for name, width in [("object_pose", 3), ("object_pose_ref", 3), ("object_twist", 3), ("contact_wrench", 6), ("internal_wrench", 6), ("grasp_residual", 2), ("energy", 1)]:
+        assert run[name].shape == (n, width), name
+    assert run["grasp_residual"].max() < 1e-9
+    # the bar starts where it should and tracks its reference
+    assert np.allclose(run["object_pose"][0], [0.6, 0.45, 0.0], atol=1e-12)
+    assert np.abs(run["object_pose"] - run["object_pose_ref"]).max() < 5e-3
+
+
+def test_the_lyapunov_balance_of_the_reproduction_holds_on_a_short_run() -> None:
+    s = zribi1991.scenario(duration=2.0, output__decimation=1)
+    run = adaptarm.simulate(s)
+    v = zribi1991.lyapunov(run, s)
+    d = run["dissipation"][:, 0]
+    assert np.abs(v + d - v[0]).max() < 1e-7 * v[0]
+    assert np.diff(v).max() <= 0.0
+    # a wrong true parameter breaks the balance (the check can fail)
+    wrong = zribi1991.scenario(duration=2.0, output__decimation=1)
+    wrong["arms"][0]["masses"] = [2.2, 1.5, 0.5]
+    assert np.abs(zribi1991.lyapunov(run, wrong) + d - zribi1991.lyapunov(run, wrong)[0]).max() > 1e-4 * v[0]
+
+
+def test_cooperative_mistakes_are_reported_together() -> None:
+    s = zribi1991.scenario(duration=1.0)
+    s["arms"][0]["kd"] = [1.0, 2.0]
+    s["controller"]["reference"] = "nope"
+    with pytest.raises(adaptarm.ScenarioError) as e:
+        adaptarm.simulate(s)
+    paths = [m.path for m in e.value.mistakes]
+    assert "arms[0].kd" in paths and "controller.reference" in paths
+
+
+def test_adaptarm_run_takes_a_cooperative_file(tmp_path) -> None:
+    text = zribi1991.SCENARIO_FILE.read_text().replace("duration = 20.0", "duration = 0.2")
+    f = tmp_path / "coop.toml"
+    f.write_text(text)
+    out = subprocess.run([sys.executable, "-m", "adaptarm", "run", str(f), "--out", str(tmp_path / "o")], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "arms" in out.stdout and "grasp residual" in out.stdout
+    back = adaptarm.load_run(tmp_path / "o" / "coop.npz")
+    assert back["contact_wrench"].shape[1] == 6
