@@ -19,7 +19,7 @@ Examples
 --------
 >>> from adaptarm import reproduce
 >>> reproduce.names()
-['kelly1989', 'pagilla2001']
+['kelly1989', 'pagilla2001', 'zribi1991']
 >>> reproduce.module("kelly1989").TITLE  # doctest: +ELLIPSIS
 'Kelly, Carelli & Ortega 1989...'
 """
@@ -41,6 +41,7 @@ __all__ = ["REGISTRY", "Outcome", "main", "module", "names"]
 REGISTRY: dict[str, str] = {
     "kelly1989": "kelly1989",
     "pagilla2001": "pagilla2001",
+    "zribi1991": "zribi1991",
 }
 """The reproductions: the name ``adaptarm reproduce`` takes, and its module in this package."""
 
