@@ -58,6 +58,12 @@ SCENARIO_FILE = Path(__file__).resolve().parent.parent / "data" / "za91_coop.tom
 DISTURBED_DURATION = 600.0
 """The long run under disturbance (s)."""
 
+SIGMA0 = 0.5
+"""Switching sigma's ``sigma0`` (1/s)."""
+
+M0_RELATIVE = 1.05
+"""Switching sigma's ``M0`` of each law, relative to the norm of its starting estimate."""
+
 
 def scenario(**changes: Any) -> dict[str, Any]:
     """The ZA91-coop scenario as a dict, with dotted-path changes (``"load.squeeze": 0.0``, or
@@ -194,7 +200,7 @@ def _cases() -> dict[str, dict[str, Any]]:
         "shares": scenario(**{"duration": 8.0, "load.shares": [3.0, 1.0]}),
         "no_squeeze": scenario(**{"duration": 8.0, "load.squeeze": 0.0}),
         "gradient_disturbed": scenario(**long),
-        "sigma_disturbed": scenario(**long, **{"adaptation.robust": "switching_sigma", "adaptation.sigma0": 0.5, "adaptation.m0": 1.5}),
+        "sigma_disturbed": scenario(**long, **{"adaptation.robust": "switching_sigma", "adaptation.sigma0": SIGMA0, "adaptation.m0": M0_RELATIVE}),
     }
 
 
@@ -294,8 +300,21 @@ def checks(runs: dict[str, Run], cases: dict[str, dict[str, Any]]) -> list[tuple
     growth_early = ng[k300] - ng[k100]
     drifting = bool(np.max(growth) > 0.02 * np.max(ng[0]) and np.max(growth_early) > 0)
     out.append((f"gradient under disturbance, held still: |a^| of the laws grows by {np.array2string(growth, precision=3)} over the last {t[-1] - t[k300]:.0f} s (it keeps drifting)", drifting))
-    m0 = 1.5 * ns[0]
-    out.append((f"switching sigma: |a^| stays below 2 M0 ({np.array2string(ns.max(axis=0) / m0, precision=2)} M0 at most)", bool(np.all(ns.max(axis=0) < 2.0 * m0))))
+    m0 = M0_RELATIVE * ns[0]
+    engaged = bool(np.any(ns.max(axis=0) > m0))
+    out.append(
+        (
+            f"switching sigma: |a^| stays below 2 M0 ({np.array2string(ns.max(axis=0) / m0, precision=2)} M0 at most; the leakage engaged above M0: {engaged})",
+            bool(np.all(ns.max(axis=0) < 2.0 * m0)) and engaged,
+        )
+    )
+    growth_s = ns[-1] - ns[k300]
+    out.append(
+        (
+            f"switching sigma stops the drift: |a^| changes by {np.array2string(growth_s, precision=3)} over the last {t[-1] - t[k300]:.0f} s (gradient: {np.array2string(growth, precision=3)})",
+            bool(np.max(np.abs(growth_s)) < 0.25 * np.max(growth)),
+        )
+    )
     half = sg.t >= sg.t[-1] / 2
     e_late, e_early = float(np.abs(sg["object_pose_error"][half]).max()), float(np.abs(sg["object_pose_error"][~half & (sg.t > 10.0)]).max())
     out.append((f"switching sigma: errors bounded (largest pose error {e_early:.2e} in the first half, {e_late:.2e} in the second)", e_late < 2.0 * e_early + 1e-4))
@@ -406,13 +425,14 @@ def figures(runs: dict[str, Run], cases: dict[str, dict[str, Any]], out: str | o
     for k, lab in enumerate(["arm1", "arm2", "bar"]):
         line = axes[0].plot(g.t, ng[:, k], lw=1.0, label=f"{lab}: gradient")[0]
         axes[0].plot(sg.t, ns[:, k], "--", lw=1.0, color=line.get_color(), label=f"{lab}: switching sigma")
-        axes[0].axhline(2 * 1.5 * ns[0, k], color=line.get_color(), lw=0.5, ls=":")
+        axes[0].axhline(2 * M0_RELATIVE * ns[0, k], color=line.get_color(), lw=0.5, ls=":")
     axes[0].set_ylabel("|a^| (dotted: 2 M0)")
     axes[0].legend(fontsize=6, ncol=2)
     axes[1].plot(g.t, np.linalg.norm(g["object_pose_error"], axis=1), lw=1.0, label="gradient")
     axes[1].plot(sg.t, np.linalg.norm(sg["object_pose_error"], axis=1), lw=1.0, label="switching sigma")
     axes[1].set_ylabel("|e_o|")
     axes[1].set_yscale("log")
+    axes[1].set_ylim(1e-5, None)
     axes[1].legend(fontsize=7)
     paths.append(_plots.save_figure(fig, d / "sigma_vs_gradient.png"))
     return paths
