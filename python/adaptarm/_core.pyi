@@ -18,6 +18,7 @@ __all__ = [
     "pt01_arm",
     "CooperativePlant",
     "za91_coop_plant",
+    "cooperative_plant",
     "AdaptarmError",
     "ShapeError",
     "NonFiniteError",
@@ -178,6 +179,7 @@ class CooperativePlant:
     def energy(self, x: _Vector) -> float: ...
 
 def za91_coop_plant(baumgarte: float = 20.0) -> CooperativePlant: ...
+def cooperative_plant(scenario: str | os.PathLike[str] | Mapping[str, Any]) -> CooperativePlant: ...
 
 @final
 class Advice:

@@ -29,7 +29,8 @@ fn step_err(py: Python<'_>, e: StepError) -> PyErr {
 }
 
 /// N arms rigidly holding one rigid object: a closed chain with the grasp wrenches as Lagrange
-/// multipliers (Baumgarte-stabilised grasps). Made by :func:`za91_coop_plant`.
+/// multipliers (Baumgarte-stabilised grasps). Made by :func:`za91_coop_plant` or
+/// :func:`cooperative_plant`.
 ///
 /// The state is ``x = [q (all arms), object pose, qd (all arms), object twist]``: the pose is
 /// ``x, y, angle`` (planar) or position and quaternion ``w, x, y, z``; the twist ``[v; w]`` is the
@@ -88,21 +89,33 @@ impl CooperativePlant {
     /// Parameters
     /// ----------
     /// pose : array_like
-    ///     Planar ``(x, y, angle)``.
+    ///     Planar ``(x, y, angle)``; spatial ``(x, y, z, q_w, q_x, q_y, q_z)``.
     /// twist : array_like
-    ///     Planar ``(v_x, v_y, w_z)``.
+    ///     Planar ``(v_x, v_y, w_z)``; spatial ``(v, w)``, world axes.
     ///
     /// Returns
     /// -------
     /// (numpy.ndarray, numpy.ndarray)
     ///     ``q`` and ``qd``.
     fn holding_configuration<'py>(&self, py: Python<'py>, pose: &Bound<'py, PyAny>, twist: &Bound<'py, PyAny>) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
-        if self.space != TaskSpace::Planar {
-            return Err(PyValueError::new_err("holding_configuration takes planar poses; this plant is spatial"));
-        }
-        let p = vector("pose", pose, 3)?;
-        let nu = vector("twist", twist, 3)?;
-        let (q, qd) = holding_configuration(self.space, &self.arms, &Pose::planar(p[0], p[1], p[2]), &nu, &self.seeds).map_err(|e| sim_err(py, e, None))?;
+        let m = self.space.dim();
+        let pose = match self.space {
+            TaskSpace::Planar => {
+                let p = vector("pose", pose, 3)?;
+                Pose::planar(p[0], p[1], p[2])
+            }
+            TaskSpace::Spatial => {
+                let p = vector("pose", pose, 7)?;
+                let norm = (p[3] * p[3] + p[4] * p[4] + p[5] * p[5] + p[6] * p[6]).sqrt();
+                if !(norm > 0.0) {
+                    return Err(PyValueError::new_err("pose: the quaternion (w, x, y, z) must not be zero"));
+                }
+                let qn = [p[3] / norm, p[4] / norm, p[5] / norm, p[6] / norm];
+                Pose::new(adaptarm_control::cooperative::pose::rotation_from_quaternion(&qn), Vector3::new(p[0], p[1], p[2]))
+            }
+        };
+        let nu = vector("twist", twist, m)?;
+        let (q, qd) = holding_configuration(self.space, &self.arms, &pose, &nu, &self.seeds).map_err(|e| sim_err(py, e, None))?;
         Ok((vector_out(py, q), vector_out(py, qd)))
     }
 
@@ -188,6 +201,40 @@ fn za91_coop_plant(py: Python<'_>, baumgarte: f64) -> PyResult<CooperativePlant>
 /// Runs `obj` with the cooperative engine when it is a cooperative scenario (a path to a file, or
 /// a mapping, with `[[arms]]`); `None` for anything else (a one-arm scenario).
 pub(crate) fn simulate_cooperative(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Option<Run>> {
+    let Some((table, text, dir)) = cooperative_table(py, obj)? else { return Ok(None) };
+    let scenario = CooperativeScenario::from_table(&table, &dir, &text).map_err(|e| sim_err(py, e, None))?;
+    let result = py.detach(|| std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| scenario.run())));
+    match result {
+        Ok(Ok(run)) => Ok(Some(Run::from_core(run, Some(text)))),
+        Ok(Err(e)) => Err(sim_err(py, e, Some(&text))),
+        Err(p) => Err(crate::sim::internal_error("simulate (cooperative)", p)),
+    }
+}
+
+/// The plant of a cooperative scenario (a path to a file with ``[[arms]]``, or such a dict): its
+/// arms, object, disturbance and Baumgarte rate; the arms' postures seed
+/// :meth:`CooperativePlant.holding_configuration`.
+///
+/// Returns
+/// -------
+/// CooperativePlant
+///
+/// Raises
+/// ------
+/// ScenarioError
+///     A scenario with mistakes, or one without ``[[arms]]``.
+#[pyfunction]
+#[pyo3(signature = (scenario))]
+fn cooperative_plant(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResult<CooperativePlant> {
+    let (table, text, dir) = cooperative_table(py, scenario)?.ok_or_else(|| PyValueError::new_err("cooperative_plant takes a cooperative scenario: a path to a TOML file or a dict with [[arms]]"))?;
+    let s = CooperativeScenario::from_table(&table, &dir, &text).map_err(|e| sim_err(py, e, None))?;
+    let plant = s.plant().map_err(|e| sim_err(py, e, None))?;
+    Ok(CooperativePlant { inner: Mutex::new(plant), arms: s.plant_arms_public(), seeds: s.arms.iter().map(|a| a.posture.clone()).collect(), space: s.space })
+}
+
+/// A cooperative scenario's table, text and folder from a path or a mapping; `None` when `obj` is
+/// neither or has no `[[arms]]`.
+fn cooperative_table(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Option<(toml::Table, String, PathBuf)>> {
     let (table, text, dir) = if let Ok(m) = obj.cast::<PyMapping>() {
         let table = table_from_mapping(py, "", m)?;
         let text = toml::to_string(&table).unwrap_or_default();
@@ -199,21 +246,13 @@ pub(crate) fn simulate_cooperative(py: Python<'_>, obj: &Bound<'_, PyAny>) -> Py
     } else {
         return Ok(None);
     };
-    if !is_cooperative(&table) {
-        return Ok(None);
-    }
-    let scenario = CooperativeScenario::from_table(&table, &dir, &text).map_err(|e| sim_err(py, e, None))?;
-    let result = py.detach(|| std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| scenario.run())));
-    match result {
-        Ok(Ok(run)) => Ok(Some(Run::from_core(run, Some(text)))),
-        Ok(Err(e)) => Err(sim_err(py, e, Some(&text))),
-        Err(p) => Err(crate::sim::internal_error("simulate (cooperative)", p)),
-    }
+    Ok(is_cooperative(&table).then_some((table, text, dir)))
 }
 
 /// Registers the class and the function.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<CooperativePlant>()?;
     m.add_function(wrap_pyfunction!(za91_coop_plant, m)?)?;
+    m.add_function(wrap_pyfunction!(cooperative_plant, m)?)?;
     Ok(())
 }

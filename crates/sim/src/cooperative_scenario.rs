@@ -302,20 +302,19 @@ impl CooperativeScenario {
         holding_configuration(self.space, &self.plant_arms(), &start, &nu, &seeds)
     }
 
-    /// The simulation of the scenario: the cooperative plant and the controller.
+    /// The scenario's plant alone (arms, object, disturbance, Baumgarte).
     ///
     /// # Errors
     ///
-    /// The builders' errors (parts that do not fit together).
-    pub fn build(&self) -> Result<Simulation, SimError> {
-        let space = self.space;
+    /// The plant builder's errors.
+    pub fn plant(&self) -> Result<CooperativePlant, SimError> {
         let n: usize = self.arms.iter().map(|a| a.model.dof()).sum();
         let disturbance: Option<Arc<dyn Disturbance>> = match &self.disturbance {
             Some((c0, amp, freq)) => Some(Arc::new(SinusoidDisturbance::new(c0.clone(), amp.clone(), freq.clone(), vec![0.0; n])?)),
             None => None,
         };
-        let plant = CooperativePlant::new(CooperativePlantParts {
-            space,
+        CooperativePlant::new(CooperativePlantParts {
+            space: self.space,
             arms: self.plant_arms(),
             object_parameters: self.object_parameters.clone(),
             gravity: self.gravity,
@@ -323,7 +322,22 @@ impl CooperativeScenario {
             load_shares: self.shares.clone(),
             moment_scale: self.moment_scale,
             disturbance,
-        })?;
+        })
+    }
+
+    /// The arms as the plant sees them (true models, frames, bases, grasps).
+    pub fn plant_arms_public(&self) -> Vec<PlantArm> {
+        self.plant_arms()
+    }
+
+    /// The simulation of the scenario: the cooperative plant and the controller.
+    ///
+    /// # Errors
+    ///
+    /// The builders' errors (parts that do not fit together).
+    pub fn build(&self) -> Result<Simulation, SimError> {
+        let space = self.space;
+        let plant = self.plant()?;
         let (q0, qd0) = self.start_state()?;
         let controller: Box<dyn LoopController> = if self.controller == "none" {
             Box::new(ZeroTorque::new(q0.clone()))
