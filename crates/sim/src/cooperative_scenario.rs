@@ -26,6 +26,7 @@
 //! lambda = 10.0                     # Lambda_i (reference = "joint")
 //! estimate_scale = 1.4              # a_i^(0) = scale * the true parameters
 //! gamma = 2.0                       # Gamma_i (one number)
+//! null_space_gain = 0.0             # a redundant arm's pull to its posture (1/s)
 //! [object]
 //! mass = 1.5
 //! com = [0.0, 0.0, 0.0]
@@ -35,7 +36,7 @@
 //! lambda = 10.0
 //! kd = [30.0, 30.0, 3.0]
 //! [object.trajectory]
-//! kind = "circle_tilt"              # or "hold"
+//! kind = "circle_tilt"              # or "hold" (start), "waypoints" (start, start_time, times, poses)
 //! start = [0.6, 0.45, 0.0]
 //! radius = 0.06
 //! period = 4.0
@@ -73,8 +74,8 @@ use std::sync::Arc;
 
 use adaptarm_control::cooperative::pose::rotation_rpy;
 use adaptarm_control::cooperative::{
-    ArmKinematics, CircleTilt, CooperativeArm, CooperativeController, CooperativeObject, CooperativeParts, HoldPose, ObjectTrajectory, Pose, ReferenceVariant, RigidObject, TaskSpace,
-    ZeroTorque,
+    ArmKinematics, CircleTilt, CooperativeArm, CooperativeController, CooperativeObject, CooperativeParts, HoldPose, ObjectTrajectory, Pose, PoseWaypoints, ReferenceVariant, RigidObject,
+    TaskSpace, ZeroTorque,
 };
 use adaptarm_control::{AdaptationLaw, Gradient, LoopController, Robust};
 use adaptarm_dynamics::{Dynamics, Model};
@@ -110,6 +111,8 @@ pub struct ArmSpec {
     pub estimate_scale: f64,
     /// `Gamma_i`.
     pub gamma: f64,
+    /// The null-space pull towards `posture` (1/s) of a redundant arm.
+    pub null_space_gain: f64,
 }
 
 /// A cooperative scenario, validated (see the module documentation).
@@ -370,7 +373,7 @@ impl CooperativeScenario {
                     law: law(model.num_parameters(), a.gamma, norm)?,
                     theta0: Some(theta0),
                     posture: a.posture.clone(),
-                    null_space_gain: 0.0,
+                    null_space_gain: a.null_space_gain,
                     model,
                 });
             }
@@ -543,7 +546,7 @@ fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path, text: &str) -> Opt
     let mut names = Vec::new();
     for (i, t) in arm_tables.iter().enumerate() {
         let s = Section::new(&paths[i], t);
-        s.unknown(c, &["name", "kind", "lengths", "masses", "urdf", "frame", "base", "grasp", "posture", "kd", "lambda", "estimate_scale", "gamma"]);
+        s.unknown(c, &["name", "kind", "lengths", "masses", "urdf", "frame", "base", "grasp", "posture", "kd", "lambda", "estimate_scale", "gamma", "null_space_gain"]);
         let arm_name = s.string(c, "name").unwrap_or_else(|| format!("arm{}", i + 1));
         if names.contains(&arm_name) {
             c.push(&s.at("name"), format!("\"{arm_name}\" (a second time)"), "a name no other arm has");
@@ -566,8 +569,9 @@ fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path, text: &str) -> Opt
         let lambda = per_joint(c, &s, "lambda", n, 10.0);
         let estimate_scale = s.number(c, "estimate_scale", Rule::Positive).unwrap_or(1.0);
         let gamma = s.number(c, "gamma", Rule::Positive).unwrap_or(1.0);
+        let null_space_gain = s.number(c, "null_space_gain", Rule::NonNegative).unwrap_or(0.0);
         if let (Some((model, frame)), Some(grasp), Some(posture)) = (model, grasp, posture) {
-            arms.push(ArmSpec { name: arm_name, model, frame, base, grasp, posture, kd, lambda, estimate_scale, gamma });
+            arms.push(ArmSpec { name: arm_name, model, frame, base, grasp, posture, kd, lambda, estimate_scale, gamma, null_space_gain });
         }
     }
     // object
@@ -619,15 +623,47 @@ fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path, text: &str) -> Opt
         c.push("object.trajectory", "nothing", "an [object.trajectory] table (required: kind, start)");
     }
     let tr = Section::new("object.trajectory", tr_table.unwrap_or(&empty));
-    let tkind = tr.choice(c, "kind", &["circle_tilt", "hold"]);
+    let tkind = tr.choice(c, "kind", &["circle_tilt", "hold", "waypoints"]);
     if !tr.has("kind") && tr_table.is_some() {
-        c.push(&tr.at("kind"), "nothing", "one of \"circle_tilt\", \"hold\" (required)");
+        c.push(&tr.at("kind"), "nothing", "one of \"circle_tilt\", \"hold\", \"waypoints\" (required)");
     }
     let start = pose_field(c, &tr, "start", space, tr_table.is_some());
     let trajectory: Option<Arc<dyn ObjectTrajectory>> = match tkind.as_deref() {
         Some("hold") => {
             tr.unknown(c, &["kind", "start"]);
             start.map(|p| Arc::new(HoldPose::new(p)) as Arc<dyn ObjectTrajectory>)
+        }
+        Some("waypoints") => {
+            tr.unknown(c, &["kind", "start", "start_time", "times", "poses"]);
+            let start_time = tr.number(c, "start_time", Rule::NonNegative).unwrap_or(0.0);
+            let times = tr.numbers(c, "times", Rule::Positive);
+            if !tr.has("times") {
+                c.push(&tr.at("times"), "nothing", "the waypoints' times (s, increasing; required by kind = \"waypoints\")");
+            }
+            let want = if space == TaskSpace::Planar { 3 } else { 6 };
+            let poses = match tr.matrix(c, "poses", Rule::Finite) {
+                Some(rows) if rows.iter().all(|r| r.len() == want) => Some(rows.iter().map(|r| pose_from(space, r)).collect::<Vec<_>>()),
+                Some(_) => {
+                    c.push(&tr.at("poses"), "rows of another length", format!("one row of {want} numbers per waypoint: {}", pose_words(space)));
+                    None
+                }
+                None => {
+                    if !tr.has("poses") {
+                        c.push(&tr.at("poses"), "nothing", format!("one row of {want} numbers per waypoint (required by kind = \"waypoints\")"));
+                    }
+                    None
+                }
+            };
+            match (start, times, poses) {
+                (Some(p), Some(t), Some(ps)) => match PoseWaypoints::new(p, start_time, &t, &ps) {
+                    Ok(w) => Some(Arc::new(w) as Arc<dyn ObjectTrajectory>),
+                    Err(e) => {
+                        c.push(&tr.at("times"), e.to_string(), "as many times as poses, increasing after start_time");
+                        None
+                    }
+                },
+                _ => None,
+            }
         }
         Some("circle_tilt") => {
             tr.unknown(c, &["kind", "start", "radius", "period", "ramp", "tilt", "start_angle", "normal", "tilt_axis"]);
