@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import adaptarm
+
 from adaptarm.reproduce import zribi1991
 
 
@@ -60,3 +61,32 @@ def test_adaptarm_run_takes_a_cooperative_file(tmp_path) -> None:
     assert "arms" in out.stdout and "grasp residual" in out.stdout
     back = adaptarm.load_run(tmp_path / "o" / "coop.npz")
     assert back["contact_wrench"].shape[1] == 6
+
+
+def test_two_pandas_lift_and_turn_a_box() -> None:
+    """Beyond the paper: the same controller in 3-D with redundant arms (9 joints each, null-space
+    pull to the posture), a lift of 0.1 m and a turn of 0.3 rad about z in 2 s, estimates 20 % off."""
+    from conftest import robots_dir
+    from test_cooperative_pinocchio import two_pandas_scenario
+
+    s = two_pandas_scenario(str(robots_dir() / "panda_description/urdf/panda.urdf"))
+    start = [0.45, 0.0, 0.4, 0.0, 0.0, 0.0]
+    s["duration"] = 3.0
+    s["object"]["trajectory"] = {"kind": "waypoints", "start": start, "start_time": 0.3, "times": [2.3], "poses": [[0.45, 0.0, 0.5, 0.0, 0.0, 0.3]]}
+    s["object"].update({"lambda": 15.0, "kd": [150.0, 150.0, 150.0, 15.0, 15.0, 15.0], "estimate_scale": 1.2, "gamma": 0.2})
+    for arm in s["arms"]:
+        arm.update({"kd": 30.0, "estimate_scale": 1.2, "gamma": 0.2, "null_space_gain": 2.0})
+    s["controller"] = {"kind": "za91", "reference": "consistent"}
+    s["load"] = {"squeeze": 10.0, "moment_scale": 0.15}
+    # stiff gains on light wrist joints: RK4 at 1 ms leaves a grasp residual of 1e-7 in the first
+    # 50 ms (the start transient); 4 sub-steps keep it below 1e-9
+    s["sampling"] = {"period": 0.001, "substeps": 4}
+    run = adaptarm.simulate(s)
+    e = run["object_pose_error"]
+    late = run.t >= 2.5
+    print(f"two Pandas: pose error after 2.5 s {np.abs(e[late, :3]).max():.2e} m, {np.abs(e[late, 3:]).max():.2e} rad; largest {np.abs(e[:, :3]).max():.2e} m; residual {run['grasp_residual'].max():.1e}")
+    assert run["grasp_residual"].max() < 1e-9
+    assert np.abs(e[:, :3]).max() < 5e-3 and np.abs(e[late, :3]).max() < 1e-3 and np.abs(e[late, 3:]).max() < 2e-3
+    # the box went up and turned
+    pose = run["object_pose"]
+    assert pose[-1, 2] > 0.49 and 2 * np.arctan2(pose[-1, 6], pose[-1, 3]) > 0.28
