@@ -3,6 +3,7 @@
 //! Rigid-body dynamics of robot arms for adaptive control: any kinematic tree loaded from URDF, and
 //! the closed-form arms of the papers, behind one interface ([`Dynamics`]).
 //!
+//! * [`real`]: the number type of the scalar-generic algorithms (`f64`, or SIMD lanes of runs).
 //! * [`spatial`]: 6-D motion/force algebra.
 //! * [`model`]: the immutable kinematic tree and its parameter vector; [`urdf`]: loading one.
 //! * [`frames`]: named frames of a tree, their placements, Jacobians and bias accelerations.
@@ -19,6 +20,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod error;
+pub mod real;
 pub mod spatial;
 pub mod model;
 pub mod frames;
@@ -41,4 +43,5 @@ pub use error::DynamicsError;
 pub use frames::{Frame, FrameKind, Reference};
 pub use model::{ExtraParameters, InertiaCheck, Joint, JointKind, Model};
 pub use workspace::Workspace;
+pub use real::{LaneMask, Lanes, Real};
 pub use closed_form::{Kco89Arm, Pt01Arm};
