@@ -730,6 +730,7 @@ impl Engine {
             control_steps: 0,
             plant_steps: 0,
             evaluations: 0,
+            lanes: 1,
         };
         let mut core = Core {
             ns,
@@ -926,7 +927,13 @@ impl Engine {
         Ok(())
     }
 
-    fn run(mut self) -> Result<Run, SimError> {
+    fn run(self) -> Result<Run, SimError> {
+        self.run_from(0)
+    }
+
+    /// The run from control step `k0` on: from the start (`k0 = 0`), or from the state `x` at
+    /// `t_{k0}` with the rows before `k0` logged (a run handed back by the lane engine).
+    fn run_from(mut self, k0: usize) -> Result<Run, SimError> {
         let s = self.settings.clone();
         let k_end = Self::count_periods(&s);
         let time = |k: usize| if k >= k_end { s.duration } else { k as f64 * s.period };
@@ -934,8 +941,10 @@ impl Engine {
         let rk4_fixed = matches!(s.integrator, Integrator::Rk4 { .. });
         if s.mode == Mode::Continuous {
             self.core.eval = Eval::Full;
-            if let Err(e) = self.core.initial_continuous(&mut self.x) {
-                return Err(self.stop_with(0.0, e));
+            if k0 == 0 {
+                if let Err(e) = self.core.initial_continuous(&mut self.x) {
+                    return Err(self.stop_with(0.0, e));
+                }
             }
         } else {
             self.core.eval = Eval::PlantOnly;
@@ -944,7 +953,7 @@ impl Engine {
             p.start(k_end);
         }
         let ns = self.core.ns;
-        for k in 0..=k_end {
+        for k in k0..=k_end {
             let t = time(k);
             if let Some(p) = &self.progress {
                 p.set(k);
@@ -1042,5 +1051,85 @@ impl Engine {
             run.certificate = certify(&run, &self.monitors_config, &self.theory_gaps);
         }
         run
+    }
+}
+
+/// A run prepared by the engine and stepped by the lane engine ([`crate::lanes`]): the engine
+/// builds everything (state, log layout, info, monitors) and logs every row and finishes the run
+/// with its own code, while the lane engine integrates the state of several runs together. A run
+/// the lane engine cannot continue (a failed or suspicious step) is handed back with
+/// [`HostedRun::resume`] at the step's start, and the engine's own loop redoes that step and
+/// goes on, so the run ends (or stops) exactly as it would alone.
+pub(crate) struct HostedRun {
+    engine: Engine,
+}
+
+impl HostedRun {
+    /// The engine of `sim`, its continuous initial state computed; `Err` with the simulation's
+    /// own result when it cannot start (run alone).
+    pub(crate) fn new(sim: Simulation) -> Result<Self, Result<Run, SimError>> {
+        let mut engine = match Engine::new(sim) {
+            Ok(e) => e,
+            Err(e) => return Err(Err(e)),
+        };
+        engine.core.eval = Eval::Full;
+        if engine.settings.mode != Mode::Continuous || engine.core.initial_continuous(&mut engine.x).is_err() || engine.progress.is_some() {
+            return Err(engine.run());
+        }
+        Ok(HostedRun { engine })
+    }
+
+    /// The integrated state `x = [q, q', z, m]` at the start.
+    pub(crate) fn state(&self) -> &[f64] {
+        &self.engine.x
+    }
+
+    /// Whether the monitor integrals are part of the state.
+    pub(crate) fn monitors(&self) -> bool {
+        self.engine.core.monitors
+    }
+
+    /// The true parameters the monitors compare `theta^` with (first segment).
+    pub(crate) fn theta_true(&self) -> Option<&[f64]> {
+        self.engine.core.theta_true.first().and_then(|t| t.as_deref())
+    }
+
+    /// The run's settings.
+    pub(crate) fn settings(&self) -> &Settings {
+        &self.engine.settings
+    }
+
+    /// Number of control periods.
+    pub(crate) fn periods(&self) -> usize {
+        Engine::count_periods(&self.engine.settings)
+    }
+
+    /// Logs the row of step `k` (time `t`) from the state `x`, with the engine's own outputs at
+    /// `(t, x)`; `false` when they cannot be evaluated (then resume at `k`).
+    pub(crate) fn log_row(&mut self, t: f64, x: &[f64]) -> bool {
+        let e = &mut self.engine;
+        e.x.copy_from_slice(x);
+        if e.rk4.first_stage(&mut e.core, t, &e.x).is_err() {
+            return false;
+        }
+        e.log_row(t);
+        true
+    }
+
+    /// Hands the run back to the engine at step `k` with the state `x` at `t_k` (every row before
+    /// `k` logged): the engine runs the rest, from the outputs at `t_k` on, and finishes it.
+    /// `lanes`: the width of the lane group it was stepped in (for its info).
+    pub(crate) fn resume(self, k: usize, x: &[f64], lanes: usize) -> Result<Run, SimError> {
+        let mut e = self.engine;
+        e.x.copy_from_slice(x);
+        e.info.lanes = lanes;
+        let substeps = match e.settings.integrator {
+            Integrator::Rk4 { substeps } => substeps as u64,
+            Integrator::Dop853 { .. } => 0,
+        };
+        e.control_steps = k as u64;
+        e.rk4.steps = k as u64 * substeps;
+        e.core.evaluations = 4 * k as u64 * substeps;
+        e.run_from(k)
     }
 }

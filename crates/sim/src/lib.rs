@@ -42,6 +42,7 @@ pub mod scenario;
 pub mod robot;
 pub mod robot_cache;
 pub mod runner;
+pub mod lanes;
 pub mod npz;
 
 pub use closed_loop::{ClosedLoop, InitialState, Integrator, Mode, Settings, Simulation};
@@ -56,6 +57,7 @@ pub use plant::{ArmPlant, Friction, PayloadChange, Plant};
 pub use adaptarm_control::{ControllerStack, LoopController, StackParts, TorqueLimits, VelocitySource};
 pub use progress::RunProgress;
 pub use rk4::Rk4;
+pub use lanes::{run_batch_with, BatchOptions, BatchReport, Isa};
 pub use runner::{build_loop, build_stack, build_stack_for, run_batch, stack_parts, run_many, run_scenario, run_scenario_and_save, run_scenario_with_progress, sweep};
 pub use registry::{registry, Kind, KindCategory, KindEntry};
 pub use scenario::{load_scenario, Scenario, StackSpec};

@@ -261,6 +261,10 @@ pub struct RunInfo {
     pub plant_steps: u64,
     /// Right-hand-side evaluations.
     pub evaluations: u64,
+    /// The SIMD lanes the run was stepped in: 1 when it ran alone (the scalar engine), else the
+    /// width of the lane group of its batch (4 with AVX2, 8 with AVX-512) whose runs were
+    /// stepped together ([`crate::lanes`]); its arrays are the same either way.
+    pub lanes: usize,
 }
 
 /// A run: its arrays, facts, and (when computed) metrics and passivity certificate.

@@ -360,7 +360,7 @@ pub(crate) fn each(v: &Option<PerJoint>, n: usize, default: f64) -> Vec<f64> {
     v.as_ref().and_then(|x| x.resolve(n)).unwrap_or_else(|| vec![default; n])
 }
 
-fn gain_matrix(name: &str, g: &GainSpec, p: usize) -> Result<GainMatrix, SimError> {
+pub(crate) fn gain_matrix(name: &str, g: &GainSpec, p: usize) -> Result<GainMatrix, SimError> {
     Ok(match g {
         GainSpec::Scalar(x) => GainMatrix::scalar(name, *x, p)?,
         GainSpec::Diagonal(d) => GainMatrix::diagonal(name, d)?,
@@ -370,7 +370,7 @@ fn gain_matrix(name: &str, g: &GainSpec, p: usize) -> Result<GainMatrix, SimErro
 
 /// `G_jk scale_j scale_k`: the gain in the form it is given when the scale is all ones, else a
 /// diagonal (scalar, diagonal) or a full matrix.
-fn scaled_gain(g: &GainSpec, scale: &[f64]) -> GainSpec {
+pub(crate) fn scaled_gain(g: &GainSpec, scale: &[f64]) -> GainSpec {
     if scale.iter().all(|s| *s == 1.0) {
         return g.clone();
     }
@@ -484,7 +484,7 @@ impl ControllerKind {
 }
 
 /// The KCO89 filter pole: one number (validation refuses a list for this kind).
-fn kco89_lambda(c: &ControllerSpec) -> f64 {
+pub(crate) fn kco89_lambda(c: &ControllerSpec) -> f64 {
     match &c.lambda {
         Some(PerJoint::One(x)) => *x,
         Some(PerJoint::Each(v)) => v.first().copied().unwrap_or(0.0),

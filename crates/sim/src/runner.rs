@@ -197,9 +197,12 @@ pub fn run_scenario_and_save(s: &Scenario) -> Result<Run, SimError> {
 }
 
 /// Runs every scenario over all cores; results in input order, each the same as
-/// [`run_scenario`] would give.
+/// [`run_scenario`] would give. Runs of one structure share SIMD lanes where they can
+/// ([`crate::lanes`]; `RunInfo::lanes` says which did); [`crate::run_batch_with`] also reports it.
 pub fn run_batch(scenarios: &[Scenario]) -> Vec<Result<Run, SimError>> {
-    scenarios.par_iter().map(run_scenario).collect()
+    let (runs, _) = crate::lanes::run_batch_with(scenarios, &crate::lanes::BatchOptions::default());
+    // without a cancel flag no run is skipped
+    runs.into_iter().zip(scenarios).map(|(r, s)| r.unwrap_or_else(|| run_scenario(s))).collect()
 }
 
 /// Runs `count` jobs `job(0) .. job(count - 1)` over all cores (e.g. build a loop with varied

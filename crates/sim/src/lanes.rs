@@ -1,0 +1,622 @@
+//! The lane engine: runs of one structure stepped in lock-step in SIMD lanes, one run per lane.
+//!
+//! A batch of runs that differ only in their numbers (gains, initial estimates, parameter
+//! errors, the arm's true parameters, the stop bound) does the same operations in the same order
+//! in every run, so `W` of them can share one core's vector registers: every arithmetic
+//! operation of the loop acts on `W` runs at once ([`adaptarm_dynamics::Lanes`]). Which width is
+//! chosen at run time: 8 lanes with AVX-512, 4 with AVX2, else 1 (the same code on `f64`), so a
+//! portable build uses what the CPU has.
+//!
+//! # Which runs share lanes
+//!
+//! Today the KCO89 case: the closed-form KCO89 arm (any true parameters, no friction,
+//! disturbance or payload), the KCO89 controller (any `K_v`, `K_p`, `lambda`, either filter
+//! start), the gradient law with a diagonal `Gamma` and no robust modification, the KCO89
+//! reference, measured velocity, no sensor model or torque limit, continuous time, RK4 (any
+//! period and substeps), monitors on or off, any initial state and `theta^(0)`. Runs of a batch
+//! with the same time grid (duration, period, substeps, decimation) and monitors setting form a
+//! lane group. Every other run takes the engine's ordinary path, in the same batch.
+//!
+//! # The same run as alone
+//!
+//! The engine itself builds each run (its state, its log layout, its info) and computes its
+//! initial state, logs every row from the state at that row (with its own outputs at that
+//! point) and finishes the run (metrics, certificate) — see `closed_loop::HostedRun`. The lanes
+//! only integrate the state from one period to the next, with the engine's operations in the
+//! engine's order (the closed-form arm, the KCO89 signals, the regressor, the torque sum, the
+//! forward dynamics, the filter and law derivatives, the monitor rates, RK4's stages), so each
+//! lane's state is bit for bit the state of the same run alone (see the bit-identity rules of
+//! [`adaptarm_dynamics::real`]), and so is every logged array.
+//!
+//! A run whose step could fail or stop it (a non-finite or diverging state, a non-finite input
+//! of the arm or the controller, a singular inertia) is handed back to the engine at the start
+//! of that step with its bit-identical state: the engine redoes the step with its own code and
+//! stops it (or carries on) exactly as alone, with its partial log. Its lane-mates continue.
+//!
+//! # References
+//!
+//! Kelly, Carelli & Ortega 1989, section 4.4 (the case); IEEE 754-2019, section 5.4; MuJoCo's
+//! `rollout` (many runs of one model); Intel's intrinsics guide for AVX-512F/AVX2.
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use adaptarm_control::{kco89_reference, GainMatrix, Quintic, Trajectory};
+use adaptarm_dynamics::{Lanes, Real};
+use rayon::prelude::*;
+
+use crate::closed_loop::{HostedRun, Integrator};
+use crate::error::SimError;
+use crate::log::Run;
+use crate::registry::{each, gain_matrix, kco89_lambda, scaled_gain, ControllerKind, IntegratorKind, LawKind, LeakageKind, ModeKind, Parameterisation, RobotKind, TrajectoryKind, VelocityKind};
+use crate::robot::build_robot;
+use crate::runner::{build_loop, run_scenario};
+use crate::scenario::Scenario;
+
+/// The vector instruction set a lane group runs with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    /// 8 lanes of AVX-512F.
+    Avx512,
+    /// 4 lanes of AVX2.
+    Avx2,
+    /// 1 lane: the lane code on plain `f64` (any CPU).
+    Scalar,
+}
+
+impl Isa {
+    /// The best this CPU has (run-time detection).
+    pub fn detect() -> Isa {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx512f") {
+                return Isa::Avx512;
+            }
+            if std::is_x86_feature_detected!("avx2") {
+                return Isa::Avx2;
+            }
+        }
+        Isa::Scalar
+    }
+
+    /// Whether this CPU can run it.
+    pub fn available(self) -> bool {
+        match self {
+            Isa::Scalar => true,
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => std::is_x86_feature_detected!("avx512f"),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => std::is_x86_feature_detected!("avx2"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// Runs per lane group.
+    pub fn width(self) -> usize {
+        match self {
+            Isa::Avx512 => 8,
+            Isa::Avx2 => 4,
+            Isa::Scalar => 1,
+        }
+    }
+
+    /// `"avx512f"`, `"avx2"` or `"scalar"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Avx512 => "avx512f",
+            Isa::Avx2 => "avx2",
+            Isa::Scalar => "scalar",
+        }
+    }
+}
+
+/// What a batch did: how many runs shared lanes and with which instruction set.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct BatchReport {
+    /// Runs in the batch.
+    pub runs: usize,
+    /// Runs stepped in lanes (the rest took the engine's ordinary path).
+    pub lane_runs: usize,
+    /// Lane groups formed.
+    pub groups: usize,
+    /// The instruction set of the lane groups.
+    pub isa: Isa,
+}
+
+/// How a batch runs.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BatchOptions<'a> {
+    /// The instruction set of the lanes (default [`Isa::detect`]); `Some(Isa::Scalar)` still
+    /// uses the lane code, one run at a time.
+    pub isa: Option<Isa>,
+    /// Put no run in lanes (every run on the engine's ordinary path).
+    pub no_lanes: bool,
+    /// Counts the finished runs (another thread may read it).
+    pub done: Option<&'a AtomicUsize>,
+    /// When set (by another thread), jobs not yet started are skipped (their result is `None`).
+    pub cancel: Option<&'a AtomicBool>,
+}
+
+/// The numbers of one KCO89 run that may differ within a lane group.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Kco89Numbers {
+    /// The plant's true parameters.
+    theta: [f64; 4],
+    k_v: [f64; 2],
+    k_p: [f64; 2],
+    lambda: f64,
+    /// `diag(Gamma)`.
+    gamma: [f64; 4],
+}
+
+/// What the runs of a lane group share: the time grid and whether the monitors are integrated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+struct GroupKey {
+    duration: u64,
+    period: u64,
+    substeps: usize,
+    decimation: usize,
+    monitors: bool,
+}
+
+/// The numbers of `s` when it is a KCO89 run of the lane structure (see the module
+/// documentation), else `None`.
+fn kco89_numbers(s: &Scenario) -> Option<Kco89Numbers> {
+    let ok = s.robot.kind == RobotKind::Kco89
+        && s.model.parameterisation == Parameterisation::Standard
+        && s.plant.viscous.is_none()
+        && s.plant.coulomb.is_none()
+        && s.plant.payload.is_none()
+        && s.plant.disturbance.is_none()
+        && s.controller.kind == ControllerKind::Kco89
+        && s.adaptation.kind == LawKind::Gradient
+        && s.adaptation.robust.as_ref().is_none_or(|r| r.leakage == LeakageKind::None && r.lower.is_none() && r.upper.is_none() && r.dead_zone.is_none())
+        && s.observer.kind == VelocityKind::Measured
+        && s.sensor.quantisation.is_none()
+        && s.sensor.noise_std.is_none()
+        && s.sensor.velocity_noise_std.is_none()
+        && s.sensor.delay == 0
+        && s.actuator.saturation.is_none()
+        && s.actuator.rate_limit.is_none()
+        && s.trajectory.kind == TrajectoryKind::Kco89
+        && s.sampling.mode == ModeKind::Continuous
+        && s.sampling.integrator == IntegratorKind::Rk4;
+    if !ok {
+        return None;
+    }
+    let robot = build_robot(s).ok()?;
+    let theta: [f64; 4] = robot.plant.parameters().try_into().ok()?;
+    let c = &s.controller;
+    let k_v: [f64; 2] = each(&c.kv, 2, 0.0).try_into().ok()?;
+    let k_p: [f64; 2] = each(&c.kp, 2, 0.0).try_into().ok()?;
+    // the gain as the registry builds it (scaled when relative)
+    let theta0 = s.initial.theta_hat.as_ref().and_then(|t| t.resolve(4));
+    let scale = if s.adaptation.gain_scale_relative() { crate::advice::relative_gain_scale(&robot.model.parameters(), theta0.as_deref()) } else { vec![1.0; 4] };
+    let gamma = match gain_matrix("gamma", &scaled_gain(s.adaptation.gamma.as_ref()?, &scale), 4).ok()? {
+        GainMatrix::Diagonal(d) => d.try_into().ok()?,
+        GainMatrix::Full { .. } => return None,
+    };
+    Some(Kco89Numbers { theta, k_v, k_p, lambda: kco89_lambda(c), gamma })
+}
+
+/// The per-lane numbers of a lane group.
+#[derive(Clone, Copy, Debug)]
+struct Params<R: Real> {
+    theta: [R; 4],
+    k_v: [R; 2],
+    k_p: [R; 2],
+    lambda: R,
+    gamma: [R; 4],
+    /// The true parameters the monitors compare `theta^` with.
+    theta_true: [R; 4],
+    /// The stop bound on `|q_i|`, `|q'_i|`.
+    bound: R,
+}
+
+/// What a lane group shares at run time.
+struct Shared {
+    trajectory: Quintic,
+    substeps: usize,
+    monitors: bool,
+    /// The first value of `f64`'s `Iterator::sum` (the engine's dot products start there).
+    sum_start: f64,
+}
+
+/// The length of the lane state `x = [q, q', w, theta^, m]`.
+const DIM: usize = 12;
+
+/// The loop's right-hand side at `(t, x)` for every lane, with the engine's operations in its
+/// order (`ControllerStack::continuous_outputs`, `ArmPlant::derivative` of the closed-form arm,
+/// `continuous_derivative`, the monitor rates); and the lanes where the engine's checks pass
+/// (finite inputs of the controller and the arm, a positive definite inertia).
+#[inline(always)]
+fn derivative<R: Real>(p: &Params<R>, sh: &Shared, t: f64, x: &[R; DIM], dx: &mut [R; DIM]) -> R::Mask {
+    let (mut qd_ref, mut qdd_ref, mut q_ref) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+    sh.trajectory.evaluate(t, &mut q_ref, &mut qd_ref, &mut qdd_ref);
+    let q = [x[0], x[1]];
+    let qd = [x[2], x[3]];
+    let w = [x[4], x[5]];
+    let th = [x[6], x[7], x[8], x[9]];
+    let mut ok = R::mask_and(R::mask_and(q[0].is_finite(), q[1].is_finite()), R::mask_and(qd[0].is_finite(), qd[1].is_finite()));
+    // KCO89 signals: v = w + e', f1 = q''_d - K_v e' - K_p e, f2 = q' - v (f3 = 0)
+    let mut e = [R::zero(); 2];
+    let mut ed = [R::zero(); 2];
+    let mut v = [R::zero(); 2];
+    let mut f1 = [R::zero(); 2];
+    let mut f2 = [R::zero(); 2];
+    for i in 0..2 {
+        e[i] = q[i] - R::splat(q_ref[i]);
+        ed[i] = qd[i] - R::splat(qd_ref[i]);
+        v[i] = w[i] + ed[i];
+        f1[i] = R::splat(qdd_ref[i]) - p.k_v[i] * ed[i] - p.k_p[i] * e[i];
+        f2[i] = qd[i] - v[i];
+        ok = R::mask_and(ok, R::mask_and(f1[i].is_finite(), f2[i].is_finite()));
+    }
+    // Phi = Y(q, q', f2, f1), column-major 2 x 4 (Kco89Arm::regressor_rows)
+    let (s, c) = (q[1] - q[0]).sin_cos();
+    let zero = R::zero();
+    let phi = [
+        f1[0],
+        zero,
+        zero,
+        f1[1],
+        c * f1[1] - s * qd[1] * f2[1],
+        c * f1[0] + s * qd[0] * f2[0],
+        s * f1[1] + c * qd[1] * f2[1],
+        s * f1[0] - c * qd[0] * f2[0],
+    ];
+    // tau = Phi theta^ - K_D f3 (kco89_torque_sum; K_D = 0, f3 = 0)
+    let kd_f3 = -R::zero() * R::zero();
+    let mut tau = [kd_f3; 2];
+    for i in 0..2 {
+        for j in 0..4 {
+            tau[i] += phi[j * 2 + i] * th[j];
+        }
+        ok = R::mask_and(ok, tau[i].is_finite());
+    }
+    // the arm: H q'' = tau - C q' (closed form, Cramer's rule)
+    let [t1, t2, t3, t4] = p.theta;
+    let m12 = t3 * c + t4 * s;
+    let d = -t3 * s + t4 * c;
+    let cqd = [d * qd[1] * qd[1], -d * qd[0] * qd[0]];
+    let rhs = [tau[0] - cqd[0], tau[1] - cqd[1]];
+    let det = t1 * t2 - m12 * m12;
+    ok = R::mask_and(ok, R::mask_and(det.gt(zero), t1.gt(zero)));
+    dx[0] = qd[0];
+    dx[1] = qd[1];
+    dx[2] = (t2 * rhs[0] - m12 * rhs[1]) / det;
+    dx[3] = (t1 * rhs[1] - m12 * rhs[0]) / det;
+    // w' = -lambda w - (lambda - K_v) e' + K_p e
+    for i in 0..2 {
+        dx[4 + i] = -p.lambda * w[i] - (p.lambda - p.k_v[i]) * ed[i] + p.k_p[i] * e[i];
+    }
+    // theta^' = -Gamma Phi^T v (diagonal Gamma)
+    let sum0 = R::splat(sh.sum_start);
+    for j in 0..4 {
+        let dot = sum0 + phi[j * 2] * v[0] + phi[j * 2 + 1] * v[1];
+        dx[6 + j] = -p.gamma[j] * dot;
+    }
+    if sh.monitors {
+        // m' = (v^T Phi (theta^ - theta), v^T v)
+        let mut supply = R::zero();
+        for j in 0..4 {
+            let col_v = R::zero() + phi[j * 2] * v[0] + phi[j * 2 + 1] * v[1];
+            supply += (th[j] - p.theta_true[j]) * col_v;
+        }
+        dx[10] = supply;
+        dx[11] = sum0 + v[0] * v[0] + v[1] * v[1];
+    }
+    ok
+}
+
+/// One RK4 step of size `h` from `t` (`Rk4::step`); the lanes whose four evaluations passed.
+#[inline(always)]
+fn rk4_step<R: Real>(p: &Params<R>, sh: &Shared, t: f64, h: f64, x: &mut [R; DIM]) -> R::Mask {
+    let n = if sh.monitors { DIM } else { DIM - 2 };
+    let (mut k1, mut k2, mut k3, mut k4, mut tmp) = ([R::zero(); DIM], [R::zero(); DIM], [R::zero(); DIM], [R::zero(); DIM], [R::zero(); DIM]);
+    let h2 = 0.5 * h;
+    let mut ok = derivative(p, sh, t, x, &mut k1);
+    let (h2r, hr) = (R::splat(h2), R::splat(h));
+    for i in 0..n {
+        tmp[i] = x[i] + h2r * k1[i];
+    }
+    ok = R::mask_and(ok, derivative(p, sh, t + h2, &tmp, &mut k2));
+    for i in 0..n {
+        tmp[i] = x[i] + h2r * k2[i];
+    }
+    ok = R::mask_and(ok, derivative(p, sh, t + h2, &tmp, &mut k3));
+    for i in 0..n {
+        tmp[i] = x[i] + hr * k3[i];
+    }
+    ok = R::mask_and(ok, derivative(p, sh, t + h, &tmp, &mut k4));
+    let h6 = R::splat(h / 6.0);
+    let two = R::splat(2.0);
+    for i in 0..n {
+        x[i] += h6 * (k1[i] + two * (k2[i] + k3[i]) + k4[i]);
+    }
+    ok
+}
+
+/// One control period from `t0` to `t1` (the engine's `advance` with RK4 sub-steps); the lanes
+/// that passed every check and end finite and inside the bound.
+#[inline(always)]
+fn period<R: Real>(p: &Params<R>, sh: &Shared, t0: f64, t1: f64, x: &mut [R; DIM]) -> R::Mask {
+    let m = sh.substeps;
+    let h = (t1 - t0) / m as f64;
+    let mut ok = R::mask_from_fn(|_| true);
+    for j in 0..m {
+        let ta = t0 + j as f64 * h;
+        let tb = if j + 1 == m { t1 } else { t0 + (j + 1) as f64 * h };
+        ok = R::mask_and(ok, rk4_step(p, sh, ta, tb - ta, x));
+    }
+    let n = if sh.monitors { DIM } else { DIM - 2 };
+    for i in 0..n {
+        ok = R::mask_and(ok, x[i].is_finite());
+    }
+    for i in 0..4 {
+        ok = R::mask_and(ok, R::mask_not(x[i].abs().gt(p.bound)));
+    }
+    ok
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn period_avx512(p: &Params<Lanes<8>>, sh: &Shared, t0: f64, t1: f64, x: &mut [Lanes<8>; DIM]) -> <Lanes<8> as Real>::Mask {
+    period(p, sh, t0, t1, x)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn period_avx2(p: &Params<Lanes<4>>, sh: &Shared, t0: f64, t1: f64, x: &mut [Lanes<4>; DIM]) -> <Lanes<4> as Real>::Mask {
+    period(p, sh, t0, t1, x)
+}
+
+fn period_scalar(p: &Params<f64>, sh: &Shared, t0: f64, t1: f64, x: &mut [f64; DIM]) -> bool {
+    period(p, sh, t0, t1, x)
+}
+
+/// A lane width's period function (the dispatch target).
+trait LaneKernel: Real {
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM]) -> Self::Mask;
+}
+
+impl LaneKernel for Lanes<8> {
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM]) -> Self::Mask {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU has AVX-512F (checked just above)
+                return unsafe { period_avx512(p, sh, t0, t1, x) };
+            }
+        }
+        period(p, sh, t0, t1, x)
+    }
+}
+
+impl LaneKernel for Lanes<4> {
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM]) -> Self::Mask {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2 (checked just above)
+                return unsafe { period_avx2(p, sh, t0, t1, x) };
+            }
+        }
+        period(p, sh, t0, t1, x)
+    }
+}
+
+impl LaneKernel for f64 {
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM]) -> bool {
+        period_scalar(p, sh, t0, t1, x)
+    }
+}
+
+/// A run in a lane: its position in the batch and its engine.
+struct Member {
+    index: usize,
+    host: HostedRun,
+    numbers: Kco89Numbers,
+}
+
+/// Steps the members (at most `R::LANES`, sharing a [`GroupKey`]) in lanes to the end; each
+/// result with its position in the batch.
+fn run_group<R: LaneKernel>(members: Vec<Member>) -> Vec<(usize, Result<Run, SimError>)> {
+    let w = R::LANES;
+    debug_assert!(!members.is_empty() && members.len() <= w);
+    let settings = members[0].host.settings().clone();
+    let monitors = members[0].host.monitors();
+    let dim = if monitors { DIM } else { DIM - 2 };
+    let substeps = match settings.integrator {
+        Integrator::Rk4 { substeps } => substeps,
+        Integrator::Dop853 { .. } => 1,
+    };
+    let sh = Shared { trajectory: kco89_reference(), substeps, monitors, sum_start: std::iter::empty::<f64>().sum() };
+    let mut p = Params::<R> {
+        theta: [R::zero(); 4],
+        k_v: [R::zero(); 2],
+        k_p: [R::zero(); 2],
+        lambda: R::zero(),
+        gamma: [R::zero(); 4],
+        theta_true: [R::zero(); 4],
+        bound: R::zero(),
+    };
+    let mut x = [R::zero(); DIM];
+    // lane i from member i; lanes past the members repeat member 0 (their results are dropped)
+    let load = |p: &mut Params<R>, x: &mut [R; DIM], lane: usize, m: &Member| {
+        let n = &m.numbers;
+        for j in 0..4 {
+            p.theta[j].set_lane(lane, n.theta[j]);
+            p.gamma[j].set_lane(lane, n.gamma[j]);
+            p.theta_true[j].set_lane(lane, m.host.theta_true().map_or(0.0, |t| t[j]));
+        }
+        for i in 0..2 {
+            p.k_v[i].set_lane(lane, n.k_v[i]);
+            p.k_p[i].set_lane(lane, n.k_p[i]);
+        }
+        p.lambda.set_lane(lane, n.lambda);
+        p.bound.set_lane(lane, m.host.settings().divergence_bound);
+        for (i, xi) in m.host.state().iter().enumerate() {
+            x[i].set_lane(lane, *xi);
+        }
+    };
+    for lane in 0..w {
+        load(&mut p, &mut x, lane, &members[lane.min(members.len() - 1)]);
+    }
+    let mut slots: Vec<Option<Member>> = members.into_iter().map(Some).collect();
+    let mut out = Vec::with_capacity(slots.len());
+    let k_end = slots[0].as_ref().map_or(0, |m| m.host.periods());
+    let time = |k: usize| if k >= k_end { settings.duration } else { k as f64 * settings.period };
+    let lane_state = |x: &[R; DIM], lane: usize| -> [f64; DIM] { std::array::from_fn(|i| x[i].lane(lane)) };
+    let mut alive = slots.len();
+    for k in 0..k_end {
+        let t0 = time(k);
+        let prev = x;
+        let ok = R::period_fn(&p, &sh, t0, time(k + 1), &mut x);
+        let logged = k % settings.decimation == 0;
+        for lane in 0..slots.len() {
+            let Some(m) = slots[lane].as_mut() else { continue };
+            let xi = lane_state(&prev, lane);
+            if !R::mask_lane(ok, lane) || (logged && !m.host.log_row(t0, &xi[..dim])) {
+                // the engine redoes this step alone and ends the run as it would alone
+                let Some(m) = slots[lane].take() else { continue };
+                out.push((m.index, m.host.resume(k, &xi[..dim], w)));
+                alive -= 1;
+                // the lane now repeats a live lane's run, so it keeps computing ordinary numbers
+                if let Some(src) = (0..slots.len()).find(|&j| slots[j].is_some()) {
+                    for j in 0..4 {
+                        let (a, b, c) = (p.theta[j].lane(src), p.gamma[j].lane(src), p.theta_true[j].lane(src));
+                        p.theta[j].set_lane(lane, a);
+                        p.gamma[j].set_lane(lane, b);
+                        p.theta_true[j].set_lane(lane, c);
+                    }
+                    for i in 0..2 {
+                        let (a, b) = (p.k_v[i].lane(src), p.k_p[i].lane(src));
+                        p.k_v[i].set_lane(lane, a);
+                        p.k_p[i].set_lane(lane, b);
+                    }
+                    let (l, bd) = (p.lambda.lane(src), p.bound.lane(src));
+                    p.lambda.set_lane(lane, l);
+                    p.bound.set_lane(lane, bd);
+                    for i in 0..DIM {
+                        let v = x[i].lane(src);
+                        x[i].set_lane(lane, v);
+                    }
+                }
+            }
+        }
+        if alive == 0 {
+            break;
+        }
+    }
+    for (lane, slot) in slots.into_iter().enumerate() {
+        if let Some(m) = slot {
+            let xi = lane_state(&x, lane);
+            out.push((m.index, m.host.resume(k_end, &xi[..dim], w)));
+        }
+    }
+    out
+}
+
+/// The engine's run of scenario `s` hosted for the lanes, or its result when it cannot be (it
+/// does not build, or does not start: then it ran alone, as [`run_scenario`] would).
+fn host(s: &Scenario) -> Result<HostedRun, Result<Run, SimError>> {
+    let cl = build_loop(s).map_err(Err)?;
+    cl.validate().map_err(Err)?;
+    let sim = cl.into_simulation().map_err(Err)?;
+    HostedRun::new(sim)
+}
+
+/// A unit of a batch's work: a lane group or one run alone.
+enum Job {
+    Group(Vec<(usize, Kco89Numbers)>),
+    Alone(usize),
+}
+
+/// Runs every scenario, in lanes where runs share a structure (see the module documentation)
+/// and alone otherwise, over all cores; results in input order, each the same as
+/// [`run_scenario`] gives (bit for bit in every logged array), and a report of what shared
+/// lanes. A result is `None` only for a run skipped after [`BatchOptions::cancel`] was set.
+pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Option<Result<Run, SimError>>>, BatchReport) {
+    let isa = match opts.isa {
+        Some(i) if i.available() => i,
+        Some(_) => Isa::Scalar,
+        None => Isa::detect(),
+    };
+    let w = isa.width();
+    // group the lane runs by what they share, in input order within a group
+    let mut keyed: Vec<(GroupKey, usize, Kco89Numbers)> = Vec::new();
+    let mut jobs: Vec<Job> = Vec::new();
+    for (i, s) in scenarios.iter().enumerate() {
+        match (!opts.no_lanes).then(|| kco89_numbers(s)).flatten() {
+            Some(n) => {
+                let key = GroupKey {
+                    duration: s.duration.to_bits(),
+                    period: s.sampling.period.to_bits(),
+                    substeps: s.sampling.substeps.unwrap_or(1),
+                    decimation: s.output.decimation,
+                    monitors: s.output.monitors,
+                };
+                keyed.push((key, i, n));
+            }
+            None => jobs.push(Job::Alone(i)),
+        }
+    }
+    keyed.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.cmp(&b.1)));
+    let lane_runs = keyed.len();
+    let mut groups = 0;
+    let mut start = 0;
+    while start < keyed.len() {
+        let mut end = start;
+        while end < keyed.len() && end - start < w && keyed[end].0 == keyed[start].0 {
+            end += 1;
+        }
+        jobs.push(Job::Group(keyed[start..end].iter().map(|(_, i, n)| (*i, *n)).collect()));
+        groups += 1;
+        start = end;
+    }
+    let cancelled = || opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+    let finished = |count: usize| {
+        if let Some(d) = opts.done {
+            d.fetch_add(count, Ordering::Relaxed);
+        }
+    };
+    let results: Vec<Vec<(usize, Result<Run, SimError>)>> = jobs
+        .par_iter()
+        .map(|job| {
+            if cancelled() {
+                return Vec::new();
+            }
+            let out = match job {
+                Job::Alone(i) => vec![(*i, run_scenario(&scenarios[*i]))],
+                Job::Group(list) => {
+                    let mut out = Vec::new();
+                    let mut members = Vec::with_capacity(list.len());
+                    for (i, n) in list {
+                        match host(&scenarios[*i]) {
+                            Ok(host) => members.push(Member { index: *i, host, numbers: *n }),
+                            Err(result) => out.push((*i, result)),
+                        }
+                    }
+                    if !members.is_empty() {
+                        out.extend(match isa {
+                            Isa::Avx512 => run_group::<Lanes<8>>(members),
+                            Isa::Avx2 => run_group::<Lanes<4>>(members),
+                            Isa::Scalar => {
+                                members.into_iter().flat_map(|m| run_group::<f64>(vec![m])).collect()
+                            }
+                        });
+                    }
+                    out
+                }
+            };
+            finished(out.len());
+            out
+        })
+        .collect();
+    let mut ordered: Vec<Option<Result<Run, SimError>>> = (0..scenarios.len()).map(|_| None).collect();
+    for (i, r) in results.into_iter().flatten() {
+        ordered[i] = Some(r);
+    }
+    (ordered, BatchReport { runs: scenarios.len(), lane_runs, groups, isa })
+}

@@ -1,0 +1,153 @@
+//! The lane engine: every run of a lane batch is the same run as alone, bit for bit in every
+//! logged array, with each instruction set this CPU has; a run that stops early stops alone with
+//! its partial log while its lane-mates go on; runs of another structure take the ordinary path.
+
+use std::path::Path;
+
+use adaptarm_sim::{load_scenario, run_batch, run_batch_with, run_scenario, BatchOptions, Isa, Run, Scenario, SimError};
+
+fn kco89() -> Scenario {
+    load_scenario(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/kco89.toml")).unwrap()
+}
+
+fn num(x: f64) -> toml::Value {
+    toml::Value::Float(x)
+}
+
+fn list(x: &[f64]) -> toml::Value {
+    toml::Value::Array(x.iter().map(|v| num(*v)).collect())
+}
+
+/// Run `i` of a batch with varied gains, estimates, true parameters and initial states.
+fn varied(base: &Scenario, i: usize) -> Scenario {
+    let f = i as f64;
+    let mut changes = vec![
+        ("controller.kv", list(&[40.0 + f, 60.0 - 0.5 * f])),
+        ("controller.kp", list(&[400.0 + 10.0 * f, 900.0 - 7.0 * f])),
+        ("controller.lambda", num(30.0 + 0.3 * f)),
+        ("adaptation.gamma", num(0.1 + 0.02 * f)),
+        ("initial.theta_hat", list(&[0.01 * f, 0.002 * f, 0.0, 0.03])),
+        ("robot.parameters", list(&[0.15 * (1.0 + 0.01 * f), 0.04, 0.03, 0.025 * (1.0 - 0.01 * f)])),
+        ("initial.q", list(&[0.01 * (i % 3) as f64, 1.745 - 0.02 * (i % 2) as f64])),
+    ];
+    if i % 2 == 1 {
+        changes.push(("controller.filter_start", toml::Value::String("zero_state".into())));
+    }
+    base.with_values(&changes).unwrap()
+}
+
+/// Every array bit for bit, and the metrics, certificate, status and counts.
+fn assert_same_run(lane: &Run, alone: &Run, what: &str) {
+    assert_eq!(lane.log.names(), alone.log.names(), "{what}: arrays");
+    for (a, b) in lane.log.series.iter().zip(&alone.log.series) {
+        assert_eq!(a.data.len(), b.data.len(), "{what}: {} rows", a.name);
+        for (k, (x, y)) in a.data.iter().zip(&b.data).enumerate() {
+            assert!(x.to_bits() == y.to_bits(), "{what}: {}[{k}] is {x:e} in lanes, {y:e} alone", a.name);
+        }
+    }
+    assert_eq!(format!("{:?}", lane.metrics), format!("{:?}", alone.metrics), "{what}: metrics");
+    assert_eq!(format!("{:?}", lane.certificate), format!("{:?}", alone.certificate), "{what}: certificate");
+    let mut info = lane.info.clone();
+    info.lanes = alone.info.lanes;
+    assert_eq!(info, alone.info, "{what}: info");
+}
+
+fn assert_same_result(lane: &Result<Run, SimError>, alone: &Result<Run, SimError>, what: &str) {
+    match (lane, alone) {
+        (Ok(a), Ok(b)) => assert_same_run(a, b, what),
+        (Err(a), Err(b)) => {
+            assert_eq!(std::mem::discriminant(a), std::mem::discriminant(b), "{what}: {a} vs {b}");
+            assert_eq!(a.to_string(), b.to_string(), "{what}");
+            assert_same_run(a.partial_run().unwrap(), b.partial_run().unwrap(), what);
+        }
+        (a, b) => panic!("{what}: {:?} in lanes, {:?} alone", a.as_ref().map(|_| ()), b.as_ref().map(|_| ())),
+    }
+}
+
+fn isas() -> Vec<Isa> {
+    [Isa::Avx512, Isa::Avx2, Isa::Scalar].into_iter().filter(|i| i.available()).collect()
+}
+
+#[test]
+fn every_run_of_a_lane_batch_is_the_run_alone_bit_for_bit() {
+    let base = kco89().with_values(&[("duration", num(1.0))]).unwrap();
+    // 19 runs: two full groups of 8 and a partial one with AVX-512
+    let scenarios: Vec<Scenario> = (0..19).map(|i| varied(&base, i)).collect();
+    let alone: Vec<_> = scenarios.iter().map(run_scenario).collect();
+    assert!(alone.iter().all(|r| r.is_ok()));
+    // the runs really differ
+    let last = |r: &Result<Run, SimError>| r.as_ref().unwrap().log.get("theta_hat").unwrap().data.last().copied().unwrap();
+    assert_ne!(last(&alone[0]).to_bits(), last(&alone[1]).to_bits());
+    for isa in isas() {
+        let (runs, report) = run_batch_with(&scenarios, &BatchOptions { isa: Some(isa), ..BatchOptions::default() });
+        assert_eq!(report.lane_runs, 19, "{isa:?}");
+        assert_eq!(report.isa, isa);
+        assert_eq!(report.groups, 19usize.div_ceil(isa.width()));
+        for (i, (r, a)) in runs.iter().zip(&alone).enumerate() {
+            let r = r.as_ref().unwrap();
+            assert_same_result(r, a, &format!("{isa:?} run {i}"));
+            assert_eq!(r.as_ref().unwrap().info.lanes, isa.width());
+        }
+    }
+}
+
+#[test]
+fn lanes_with_monitors_off_decimation_and_substeps_are_the_runs_alone() {
+    let base = kco89()
+        .with_values(&[("duration", num(0.7)), ("output.monitors", toml::Value::Boolean(false)), ("output.decimation", toml::Value::Integer(7)), ("sampling.substeps", toml::Value::Integer(3))])
+        .unwrap();
+    let scenarios: Vec<Scenario> = (0..5).map(|i| varied(&base, i)).collect();
+    for isa in isas() {
+        let (runs, report) = run_batch_with(&scenarios, &BatchOptions { isa: Some(isa), ..BatchOptions::default() });
+        assert_eq!(report.lane_runs, 5);
+        for (i, (r, s)) in runs.iter().zip(&scenarios).enumerate() {
+            assert_same_result(r.as_ref().unwrap(), &run_scenario(s), &format!("{isa:?} run {i}"));
+        }
+    }
+}
+
+#[test]
+fn a_run_that_stops_early_stops_alone_and_its_lane_mates_go_on() {
+    let base = kco89().with_values(&[("duration", num(1.0))]).unwrap();
+    let mut scenarios: Vec<Scenario> = (0..8).map(|i| varied(&base, i)).collect();
+    // diverges past the bound
+    scenarios[2] = scenarios[2].with_values(&[("adaptation.gamma", num(1000.0))]).unwrap();
+    // no bound to speak of: the state overflows and goes non-finite
+    scenarios[5] = scenarios[5].with_values(&[("adaptation.gamma", num(1e6)), ("output.divergence_bound", num(1e300))]).unwrap();
+    let alone: Vec<_> = scenarios.iter().map(run_scenario).collect();
+    assert!(matches!(alone[2], Err(SimError::Diverged { .. })), "{:?}", alone[2].as_ref().err());
+    assert!(matches!(alone[5], Err(SimError::NonFinite { .. }) | Err(SimError::DynamicsFailed { .. })), "{:?}", alone[5].as_ref().err());
+    for isa in isas() {
+        let (runs, _) = run_batch_with(&scenarios, &BatchOptions { isa: Some(isa), ..BatchOptions::default() });
+        for (i, (r, a)) in runs.iter().zip(&alone).enumerate() {
+            assert_same_result(r.as_ref().unwrap(), a, &format!("{isa:?} run {i}"));
+            if i != 2 && i != 5 {
+                assert!(r.as_ref().unwrap().is_ok(), "{isa:?} run {i} completes");
+            }
+        }
+        let partial = runs[2].as_ref().unwrap().as_ref().unwrap_err().partial_run().unwrap();
+        let rows = partial.log.get("t").unwrap().rows();
+        assert!(rows > 1 && rows < 1001, "{isa:?}: the stopped run keeps its {rows} rows");
+    }
+}
+
+#[test]
+fn runs_of_another_structure_take_the_ordinary_path_in_the_same_batch() {
+    let base = kco89().with_values(&[("duration", num(0.5))]).unwrap();
+    let sampled = base.with_values(&[("sampling.mode", toml::Value::String("sampled".into()))]).unwrap();
+    let scenarios = vec![varied(&base, 1), sampled.clone(), varied(&base, 2)];
+    let (runs, report) = run_batch_with(&scenarios, &BatchOptions::default());
+    assert_eq!(report.lane_runs, 2);
+    assert_eq!(runs[1].as_ref().unwrap().as_ref().unwrap().info.lanes, 1);
+    for (r, s) in runs.iter().zip(&scenarios) {
+        assert_same_result(r.as_ref().unwrap(), &run_scenario(s), "mixed batch");
+    }
+    // run_batch is the same batch
+    for (r, s) in run_batch(&scenarios).iter().zip(&scenarios) {
+        assert_same_result(r, &run_scenario(s), "run_batch");
+    }
+    // and with lanes off every run is alone
+    let (runs, report) = run_batch_with(&scenarios, &BatchOptions { no_lanes: true, ..BatchOptions::default() });
+    assert_eq!(report.lane_runs, 0);
+    assert!(runs.iter().all(|r| r.as_ref().unwrap().as_ref().unwrap().info.lanes == 1));
+}
