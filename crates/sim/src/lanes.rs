@@ -225,19 +225,48 @@ struct Shared {
 /// The length of the lane state `x = [q, q', w, theta^, m]`.
 const DIM: usize = 12;
 
+/// `$body` for `$i = 0, 1, ..., 11`, written out: a loop over the state would be vectorised by
+/// LLVM across the state entries (with gathers), not across the lanes inside each entry.
+macro_rules! each_state {
+    ($i:ident => $body:block) => {{
+        { let $i = 0; $body }
+        { let $i = 1; $body }
+        { let $i = 2; $body }
+        { let $i = 3; $body }
+        { let $i = 4; $body }
+        { let $i = 5; $body }
+        { let $i = 6; $body }
+        { let $i = 7; $body }
+        { let $i = 8; $body }
+        { let $i = 9; $body }
+        { let $i = 10; $body }
+        { let $i = 11; $body }
+    }};
+}
+
+/// Adds to `chk` a number that is `0` where `x` is finite and NaN where it is not: the lanes'
+/// checks as arithmetic, one mask at the end of a period instead of one per check.
+#[inline(always)]
+fn check_finite<R: Real>(chk: &mut R, x: R) {
+    *chk += x * R::zero();
+}
+
 /// The loop's right-hand side at `(t, x)` for every lane, with the engine's operations in its
 /// order (`ControllerStack::continuous_outputs`, `ArmPlant::derivative` of the closed-form arm,
-/// `continuous_derivative`, the monitor rates); and the lanes where the engine's checks pass
-/// (finite inputs of the controller and the arm, a positive definite inertia).
+/// `continuous_derivative`, the monitor rates). `chk` turns NaN in the lanes where one of the
+/// engine's checks would fail (a non-finite input of the controller or the arm, an inertia
+/// that is not positive definite).
 #[inline(always)]
-fn derivative<R: Real>(p: &Params<R>, sh: &Shared, t: f64, x: &[R; DIM], dx: &mut [R; DIM]) -> R::Mask {
+fn derivative<R: Real>(p: &Params<R>, sh: &Shared, t: f64, x: &[R; DIM], dx: &mut [R; DIM], chk: &mut R) {
     let (mut qd_ref, mut qdd_ref, mut q_ref) = ([0.0; 2], [0.0; 2], [0.0; 2]);
     sh.trajectory.evaluate(t, &mut q_ref, &mut qd_ref, &mut qdd_ref);
     let q = [x[0], x[1]];
     let qd = [x[2], x[3]];
     let w = [x[4], x[5]];
     let th = [x[6], x[7], x[8], x[9]];
-    let mut ok = R::mask_and(R::mask_and(q[0].is_finite(), q[1].is_finite()), R::mask_and(qd[0].is_finite(), qd[1].is_finite()));
+    for y in [q[0], q[1], qd[0], qd[1]] {
+        check_finite(chk, y);
+    }
     // KCO89 signals: v = w + e', f1 = q''_d - K_v e' - K_p e, f2 = q' - v (f3 = 0)
     let mut e = [R::zero(); 2];
     let mut ed = [R::zero(); 2];
@@ -250,7 +279,8 @@ fn derivative<R: Real>(p: &Params<R>, sh: &Shared, t: f64, x: &[R; DIM], dx: &mu
         v[i] = w[i] + ed[i];
         f1[i] = R::splat(qdd_ref[i]) - p.k_v[i] * ed[i] - p.k_p[i] * e[i];
         f2[i] = qd[i] - v[i];
-        ok = R::mask_and(ok, R::mask_and(f1[i].is_finite(), f2[i].is_finite()));
+        check_finite(chk, f1[i]);
+        check_finite(chk, f2[i]);
     }
     // Phi = Y(q, q', f2, f1), column-major 2 x 4 (Kco89Arm::regressor_rows)
     let (s, c) = (q[1] - q[0]).sin_cos();
@@ -272,7 +302,7 @@ fn derivative<R: Real>(p: &Params<R>, sh: &Shared, t: f64, x: &[R; DIM], dx: &mu
         for j in 0..4 {
             tau[i] += phi[j * 2 + i] * th[j];
         }
-        ok = R::mask_and(ok, tau[i].is_finite());
+        check_finite(chk, tau[i]);
     }
     // the arm: H q'' = tau - C q' (closed form, Cramer's rule)
     let [t1, t2, t3, t4] = p.theta;
@@ -281,7 +311,9 @@ fn derivative<R: Real>(p: &Params<R>, sh: &Shared, t: f64, x: &[R; DIM], dx: &mu
     let cqd = [d * qd[1] * qd[1], -d * qd[0] * qd[0]];
     let rhs = [tau[0] - cqd[0], tau[1] - cqd[1]];
     let det = t1 * t2 - m12 * m12;
-    ok = R::mask_and(ok, R::mask_and(det.gt(zero), t1.gt(zero)));
+    // det > 0 (theta1 > 0 is checked when the run joins a group): 1 / sqrt(det) is finite
+    // exactly for det > 0 (NaN below, infinite at 0)
+    check_finite(chk, R::one() / det.sqrt());
     dx[0] = qd[0];
     dx[1] = qd[1];
     dx[2] = (t2 * rhs[0] - m12 * rhs[1]) / det;
@@ -306,35 +338,25 @@ fn derivative<R: Real>(p: &Params<R>, sh: &Shared, t: f64, x: &[R; DIM], dx: &mu
         dx[10] = supply;
         dx[11] = sum0 + v[0] * v[0] + v[1] * v[1];
     }
-    ok
 }
 
-/// One RK4 step of size `h` from `t` (`Rk4::step`); the lanes whose four evaluations passed.
+/// One RK4 step of size `h` from `t` (`Rk4::step`); `chk` as in [`derivative`].
 #[inline(always)]
-fn rk4_step<R: Real>(p: &Params<R>, sh: &Shared, t: f64, h: f64, x: &mut [R; DIM]) -> R::Mask {
-    let n = if sh.monitors { DIM } else { DIM - 2 };
+fn rk4_step<R: Real>(p: &Params<R>, sh: &Shared, t: f64, h: f64, x: &mut [R; DIM], chk: &mut R) {
     let (mut k1, mut k2, mut k3, mut k4, mut tmp) = ([R::zero(); DIM], [R::zero(); DIM], [R::zero(); DIM], [R::zero(); DIM], [R::zero(); DIM]);
     let h2 = 0.5 * h;
-    let mut ok = derivative(p, sh, t, x, &mut k1);
+    derivative(p, sh, t, x, &mut k1, chk);
     let (h2r, hr) = (R::splat(h2), R::splat(h));
-    for i in 0..n {
-        tmp[i] = x[i] + h2r * k1[i];
-    }
-    ok = R::mask_and(ok, derivative(p, sh, t + h2, &tmp, &mut k2));
-    for i in 0..n {
-        tmp[i] = x[i] + h2r * k2[i];
-    }
-    ok = R::mask_and(ok, derivative(p, sh, t + h2, &tmp, &mut k3));
-    for i in 0..n {
-        tmp[i] = x[i] + hr * k3[i];
-    }
-    ok = R::mask_and(ok, derivative(p, sh, t + h, &tmp, &mut k4));
+    each_state!(i => { tmp[i] = x[i] + h2r * k1[i]; });
+    derivative(p, sh, t + h2, &tmp, &mut k2, chk);
+    each_state!(i => { tmp[i] = x[i] + h2r * k2[i]; });
+    derivative(p, sh, t + h2, &tmp, &mut k3, chk);
+    each_state!(i => { tmp[i] = x[i] + hr * k3[i]; });
+    derivative(p, sh, t + h, &tmp, &mut k4, chk);
     let h6 = R::splat(h / 6.0);
     let two = R::splat(2.0);
-    for i in 0..n {
-        x[i] += h6 * (k1[i] + two * (k2[i] + k3[i]) + k4[i]);
-    }
-    ok
+    // (without monitors m stays 0: its derivative is never written)
+    each_state!(i => { x[i] += h6 * (k1[i] + two * (k2[i] + k3[i]) + k4[i]); });
 }
 
 /// One control period from `t0` to `t1` (the engine's `advance` with RK4 sub-steps); the lanes
@@ -343,20 +365,19 @@ fn rk4_step<R: Real>(p: &Params<R>, sh: &Shared, t: f64, h: f64, x: &mut [R; DIM
 fn period<R: Real>(p: &Params<R>, sh: &Shared, t0: f64, t1: f64, x: &mut [R; DIM]) -> R::Mask {
     let m = sh.substeps;
     let h = (t1 - t0) / m as f64;
-    let mut ok = R::mask_from_fn(|_| true);
+    let mut chk = R::zero();
     for j in 0..m {
         let ta = t0 + j as f64 * h;
         let tb = if j + 1 == m { t1 } else { t0 + (j + 1) as f64 * h };
-        ok = R::mask_and(ok, rk4_step(p, sh, ta, tb - ta, x));
+        rk4_step(p, sh, ta, tb - ta, x, &mut chk);
     }
-    let n = if sh.monitors { DIM } else { DIM - 2 };
-    for i in 0..n {
-        ok = R::mask_and(ok, x[i].is_finite());
-    }
+    // the engine's state check: every entry finite, max |q_i|, |q'_i| <= bound (sqrt of a
+    // negative number is NaN)
+    each_state!(i => { check_finite(&mut chk, x[i]); });
     for i in 0..4 {
-        ok = R::mask_and(ok, R::mask_not(x[i].abs().gt(p.bound)));
+        check_finite(&mut chk, (p.bound - x[i].abs()).sqrt());
     }
-    ok
+    chk.is_finite()
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -594,7 +615,14 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
                     let mut members = Vec::with_capacity(list.len());
                     for (i, n) in list {
                         match host(&scenarios[*i]) {
-                            Ok(host) => members.push(Member { index: *i, host, numbers: *n }),
+                            // the lane code checks det H > 0 per step and theta1 > 0 here
+                            Ok(host) if n.theta[0] > 0.0 && members.first().is_none_or(|m: &Member| m.host.monitors() == host.monitors()) => {
+                                members.push(Member { index: *i, host, numbers: *n })
+                            }
+                            Ok(host) => {
+                                let x = host.state().to_vec();
+                                out.push((*i, host.resume(0, &x, 1)));
+                            }
                             Err(result) => out.push((*i, result)),
                         }
                     }

@@ -1,0 +1,71 @@
+//! Timings of the lane engine, the fastest of several repetitions (a shared machine): the
+//! 10,000-run KCO89 batch (varied gains, monitors off) in lanes and alone, and one KCO89 run
+//! (monitors on, every row logged) in the lane code beside the engine and the hand-fused floor.
+//!
+//! `cargo run --release -p adaptarm-sim --example lanes_timing [batch_runs] [repetitions]`
+
+use std::path::Path;
+use std::time::Instant;
+
+use adaptarm_sim::{load_scenario, run_batch_with, run_scenario, BatchOptions, Isa, Scenario};
+
+#[path = "../benches/floor/kco89.rs"]
+mod floor;
+
+fn fastest(reps: usize, mut f: impl FnMut()) -> f64 {
+    (0..reps)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// `(k1, k2)` of run `i`: a 100 x 100 grid over `[15, 25) x [25, 35)` (as the benches).
+fn gains(i: usize) -> (f64, f64) {
+    (15.0 + 10.0 * (i % 100) as f64 / 100.0, 25.0 + 10.0 * (i / 100) as f64 / 100.0)
+}
+
+fn main() {
+    let runs: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(10_000);
+    let reps: usize = std::env::args().nth(2).and_then(|s| s.parse().ok()).unwrap_or(3);
+    let base = load_scenario(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/kco89.toml")).expect("kco89.toml");
+    let batch_base = base.with_values(&[("output.monitors", toml::Value::Boolean(false)), ("output.decimation", toml::Value::Integer(100))]).expect("valid");
+    let list = |x: &[f64]| toml::Value::Array(x.iter().map(|v| toml::Value::Float(*v)).collect());
+    let scenarios: Vec<Scenario> = (0..runs)
+        .map(|i| {
+            let (k1, k2) = gains(i);
+            batch_base.with_values(&[("controller.kv", list(&[2.0 * k1, 2.0 * k2])), ("controller.kp", list(&[k1 * k1, k2 * k2]))]).expect("valid")
+        })
+        .collect();
+    let steps = runs as f64 * 2000.0;
+    println!("cores: {}, best ISA: {:?}", std::thread::available_parallelism().map_or(1, |n| n.get()), Isa::detect());
+    for isa in [Isa::Avx512, Isa::Avx2, Isa::Scalar].into_iter().filter(|i| i.available()) {
+        let t = fastest(reps, || {
+            let (out, report) = run_batch_with(&scenarios, &BatchOptions { isa: Some(isa), ..BatchOptions::default() });
+            assert_eq!(report.lane_runs, runs);
+            assert!(out.iter().all(|r| matches!(r, Some(Ok(_)))));
+        });
+        println!("batch of {runs} KCO89 runs in lanes ({}): {:.3} s, {:.3e} plant steps/s", isa.name(), t, steps / t);
+    }
+    let t = fastest(1, || {
+        let (out, _) = run_batch_with(&scenarios, &BatchOptions { no_lanes: true, ..BatchOptions::default() });
+        assert!(out.iter().all(|r| matches!(r, Some(Ok(_)))));
+    });
+    println!("batch of {runs} KCO89 runs alone (no lanes): {:.3} s, {:.3e} plant steps/s", t, steps / t);
+    // one run, monitors on, every row logged
+    let one = [base.clone()];
+    let t_lane = fastest(50 * reps, || {
+        let (out, _) = run_batch_with(&one, &BatchOptions { isa: Some(Isa::Scalar), ..BatchOptions::default() });
+        assert!(matches!(out[0], Some(Ok(_))));
+    });
+    let t_engine = fastest(50 * reps, || {
+        run_scenario(&base).expect("completes");
+    });
+    let mut log = Vec::with_capacity(2001 * floor::ROW);
+    let t_floor = fastest(200 * reps, || {
+        std::hint::black_box(floor::run(&floor::Gains::paper(), &mut log));
+    });
+    println!("one KCO89 run (2 s, 1 kHz, monitors on, every row): lane code {:.3} ms, engine {:.3} ms, floor {:.3} ms; lane code / floor {:.2}", t_lane * 1e3, t_engine * 1e3, t_floor * 1e3, t_lane / t_floor);
+}
