@@ -18,7 +18,10 @@
     on Pinocchio's ``computeJointTorqueRegressor`` (standard parameters; the loop a user would
     write without adaptarm).
 (c) A batch of 10,000 KCO89 runs with varied gains over all cores (``simulate_batch``): plant
-    steps per second.
+    steps per second, with the runs stepped together in SIMD lanes (issue 11; ``run.info["lanes"]``
+    is the lane width, 8 with AVX-512), against the 4e7 target. One KCO89 run against the
+    hand-fused floor is timed on the Rust side: ``cargo run --release -p adaptarm-sim --example
+    lanes_timing``.
 
 Frames (issue 8, part 5): the Panda's end-effector (``panda_hand``) Jacobian, ``Robot.frame_jacobian``
 against ``pin.computeJointJacobians`` + ``pin.getFrameJacobian``, and its bias acceleration,
@@ -56,7 +59,7 @@ import adaptarm  # noqa: E402
 import kco89_reference as ref  # noqa: E402
 from sim_cases import PANDA_FINGERS, PANDA_KD, panda_scenario  # noqa: E402
 
-TARGETS = {"numpy": 1000.0, "solve_ivp": 200.0, "panda_us": 5.0, "batch_steps_per_s": 2e7, "stack_step_us": 4.0}
+TARGETS = {"numpy": 1000.0, "solve_ivp": 200.0, "panda_us": 5.0, "batch_steps_per_s": 4e7, "stack_step_us": 4.0}
 
 
 def best_of(f: Callable[[], Any], repeat: int, inner: int = 1) -> tuple[float, Any]:
@@ -311,7 +314,16 @@ def batch_case(repeat: int, runs: int) -> dict[str, Any]:
         k2 = 25.0 + 10.0 * (i // side) / side
         scenarios.append(base.with_values({"controller.kv": [2 * k1, 2 * k2], "controller.kp": [k1 * k1, k2 * k2]}))
     setup = time.perf_counter() - t0
-    t, results = best_of(lambda: adaptarm.simulate_batch(scenarios), repeat)
+    cpu = float("inf")
+    best = float("inf")
+    results = []
+    for _ in range(max(1, repeat)):
+        c0, w0 = time.process_time(), time.perf_counter()
+        out = adaptarm.simulate_batch(scenarios)
+        c1, w1 = time.process_time(), time.perf_counter()
+        if w1 - w0 < best:
+            best, cpu, results = w1 - w0, c1 - c0, out
+    t = best
     steps = sum(r.info["plant_steps"] for r in results)
     finals = np.array([r.q[-1] for r in results])
     return {
@@ -323,6 +335,9 @@ def batch_case(repeat: int, runs: int) -> dict[str, Any]:
         "scenario_setup_s": setup,
         "all_completed": all(r.status == "completed" for r in results),
         "final_q_spread": float(np.ptp(finals[:, 0])),
+        "runs_in_lanes": sum(1 for r in results if r.info["lanes"] > 1),
+        "lane_width": max(r.info["lanes"] for r in results),
+        "cpu_s": cpu,
     }
 
 
@@ -443,6 +458,7 @@ def main(argv: list[str] | None = None) -> int:
     c = batch_case(repeat if not args.quick else 1, 1000 if args.quick else 10_000)
     print(f"(c) batch of {c['runs']} KCO89 runs with varied gains over {info['cores']} cores ({c['plant_steps']:.2e} plant steps)")
     print(f"    simulate_batch {c['wall_s']:.3f} s: {c['plant_steps_per_s']:.3e} plant steps per second, {c['runs_per_s']:.0f} runs per second (all completed: {c['all_completed']})")
+    print(f"    {c['runs_in_lanes']} of {c['runs']} runs in SIMD lanes ({c['lane_width']} per group); {c['cpu_s']:.3f} CPU s: {c['plant_steps'] / c['cpu_s']:.3e} plant steps per CPU second")
     print(f"    target >= {TARGETS['batch_steps_per_s']:.0e} plant steps per second: {verdict(c['plant_steps_per_s'] >= TARGETS['batch_steps_per_s'])}")
     frames = frames_case(repeat)
     print(f"\nload average at the end {os.getloadavg()[0]:.2f}")

@@ -309,6 +309,44 @@ def test_batch_runs_in_input_order_and_equal_single_runs(kco89):
     assert adaptarm.simulate_batch([]) == []
 
 
+def _cpu_has_simd_lanes() -> bool:
+    try:
+        flags = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return False
+    return " avx2" in flags or " avx512f" in flags
+
+
+def test_a_batch_of_one_structure_runs_in_simd_lanes_and_equals_single_runs(kco89):
+    """Varied gains, estimates and true parameters share SIMD lanes; every array is the single
+    run's bit for bit; a run of another structure (sampled) runs alone in the same batch."""
+    base = kco89.with_values({"duration": 0.5})
+    scenarios = [
+        base.with_values(
+            {
+                "controller.kv": [40.0 + i, 60.0 - i],
+                "controller.kp": [400.0 + 9 * i, 900.0 - 5 * i],
+                "adaptation.gamma": 0.1 + 0.03 * i,
+                "initial.theta_hat": [0.01 * i, 0.0, 0.002 * i, 0.03],
+                "robot.parameters": [0.15 * (1 + 0.01 * i), 0.04, 0.03, 0.025],
+            }
+        )
+        for i in range(11)
+    ]
+    scenarios.append(base.with_values({"sampling.mode": "sampled"}))
+    runs = adaptarm.simulate_batch(scenarios)
+    for s, r in zip(scenarios, runs):
+        single = adaptarm.simulate(s)
+        assert single.info["lanes"] == 1
+        for name in single.names:
+            assert r[name].tobytes() == single[name].tobytes(), name
+        assert r.metrics == single.metrics
+    assert runs[-1].info["lanes"] == 1
+    if _cpu_has_simd_lanes():
+        assert all(r.info["lanes"] in (4, 8) for r in runs[:-1])
+    assert len({r.theta_hat.tobytes() for r in runs}) == len(runs)
+
+
 def test_batch_progress_reaches_the_total(kco89):
     calls: list[tuple[int, int]] = []
     runs = adaptarm.simulate_batch([kco89] * 40, progress=lambda done, total: calls.append((done, total)))

@@ -68,6 +68,7 @@ impl Trajectory for Quintic {
         self.q0.len()
     }
 
+    #[inline]
     fn evaluate(&self, t: f64, q_d: &mut [f64], qd_d: &mut [f64], qdd_d: &mut [f64]) {
         let inv = self.inv_duration;
         let tau = ((t - self.t0) * inv).clamp(0.0, 1.0);

@@ -2,11 +2,11 @@
 //! implementation runs one simulation (`f64`) or several at once in SIMD lanes ([`Lanes`]).
 //!
 //! A batch of runs of one structure (the same blocks, different numbers) is stepped in lock-step,
-//! one run per lane: every arithmetic operation acts on all lanes at once. The algorithms that are
-//! written over [`Real`] (the KCO89 arm in closed form, the articulated-body algorithm, the
-//! Slotine-Li regressor, the controllers, laws and trajectories the lane engine supports) are the
-//! same code for `f64` and for lanes, instantiated twice; the `f64` instance is what the public
-//! `f64` APIs call, so their results are unchanged.
+//! one run per lane: every arithmetic operation acts on all lanes at once. Code written over
+//! [`Real`] is the same for `f64` and for lanes, instantiated for each. Today that is the KCO89
+//! loop of `adaptarm-sim`'s lane engine (the closed-form arm, the KCO89 signals and regressor, the
+//! gradient law and RK4, written with the `f64` engine's operations in its order); the public
+//! `f64` APIs of this crate are unchanged and not written over [`Real`].
 //!
 //! # Bit-identity
 //!

@@ -3,7 +3,7 @@
 //!
 //! Python never steps the loop: `simulate` hands one scenario to the Rust engine with the GIL
 //! released, `simulate_batch` hands a list to it and runs them over all cores
-//! (`adaptarm_sim::run_many`, rayon) while the calling thread only reports progress and watches
+//! (`adaptarm_sim::run_batch_with`: rayon, and SIMD lanes for runs of one structure) while the calling thread only reports progress and watches
 //! for Ctrl-C. Every call into the core is wrapped in `catch_unwind`, so a bug in the core
 //! surfaces as an `AdaptarmError`, never as a panic across the boundary.
 //!
@@ -27,7 +27,7 @@ use adaptarm_dynamics::DynamicsError as CoreError;
 use adaptarm_sim::registry::Kind;
 use adaptarm_sim::log::Series;
 use adaptarm_sim::npz::{npy_bytes, npy_f64, read_npz, zip_stored};
-use adaptarm_sim::{run_many, run_scenario, run_scenario_with_progress, Mistake as CoreMistake, Run as CoreRun, RunProgress, Scenario as CoreScenario, SimError};
+use adaptarm_sim::{run_batch_with, run_scenario, run_scenario_with_progress, BatchOptions, Mistake as CoreMistake, Run as CoreRun, RunProgress, Scenario as CoreScenario, SimError};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::create_exception;
@@ -1333,7 +1333,10 @@ const WATCHED_STEPS: f64 = 20_000.0;
 type Outcome = Option<std::thread::Result<Result<CoreRun, SimError>>>;
 
 /// Runs many scenarios over all cores in the Rust engine (rayon), with the GIL released; results
-/// in input order, each the same run `simulate` gives (bit for bit).
+/// in input order, each the same run `simulate` gives (bit for bit). Runs of one structure (the
+/// KCO89 case with different numbers: gains, estimates, true parameters, initial states) are
+/// stepped together in SIMD lanes (AVX-512 or AVX2, chosen at run time); ``run.info["lanes"]``
+/// is the width of the lane group a run was stepped in (1: alone).
 ///
 /// Parameters
 /// ----------
@@ -1384,14 +1387,18 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
             let list = &list;
             let (done, cancel) = (&done, &cancel);
             scope.spawn(move || {
-                let out = run_many(total, |i| {
-                    if cancel.load(Ordering::Relaxed) {
-                        return None;
+                // runs of one structure share SIMD lanes (RunInfo.lanes says which did)
+                let opts = BatchOptions { done: Some(done), cancel: Some(cancel), ..BatchOptions::default() };
+                let out: Vec<Outcome> = match catch_unwind(AssertUnwindSafe(|| run_batch_with(list, &opts))) {
+                    Ok((runs, _)) => runs.into_iter().map(|r| r.map(Ok)).collect(),
+                    Err(p) => {
+                        let mut v: Vec<Outcome> = (0..total).map(|_| None).collect();
+                        if let Some(first) = v.first_mut() {
+                            *first = Some(Err(p));
+                        }
+                        v
                     }
-                    let r = catch_unwind(AssertUnwindSafe(|| run_scenario(&list[i])));
-                    done.fetch_add(1, Ordering::Relaxed);
-                    Some(r)
-                });
+                };
                 let _ = tx.send(out);
             });
             loop {

@@ -8,6 +8,9 @@
 //! * `panda_stack_step`: one `ControllerStack::step` for the Panda (Slotine-Li, gradient law on
 //!   the base parameters, measured velocity): the controller alone, as a user's loop calls it.
 //! * `batch_10000_kco89`: 10,000 KCO89 runs with varied gains over all cores (2e7 plant steps).
+//! * `batch_10000_kco89_lanes`: the same 10,000 runs as scenarios through `run_batch_with`, runs
+//!   stepped together in SIMD lanes (the best instruction set of the CPU; issue 11), and
+//!   `kco89_lane_code_one_run`: one KCO89 run (monitors on, every row) in the lane code on `f64`.
 //! * `kco89_floor`: the same KCO89 case hand-fused into one fixed-size function
 //!   (`benches/floor/kco89.rs`), single-thread and as the batch: the floor of this machine, the
 //!   yardstick for the engine's overhead.
@@ -134,6 +137,27 @@ fn bench_batch(c: &mut Criterion) {
     group.finish();
 }
 
+fn bench_lanes(c: &mut Criterion) {
+    let base = adaptarm_sim::load_scenario(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/kco89.toml")).expect("kco89.toml");
+    let batch_base = base.with_values(&[("output.monitors", toml::Value::Boolean(false)), ("output.decimation", toml::Value::Integer(100))]).expect("valid");
+    let list = |x: &[f64]| toml::Value::Array(x.iter().map(|v| toml::Value::Float(*v)).collect());
+    let runs = 10_000;
+    let scenarios: Vec<adaptarm_sim::Scenario> = (0..runs)
+        .map(|i| {
+            let (k1, k2) = batch_gains(i);
+            batch_base.with_values(&[("controller.kv", list(&[2.0 * k1, 2.0 * k2])), ("controller.kp", list(&[k1 * k1, k2 * k2]))]).expect("valid")
+        })
+        .collect();
+    let mut group = c.benchmark_group("batch_10000_kco89_lanes");
+    group.throughput(Throughput::Elements(runs as u64 * 2000));
+    group.sample_size(10);
+    group.bench_function("plant_steps", |b| b.iter(|| black_box(adaptarm_sim::run_batch_with(&scenarios, &adaptarm_sim::BatchOptions::default()))));
+    group.finish();
+    let one = [base];
+    let scalar = adaptarm_sim::BatchOptions { isa: Some(adaptarm_sim::Isa::Scalar), ..adaptarm_sim::BatchOptions::default() };
+    c.bench_function("kco89_lane_code_one_run", |b| b.iter(|| black_box(adaptarm_sim::run_batch_with(&one, &scalar))));
+}
+
 fn bench_floor(c: &mut Criterion) {
     let mut log = Vec::with_capacity(2001 * floor::ROW);
     c.bench_function("kco89_floor_2s_rk4_1khz", |b| b.iter(|| black_box(floor::run(&floor::Gains::paper(), &mut log))));
@@ -154,5 +178,5 @@ fn bench_floor(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_kco89, bench_panda, bench_batch, bench_floor);
+criterion_group!(benches, bench_lanes, bench_kco89, bench_panda, bench_batch, bench_floor);
 criterion_main!(benches);

@@ -12,14 +12,30 @@ use adaptarm_sim::{load_scenario, run_batch_with, run_scenario, BatchOptions, Is
 #[path = "../benches/floor/kco89.rs"]
 mod floor;
 
-fn fastest(reps: usize, mut f: impl FnMut()) -> f64 {
+/// The process's CPU time (user + system, all threads) from /proc (Linux), in seconds.
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let after = stat.rsplit(')').next().unwrap_or("");
+    let f: Vec<&str> = after.split_whitespace().collect();
+    // fields 14 and 15 of the line (utime, stime; the first after the name is field 3), in
+    // ticks of 1/100 s
+    let tick = |i: usize| f.get(i).and_then(|x| x.parse::<f64>().ok()).unwrap_or(f64::NAN);
+    (tick(11) + tick(12)) / 100.0
+}
+
+/// The fastest wall time of `reps` calls, and the CPU time of that call.
+fn fastest_cpu(reps: usize, mut f: impl FnMut()) -> (f64, f64) {
     (0..reps)
         .map(|_| {
-            let t = Instant::now();
+            let (t, c) = (Instant::now(), cpu_seconds());
             f();
-            t.elapsed().as_secs_f64()
+            (t.elapsed().as_secs_f64(), cpu_seconds() - c)
         })
-        .fold(f64::INFINITY, f64::min)
+        .fold((f64::INFINITY, f64::NAN), |a, b| if b.0 < a.0 { b } else { a })
+}
+
+fn fastest(reps: usize, f: impl FnMut()) -> f64 {
+    fastest_cpu(reps, f).0
 }
 
 /// `(k1, k2)` of run `i`: a 100 x 100 grid over `[15, 25) x [25, 35)` (as the benches).
@@ -41,19 +57,43 @@ fn main() {
         .collect();
     let steps = runs as f64 * 2000.0;
     println!("cores: {}, best ISA: {:?}", std::thread::available_parallelism().map_or(1, |n| n.get()), Isa::detect());
-    for isa in [Isa::Avx512, Isa::Avx2, Isa::Scalar].into_iter().filter(|i| i.available()) {
-        let t = fastest(reps, || {
+    let only = std::env::args().nth(3);
+    for isa in [Isa::Avx512, Isa::Avx2, Isa::Scalar].into_iter().filter(|i| i.available() && only.as_deref().is_none_or(|o| o == i.name())) {
+        let (t, cpu) = fastest_cpu(reps, || {
             let (out, report) = run_batch_with(&scenarios, &BatchOptions { isa: Some(isa), ..BatchOptions::default() });
             assert_eq!(report.lane_runs, runs);
             assert!(out.iter().all(|r| matches!(r, Some(Ok(_)))));
         });
-        println!("batch of {runs} KCO89 runs in lanes ({}): {:.3} s, {:.3e} plant steps/s", isa.name(), t, steps / t);
+        println!("batch of {runs} KCO89 runs in lanes ({}): {:.3} s, {:.3e} plant steps/s; {:.3} CPU s, {:.3e} plant steps per CPU second", isa.name(), t, steps / t, cpu, steps / cpu);
     }
-    let t = fastest(1, || {
+    if only.as_deref() == Some("one") {
+        let one = [base.clone()];
+        let opts = BatchOptions { isa: Some(Isa::Scalar), ..BatchOptions::default() };
+        let t = fastest(200 * reps, || {
+            std::hint::black_box(run_batch_with(&one, &opts));
+        });
+        println!("one KCO89 run in the lane code: {:.3} ms", t * 1e3);
+        return;
+    }
+    if only.is_some() {
+        return;
+    }
+    // the hand-fused floor over the same gains, as the criterion bench kco89_floor_batch_10000
+    let (t, cpu) = fastest_cpu(reps, || {
+        let finals = adaptarm_sim::run_many(runs, |i| {
+            let (k1, k2) = gains(i);
+            let g = floor::Gains { k_v: [2.0 * k1, 2.0 * k2], k_p: [k1 * k1, k2 * k2], ..floor::Gains::paper() };
+            let mut log = Vec::with_capacity(2001 * floor::ROW);
+            floor::run(&g, &mut log)[0]
+        });
+        std::hint::black_box(finals);
+    });
+    println!("batch of {runs} hand-fused floor runs (every row logged): {:.3} s, {:.3e} plant steps/s; {:.3} CPU s, {:.3e} plant steps per CPU second", t, steps / t, cpu, steps / cpu);
+    let (t, cpu) = fastest_cpu(1, || {
         let (out, _) = run_batch_with(&scenarios, &BatchOptions { no_lanes: true, ..BatchOptions::default() });
         assert!(out.iter().all(|r| matches!(r, Some(Ok(_)))));
     });
-    println!("batch of {runs} KCO89 runs alone (no lanes): {:.3} s, {:.3e} plant steps/s", t, steps / t);
+    println!("batch of {runs} KCO89 runs alone (no lanes): {:.3} s, {:.3e} plant steps/s; {:.3} CPU s, {:.3e} plant steps per CPU second", t, steps / t, cpu, steps / cpu);
     // one run, monitors on, every row logged
     let one = [base.clone()];
     let t_lane = fastest(50 * reps, || {

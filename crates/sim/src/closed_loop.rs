@@ -1116,6 +1116,60 @@ impl HostedRun {
         true
     }
 
+    /// Logs the row of time `t` from the state `x` as [`HostedRun::log_row`] does, with the
+    /// controller's logged values (`controller_row`, in the order of its `log_signals`) and the
+    /// plant's mass matrix `h` (column-major `nv x nv`) computed by the caller at `(t, x)` with
+    /// the engine's operations: the rest of the row (`t`, `q`, `q'`, the monitors from `x`, the
+    /// storage, the smallest eigenvalue of `h`, the Lyapunov function) is the engine's
+    /// `log_row` code. `false` (nothing logged) for a plant that logs arrays of its own or a
+    /// controller that is not a stack: then call [`HostedRun::log_row`].
+    pub(crate) fn log_row_given(&mut self, t: f64, x: &[f64], controller_row: &[f64], h: &[f64]) -> bool {
+        let e = &mut self.engine;
+        if !e.channels.plant.is_empty() || e.core.ctrl.as_stack().is_none() || controller_row.len() != e.controller_row.len() || h.len() != e.core.h_mat.len() {
+            return false;
+        }
+        e.x.copy_from_slice(x);
+        let ns = e.core.ns;
+        let nz = e.core.nz;
+        let ch = &e.channels;
+        let c = &mut e.core;
+        let log = &mut e.log;
+        let xp = &e.x[..ns];
+        log.put_value(ch.t, t);
+        log.put(ch.q, c.plant.positions(xp));
+        log.put(ch.qd, c.plant.velocities(xp));
+        put_all(log, &ch.controller, &e.controller_widths, controller_row);
+        if let Some(mc) = &ch.monitors {
+            let m = &e.x[ns + nz..];
+            log.put_value(mc.h2_supply, m[0]);
+            log.put_value(mc.h1_supply, -m[0]);
+            log.put_value(mc.v_norm2, m[1]);
+            c.h_mat.as_mut_slice().copy_from_slice(h);
+            // v and theta^ are where the stack's log puts them (after q_ref, qd_ref, qdd_ref,
+            // q_meas, qd_hat, tau, tau_cmd: 7 n values)
+            let n = c.ctrl.dof();
+            let p = c.ctrl.num_parameters();
+            let v = &controller_row[7 * n..8 * n];
+            let theta_hat = &controller_row[8 * n..8 * n + p];
+            let st = 0.5 * quadratic_form(&c.h_mat, v);
+            let lam = min_eigenvalue_symmetric(&mut c.h_mat);
+            log.put_value(mc.storage, st);
+            log.put_value(mc.h_min_eig, lam);
+            if let (Some(li), Some(g), Some(stack)) = (ch.lyapunov, &c.gain_inverse, c.ctrl.as_stack()) {
+                let theta = c.theta_true[c.segment].as_deref().unwrap_or(stack.theta0());
+                let mut w = 0.0;
+                for i in 0..p {
+                    let ti = theta_hat[i] - theta[i];
+                    for j in 0..p {
+                        w += ti * g[i * p + j] * (theta_hat[j] - theta[j]);
+                    }
+                }
+                log.put_value(li, st + 0.5 * w);
+            }
+        }
+        true
+    }
+
     /// Hands the run back to the engine at step `k` with the state `x` at `t_k` (every row before
     /// `k` logged): the engine runs the rest, from the outputs at `t_k` on, and finishes it.
     /// `lanes`: the width of the lane group it was stepped in (for its info).

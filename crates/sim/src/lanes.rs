@@ -49,7 +49,7 @@ use crate::error::SimError;
 use crate::log::Run;
 use crate::registry::{each, gain_matrix, kco89_lambda, scaled_gain, ControllerKind, IntegratorKind, LawKind, LeakageKind, ModeKind, Parameterisation, RobotKind, TrajectoryKind, VelocityKind};
 use crate::robot::build_robot;
-use crate::runner::{build_loop, run_scenario};
+use crate::runner::{build_loop, run_in_engine};
 use crate::scenario::Scenario;
 
 /// The vector instruction set a lane group runs with.
@@ -244,6 +244,32 @@ macro_rules! each_state {
     }};
 }
 
+/// What a logged row needs from the first stage of a period besides the state: the torque,
+/// `v` and the off-diagonal entry of the plant's `H`.
+#[derive(Clone, Copy, Debug)]
+struct RowOut<R: Real> {
+    tau: [R; 2],
+    v: [R; 2],
+    m12: R,
+}
+
+impl<R: Real> RowOut<R> {
+    fn zero() -> Self {
+        RowOut { tau: [R::zero(); 2], v: [R::zero(); 2], m12: R::zero() }
+    }
+}
+
+/// `(q_d, q'_d, q''_d)` at one time: the reference is the same in every lane.
+type Ref = ([f64; 2], [f64; 2], [f64; 2]);
+
+/// The reference at `t` (`Quintic::evaluate`, what the stack evaluates).
+#[inline(always)]
+fn reference(sh: &Shared, t: f64) -> Ref {
+    let mut r: Ref = ([0.0; 2], [0.0; 2], [0.0; 2]);
+    sh.trajectory.evaluate(t, &mut r.0, &mut r.1, &mut r.2);
+    r
+}
+
 /// Adds to `chk` a number that is `0` where `x` is finite and NaN where it is not: the lanes'
 /// checks as arithmetic, one mask at the end of a period instead of one per check.
 #[inline(always)]
@@ -257,9 +283,8 @@ fn check_finite<R: Real>(chk: &mut R, x: R) {
 /// engine's checks would fail (a non-finite input of the controller or the arm, an inertia
 /// that is not positive definite).
 #[inline(always)]
-fn derivative<R: Real>(p: &Params<R>, sh: &Shared, t: f64, x: &[R; DIM], dx: &mut [R; DIM], chk: &mut R) {
-    let (mut qd_ref, mut qdd_ref, mut q_ref) = ([0.0; 2], [0.0; 2], [0.0; 2]);
-    sh.trajectory.evaluate(t, &mut q_ref, &mut qd_ref, &mut qdd_ref);
+fn derivative<R: Real>(p: &Params<R>, sh: &Shared, r: &Ref, x: &[R; DIM], dx: &mut [R; DIM], chk: &mut R, row: &mut RowOut<R>) {
+    let (q_ref, qd_ref, qdd_ref) = (r.0, r.1, r.2);
     let q = [x[0], x[1]];
     let qd = [x[2], x[3]];
     let w = [x[4], x[5]];
@@ -314,6 +339,7 @@ fn derivative<R: Real>(p: &Params<R>, sh: &Shared, t: f64, x: &[R; DIM], dx: &mu
     // det > 0 (theta1 > 0 is checked when the run joins a group): 1 / sqrt(det) is finite
     // exactly for det > 0 (NaN below, infinite at 0)
     check_finite(chk, R::one() / det.sqrt());
+    *row = RowOut { tau, v, m12 };
     dx[0] = qd[0];
     dx[1] = qd[1];
     dx[2] = (t2 * rhs[0] - m12 * rhs[1]) / det;
@@ -342,17 +368,20 @@ fn derivative<R: Real>(p: &Params<R>, sh: &Shared, t: f64, x: &[R; DIM], dx: &mu
 
 /// One RK4 step of size `h` from `t` (`Rk4::step`); `chk` as in [`derivative`].
 #[inline(always)]
-fn rk4_step<R: Real>(p: &Params<R>, sh: &Shared, t: f64, h: f64, x: &mut [R; DIM], chk: &mut R) {
+fn rk4_step<R: Real>(p: &Params<R>, sh: &Shared, t: f64, h: f64, x: &mut [R; DIM], chk: &mut R, row: &mut RowOut<R>) {
+    let mut scratch = RowOut::zero();
     let (mut k1, mut k2, mut k3, mut k4, mut tmp) = ([R::zero(); DIM], [R::zero(); DIM], [R::zero(); DIM], [R::zero(); DIM], [R::zero(); DIM]);
     let h2 = 0.5 * h;
-    derivative(p, sh, t, x, &mut k1, chk);
+    // the stages at t + h/2 share their reference
+    let (r0, r2, r1) = (reference(sh, t), reference(sh, t + h2), reference(sh, t + h));
+    derivative(p, sh, &r0, x, &mut k1, chk, row);
     let (h2r, hr) = (R::splat(h2), R::splat(h));
     each_state!(i => { tmp[i] = x[i] + h2r * k1[i]; });
-    derivative(p, sh, t + h2, &tmp, &mut k2, chk);
+    derivative(p, sh, &r2, &tmp, &mut k2, chk, &mut scratch);
     each_state!(i => { tmp[i] = x[i] + h2r * k2[i]; });
-    derivative(p, sh, t + h2, &tmp, &mut k3, chk);
+    derivative(p, sh, &r2, &tmp, &mut k3, chk, &mut scratch);
     each_state!(i => { tmp[i] = x[i] + hr * k3[i]; });
-    derivative(p, sh, t + h, &tmp, &mut k4, chk);
+    derivative(p, sh, &r1, &tmp, &mut k4, chk, &mut scratch);
     let h6 = R::splat(h / 6.0);
     let two = R::splat(2.0);
     // (without monitors m stays 0: its derivative is never written)
@@ -362,14 +391,15 @@ fn rk4_step<R: Real>(p: &Params<R>, sh: &Shared, t: f64, h: f64, x: &mut [R; DIM
 /// One control period from `t0` to `t1` (the engine's `advance` with RK4 sub-steps); the lanes
 /// that passed every check and end finite and inside the bound.
 #[inline(always)]
-fn period<R: Real>(p: &Params<R>, sh: &Shared, t0: f64, t1: f64, x: &mut [R; DIM]) -> R::Mask {
+fn period<R: Real>(p: &Params<R>, sh: &Shared, t0: f64, t1: f64, x: &mut [R; DIM], row: &mut RowOut<R>) -> R::Mask {
+    let mut scratch = RowOut::zero();
     let m = sh.substeps;
     let h = (t1 - t0) / m as f64;
     let mut chk = R::zero();
     for j in 0..m {
         let ta = t0 + j as f64 * h;
         let tb = if j + 1 == m { t1 } else { t0 + (j + 1) as f64 * h };
-        rk4_step(p, sh, ta, tb - ta, x, &mut chk);
+        rk4_step(p, sh, ta, tb - ta, x, &mut chk, if j == 0 { &mut *row } else { &mut scratch });
     }
     // the engine's state check: every entry finite, max |q_i|, |q'_i| <= bound (sqrt of a
     // negative number is NaN)
@@ -382,54 +412,54 @@ fn period<R: Real>(p: &Params<R>, sh: &Shared, t0: f64, t1: f64, x: &mut [R; DIM
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn period_avx512(p: &Params<Lanes<8>>, sh: &Shared, t0: f64, t1: f64, x: &mut [Lanes<8>; DIM]) -> <Lanes<8> as Real>::Mask {
-    period(p, sh, t0, t1, x)
+fn period_avx512(p: &Params<Lanes<8>>, sh: &Shared, t0: f64, t1: f64, x: &mut [Lanes<8>; DIM], row: &mut RowOut<Lanes<8>>) -> <Lanes<8> as Real>::Mask {
+    period(p, sh, t0, t1, x, row)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn period_avx2(p: &Params<Lanes<4>>, sh: &Shared, t0: f64, t1: f64, x: &mut [Lanes<4>; DIM]) -> <Lanes<4> as Real>::Mask {
-    period(p, sh, t0, t1, x)
+fn period_avx2(p: &Params<Lanes<4>>, sh: &Shared, t0: f64, t1: f64, x: &mut [Lanes<4>; DIM], row: &mut RowOut<Lanes<4>>) -> <Lanes<4> as Real>::Mask {
+    period(p, sh, t0, t1, x, row)
 }
 
-fn period_scalar(p: &Params<f64>, sh: &Shared, t0: f64, t1: f64, x: &mut [f64; DIM]) -> bool {
-    period(p, sh, t0, t1, x)
+fn period_scalar(p: &Params<f64>, sh: &Shared, t0: f64, t1: f64, x: &mut [f64; DIM], row: &mut RowOut<f64>) -> bool {
+    period(p, sh, t0, t1, x, row)
 }
 
 /// A lane width's period function (the dispatch target).
 trait LaneKernel: Real {
-    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM]) -> Self::Mask;
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>) -> Self::Mask;
 }
 
 impl LaneKernel for Lanes<8> {
-    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM]) -> Self::Mask {
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>) -> Self::Mask {
         #[cfg(target_arch = "x86_64")]
         {
             if std::is_x86_feature_detected!("avx512f") {
                 // SAFETY: the CPU has AVX-512F (checked just above)
-                return unsafe { period_avx512(p, sh, t0, t1, x) };
+                return unsafe { period_avx512(p, sh, t0, t1, x, row) };
             }
         }
-        period(p, sh, t0, t1, x)
+        period(p, sh, t0, t1, x, row)
     }
 }
 
 impl LaneKernel for Lanes<4> {
-    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM]) -> Self::Mask {
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>) -> Self::Mask {
         #[cfg(target_arch = "x86_64")]
         {
             if std::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU has AVX2 (checked just above)
-                return unsafe { period_avx2(p, sh, t0, t1, x) };
+                return unsafe { period_avx2(p, sh, t0, t1, x, row) };
             }
         }
-        period(p, sh, t0, t1, x)
+        period(p, sh, t0, t1, x, row)
     }
 }
 
 impl LaneKernel for f64 {
-    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM]) -> bool {
-        period_scalar(p, sh, t0, t1, x)
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>) -> bool {
+        period_scalar(p, sh, t0, t1, x, row)
     }
 }
 
@@ -493,12 +523,30 @@ fn run_group<R: LaneKernel>(members: Vec<Member>) -> Vec<(usize, Result<Run, Sim
     for k in 0..k_end {
         let t0 = time(k);
         let prev = x;
-        let ok = R::period_fn(&p, &sh, t0, time(k + 1), &mut x);
+        let mut row = RowOut::zero();
+        let ok = R::period_fn(&p, &sh, t0, time(k + 1), &mut x, &mut row);
         let logged = k % settings.decimation == 0;
+        let r = if logged { reference(&sh, t0) } else { ([0.0; 2], [0.0; 2], [0.0; 2]) };
         for lane in 0..slots.len() {
             let Some(m) = slots[lane].as_mut() else { continue };
             let xi = lane_state(&prev, lane);
-            if !R::mask_lane(ok, lane) || (logged && !m.host.log_row(t0, &xi[..dim])) {
+            let log_ok = !logged || R::mask_lane(ok, lane) && {
+                // the stack's logged values at (t_k, x_k): q_ref, qd_ref, qdd_ref, q_meas, qd_hat,
+                // tau, tau_cmd, v, theta_hat, controller_state (w), adaptation_state (theta^)
+                let (tau, v) = ([row.tau[0].lane(lane), row.tau[1].lane(lane)], [row.v[0].lane(lane), row.v[1].lane(lane)]);
+                let th = &xi[6..10];
+                let mut c = [0.0; 26];
+                let parts: [&[f64]; 11] = [&r.0, &r.1, &r.2, &xi[0..2], &xi[2..4], &tau, &tau, &v, th, &xi[4..6], th];
+                let mut k = 0;
+                for part in parts {
+                    c[k..k + part.len()].copy_from_slice(part);
+                    k += part.len();
+                }
+                let m12 = row.m12.lane(lane);
+                let h = [p.theta[0].lane(lane), m12, m12, p.theta[1].lane(lane)];
+                m.host.log_row_given(t0, &xi[..dim], &c, &h) || m.host.log_row(t0, &xi[..dim])
+            };
+            if !R::mask_lane(ok, lane) || !log_ok {
                 // the engine redoes this step alone and ends the run as it would alone
                 let Some(m) = slots[lane].take() else { continue };
                 out.push((m.index, m.host.resume(k, &xi[..dim], w)));
@@ -540,12 +588,22 @@ fn run_group<R: LaneKernel>(members: Vec<Member>) -> Vec<(usize, Result<Run, Sim
 }
 
 /// The engine's run of scenario `s` hosted for the lanes, or its result when it cannot be (it
-/// does not build, or does not start: then it ran alone, as [`run_scenario`] would).
+/// does not build, or does not start: then it ran alone, as [`run_in_engine`] would).
 fn host(s: &Scenario) -> Result<HostedRun, Result<Run, SimError>> {
     let cl = build_loop(s).map_err(Err)?;
     cl.validate().map_err(Err)?;
     let sim = cl.into_simulation().map_err(Err)?;
     HostedRun::new(sim)
+}
+
+/// Scenario `s` alone in the lane code on `f64` when it has the lane structure (the same run as
+/// the engine's, bit for bit), else `None`.
+pub(crate) fn run_alone(s: &Scenario) -> Option<Result<Run, SimError>> {
+    let numbers = kco89_numbers(s).filter(|n| n.theta[0] > 0.0)?;
+    Some(match host(s) {
+        Ok(host) => run_group::<f64>(vec![Member { index: 0, host, numbers }]).pop().map_or_else(|| run_in_engine(s), |(_, r)| r),
+        Err(result) => result,
+    })
 }
 
 /// A unit of a batch's work: a lane group or one run alone.
@@ -556,7 +614,7 @@ enum Job {
 
 /// Runs every scenario, in lanes where runs share a structure (see the module documentation)
 /// and alone otherwise, over all cores; results in input order, each the same as
-/// [`run_scenario`] gives (bit for bit in every logged array), and a report of what shared
+/// [`crate::run_in_engine`] gives (bit for bit in every logged array), and a report of what shared
 /// lanes. A result is `None` only for a run skipped after [`BatchOptions::cancel`] was set.
 pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Option<Result<Run, SimError>>>, BatchReport) {
     let isa = match opts.isa {
@@ -609,7 +667,7 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
                 return Vec::new();
             }
             let out = match job {
-                Job::Alone(i) => vec![(*i, run_scenario(&scenarios[*i]))],
+                Job::Alone(i) => vec![(*i, run_in_engine(&scenarios[*i]))],
                 Job::Group(list) => {
                     let mut out = Vec::new();
                     let mut members = Vec::with_capacity(list.len());

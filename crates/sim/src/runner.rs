@@ -153,13 +153,29 @@ pub fn build_stack(s: &Scenario) -> Result<ControllerStack, SimError> {
     Ok(ControllerStack::new(parts)?)
 }
 
-/// Runs a whole scenario in one call: builds the loop and runs it (no file is written).
+/// Runs a whole scenario in one call: builds the loop and runs it (no file is written). A KCO89
+/// run of the lane structure ([`crate::lanes`]) is stepped by the lane code on `f64`, the same
+/// run as the engine's bit for bit ([`run_in_engine`] is the engine alone).
 ///
 /// # Errors
 ///
 /// As [`build_loop`] and [`ClosedLoop::run`] (a run that stops early returns an error carrying
 /// the partial run).
 pub fn run_scenario(s: &Scenario) -> Result<Run, SimError> {
+    // a run of the lane structure runs in the lane code on f64 (the same run bit for bit, about
+    // 2.5x faster: see crate::lanes)
+    if let Some(result) = crate::lanes::run_alone(s) {
+        return result;
+    }
+    run_in_engine(s)
+}
+
+/// [`run_scenario`] on the engine's ordinary path, never the lane code.
+///
+/// # Errors
+///
+/// As [`run_scenario`].
+pub fn run_in_engine(s: &Scenario) -> Result<Run, SimError> {
     build_loop(s)?.run()
 }
 

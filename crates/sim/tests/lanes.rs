@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use adaptarm_sim::{load_scenario, run_batch, run_batch_with, run_scenario, BatchOptions, Isa, Run, Scenario, SimError};
+use adaptarm_sim::{load_scenario, run_batch, run_batch_with, run_in_engine, run_scenario, BatchOptions, Isa, Run, Scenario, SimError};
 
 fn kco89() -> Scenario {
     load_scenario(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/kco89.toml")).unwrap()
@@ -73,7 +73,7 @@ fn every_run_of_a_lane_batch_is_the_run_alone_bit_for_bit() {
     let base = kco89().with_values(&[("duration", num(1.0))]).unwrap();
     // 19 runs: two full groups of 8 and a partial one with AVX-512
     let scenarios: Vec<Scenario> = (0..19).map(|i| varied(&base, i)).collect();
-    let alone: Vec<_> = scenarios.iter().map(run_scenario).collect();
+    let alone: Vec<_> = scenarios.iter().map(run_in_engine).collect();
     assert!(alone.iter().all(|r| r.is_ok()));
     // the runs really differ
     let last = |r: &Result<Run, SimError>| r.as_ref().unwrap().log.get("theta_hat").unwrap().data.last().copied().unwrap();
@@ -101,7 +101,7 @@ fn lanes_with_monitors_off_decimation_and_substeps_are_the_runs_alone() {
         let (runs, report) = run_batch_with(&scenarios, &BatchOptions { isa: Some(isa), ..BatchOptions::default() });
         assert_eq!(report.lane_runs, 5);
         for (i, (r, s)) in runs.iter().zip(&scenarios).enumerate() {
-            assert_same_result(r.as_ref().unwrap(), &run_scenario(s), &format!("{isa:?} run {i}"));
+            assert_same_result(r.as_ref().unwrap(), &run_in_engine(s), &format!("{isa:?} run {i}"));
         }
     }
 }
@@ -114,7 +114,7 @@ fn a_run_that_stops_early_stops_alone_and_its_lane_mates_go_on() {
     scenarios[2] = scenarios[2].with_values(&[("adaptation.gamma", num(1000.0))]).unwrap();
     // no bound to speak of: the state overflows and goes non-finite
     scenarios[5] = scenarios[5].with_values(&[("adaptation.gamma", num(1e6)), ("output.divergence_bound", num(1e300))]).unwrap();
-    let alone: Vec<_> = scenarios.iter().map(run_scenario).collect();
+    let alone: Vec<_> = scenarios.iter().map(run_in_engine).collect();
     assert!(matches!(alone[2], Err(SimError::Diverged { .. })), "{:?}", alone[2].as_ref().err());
     assert!(matches!(alone[5], Err(SimError::NonFinite { .. }) | Err(SimError::DynamicsFailed { .. })), "{:?}", alone[5].as_ref().err());
     for isa in isas() {
@@ -140,11 +140,15 @@ fn runs_of_another_structure_take_the_ordinary_path_in_the_same_batch() {
     assert_eq!(report.lane_runs, 2);
     assert_eq!(runs[1].as_ref().unwrap().as_ref().unwrap().info.lanes, 1);
     for (r, s) in runs.iter().zip(&scenarios) {
-        assert_same_result(r.as_ref().unwrap(), &run_scenario(s), "mixed batch");
+        assert_same_result(r.as_ref().unwrap(), &run_in_engine(s), "mixed batch");
     }
     // run_batch is the same batch
     for (r, s) in run_batch(&scenarios).iter().zip(&scenarios) {
-        assert_same_result(r, &run_scenario(s), "run_batch");
+        assert_same_result(r, &run_in_engine(s), "run_batch");
+    }
+    // run_scenario runs the lane structure in the lane code on f64: the engine's run too
+    for s in &scenarios {
+        assert_same_result(&run_scenario(s), &run_in_engine(s), "run_scenario");
     }
     // and with lanes off every run is alone
     let (runs, report) = run_batch_with(&scenarios, &BatchOptions { no_lanes: true, ..BatchOptions::default() });
