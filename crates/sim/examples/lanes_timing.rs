@@ -7,7 +7,7 @@
 use std::path::Path;
 use std::time::Instant;
 
-use adaptarm_sim::{load_scenario, run_batch_with, run_scenario, BatchOptions, Isa, Scenario};
+use adaptarm_sim::{load_scenario, run_batch_with, run_in_engine, BatchOptions, Isa, Scenario};
 
 #[path = "../benches/floor/kco89.rs"]
 mod floor;
@@ -101,7 +101,7 @@ fn main() {
         assert!(matches!(out[0], Some(Ok(_))));
     });
     let t_engine = fastest(50 * reps, || {
-        run_scenario(&base).expect("completes");
+        run_in_engine(&base).expect("completes");
     });
     let mut log = Vec::with_capacity(2001 * floor::ROW);
     let t_floor = fastest(200 * reps, || {
