@@ -828,6 +828,7 @@ impl Engine {
             plant_steps: 0,
             evaluations: 0,
             streamed: None,
+            lanes: 1,
         };
         let mut core = Core {
             ns,
@@ -1051,7 +1052,13 @@ impl Engine {
         Ok(())
     }
 
-    fn run(mut self) -> Result<Run, SimError> {
+    fn run(self) -> Result<Run, SimError> {
+        self.run_from(0)
+    }
+
+    /// The run from control step `k0` on: from the start (`k0 = 0`), or from the state `x` at
+    /// `t_{k0}` with the rows before `k0` logged (a run handed back by the lane engine).
+    fn run_from(mut self, k0: usize) -> Result<Run, SimError> {
         let s = self.settings.clone();
         let k_end = Self::count_periods(&s);
         let time = |k: usize| if k >= k_end { s.duration } else { k as f64 * s.period };
@@ -1059,8 +1066,10 @@ impl Engine {
         let rk4_fixed = matches!(s.integrator, Integrator::Rk4 { .. });
         if s.mode == Mode::Continuous {
             self.core.eval = Eval::Full;
-            if let Err(e) = self.core.initial_continuous(&mut self.x) {
-                return Err(self.stop_with(0.0, e));
+            if k0 == 0 {
+                if let Err(e) = self.core.initial_continuous(&mut self.x) {
+                    return Err(self.stop_with(0.0, e));
+                }
             }
         } else {
             self.core.eval = Eval::PlantOnly;
@@ -1069,7 +1078,7 @@ impl Engine {
             p.start(k_end);
         }
         let ns = self.core.ns;
-        for k in 0..=k_end {
+        for k in k0..=k_end {
             let t = time(k);
             if let Some(p) = &self.progress {
                 p.set(k);
@@ -1195,5 +1204,139 @@ impl Engine {
             }
         }
         run
+    }
+}
+
+/// A run prepared by the engine and stepped by the lane engine ([`crate::lanes`]): the engine
+/// builds everything (state, log layout, info, monitors) and logs every row and finishes the run
+/// with its own code, while the lane engine integrates the state of several runs together. A run
+/// the lane engine cannot continue (a failed or suspicious step) is handed back with
+/// [`HostedRun::resume`] at the step's start, and the engine's own loop redoes that step and
+/// goes on, so the run ends (or stops) exactly as it would alone.
+pub(crate) struct HostedRun {
+    engine: Engine,
+}
+
+impl HostedRun {
+    /// The engine of `sim`, its continuous initial state computed; `Err` with the simulation's
+    /// own result when it cannot start (run alone).
+    pub(crate) fn new(sim: Simulation) -> Result<Self, Result<Run, SimError>> {
+        let mut engine = match Engine::new(sim) {
+            Ok(e) => e,
+            Err(e) => return Err(Err(e)),
+        };
+        engine.core.eval = Eval::Full;
+        if engine.settings.mode != Mode::Continuous || engine.core.initial_continuous(&mut engine.x).is_err() || engine.progress.is_some() {
+            return Err(engine.run());
+        }
+        Ok(HostedRun { engine })
+    }
+
+    /// The integrated state `x = [q, q', z, m]` at the start.
+    pub(crate) fn state(&self) -> &[f64] {
+        &self.engine.x
+    }
+
+    /// Whether the monitor integrals are part of the state.
+    pub(crate) fn monitors(&self) -> bool {
+        self.engine.core.monitors
+    }
+
+    /// The true parameters the monitors compare `theta^` with (first segment).
+    pub(crate) fn theta_true(&self) -> Option<&[f64]> {
+        self.engine.core.theta_true.first().and_then(|t| t.as_deref())
+    }
+
+    /// The run's settings.
+    pub(crate) fn settings(&self) -> &Settings {
+        &self.engine.settings
+    }
+
+    /// Number of control periods.
+    pub(crate) fn periods(&self) -> usize {
+        Engine::count_periods(&self.engine.settings)
+    }
+
+    /// Logs the row of step `k` (time `t`) from the state `x`, with the engine's own outputs at
+    /// `(t, x)`; `false` when they cannot be evaluated (then resume at `k`).
+    pub(crate) fn log_row(&mut self, t: f64, x: &[f64]) -> bool {
+        let e = &mut self.engine;
+        e.x.copy_from_slice(x);
+        if e.rk4.first_stage(&mut e.core, t, &e.x).is_err() {
+            return false;
+        }
+        e.log_row(t);
+        true
+    }
+
+    /// Logs the row of time `t` from the state `x` as [`HostedRun::log_row`] does, with the
+    /// controller's logged values (`controller_row`, in the order of its `log_signals`) and the
+    /// plant's mass matrix `h` (column-major `nv x nv`) computed by the caller at `(t, x)` with
+    /// the engine's operations: the rest of the row (`t`, `q`, `q'`, the monitors from `x`, the
+    /// storage, the smallest eigenvalue of `h`, the Lyapunov function) is the engine's
+    /// `log_row` code. `false` (nothing logged) for a plant that logs arrays of its own or a
+    /// controller that is not a stack: then call [`HostedRun::log_row`].
+    pub(crate) fn log_row_given(&mut self, t: f64, x: &[f64], controller_row: &[f64], h: &[f64]) -> bool {
+        let e = &mut self.engine;
+        if !e.channels.plant.is_empty() || e.core.ctrl.as_stack().is_none() || controller_row.len() != e.controller_row.len() || h.len() != e.core.h_mat.len() {
+            return false;
+        }
+        e.x.copy_from_slice(x);
+        let ns = e.core.ns;
+        let nz = e.core.nz;
+        let ch = &e.channels;
+        let c = &mut e.core;
+        let log = &mut e.log;
+        let xp = &e.x[..ns];
+        log.put_value(ch.t, t);
+        log.put(ch.q, c.plant.positions(xp));
+        log.put(ch.qd, c.plant.velocities(xp));
+        put_all(log, &ch.controller, &e.controller_widths, controller_row);
+        if let Some(mc) = &ch.monitors {
+            let m = &e.x[ns + nz..];
+            log.put_value(mc.h2_supply, m[0]);
+            log.put_value(mc.h1_supply, -m[0]);
+            log.put_value(mc.v_norm2, m[1]);
+            c.h_mat.as_mut_slice().copy_from_slice(h);
+            // v and theta^ are where the stack's log puts them (after q_ref, qd_ref, qdd_ref,
+            // q_meas, qd_hat, tau, tau_cmd: 7 n values)
+            let n = c.ctrl.dof();
+            let p = c.ctrl.num_parameters();
+            let v = &controller_row[7 * n..8 * n];
+            let theta_hat = &controller_row[8 * n..8 * n + p];
+            let st = 0.5 * quadratic_form(&c.h_mat, v);
+            let lam = min_eigenvalue_symmetric(&mut c.h_mat);
+            log.put_value(mc.storage, st);
+            log.put_value(mc.h_min_eig, lam);
+            if let (Some(li), Some(g), Some(stack)) = (ch.lyapunov, &c.gain_inverse, c.ctrl.as_stack()) {
+                let theta = c.theta_true[c.segment].as_deref().unwrap_or(stack.theta0());
+                let mut w = 0.0;
+                for i in 0..p {
+                    let ti = theta_hat[i] - theta[i];
+                    for j in 0..p {
+                        w += ti * g[i * p + j] * (theta_hat[j] - theta[j]);
+                    }
+                }
+                log.put_value(li, st + 0.5 * w);
+            }
+        }
+        true
+    }
+
+    /// Hands the run back to the engine at step `k` with the state `x` at `t_k` (every row before
+    /// `k` logged): the engine runs the rest, from the outputs at `t_k` on, and finishes it.
+    /// `lanes`: the width of the lane group it was stepped in (for its info).
+    pub(crate) fn resume(self, k: usize, x: &[f64], lanes: usize) -> Result<Run, SimError> {
+        let mut e = self.engine;
+        e.x.copy_from_slice(x);
+        e.info.lanes = lanes;
+        let substeps = match e.settings.integrator {
+            Integrator::Rk4 { substeps } => substeps as u64,
+            Integrator::Dop853 { .. } => 0,
+        };
+        e.control_steps = k as u64;
+        e.rk4.steps = k as u64 * substeps;
+        e.core.evaluations = 4 * k as u64 * substeps;
+        e.run_from(k)
     }
 }

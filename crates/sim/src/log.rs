@@ -319,6 +319,10 @@ pub struct RunInfo {
     pub plant_steps: u64,
     /// Right-hand-side evaluations.
     pub evaluations: u64,
+    /// The SIMD lanes the run was stepped in: 1 when it ran alone (the scalar engine), else the
+    /// width of the lane group of its batch (4 with AVX2, 8 with AVX-512) whose runs were
+    /// stepped together ([`crate::lanes`]); its arrays are the same either way.
+    pub lanes: usize,
     /// Where the whole log went when it was streamed to a file (`output.stream`): the log here
     /// then keeps only every `keep_every`-th row.
     #[serde(skip_serializing_if = "Option::is_none")]

@@ -184,13 +184,29 @@ pub fn build_stack(s: &Scenario) -> Result<ControllerStack, SimError> {
     Ok(ControllerStack::new(parts)?)
 }
 
-/// Runs a whole scenario in one call: builds the loop and runs it (no file is written).
+/// Runs a whole scenario in one call: builds the loop and runs it (no file is written). A KCO89
+/// run of the lane structure ([`crate::lanes`]) is stepped by the lane code on `f64`, the same
+/// run as the engine's bit for bit ([`run_in_engine`] is the engine alone).
 ///
 /// # Errors
 ///
 /// As [`build_loop`] and [`ClosedLoop::run`] (a run that stops early returns an error carrying
 /// the partial run).
 pub fn run_scenario(s: &Scenario) -> Result<Run, SimError> {
+    // a run of the lane structure runs in the lane code on f64 (the same run bit for bit, about
+    // 2.5x faster: see crate::lanes)
+    if let Some(result) = crate::lanes::run_alone(s) {
+        return result;
+    }
+    run_in_engine(s)
+}
+
+/// [`run_scenario`] on the engine's ordinary path, never the lane code.
+///
+/// # Errors
+///
+/// As [`run_scenario`].
+pub fn run_in_engine(s: &Scenario) -> Result<Run, SimError> {
     build_loop(s)?.run()
 }
 
@@ -232,9 +248,12 @@ pub fn run_scenario_and_save(s: &Scenario) -> Result<Run, SimError> {
 }
 
 /// Runs every scenario over all cores; results in input order, each the same as
-/// [`run_scenario`] would give.
+/// [`run_scenario`] would give. Runs of one structure share SIMD lanes where they can
+/// ([`crate::lanes`]; `RunInfo::lanes` says which did); [`crate::run_batch_with`] also reports it.
 pub fn run_batch(scenarios: &[Scenario]) -> Vec<Result<Run, SimError>> {
-    scenarios.par_iter().map(run_scenario).collect()
+    let (runs, _) = crate::lanes::run_batch_with(scenarios, &crate::lanes::BatchOptions::default());
+    // without a cancel flag no run is skipped
+    runs.into_iter().zip(scenarios).map(|(r, s)| r.unwrap_or_else(|| run_scenario(s))).collect()
 }
 
 /// Runs `count` jobs `job(0) .. job(count - 1)` over all cores (e.g. build a loop with varied
