@@ -12,7 +12,8 @@
 //! Today the KCO89 case: the closed-form KCO89 arm (any true parameters, no friction,
 //! disturbance or payload), the KCO89 controller (any `K_v`, `K_p`, `lambda`, either filter
 //! start), the gradient law with a diagonal `Gamma` and no robust modification, the KCO89
-//! reference, measured velocity, no sensor model or torque limit, continuous time, RK4 (any
+//! reference, measured velocity, no sensor model or torque limit, adaptarm's own plant, a log kept in
+//! memory (not streamed), continuous time, RK4 (any
 //! period and substeps), monitors on or off, any initial state and `theta^(0)`. Runs of a batch
 //! with the same time grid (duration, period, substeps, decimation) and monitors setting form a
 //! lane group. Every other run takes the engine's ordinary path, in the same batch.
@@ -47,7 +48,7 @@ use rayon::prelude::*;
 use crate::closed_loop::{HostedRun, Integrator};
 use crate::error::SimError;
 use crate::log::Run;
-use crate::registry::{each, gain_matrix, kco89_lambda, scaled_gain, ControllerKind, IntegratorKind, LawKind, LeakageKind, ModeKind, Parameterisation, RobotKind, TrajectoryKind, VelocityKind};
+use crate::registry::{each, gain_matrix, kco89_lambda, scaled_gain, ControllerKind, IntegratorKind, LawKind, LeakageKind, ModeKind, Parameterisation, PlantEngine, RobotKind, TrajectoryKind, VelocityKind};
 use crate::robot::build_robot;
 use crate::runner::{build_loop, run_in_engine};
 use crate::scenario::Scenario;
@@ -180,7 +181,11 @@ fn kco89_numbers(s: &Scenario) -> Option<Kco89Numbers> {
         && s.actuator.rate_limit.is_none()
         && s.trajectory.kind == TrajectoryKind::Kco89
         && s.sampling.mode == ModeKind::Continuous
-        && s.sampling.integrator == IntegratorKind::Rk4;
+        && s.sampling.integrator == IntegratorKind::Rk4
+        // adaptarm's own plant (an outside engine steps itself), a log kept in memory (a streamed
+        // log is the engine's to write)
+        && s.plant.engine == PlantEngine::Adaptarm
+        && !s.output.stream;
     if !ok {
         return None;
     }

@@ -155,3 +155,26 @@ fn runs_of_another_structure_take_the_ordinary_path_in_the_same_batch() {
     assert_eq!(report.lane_runs, 0);
     assert!(runs.iter().all(|r| r.as_ref().unwrap().as_ref().unwrap().info.lanes == 1));
 }
+
+#[test]
+fn a_streamed_log_or_an_outside_plant_keeps_a_run_out_of_the_lanes() {
+    let base = kco89().with_values(&[("duration", num(0.5))]).unwrap();
+    let file = std::env::temp_dir().join(format!("adaptarm_lanes_stream_{}.npz", std::process::id()));
+    let streamed = base
+        .with_values(&[("output.stream", toml::Value::Boolean(true)), ("output.file", toml::Value::String(file.display().to_string())), ("output.keep_rows", toml::Value::Integer(50))])
+        .unwrap();
+    let mujoco = base.with_values(&[("plant.engine", toml::Value::String("mujoco".into())), ("sampling.mode", toml::Value::String("sampled".into()))]).unwrap();
+    let scenarios = vec![varied(&base, 1), streamed.clone(), varied(&base, 2)];
+    let (runs, report) = run_batch_with(&scenarios, &BatchOptions::default());
+    assert_eq!(report.lane_runs, 2, "the streamed run runs alone");
+    let run = runs[1].as_ref().unwrap().as_ref().unwrap();
+    assert_eq!(run.info.lanes, 1);
+    assert!(run.info.streamed.is_some());
+    assert_eq!(run.log.t().last(), Some(&0.5), "the streamed run keeps its last row");
+    // alone too: the engine streams it
+    let alone = run_scenario(&streamed).unwrap();
+    assert!(alone.info.streamed.is_some() && alone.log.len() <= 52);
+    let _ = std::fs::remove_file(&file);
+    // an outside plant is never run on adaptarm's own plant by the lane code
+    assert!(run_scenario(&mujoco).is_err(), "a MuJoCo scenario needs the MuJoCo plant");
+}
