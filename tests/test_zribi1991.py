@@ -90,3 +90,18 @@ def test_two_pandas_lift_and_turn_a_box() -> None:
     # the box went up and turned
     pose = run["object_pose"]
     assert pose[-1, 2] > 0.49 and 2 * np.arctan2(pose[-1, 6], pose[-1, 3]) > 0.28
+
+
+def test_adaptarm_reproduce_zribi1991_holds_the_papers_facts(tmp_path, capsys) -> None:
+    from adaptarm.cli import main
+
+    out = tmp_path / "za91"
+    assert main(["reproduce", "zribi1991", "--out", str(out), "-q"]) == 0
+    text = capsys.readouterr().out
+    assert "the paper's facts hold" in text and "FAIL" not in text
+    for name in ("report.md", "table.md", "certificate.txt", "zribi1991_consistent.npz", "zribi1991_sigma_disturbed.npz"):
+        assert (out / name).is_file(), name
+    # only adaptarm's own closed-chain plant: MuJoCo's welds are not rigid grasps
+    assert main(["reproduce", "zribi1991", "--plant", "mujoco", "--out", str(tmp_path / "m"), "-q"]) == 2
+    assert "--plant mujoco is not available for zribi1991; allowed: adaptarm" in capsys.readouterr().err
+    assert not (tmp_path / "m").exists()

@@ -155,6 +155,10 @@ def main(name: str, out: str | os.PathLike[str] | None = None, *, quiet: bool = 
     int
     """
     mod = module(name)
+    plants = getattr(mod, "PLANTS", ("adaptarm", "mujoco"))
+    if plant not in plants:
+        print(f"adaptarm reproduce: --plant {plant} is not available for {name}; allowed: {', '.join(plants)}", file=sys.stderr)
+        return 2
     default = name if plant == "adaptarm" else f"{name}_{plant}"
     d = Path(out) if out is not None else Path("out") / default
     plots = plots and _plots.available("reproduce")

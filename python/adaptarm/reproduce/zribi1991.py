@@ -210,6 +210,8 @@ def run_all(progress: Any = None, *, cases: list[str] | None = None) -> tuple[di
     Parameters
     ----------
     progress : adaptarm._progress.Progress, optional
+    plant : {"adaptarm"}, optional
+        What integrates the arms and the object: only adaptarm's own plant (`PLANTS`).
     cases : list of str, optional
 
     Returns
@@ -458,7 +460,12 @@ def certificate(runs: dict[str, Run], cases: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def reproduce(out: str | os.PathLike[str], *, plots: bool = True, progress: Any = None) -> Outcome:
+#: The plants this reproduction runs on: only adaptarm's own closed-chain plant (rigid grasps as
+#: constraints; MuJoCo's welds are compliant, so a MuJoCo plant would not be the paper's system).
+PLANTS = ("adaptarm",)
+
+
+def reproduce(out: str | os.PathLike[str], *, plots: bool = True, progress: Any = None, plant: str = "adaptarm") -> Outcome:
     """Runs the cases and writes their runs, scenarios, report, table, certificate and figures to
     `out`.
 
@@ -474,6 +481,8 @@ def reproduce(out: str | os.PathLike[str], *, plots: bool = True, progress: Any 
     -------
     Outcome
     """
+    if plant not in PLANTS:
+        raise ValueError(f"plant {plant!r} is not available for zribi1991; allowed: {', '.join(map(repr, PLANTS))}")
     d = Path(out)
     try:
         runs, cases = run_all(progress)
