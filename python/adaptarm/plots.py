@@ -110,7 +110,7 @@ def _notebook_display() -> None:
     png = shell.display_formatter.formatters.get("image/png")
     if png is None or _registered(png, Figure):
         return
-    from IPython.core.pylabtools import select_figure_formats
+    from IPython.core.pylabtools import select_figure_formats  # type: ignore[import-not-found, unused-ignore]  # IPython is optional
 
     select_figure_formats(shell, {"png"})
 
