@@ -57,17 +57,20 @@ pub fn vector(argument: &str, x: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<f6
 /// `v` if all its entries are finite, else a `NonFiniteError` naming the first index.
 fn finite(py: Python<'_>, argument: &str, v: Vec<f64>) -> PyResult<Vec<f64>> {
     if let Some(index) = v.iter().position(|x| !x.is_finite()) {
-        let value = v[index];
-        let err = NonFiniteError::new_err(format!(
-            "{argument} contains a non-finite value at index {index} ({value}); all entries must be finite"
-        ));
-        let val = err.value(py);
-        let _ = val.setattr("argument", argument);
-        let _ = val.setattr("index", index);
-        let _ = val.setattr("value", value);
-        return Err(err);
+        return Err(non_finite_error(py, argument, &index.to_string(), pyo3::types::PyInt::new(py, index).into_any(), v[index]));
     }
     Ok(v)
+}
+
+/// The `NonFiniteError` for `value` at `index` of `argument` (`shown` is how the message writes
+/// the index), with those three as attributes.
+fn non_finite_error(py: Python<'_>, argument: &str, shown: &str, index: Bound<'_, PyAny>, value: f64) -> PyErr {
+    let err = NonFiniteError::new_err(format!("{argument} contains a non-finite value at index {shown} ({value}); all entries must be finite"));
+    let val = err.value(py);
+    let _ = val.setattr("argument", argument);
+    let _ = val.setattr("index", index);
+    let _ = val.setattr("value", value);
+    err
 }
 
 /// An argument given as one row `(n,)` or as a stack of rows `(N, n)`, row-major.
@@ -150,14 +153,7 @@ pub fn rows(argument: &str, x: &Bound<'_, PyAny>, n: usize, like: Option<&Rows>)
                 ((r, c).into_pyobject(py)?.into_any(), format!("({r}, {c})"))
             }
         };
-        let err = NonFiniteError::new_err(format!(
-            "{argument} contains a non-finite value at index {shown} ({value}); all entries must be finite"
-        ));
-        let val = err.value(py);
-        let _ = val.setattr("argument", argument);
-        let _ = val.setattr("index", index);
-        let _ = val.setattr("value", value);
-        return Err(err);
+        return Err(non_finite_error(py, argument, &shown, index, value));
     }
     Ok(Rows { data, count, width: n })
 }
