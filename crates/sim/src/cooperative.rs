@@ -64,6 +64,7 @@ use adaptarm_dynamics::{Dynamics, JointKind, Model, Workspace};
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use crate::disturbance::Disturbance;
+use crate::sensor::SensorChain;
 use crate::error::{SimError, StepError};
 use crate::plant::Plant;
 
@@ -154,6 +155,12 @@ pub struct CooperativePlant {
     residuals: Vec<f64>,
     internal: Vec<f64>,
     logged_input: Vec<f64>,
+    /// The force/torque sensors of the grasps ([`CooperativePlant::with_wrench_sensor`]), their
+    /// last reading, whether the controller takes the readings, and whether one was taken.
+    wrench_sensor: SensorChain,
+    f_meas: Vec<f64>,
+    controller_reads: bool,
+    has_reading: bool,
 }
 
 fn bad(name: &str, value: String, allowed: &str) -> SimError {
@@ -251,7 +258,25 @@ impl CooperativePlant {
             residuals: vec![0.0; na],
             internal: vec![0.0; na * m],
             logged_input: vec![0.0; n],
+            wrench_sensor: SensorChain::none(),
+            f_meas: vec![0.0; na * m],
+            controller_reads: false,
+            has_reading: false,
         })
+    }
+
+    /// The plant with force/torque sensors at the grasps: `sensor` turns the exact wrenches `F`
+    /// (arm after arm) into the measured ones, which the controller's internal-force loop takes
+    /// ([`Plant::extra_measurement`]) and the log keeps as `contact_wrench_measured` (the exact
+    /// ones stay `contact_wrench`). `seed` seeds its noise; `controller_reads` says whether the
+    /// controller reads the sensors every sample (an internal-force loop): the log then shows
+    /// the controller's last reading, else the sensors are read at each logged instant.
+    pub fn with_wrench_sensor(mut self, mut sensor: SensorChain, seed: u64, controller_reads: bool) -> Self {
+        sensor.reset(seed);
+        self.wrench_sensor = sensor;
+        self.controller_reads = controller_reads;
+        self.has_reading = false;
+        self
     }
 
     /// The task space.
@@ -572,7 +597,8 @@ impl Plant for CooperativePlant {
 
     /// `object_pose`, `object_twist`, `contact_wrench` (`F_i`, arm after arm), `internal_wrench`
     /// (`P F`), `squeeze` (the mean squeeze of `F`, N), `grasp_residual` (`|e_i|` per grasp) and
-    /// `energy`, at the input of [`Plant::set_logged_input`].
+    /// `energy`, at the input of [`Plant::set_logged_input`], and `contact_wrench_measured` (the
+    /// grasps' force/torque sensors' reading, [`CooperativePlant::with_wrench_sensor`]).
     fn log_signals(&self) -> Vec<(String, usize)> {
         let (m, na) = (self.m, self.arms.len());
         vec![
@@ -583,6 +609,7 @@ impl Plant for CooperativePlant {
             ("squeeze".into(), 1),
             ("grasp_residual".into(), na),
             ("energy".into(), 1),
+            ("contact_wrench_measured".into(), na * m),
         ]
     }
 
@@ -593,9 +620,14 @@ impl Plant for CooperativePlant {
 
     fn extra_measurement(&mut self, t: f64, x: &[f64], u: &[f64], out: &mut [f64]) {
         match self.solve(t, x, u) {
-            Ok(()) => out.copy_from_slice(&self.f),
+            Ok(()) => {
+                out.copy_from_slice(&self.f);
+                self.wrench_sensor.measure(out);
+            }
             Err(_) => out.fill(f64::NAN),
         }
+        self.f_meas.copy_from_slice(out);
+        self.has_reading = true;
     }
 
     fn set_logged_input(&mut self, u: &[f64]) {
@@ -627,6 +659,17 @@ impl Plant for CooperativePlant {
             out[k..k + 2 * na * m + 1 + na].fill(f64::NAN);
         }
         k += 2 * na * m + 1 + na;
+        // the sensors' reading: the controller's last one, or one taken now
+        if !(self.controller_reads && self.has_reading) {
+            if ok {
+                self.f_meas.copy_from_slice(&self.f);
+                self.wrench_sensor.measure(&mut self.f_meas);
+            } else {
+                self.f_meas.fill(f64::NAN);
+            }
+            self.has_reading = true;
+        }
+        out[k + 1..k + 1 + na * m].copy_from_slice(&self.f_meas);
         out[k] = self.energy_of(x).unwrap_or(f64::NAN);
     }
 

@@ -86,6 +86,8 @@ use crate::cooperative::{holding_configuration, planar_rod_arm, CooperativePlant
 use crate::disturbance::{Disturbance, SinusoidDisturbance};
 use crate::error::SimError;
 use crate::passivity::MonitorConfig;
+use crate::registry::{with_defaults, CoopArmKind, CoopControllerKind, CoopLawKind, CoopReferenceKind, CoopRobustKind, Kind, ObjectTrajectoryKind, COOP_ARM_FIELDS};
+use crate::sensor::{Bias, Delay, GaussianNoise, LowPass, Quantisation, SensorChain};
 use crate::toml_reader::{show, Check, PerJoint, Rule, Section};
 
 /// One arm of a cooperative scenario.
@@ -175,9 +177,229 @@ pub struct CooperativeScenario {
     pub decimation: usize,
     /// The file's text (for the run's record).
     pub text: String,
+    /// Seed of the sensors' noise.
+    pub seed: u64,
+    /// The sensor models (`[sensor]`).
+    pub sensor: CoopSensorSpec,
+    /// The scenario as read, every default filled in (the reader's defaults and the registry's).
+    pub table: toml::Table,
+    /// The scenario as given (before defaults; [`CooperativeScenario::with_values`] edits it).
+    pub source: toml::Table,
+    /// The folder relative paths resolve against.
+    pub base_dir: PathBuf,
 }
 
-const TOP: [&str; 14] = ["name", "description", "duration", "space", "gravity", "arms", "object", "controller", "adaptation", "load", "disturbance", "plant", "sampling", "output"];
+/// The sensor models of a cooperative scenario (`[sensor]`, sampled mode only), resolved to every
+/// joint of all arms (arm after arm) and to every grasp wrench component (arm after arm).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct CoopSensorSpec {
+    /// Encoder resolution (rad or m).
+    pub quantisation: Option<Vec<f64>>,
+    /// Position noise deviation.
+    pub noise_std: Option<Vec<f64>>,
+    /// Velocity noise deviation.
+    pub velocity_noise_std: Option<Vec<f64>>,
+    /// Delay of the joint measurements (samples).
+    pub delay: usize,
+    /// Wrench noise deviation (N, N m).
+    pub wrench_noise_std: Option<Vec<f64>>,
+    /// Wrench bias (N, N m).
+    pub wrench_bias: Option<Vec<f64>>,
+    /// The wrench sensors' low-pass bandwidth (rad/s).
+    pub wrench_bandwidth: Option<Vec<f64>>,
+}
+
+impl CoopSensorSpec {
+    fn fields(&self) -> [(&'static str, bool); 7] {
+        [
+            ("quantisation", self.quantisation.is_some()),
+            ("noise_std", self.noise_std.is_some()),
+            ("velocity_noise_std", self.velocity_noise_std.is_some()),
+            ("delay", self.delay > 0),
+            ("wrench_noise_std", self.wrench_noise_std.is_some()),
+            ("wrench_bias", self.wrench_bias.is_some()),
+            ("wrench_bandwidth", self.wrench_bandwidth.is_some()),
+        ]
+    }
+}
+
+/// The fields of `[sensor]` in a cooperative scenario.
+pub const SENSOR_FIELDS: [&str; 7] = ["quantisation", "noise_std", "velocity_noise_std", "delay", "wrench_noise_std", "wrench_bias", "wrench_bandwidth"];
+
+/// The defaults the reader fills in for fields that are not kinds, as `(section, field, TOML
+/// text)`; section `"arms"` is every `[[arms]]` table. A kind's defaults are the registry's
+/// ([`crate::registry::Kind::defaults`]); fields whose default depends on the arms or the space
+/// (`gravity`, `arms[i].base`, `arms[i].posture`, `load.shares`) are filled by the reader alone.
+pub const DEFAULTS: &[(&str, &str, &str)] = &[
+    ("", "name", "\"cooperative\""),
+    ("", "description", "\"\""),
+    ("", "space", "\"planar\""),
+    ("", "seed", "0"),
+    ("arms", "kd", "5.0"),
+    ("arms", "lambda", "10.0"),
+    ("arms", "estimate_scale", "1.0"),
+    ("arms", "gamma", "1.0"),
+    ("arms", "null_space_gain", "0.0"),
+    ("object", "com", "[0.0, 0.0, 0.0]"),
+    ("object", "estimate_scale", "1.0"),
+    ("object", "gamma", "1.0"),
+    ("object", "lambda", "10.0"),
+    ("object", "kd", "10.0"),
+    ("load", "moment_scale", "0.2"),
+    ("load", "squeeze", "0.0"),
+    ("load", "force_gain", "0.0"),
+    ("load", "force_integral_gain", "0.0"),
+    ("plant", "baumgarte", "20.0"),
+    ("sampling", "mode", "\"continuous\""),
+    ("sampling", "period", "0.001"),
+    ("sampling", "substeps", "1"),
+    ("output", "decimation", "1"),
+];
+
+/// The sections the reader makes when a scenario leaves them out (its defaults then apply).
+const IMPLIED_SECTIONS: [&str; 6] = ["controller", "adaptation", "load", "plant", "sampling", "output"];
+
+fn toml_value(text: &str) -> Option<toml::Value> {
+    format!("x = {text}").parse::<toml::Table>().ok().and_then(|t| t.get("x").cloned())
+}
+
+fn fill_plain(t: &mut toml::Table, section: &str) {
+    for (sec, key, text) in DEFAULTS {
+        if *sec == section && !t.contains_key(*key) {
+            if let Some(v) = toml_value(text) {
+                t.insert((*key).to_string(), v);
+            }
+        }
+    }
+}
+
+/// `table` with every default filled in: [`DEFAULTS`] and the registry's defaults of the kinds
+/// named (a missing section of [`IMPLIED_SECTIONS`] is made; tables of the wrong type are left to
+/// the reader to report).
+pub fn fill_defaults(table: &toml::Table) -> toml::Table {
+    let mut out = table.clone();
+    fill_plain(&mut out, "");
+    for sec in IMPLIED_SECTIONS {
+        out.entry(sec).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    }
+    if let Some(toml::Value::Array(arms)) = out.get_mut("arms") {
+        for a in arms.iter_mut() {
+            if let toml::Value::Table(t) = a {
+                fill_plain(t, "arms");
+            }
+        }
+    }
+    for sec in ["object", "load", "plant", "sampling", "output"] {
+        if let Some(toml::Value::Table(t)) = out.get_mut(sec) {
+            fill_plain(t, sec);
+        }
+    }
+    if let Some(toml::Value::Table(t)) = out.get_mut("controller") {
+        let mut ct = with_defaults::<CoopControllerKind>(t, "kind", Some(CoopControllerKind::Za91));
+        if ct.get("kind").and_then(|v| v.as_str()) == Some(CoopControllerKind::Za91.name()) {
+            ct = with_defaults::<CoopReferenceKind>(&ct, "reference", Some(CoopReferenceKind::Consistent));
+        }
+        *t = ct;
+    }
+    if let Some(toml::Value::Table(t)) = out.get_mut("adaptation") {
+        let mut at = with_defaults::<CoopLawKind>(t, "kind", Some(CoopLawKind::Gradient));
+        if at.get("kind").and_then(|v| v.as_str()) == Some(CoopLawKind::Gradient.name()) {
+            at = with_defaults::<CoopRobustKind>(&at, "robust", Some(CoopRobustKind::None));
+        }
+        *t = at;
+    }
+    if let Some(toml::Value::Table(o)) = out.get_mut("object") {
+        if let Some(toml::Value::Table(tr)) = o.get_mut("trajectory") {
+            *tr = with_defaults::<ObjectTrajectoryKind>(tr, "kind", None);
+        }
+    }
+    out
+}
+
+/// The name of arm `i` of `arms` (its `name`, or `arm<i+1>`).
+fn arm_name_of(arms: &[toml::Value], i: usize) -> String {
+    arms[i].get("name").and_then(|v| v.as_str()).map(String::from).unwrap_or_else(|| format!("arm{}", i + 1))
+}
+
+/// Sets the field at the dotted `path` of a cooperative scenario's table to `value` (`None`
+/// removes it, so that its default applies). A field of an arm is `arms.<name>.<field>` (by the
+/// arm's `name`, `arm1`, `arm2`, ... when it has none), `arms.<index>.<field>` (from 0) or
+/// `arms[<index>].<field>` (the paths of the reader's messages).
+///
+/// # Errors
+///
+/// A [`Mistake`](crate::Mistake) at the path for an arm that does not exist (naming the arms
+/// that do), an empty part of the path, or a path through a value that is not a table.
+pub fn set_field(table: &mut toml::Table, path: &str, value: Option<toml::Value>) -> Result<(), crate::Mistake> {
+    let mistake = |at: &str, given: String, allowed: String| crate::Mistake { path: at.to_string(), given, allowed };
+    // `arms[1].kd` -> `arms.1.kd`
+    let normal = path.replace('[', ".").replace(']', "");
+    let parts: Vec<&str> = normal.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(mistake(path, format!("the path \"{path}\""), "a dotted path of field names, e.g. \"load.squeeze\" or \"arms.arm1.kd\"".into()));
+    }
+    let mut cur = table;
+    let mut i = 0;
+    while i < parts.len() {
+        let part = parts[i];
+        let last = i + 1 == parts.len();
+        if i == 0 && part == "arms" && !last {
+            let Some(toml::Value::Array(arms)) = cur.get_mut("arms") else {
+                return Err(mistake("arms", "no [[arms]] tables".into(), format!("[[arms]] tables, to set '{path}'")));
+            };
+            let which = parts[1];
+            let names: Vec<String> = (0..arms.len()).map(|k| arm_name_of(arms, k)).collect();
+            let index = names.iter().position(|n| n == which).or_else(|| which.parse::<usize>().ok().filter(|k| *k < arms.len()));
+            let Some(k) = index else {
+                let listed = names.iter().map(|n| format!("\"{n}\"")).collect::<Vec<_>>().join(", ");
+                return Err(mistake(
+                    &format!("arms.{which}"),
+                    format!("\"{which}\" (no such arm)"),
+                    format!("an arm's name ({listed}) or its index (0 to {}), e.g. arms.{}.kd", arms.len().saturating_sub(1), names.first().map(String::as_str).unwrap_or("arm1")),
+                ));
+            };
+            if i + 2 == parts.len() {
+                match value {
+                    Some(v @ toml::Value::Table(_)) => arms[k] = v,
+                    Some(other) => return Err(mistake(&format!("arms[{k}]"), show(&other), "a table (an arm)".into())),
+                    None => {
+                        arms.remove(k);
+                    }
+                }
+                return Ok(());
+            }
+            cur = match &mut arms[k] {
+                toml::Value::Table(t) => t,
+                other => return Err(mistake(&format!("arms[{k}]"), show(other), format!("a table, to set '{path}'"))),
+            };
+            i += 2;
+            continue;
+        }
+        if last {
+            match value {
+                Some(v) => {
+                    cur.insert(part.to_string(), v);
+                }
+                None => {
+                    cur.remove(part);
+                }
+            }
+            return Ok(());
+        }
+        if value.is_none() && !cur.contains_key(part) {
+            return Ok(());
+        }
+        let entry = cur.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = match entry {
+            toml::Value::Table(t) => t,
+            other => return Err(mistake(&parts[..=i].join("."), show(other), format!("a table, to set '{path}'"))),
+        };
+        i += 1;
+    }
+    Ok(())
+}
+
+const TOP: [&str; 16] = ["name", "description", "duration", "seed", "space", "gravity", "arms", "object", "controller", "adaptation", "load", "disturbance", "sensor", "plant", "sampling", "output"];
 
 /// Whether a scenario table describes several arms carrying an object (it has `[[arms]]`).
 pub fn is_cooperative(table: &toml::Table) -> bool {
@@ -261,7 +483,11 @@ impl CooperativeScenario {
     /// [`SimError::Invalid`] with every mistake.
     pub fn from_table(table: &toml::Table, base_dir: &Path, text: &str) -> Result<Self, SimError> {
         let mut c = Check::default();
-        let s = parse(&mut c, table, base_dir, text);
+        let filled = fill_defaults(table);
+        let s = parse(&mut c, &filled, base_dir, text).map(|mut s| {
+            s.source = table.clone();
+            s
+        });
         match s {
             Some(s) if c.mistakes.is_empty() => {
                 // the second pass: every grasp reachable at the trajectory's start
@@ -275,6 +501,88 @@ impl CooperativeScenario {
             }
             _ => Err(SimError::Invalid { mistakes: c.mistakes }),
         }
+    }
+
+    /// A copy with fields changed (dotted paths as [`set_field`]; `None` removes a field), read
+    /// and validated again.
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::Invalid`] with every path that does not resolve, or else every mistake of the
+    /// result.
+    pub fn with_values(&self, changes: &[(String, Option<toml::Value>)]) -> Result<Self, SimError> {
+        let mut table = self.source.clone();
+        let mut mistakes = Vec::new();
+        for (path, value) in changes {
+            if let Err(m) = set_field(&mut table, path, value.clone()) {
+                mistakes.push(m);
+            }
+        }
+        if !mistakes.is_empty() {
+            return Err(SimError::Invalid { mistakes });
+        }
+        let text = toml::to_string(&table).unwrap_or_default();
+        Self::from_table(&table, &self.base_dir, &text)
+    }
+
+    /// The arms' names, in order.
+    pub fn arm_names(&self) -> Vec<String> {
+        self.arms.iter().map(|a| a.name.clone()).collect()
+    }
+
+    /// The joint sensors (position, velocity) of `[sensor]`, as the single-arm runner builds
+    /// them: noise then quantisation on the positions, noise on the velocities, then the delay.
+    ///
+    /// # Errors
+    ///
+    /// The sensor models' own checks.
+    pub fn joint_sensors(&self) -> Result<(SensorChain, SensorChain), SimError> {
+        let sn = &self.sensor;
+        let n: usize = self.arms.iter().map(|a| a.model.dof()).sum();
+        let mut pos = SensorChain::none();
+        if let Some(v) = &sn.noise_std {
+            pos.stages.push(Box::new(GaussianNoise::new(v.clone(), 1)?));
+        }
+        if let Some(v) = &sn.quantisation {
+            pos.stages.push(Box::new(Quantisation::new(v.clone())?));
+        }
+        let mut vel = SensorChain::none();
+        if let Some(v) = &sn.velocity_noise_std {
+            vel.stages.push(Box::new(GaussianNoise::new(v.clone(), 2)?));
+        }
+        if sn.delay > 0 {
+            pos.stages.push(Box::new(Delay::new(sn.delay, n)));
+            vel.stages.push(Box::new(Delay::new(sn.delay, n)));
+        }
+        Ok((pos, vel))
+    }
+
+    /// Whether the controller reads the grasps' force/torque sensors (an internal-force loop).
+    pub fn controller_reads_wrenches(&self) -> bool {
+        self.controller != "none" && (self.force_gains.0 > 0.0 || self.force_gains.1 > 0.0)
+    }
+
+    /// The grasps' force/torque sensors of `[sensor]`: bias, then noise, then the low-pass
+    /// filter, read every control period when the controller reads them, else at every logged
+    /// instant.
+    ///
+    /// # Errors
+    ///
+    /// The sensor models' own checks.
+    pub fn wrench_sensor(&self) -> Result<SensorChain, SimError> {
+        let sn = &self.sensor;
+        let mut chain = SensorChain::none();
+        if let Some(b) = &sn.wrench_bias {
+            chain.stages.push(Box::new(Bias::new(b.clone())?));
+        }
+        if let Some(v) = &sn.wrench_noise_std {
+            chain.stages.push(Box::new(GaussianNoise::new(v.clone(), 3)?));
+        }
+        if let Some(w) = &sn.wrench_bandwidth {
+            let dt = if self.controller_reads_wrenches() { self.period } else { self.period * self.decimation as f64 };
+            chain.stages.push(Box::new(LowPass::new(w.clone(), dt)?));
+        }
+        Ok(chain)
     }
 
     fn plant_arms(&self) -> Vec<PlantArm> {
@@ -340,7 +648,8 @@ impl CooperativeScenario {
     /// The builders' errors (parts that do not fit together).
     pub fn build(&self) -> Result<Simulation, SimError> {
         let space = self.space;
-        let plant = self.plant()?;
+        let plant = self.plant()?.with_wrench_sensor(self.wrench_sensor()?, self.seed, self.controller_reads_wrenches());
+        let (position_sensor, velocity_sensor) = self.joint_sensors()?;
         let (q0, qd0) = self.start_state()?;
         let controller: Box<dyn LoopController> = if self.controller == "none" {
             Box::new(ZeroTorque::new(q0.clone()))
@@ -404,10 +713,10 @@ impl CooperativeScenario {
             name: self.name.clone(),
             plant: Box::new(plant),
             controller,
-            position_sensor: Default::default(),
-            velocity_sensor: Default::default(),
+            position_sensor,
+            velocity_sensor,
             monitors: MonitorConfig { enabled: false, ..Default::default() },
-            settings: Settings { duration: self.duration, mode: self.mode, period: self.period, integrator: Integrator::Rk4 { substeps: self.substeps }, decimation: self.decimation, ..Default::default() },
+            settings: Settings { duration: self.duration, mode: self.mode, period: self.period, integrator: Integrator::Rk4 { substeps: self.substeps }, decimation: self.decimation, seed: self.seed, ..Default::default() },
             initial_q: Some(q0),
             initial_qd: Some(qd0),
             theta_true: None,
@@ -426,28 +735,15 @@ impl CooperativeScenario {
 }
 
 fn arm_model(c: &mut Check, s: &Section, i: usize, space: TaskSpace, gravity: Vector3<f64>, base_dir: &Path) -> Option<(Arc<Model>, usize)> {
-    let kind = s.choice(c, "kind", &["planar_rods", "urdf"]);
-    if !s.has("kind") {
-        c.push(&s.at("kind"), "nothing", "one of \"planar_rods\", \"urdf\" (required)");
-    }
-    match kind.as_deref() {
-        Some("planar_rods") => {
+    let kind = s.kind::<CoopArmKind>(c, "kind", true)?;
+    s.kind_fields(c, "kind", kind, &arm_kind_fields());
+    match kind {
+        CoopArmKind::PlanarRods => {
             if space != TaskSpace::Planar {
                 c.push(&s.at("kind"), "\"planar_rods\"", "an arm that moves in space (kind = \"urdf\"): the task is spatial, and planar and spatial arms do not mix");
             }
-            for f in ["urdf", "frame"] {
-                if s.has(f) {
-                    c.push(&s.at(f), s.get(f).map(show).unwrap_or_default(), "nothing: kind = \"planar_rods\" uses lengths, masses (its grasp frame is the tip)");
-                }
-            }
             let lengths = s.numbers(c, "lengths", Rule::Positive);
             let masses = s.numbers(c, "masses", Rule::Positive);
-            for (f, v) in [("lengths", &lengths), ("masses", &masses)] {
-                if !s.has(f) {
-                    c.push(&s.at(f), "nothing", "a list of numbers > 0 (required by kind = \"planar_rods\")");
-                }
-                let _ = v;
-            }
             let (l, m) = (lengths?, masses?);
             if l.len() != m.len() || l.is_empty() {
                 c.push(&s.at("masses"), format!("{} numbers", m.len()), format!("{} numbers, one per link of lengths", l.len()));
@@ -457,18 +753,8 @@ fn arm_model(c: &mut Check, s: &Section, i: usize, space: TaskSpace, gravity: Ve
             let frame = model.frame_id("tip").ok()?;
             Some((Arc::new(model), frame))
         }
-        Some("urdf") => {
-            for f in ["lengths", "masses"] {
-                if s.has(f) {
-                    c.push(&s.at(f), s.get(f).map(show).unwrap_or_default(), "nothing: kind = \"urdf\" uses urdf, frame");
-                }
-            }
+        CoopArmKind::Urdf => {
             let (Some(path), Some(frame)) = (s.string(c, "urdf"), s.string(c, "frame")) else {
-                for f in ["urdf", "frame"] {
-                    if !s.has(f) {
-                        c.push(&s.at(f), "nothing", "a string (required by kind = \"urdf\")");
-                    }
-                }
                 return None;
             };
             let p = Path::new(&path);
@@ -491,8 +777,25 @@ fn arm_model(c: &mut Check, s: &Section, i: usize, space: TaskSpace, gravity: Ve
                 }
             }
         }
-        _ => None,
     }
+}
+
+/// The fields of `[[arms]]` that depend on the arm's kind (the registry's lists).
+fn arm_kind_fields() -> Vec<&'static str> {
+    let mut out: Vec<&'static str> = Vec::new();
+    for k in CoopArmKind::ALL {
+        for f in k.required().iter().chain(k.optional()) {
+            if !out.contains(f) {
+                out.push(f);
+            }
+        }
+    }
+    out
+}
+
+/// `["kind"]` and the fields a kind of the registry uses: a section's allowed fields.
+fn kind_and_fields<K: Kind>(kind: K) -> Vec<&'static str> {
+    std::iter::once("kind").chain(kind.required().iter().copied()).chain(kind.optional().iter().copied()).collect()
 }
 
 fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path, text: &str) -> Option<CooperativeScenario> {
@@ -501,6 +804,7 @@ fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path, text: &str) -> Opt
     let name = top.string(c, "name").unwrap_or_else(|| "cooperative".into());
     let description = top.string(c, "description").unwrap_or_default();
     let duration = top.required_number(c, "duration", Rule::Positive);
+    let seed = top.integer(c, "seed", 0).unwrap_or(0) as u64;
     let space = match top.choice(c, "space", &["planar", "spatial"]).as_deref() {
         Some("spatial") => TaskSpace::Spatial,
         _ => TaskSpace::Planar,
@@ -546,7 +850,8 @@ fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path, text: &str) -> Opt
     let mut names = Vec::new();
     for (i, t) in arm_tables.iter().enumerate() {
         let s = Section::new(&paths[i], t);
-        s.unknown(c, &["name", "kind", "lengths", "masses", "urdf", "frame", "base", "grasp", "posture", "kd", "lambda", "estimate_scale", "gamma", "null_space_gain"]);
+        let allowed: Vec<&str> = COOP_ARM_FIELDS.iter().copied().chain(arm_kind_fields()).collect();
+        s.unknown(c, &allowed);
         let arm_name = s.string(c, "name").unwrap_or_else(|| format!("arm{}", i + 1));
         if names.contains(&arm_name) {
             c.push(&s.at("name"), format!("\"{arm_name}\" (a second time)"), "a name no other arm has");
@@ -623,18 +928,14 @@ fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path, text: &str) -> Opt
         c.push("object.trajectory", "nothing", "an [object.trajectory] table (required: kind, start)");
     }
     let tr = Section::new("object.trajectory", tr_table.unwrap_or(&empty));
-    let tkind = tr.choice(c, "kind", &["circle_tilt", "hold", "waypoints"]);
-    if !tr.has("kind") && tr_table.is_some() {
-        c.push(&tr.at("kind"), "nothing", "one of \"circle_tilt\", \"hold\", \"waypoints\" (required)");
+    let tkind = tr.kind::<ObjectTrajectoryKind>(c, "kind", tr_table.is_some());
+    if let Some(k) = tkind {
+        tr.unknown(c, &kind_and_fields(k));
     }
     let start = pose_field(c, &tr, "start", space, tr_table.is_some());
-    let trajectory: Option<Arc<dyn ObjectTrajectory>> = match tkind.as_deref() {
-        Some("hold") => {
-            tr.unknown(c, &["kind", "start"]);
-            start.map(|p| Arc::new(HoldPose::new(p)) as Arc<dyn ObjectTrajectory>)
-        }
-        Some("waypoints") => {
-            tr.unknown(c, &["kind", "start", "start_time", "times", "poses"]);
+    let trajectory: Option<Arc<dyn ObjectTrajectory>> = match tkind {
+        Some(ObjectTrajectoryKind::Hold) => start.map(|p| Arc::new(HoldPose::new(p)) as Arc<dyn ObjectTrajectory>),
+        Some(ObjectTrajectoryKind::Waypoints) => {
             let start_time = tr.number(c, "start_time", Rule::NonNegative).unwrap_or(0.0);
             let times = tr.numbers(c, "times", Rule::Positive);
             if !tr.has("times") {
@@ -665,8 +966,7 @@ fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path, text: &str) -> Opt
                 _ => None,
             }
         }
-        Some("circle_tilt") => {
-            tr.unknown(c, &["kind", "start", "radius", "period", "ramp", "tilt", "start_angle", "normal", "tilt_axis"]);
+        Some(ObjectTrajectoryKind::CircleTilt) => {
             let radius = tr.number(c, "radius", Rule::NonNegative).unwrap_or(0.06);
             let period = tr.number(c, "period", Rule::Positive).unwrap_or(4.0);
             let ramp = tr.number(c, "ramp", Rule::NonNegative).unwrap_or(1.0);
@@ -696,42 +996,34 @@ fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path, text: &str) -> Opt
                 None => None,
             }
         }
-        _ => None,
+        None => None,
     };
     // controller
     let ct = top.table(c, "controller").unwrap_or(&empty);
     let cs = Section::new("controller", ct);
-    cs.unknown(c, &["kind", "reference", "clik_gain", "damping"]);
-    let controller = cs.choice(c, "kind", &["za91", "none"]).unwrap_or_else(|| "za91".into());
-    let reference = match cs.choice(c, "reference", &["consistent", "joint"]).as_deref() {
-        Some("joint") => ReferenceVariant::Joint { clik_gain: cs.number(c, "clik_gain", Rule::Positive).unwrap_or(20.0) },
-        _ => {
-            if cs.has("clik_gain") {
-                c.push("controller.clik_gain", cs.get("clik_gain").map(show).unwrap_or_default(), "nothing: reference = \"consistent\" uses no planner (clik_gain is for reference = \"joint\")");
-            }
-            ReferenceVariant::Consistent
-        }
+    let controller_kind = cs.kind::<CoopControllerKind>(c, "kind", false).unwrap_or(CoopControllerKind::Za91);
+    cs.unknown(c, &kind_and_fields(controller_kind));
+    let controller = controller_kind.name().to_string();
+    let reference_kind = cs.kind::<CoopReferenceKind>(c, "reference", false).unwrap_or(CoopReferenceKind::Consistent);
+    cs.kind_fields(c, "reference", reference_kind, &["clik_gain"]);
+    let reference = match reference_kind {
+        CoopReferenceKind::Joint => ReferenceVariant::Joint { clik_gain: cs.number(c, "clik_gain", Rule::Positive).unwrap_or(20.0) },
+        CoopReferenceKind::Consistent => ReferenceVariant::Consistent,
     };
     let damping = cs.number(c, "damping", Rule::NonNegative).unwrap_or(0.0);
     // adaptation
     let at = top.table(c, "adaptation").unwrap_or(&empty);
     let asec = Section::new("adaptation", at);
-    asec.unknown(c, &["kind", "robust", "sigma0", "m0"]);
-    let adapt = asec.choice(c, "kind", &["gradient", "none"]).map_or(true, |k| k == "gradient");
-    let switching_sigma = match asec.choice(c, "robust", &["none", "switching_sigma"]).as_deref() {
-        Some("switching_sigma") => {
-            let s0 = asec.required_number(c, "sigma0", Rule::Positive);
-            let m0 = asec.required_number(c, "m0", Rule::Positive);
-            s0.zip(m0)
-        }
-        _ => {
-            for f in ["sigma0", "m0"] {
-                if asec.has(f) {
-                    c.push(&asec.at(f), asec.get(f).map(show).unwrap_or_default(), "nothing: robust = \"none\" (sigma0 and m0 are for robust = \"switching_sigma\")");
-                }
-            }
-            None
-        }
+    let law_kind = asec.kind::<CoopLawKind>(c, "kind", false).unwrap_or(CoopLawKind::Gradient);
+    asec.unknown(c, &kind_and_fields(law_kind));
+    let adapt = law_kind == CoopLawKind::Gradient;
+    let robust_kind = asec.kind::<CoopRobustKind>(c, "robust", false).unwrap_or(CoopRobustKind::None);
+    if adapt {
+        asec.kind_fields(c, "robust", robust_kind, &["sigma0", "m0"]);
+    }
+    let switching_sigma = match robust_kind {
+        CoopRobustKind::SwitchingSigma if adapt => asec.number(c, "sigma0", Rule::Positive).zip(asec.number(c, "m0", Rule::Positive)),
+        _ => None,
     };
     // load
     let lt = top.table(c, "load").unwrap_or(&empty);
@@ -779,6 +1071,10 @@ fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path, text: &str) -> Opt
     if mode == Mode::Continuous && (force_gains.0 > 0.0 || force_gains.1 > 0.0) {
         c.push("load.force_gain", format!("{} (integral {})", force_gains.0, force_gains.1), "0 in continuous time (the internal-force loop feeds back the measured wrench, which depends on the torque itself): set sampling.mode = \"sampled\"");
     }
+    let sensor = match top.table(c, "sensor") {
+        Some(t) => parse_sensor(c, &Section::new("sensor", t), n_total, na, m, mode),
+        None => CoopSensorSpec::default(),
+    };
     let ot = top.table(c, "output").unwrap_or(&empty);
     let os = Section::new("output", ot);
     os.unknown(c, &["decimation"]);
@@ -815,6 +1111,55 @@ fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path, text: &str) -> Opt
         substeps,
         decimation,
         text: text.to_string(),
+        seed,
+        sensor,
+        table: table.clone(),
+        source: toml::Table::new(),
+        base_dir: base_dir.to_path_buf(),
+    })
+}
+
+/// `[sensor]`: the joint sensors (one number for every joint or one per joint of all arms) and
+/// the grasps' force/torque sensors (one number, one per wrench component for every arm, or one
+/// per component of every arm, arm after arm); sampled mode only.
+fn parse_sensor(c: &mut Check, s: &Section, n: usize, na: usize, m: usize, mode: Mode) -> CoopSensorSpec {
+    s.unknown(c, &SENSOR_FIELDS);
+    let spec = CoopSensorSpec {
+        quantisation: joints(c, s, "quantisation", Rule::Positive, n),
+        noise_std: joints(c, s, "noise_std", Rule::NonNegative, n),
+        velocity_noise_std: joints(c, s, "velocity_noise_std", Rule::NonNegative, n),
+        delay: s.integer(c, "delay", 0).unwrap_or(0) as usize,
+        wrench_noise_std: wrenches(c, s, "wrench_noise_std", Rule::NonNegative, na, m),
+        wrench_bias: wrenches(c, s, "wrench_bias", Rule::Finite, na, m),
+        wrench_bandwidth: wrenches(c, s, "wrench_bandwidth", Rule::Positive, na, m),
+    };
+    if mode == Mode::Continuous {
+        for (key, given) in spec.fields() {
+            if given {
+                c.push(&s.at(key), "a sensor model", "sensor models only with sampling.mode = \"sampled\" (the controller reads its sensors every period)");
+            }
+        }
+    }
+    spec
+}
+
+fn joints(c: &mut Check, s: &Section, key: &str, rule: Rule, n: usize) -> Option<Vec<f64>> {
+    let p = s.per_joint(c, key, rule)?;
+    Some(p.resolve(n).unwrap_or_else(|| {
+        c.push(&s.at(key), p.given_len(), format!("one number or {n} (one per joint of all arms, arm after arm)"));
+        vec![0.0; n]
+    }))
+}
+
+fn wrenches(c: &mut Check, s: &Section, key: &str, rule: Rule, na: usize, m: usize) -> Option<Vec<f64>> {
+    Some(match s.per_joint(c, key, rule)? {
+        PerJoint::One(x) => vec![x; na * m],
+        PerJoint::Each(v) if v.len() == m => v.repeat(na),
+        PerJoint::Each(v) if v.len() == na * m => v,
+        PerJoint::Each(v) => {
+            c.push(&s.at(key), format!("{} numbers", v.len()), format!("one number, {m} (one per wrench component, every arm) or {} (arm after arm)", na * m));
+            vec![0.0; na * m]
+        }
     })
 }
 

@@ -261,6 +261,92 @@ kinds! {
     }
 }
 
+// ---- cooperative scenarios (several arms carrying one object, cooperative_scenario.rs) --------
+//
+// The kinds of a cooperative scenario file (`[[arms]]`, `[object]`). Their `FIELD`s are the
+// cooperative file's own paths; [`cooperative_registry`] lists them apart from the single-arm
+// kinds above, whose fields of the same name (`controller.kind`) take other kinds.
+
+kinds! {
+    /// An arm of a cooperative scenario (`arms[i].kind`).
+    pub enum CoopArmKind ("arms.kind") {
+        /// A planar serial arm of uniform rods.
+        PlanarRods = "planar_rods", "a planar serial arm of uniform rods in the x-y plane (revolute joints about z, rod i of lengths[i] m and masses[i] kg), grasping with the frame at its tip; planar tasks only", required ["lengths", "masses"], optional [];
+        /// Any URDF tree.
+        Urdf = "urdf", "any URDF tree (relative paths from the scenario's folder), grasping with its frame `frame` (a link or fixed-joint frame)", required ["urdf", "frame"], optional [];
+    }
+}
+
+kinds! {
+    /// The cooperative controller (`controller.kind` of a cooperative scenario).
+    pub enum CoopControllerKind ("controller.kind") {
+        /// Zribi & Ahmad 1991, Theorem 1 (the project's reconstruction).
+        Za91 = "za91", "Zribi & Ahmad 1991, Theorem 1 (the project's reconstruction): object Slotine-Li wrench W_d = Y_o a_o^ - K_o s_o split by the load distribution plus the squeeze, arm torques Y_i a_i^ - K_i s_i + J_i^T F_id (adaptive)", required [], optional ["reference", "clik_gain", "damping"], defaults [("reference", "\"consistent\""), ("damping", "0.0")];
+        /// Zero torque.
+        None = "none", "zero torque on every joint (plant checks: the object falls with the arms); za91's fields are accepted and unused, so a file switches with one change", required [], optional ["reference", "clik_gain", "damping"];
+    }
+}
+
+kinds! {
+    /// How a cooperative controller makes the arms' reference velocities (`controller.reference`).
+    pub enum CoopReferenceKind ("controller.reference") {
+        /// `J_i q_ir' = G_i^T nu_r`.
+        Consistent = "consistent", "consistent references J_i q_ir' = G_i^T nu_r (a damped pseudo-inverse, redundant arms' null space to their posture): V' = -sum s_i^T K_i s_i - s_o^T K_o s_o exactly", required [], optional [];
+        /// ZA91's own variant: joint references from inverse kinematics.
+        Joint = "joint", "the paper's variant: q_id from inverse kinematics of the desired grasps (closed-loop IK at clik_gain), q_ir' = q_id' - Lambda_i (q_i - q_id); V' gains a term the certificate reports", required [], optional ["clik_gain"], defaults [("clik_gain", "20.0")];
+    }
+}
+
+kinds! {
+    /// The desired object motion (`object.trajectory.kind`).
+    pub enum ObjectTrajectoryKind ("object.trajectory.kind") {
+        /// A circle with a tilt.
+        CircleTilt = "circle_tilt", "the object's origin on a circle through start (radius, about normal, from start_angle) and a tilt tilt sin(2 pi t / period) about tilt_axis, with a smooth start of ramp s", required ["start"], optional ["radius", "period", "ramp", "tilt", "start_angle", "normal", "tilt_axis"],
+            defaults [("radius", "0.06"), ("period", "4.0"), ("ramp", "1.0"), ("tilt", "0.0"), ("start_angle", "-1.5707963267948966"), ("normal", "[0.0, 0.0, 1.0]"), ("tilt_axis", "[0.0, 0.0, 1.0]")];
+        /// Hold the start pose.
+        Hold = "hold", "hold the object still at start (a non-exciting motion: ZA91 Theorem 2's case)", required ["start"], optional [];
+        /// Rest-to-rest moves through poses.
+        Waypoints = "waypoints", "rest-to-rest quintic moves from start through poses at times (after start_time)", required ["start", "times", "poses"], optional ["start_time"], defaults [("start_time", "0.0")];
+    }
+}
+
+kinds! {
+    /// The cooperative adaptation law (`adaptation.kind` of a cooperative scenario): one law per
+    /// arm and one for the object.
+    pub enum CoopLawKind ("adaptation.kind") {
+        /// The gradient law.
+        Gradient = "gradient", "gradient laws a_i^' = -Gamma_i Y_i^T s_i per arm and a_o^' = -Gamma_o Y_o^T s_o (gains: arms[i].gamma, object.gamma)", required [], optional ["robust", "sigma0", "m0"], defaults [("robust", "\"none\"")];
+        /// Fixed estimates.
+        None = "none", "no adaptation: the estimates stay at estimate_scale times the true parameters", required [], optional [];
+    }
+}
+
+kinds! {
+    /// The robust modification of the cooperative laws (`adaptation.robust`).
+    pub enum CoopRobustKind ("adaptation.robust") {
+        /// None.
+        None = "none", "no modification (the plain gradient law)", required [], optional [];
+        /// Switching sigma.
+        SwitchingSigma = "switching_sigma", "switching sigma (Zribi & Ahmad 1991, Theorem 2): leakage sigma0 beyond |a^| > M0 per law, M0 = m0 |a^(0)|", required ["sigma0", "m0"], optional [];
+    }
+}
+
+/// Fields every `[[arms]]` table takes whatever its kind.
+pub const COOP_ARM_FIELDS: &[&str] = &["name", "kind", "base", "grasp", "posture", "kd", "lambda", "estimate_scale", "gamma", "null_space_gain"];
+
+/// Every cooperative kind of the registry, one category per field of a cooperative scenario.
+pub fn cooperative_registry() -> Vec<KindCategory> {
+    vec![
+        entries(plain::<CoopArmKind>),
+        entries(plain::<CoopControllerKind>),
+        entries(plain::<CoopReferenceKind>),
+        entries(plain::<ObjectTrajectoryKind>),
+        entries(plain::<CoopLawKind>),
+        entries(plain::<CoopRobustKind>),
+        entries(plain::<ModeKind>),
+    ]
+}
+
 impl Default for PlantEngine {
     /// adaptarm's own plant.
     fn default() -> Self {

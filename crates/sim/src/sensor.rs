@@ -1,5 +1,7 @@
 //! Sensor models between the arm and the controller, applied once per control sample in sampled
-//! mode: seeded Gaussian noise, quantisation (encoders) and a delay of whole samples.
+//! mode: seeded Gaussian noise, quantisation (encoders), a delay of whole samples, and for
+//! force/torque sensors (the grasp wrenches of cooperative runs) a constant bias and a first-order
+//! low-pass filter.
 //!
 //! # Math
 //!
@@ -7,6 +9,9 @@
 //! noise:         y_i = x_i + sigma_i n_i,   n_i ~ N(0, 1) (Box-Muller on a seeded SplitMix64)
 //! quantisation:  y_i = delta_i round(x_i / delta_i)        (encoder resolution delta_i)
 //! delay:         y[k] = x[k - d]  (x[k - d] = x[0] for k < d)
+//! bias:          y_i = x_i + b_i
+//! low-pass:      y[k] = y[k-1] + (1 - exp(-omega_i dt)) (x[k] - y[k-1]),  y[0] = x[0]
+//!                (y' = omega (x - y) sampled exactly for x held over each dt)
 //! ```
 //!
 //! The same seed gives the same noise sequence, independently of threads.
@@ -165,6 +170,91 @@ impl Sensor for Delay {
         let oldest = (self.head + 1) % slots;
         values.copy_from_slice(&self.ring[oldest * d..(oldest + 1) * d]);
         self.head = oldest;
+    }
+}
+
+/// A constant offset `b_i` (a force/torque sensor's bias).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bias {
+    /// Offsets (finite).
+    pub offset: Vec<f64>,
+}
+
+impl Bias {
+    /// A bias of `offset`.
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::BadOption`] for an offset that is not finite.
+    pub fn new(offset: Vec<f64>) -> Result<Self, SimError> {
+        if let Some(x) = offset.iter().find(|x| !x.is_finite()) {
+            return Err(SimError::BadOption { name: "sensor bias".into(), value: x.to_string(), allowed: "finite numbers".into() });
+        }
+        Ok(Bias { offset })
+    }
+}
+
+impl Sensor for Bias {
+    fn name(&self) -> &str {
+        "bias"
+    }
+    fn reset(&mut self, _seed: u64) {}
+    fn measure(&mut self, values: &mut [f64]) {
+        for (v, b) in values.iter_mut().zip(&self.offset) {
+            *v += b;
+        }
+    }
+}
+
+/// A first-order low-pass filter `y' = omega_i (x_i - y_i)` read every `dt` (the exact
+/// discretisation for an input held over each interval); the first reading passes unfiltered.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LowPass {
+    /// Bandwidths `omega_i` (rad/s, > 0).
+    pub bandwidth: Vec<f64>,
+    /// `1 - exp(-omega_i dt)`.
+    gain: Vec<f64>,
+    state: Vec<f64>,
+    started: bool,
+}
+
+impl LowPass {
+    /// A filter of bandwidths `bandwidth` (rad/s) read every `dt` seconds.
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::BadOption`] for a bandwidth or `dt` that is not finite and > 0.
+    pub fn new(bandwidth: Vec<f64>, dt: f64) -> Result<Self, SimError> {
+        if let Some(x) = bandwidth.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
+            return Err(SimError::BadOption { name: "sensor bandwidth".into(), value: x.to_string(), allowed: "finite numbers > 0 (rad/s)".into() });
+        }
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(SimError::BadOption { name: "sensor reading interval".into(), value: dt.to_string(), allowed: "a finite time > 0".into() });
+        }
+        let gain = bandwidth.iter().map(|w| 1.0 - (-w * dt).exp()).collect();
+        let n = bandwidth.len();
+        Ok(LowPass { bandwidth, gain, state: vec![0.0; n], started: false })
+    }
+}
+
+impl Sensor for LowPass {
+    fn name(&self) -> &str {
+        "low_pass"
+    }
+    fn reset(&mut self, _seed: u64) {
+        self.state.fill(0.0);
+        self.started = false;
+    }
+    fn measure(&mut self, values: &mut [f64]) {
+        if !self.started {
+            self.state.copy_from_slice(values);
+            self.started = true;
+            return;
+        }
+        for ((v, y), a) in values.iter_mut().zip(self.state.iter_mut()).zip(&self.gain) {
+            *y += a * (*v - *y);
+            *v = *y;
+        }
     }
 }
 

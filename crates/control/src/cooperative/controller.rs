@@ -252,6 +252,9 @@ pub struct CooperativeController {
     f_int_d: Vec<f64>,
     f_meas: Vec<f64>,
     has_measurement: bool,
+    /// The joint positions and velocities of the last evaluation (the sensors' outputs), logged.
+    q_meas: Vec<f64>,
+    qd_meas: Vec<f64>,
     df: Vec<f64>,
     s: Vec<f64>,
     qd_r: Vec<f64>,
@@ -447,6 +450,8 @@ impl CooperativeController {
             f_int_d: vec![0.0; na * m],
             f_meas: vec![0.0; na * m],
             has_measurement: false,
+            q_meas: vec![0.0; n_total],
+            qd_meas: vec![0.0; n_total],
             df: vec![0.0; na * m],
             s: vec![0.0; n_total],
             qd_r: vec![0.0; n_total],
@@ -561,6 +566,10 @@ impl CooperativeController {
 
     /// Every output and `z'` (into `dz`) at `(t, q, q', z)` (see the module documentation).
     fn evaluate(&mut self, t: f64, q: &[f64], qd: &[f64], z: &[f64], dz: &mut [f64]) -> Result<(), ControlError> {
+        if q.len() == self.q_meas.len() && qd.len() == self.qd_meas.len() {
+            self.q_meas.copy_from_slice(q);
+            self.qd_meas.copy_from_slice(qd);
+        }
         let space = self.space;
         let m = self.m;
         // desired object motion
@@ -901,6 +910,8 @@ impl LoopController for CooperativeController {
             ("object_wrench_desired".into(), m),
             ("reference_mismatch".into(), na * m),
             ("dissipation".into(), 1),
+            ("q_meas".into(), n),
+            ("qd_meas".into(), n),
         ];
         if matches!(self.reference, ReferenceVariant::Joint { .. }) {
             out.push(("q_plan".into(), n));
@@ -935,6 +946,8 @@ impl LoopController for CooperativeController {
         put(&self.w_d, out);
         put(&self.mismatch, out);
         put(&z[self.zo_dissipation..self.zo_dissipation + 1], out);
+        put(&self.q_meas, out);
+        put(&self.qd_meas, out);
         if matches!(self.reference, ReferenceVariant::Joint { .. }) {
             put(&z[self.zo_plan..self.zo_dissipation], out);
         }
