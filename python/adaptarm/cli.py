@@ -58,6 +58,7 @@ import numpy as np
 from . import compare, kinds, mujoco_plant, plots, report, reproduce, robots, scenarios
 from ._core import (
     AdaptarmError,
+    CooperativeScenario,
     Robot,
     Run,
     Scenario,
@@ -338,18 +339,23 @@ def _is_cooperative_file(name: str) -> bool:
         return False
 
 
+def _cooperative_arg(name: str, sets: Sequence[str], command: str) -> CooperativeScenario:
+    """A cooperative scenario file with ``--set PATH=VALUE`` applied (a field of an arm by the
+    arm's name or index: ``arms.arm1.kd=12``, ``arms.0.kd=12``)."""
+    s = CooperativeScenario.from_file(name)
+    changes = {path: value for _, path, value in _overrides(sets, command)}
+    return s.with_values(changes) if changes else s
+
+
 def _run_cooperative(args: argparse.Namespace) -> int:
-    """``adaptarm run`` of a cooperative scenario: the run, its arrays in an ``.npz`` and a summary
-    (no ``--set`` overrides yet)."""
-    if args.set:
-        print(f"adaptarm run: {args.file}: --set is not available for cooperative scenarios ([[arms]]); edit the file", file=sys.stderr)
-        return 2
+    """``adaptarm run`` of a cooperative scenario (with its ``--set`` overrides): the run, its
+    arrays in an ``.npz`` and a summary."""
     name = Path(args.file).stem
     out = Path(args.out) if args.out is not None else Path("out") / name
     npz = out / f"{name}.npz"
     stopped: SimulationError | None = None
     try:
-        run = simulate(args.file)
+        run = simulate(_cooperative_arg(args.file, args.set, "run"))
     except SimulationError as e:
         stopped, run = e, e.run
     except AdaptarmError as e:
@@ -531,11 +537,15 @@ def _sweep(args: argparse.Namespace) -> int:
     folder; the report on stdout."""
     from . import sweeps
 
+    s: Scenario | CooperativeScenario
     try:
-        s = _scenario_arg(args.file)
-        changes = {path: value for _, path, value in _overrides(args.set, "sweep")}
-        if changes:
-            s = s.with_values(changes)
+        if _is_cooperative_file(args.file):
+            s = _cooperative_arg(args.file, args.set, "sweep")
+        else:
+            s = _scenario_arg(args.file)
+            changes = {path: value for _, path, value in _overrides(args.set, "sweep")}
+            if changes:
+                s = s.with_values(changes)
     except (ScenarioError, OSError) as e:
         print(f"adaptarm sweep: {args.file}: {e}", file=sys.stderr)
         return 2
@@ -614,6 +624,28 @@ def _scenario(args: argparse.Namespace) -> int:
         print(f"wrote {out}")
     else:
         sys.stdout.write(text)
+    return 0
+
+
+def _kinds(args: argparse.Namespace) -> int:
+    """``adaptarm kinds``: every kind of the registry (single-arm scenarios, then cooperative
+    ones), its line of description and its fields."""
+    tables = [("single-arm scenarios", kinds.registry()), ("cooperative scenarios ([[arms]], [object])", kinds.cooperative_registry())]
+    if args.json:
+        print(json.dumps({"single": tables[0][1], "cooperative": tables[1][1]}, indent=2))
+        return 0
+    for title, reg in tables:
+        if args.cooperative and reg is tables[0][1]:
+            continue
+        print(f"# {title}")
+        for field, entries in reg.items():
+            print(f"\n{field}:")
+            for k in entries:
+                print(f"  {k['name']}: {k['summary']}")
+                fields = [*(f"{f} (required)" for f in k["required"]), *k["optional"]]
+                if fields:
+                    print(f"      fields: {', '.join(fields)}")
+        print()
     return 0
 
 
@@ -756,6 +788,15 @@ def _parser() -> argparse.ArgumentParser:
     scn.add_argument("--duration", type=float, default=5.0, help="--template: seconds of the run (default 5)")
     scn.add_argument("--out", default=None, metavar="FILE", help="write to FILE instead of stdout")
     scn.set_defaults(func=_scenario)
+    knd = sub.add_parser(
+        "kinds",
+        help="every kind a scenario can name (controllers, laws, trajectories, ...; cooperative ones too), with its fields",
+        description="List the registry of kinds: for every scenario field that names a kind, its kinds with a line of description "
+        "and the fields each requires and accepts; first those of single-arm scenarios, then those of cooperative ones ([[arms]]).",
+    )
+    knd.add_argument("--cooperative", action="store_true", help="only the kinds of cooperative scenarios")
+    knd.add_argument("--json", action="store_true", help="print both registries as JSON")
+    knd.set_defaults(func=_kinds)
     return p
 
 

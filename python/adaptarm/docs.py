@@ -9,6 +9,11 @@ and no other (the reader's own list, from the message it gives for an unknown fi
 documented default is the value validation fills in, each example validates, and the checked-in
 ``docs/scenario-format.md`` is what `scenario_format` writes.
 
+Cooperative scenarios (several arms carrying one object, ``[[arms]]``) have their own sections,
+`COOP_SECTIONS` and `COOP_FIELDS`, their kinds from `adaptarm.kinds.cooperative_registry` and the
+same checks against the cooperative reader (``crates/sim/src/cooperative_scenario.rs``,
+tests/test_cooperative_scenarios.py); the reference has them in a second part.
+
     python -m adaptarm.docs                  # print the reference
     python -m adaptarm.docs --write FILE     # write it (docs/scenario-format.md)
     python -m adaptarm.docs --check FILE     # exit 1 when FILE differs from it
@@ -32,7 +37,22 @@ from typing import Any, Sequence
 
 from . import kinds
 
-__all__ = ["FIELDS", "SECTIONS", "Field", "Section", "kind_fields", "main", "scenario_format", "section_fields", "used_by"]
+__all__ = [
+    "COOP_FIELDS",
+    "COOP_SECTIONS",
+    "FIELDS",
+    "SECTIONS",
+    "Field",
+    "Section",
+    "cooperative_format",
+    "cooperative_fields",
+    "cooperative_used_by",
+    "kind_fields",
+    "main",
+    "scenario_format",
+    "section_fields",
+    "used_by",
+]
 
 _UNSET: Any = object()
 
@@ -286,6 +306,166 @@ FIELDS: tuple[Field, ...] = (
 )
 
 
+# ---- cooperative scenarios -------------------------------------------------------------------
+
+POSE = "a pose: planar `[x, y, angle]` (m, rad); spatial `[x, y, z, roll, pitch, yaw]`"
+ALL_JOINTS = "one number for every joint of all arms, or one per joint (arm after arm)"
+ARM_JOINTS = "one number for every joint of the arm, or one per joint"
+TASK = "one number, or one per task coordinate (planar 3: x, y, angle; spatial 6)"
+WRENCH = "one number, one per wrench component (planar 3: f_x, f_y, m_z; spatial 6) for every arm, or one per component of every arm (arm after arm)"
+
+COOP_SECTIONS: tuple[Section, ...] = (
+    Section("", True, "The top level: a file is cooperative when it has `[[arms]]`; the run's name, length, noise seed, task space and gravity."),
+    Section("arms", True, "One `[[arms]]` table per arm: its model, base placement, grasp and gains. A field of an arm is `arms.<name>.<field>` "
+            "(or `arms.<index>.<field>`, from 0) for `adaptarm run --set`, `adaptarm sweep --grid` and `CooperativeScenario.with_values`."),
+    Section("object", True, "The carried rigid object: its true inertial parameters, the estimate's start and the object-level gains."),
+    Section("object.trajectory", True, "The desired object motion."),
+    Section("controller", False, "The cooperative controller."),
+    Section("adaptation", False, "The adaptation laws (one per arm, one for the object) and their robust modification."),
+    Section("load", False, "The load distribution (weighted pseudo-inverse of the grasp map), the squeeze and the internal-force loop."),
+    Section("disturbance", False, "A bounded torque disturbance on every joint, `d(t) = constant + amplitude sin(2 pi frequency t)`."),
+    Section("sensor", False, "Sensor models (sampled mode only): the joint measurements as for one arm, and force/torque sensors at the grasps whose "
+            "readings the internal-force loop takes (logged as `contact_wrench_measured`; the exact wrenches stay `contact_wrench`). Seeded by `seed`."),
+    Section("plant", False, "The closed chain's constraint stabilisation."),
+    Section("sampling", False, "How the controller runs (continuous or sampled) and the integration step."),
+    Section("output", False, "What is logged."),
+)
+
+_START = [0.6, 0.45, 0.0]
+
+COOP_FIELDS: tuple[Field, ...] = (
+    Field("", "name", "a string", "A name for the run.", "`\"cooperative\"`", "cooperative", "coop_demo"),
+    Field("", "description", "a string", "Free text.", "`\"\"`", "", "two arms carry a bar"),
+    Field("", "duration", "a finite number > 0 (s)", "Length of the run. **Required.**", example=0.5),
+    Field("", "seed", "an integer >= 0", "Seed of the sensor noise.", "0", 0, 3),
+    Field("", "space", '`"planar"` (wrenches `[f_x, f_y, m_z]`) or `"spatial"` (6)', "The task space: planar arms in the x-y plane or arms in space.", "`\"planar\"`",
+          "planar", "planar"),
+    Field("", "gravity", "3 numbers (m/s^2, world axes; z = 0 for a planar task)", "Gravity.", "`[0, -9.81, 0]` planar, `[0, 0, -9.81]` spatial", example=[0.0, -9.8, 0.0]),
+    Field("", "arms", "a list of tables (`[[arms]]`)", "See [arms]."),
+    Field("", "object", "a table", "See [object]."),
+    Field("", "controller", "a table", "See [controller].", example={"kind": "za91"}),
+    Field("", "adaptation", "a table", "See [adaptation].", example={"kind": "none"}),
+    Field("", "load", "a table", "See [load].", example={"squeeze": 2.0}),
+    Field("", "disturbance", "a table", "See [disturbance].", example={"constant": 0.1}),
+    Field("", "sensor", "a table", "See [sensor].", example={"delay": 1}, needs={"sampling.mode": "sampled"}),
+    Field("", "plant", "a table", "See [plant].", example={"baumgarte": 10.0}),
+    Field("", "sampling", "a table", "See [sampling].", example={"period": 0.002}),
+    Field("", "output", "a table", "See [output].", example={"decimation": 2}),
+    # arms
+    Field("arms", "name", "a string, no other arm's", "The arm's name (joints `name/joint`, parameters `name/...`).", "`arm1`, `arm2`, ...", example="left"),
+    Field("arms", "kind", "", "The arm's model. **Required.**", example="planar_rods"),
+    Field("arms", "lengths", "a list of numbers > 0 (m)", "The rods' lengths.", example=[0.45, 0.40, 0.15]),
+    Field("arms", "masses", "a list of numbers > 0 (kg), one per rod", "The rods' masses.", example=[2.0, 1.5, 0.5]),
+    Field("arms", "urdf", "a path (relative to the scenario file, or absolute)", "The arm's URDF file."),
+    Field("arms", "frame", "the name of a link or fixed-joint frame of the URDF", "The grasp frame `g_i`."),
+    Field("arms", "base", POSE, "The arm's base placement in the world.", "the world origin", example=[0.0, 0.0, 0.0]),
+    Field("arms", "grasp", POSE, "The grasp frame in the object frame. **Required.**", example=[-0.2, 0.0, 0.0]),
+    Field("arms", "posture", "one number per joint of the arm (rad or m)", "The inverse kinematics' seed (and a redundant arm's posture).", "0.1 for every joint",
+          example=[1.9, -1.84, -0.06]),
+    Field("arms", "kd", ARM_JOINTS + " > 0 (N m s)", "`K_i`, the feedback on the arm's `s_i`.", "5", 5.0, 6.0),
+    Field("arms", "lambda", ARM_JOINTS + " > 0 (1/s)", "`Lambda_i` (reference = \"joint\").", "10", 10.0, 12.0),
+    Field("arms", "estimate_scale", "a finite number > 0", "`a_i^(0)` = this times the true parameters.", "1", 1.0, 1.2),
+    Field("arms", "gamma", "a finite number > 0", "`Gamma_i` of the arm's law (times the identity).", "1", 1.0, 1.5),
+    Field("arms", "null_space_gain", "a finite number >= 0 (1/s)", "A redundant arm's pull towards its posture.", "0", 0.0, 0.5),
+    # object
+    Field("object", "mass", "a finite number > 0 (kg)", "The object's mass. **Required.**", example=1.6),
+    Field("object", "com", "3 numbers (m, object frame)", "Its centre of mass.", "`[0, 0, 0]`", [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]),
+    Field("object", "inertia", "3 numbers >= 0 (kg m^2)", "Principal moments about the centre of mass, object axes. **Required.**", example=[1e-9, 0.021, 0.021]),
+    Field("object", "estimate_scale", "a finite number > 0", "`a_o^(0)` = this times the true parameters.", "1", 1.0, 1.2),
+    Field("object", "gamma", "a finite number > 0", "`Gamma_o` of the object's law.", "1", 1.0, 1.5),
+    Field("object", "lambda", TASK + " > 0 (1/s)", "`Lambda_o`: `nu_r = nu_d - Lambda_o e_o`.", "10", 10.0, 8.0),
+    Field("object", "kd", TASK + " > 0", "`K_o`, the feedback on `s_o`.", "10", 10.0, [20.0, 20.0, 2.0]),
+    Field("object", "trajectory", "a table", "See [object.trajectory]."),
+    # object trajectory
+    Field("object.trajectory", "kind", "", "The desired object motion. **Required.**", example="hold"),
+    Field("object.trajectory", "start", POSE, "The object's pose at t = 0 (the arms start holding it there). **Required.**", example=_START),
+    Field("object.trajectory", "radius", "a finite number >= 0 (m)", "Circle: its radius.", "0.06 (circle_tilt)", 0.06, 0.05),
+    Field("object.trajectory", "period", "a finite number > 0 (s)", "Circle: the period of the circle and of the tilt.", "4 (circle_tilt)", 4.0, 5.0),
+    Field("object.trajectory", "ramp", "a finite number >= 0 (s)", "Circle: the smooth start's length.", "1 (circle_tilt)", 1.0, 0.5),
+    Field("object.trajectory", "tilt", "a finite number (rad)", "Circle: the tilt's amplitude.", "0 (circle_tilt)", 0.0, 0.1),
+    Field("object.trajectory", "start_angle", "a finite number (rad)", "Circle: where on the circle the start is, about its centre.", "-pi/2 (circle_tilt: the centre above the start)",
+          -1.5707963267948966, -1.4),
+    Field("object.trajectory", "normal", "3 numbers, not all zero (world axes); z for a planar task", "Circle: the axis of its plane.", "`[0, 0, 1]` (circle_tilt)", [0.0, 0.0, 1.0],
+          [0.0, 0.0, 1.0]),
+    Field("object.trajectory", "tilt_axis", "3 numbers, not all zero (world axes); z for a planar task", "Circle: the tilt's axis.", "`[0, 0, 1]` (circle_tilt)", [0.0, 0.0, 1.0],
+          [0.0, 0.0, 1.0]),
+    Field("object.trajectory", "start_time", "a finite number >= 0 (s)", "Waypoints: when the first move starts.", "0 (waypoints)", 0.0, 0.5),
+    Field("object.trajectory", "times", "a list of increasing times > start_time (s)", "Waypoints: when each pose is reached.", example=[1.0]),
+    Field("object.trajectory", "poses", "one pose per time (rows)", "Waypoints: the poses.", example=[[0.6, 0.46, 0.0]]),
+    # controller
+    Field("controller", "kind", "", "The controller.", "`\"za91\"`", "za91", "za91"),
+    Field("controller", "reference", "", "How the arms' reference velocities are made.", "`\"consistent\"` (za91)", "consistent", "joint"),
+    Field("controller", "clik_gain", "a finite number > 0 (1/s)", "The closed-loop inverse kinematics' gain (reference = \"joint\").", "20 (joint)", 20.0, 25.0),
+    Field("controller", "damping", "a finite number >= 0", "The damping of the arms' pseudo-inverses (0: exact).", "0 (za91)", 0.0, 0.01),
+    # adaptation
+    Field("adaptation", "kind", "", "The adaptation laws.", "`\"gradient\"`", "gradient", "none"),
+    Field("adaptation", "robust", "", "The laws' robust modification.", "`\"none\"` (gradient)", "none", "switching_sigma",
+          needs={"adaptation.sigma0": 0.5, "adaptation.m0": 2.0}),
+    Field("adaptation", "sigma0", "a finite number > 0", "Switching sigma's `sigma0`.", example=0.5, needs={"adaptation.m0": 2.0}),
+    Field("adaptation", "m0", "a finite number > 0", "Switching sigma's `M0` relative to each law's start: `M0 = m0 |a^(0)|`.", example=2.0, needs={"adaptation.sigma0": 0.5}),
+    # load
+    Field("load", "shares", "one number > 0 per arm", "The load distribution's weights (an arm with a larger share carries more).", "1 for every arm", example=[1.0, 2.0]),
+    Field("load", "moment_scale", "a finite number > 0 (m)", "The length that weighs moments against forces in the distribution.", "0.2", 0.2, 0.3),
+    Field("load", "squeeze", "a finite number (N)", "The internal force's set point (squeeze along the grasps' line).", "0", 0.0, 8.0),
+    Field("load", "force_gain", "a finite number >= 0; > 0 only with sampling.mode = \"sampled\"", "`K_F` of the internal-force loop on the measured wrenches.", "0", 0.0, 0.5,
+          needs={"sampling.mode": "sampled"}),
+    Field("load", "force_integral_gain", "a finite number >= 0; > 0 only sampled", "`K_FI`, its integral gain.", "0", 0.0, 1.0, needs={"sampling.mode": "sampled"}),
+    # disturbance
+    Field("disturbance", "constant", ALL_JOINTS + " (N m)", "Constant part.", "0", example=0.5),
+    Field("disturbance", "amplitude", ALL_JOINTS + " >= 0 (N m)", "Amplitude of the sinusoid.", "0", example=0.2),
+    Field("disturbance", "frequency", ALL_JOINTS + " >= 0 (Hz)", "Frequency of the sinusoid.", "0", example=0.1),
+    # sensor
+    Field("sensor", "quantisation", ALL_JOINTS + " > 0 (rad or m)", "Encoder resolution.", "none", example=1e-5, needs={"sampling.mode": "sampled"}),
+    Field("sensor", "noise_std", ALL_JOINTS + " >= 0 (rad or m)", "Seeded Gaussian position noise.", "none", example=1e-5, needs={"sampling.mode": "sampled"}),
+    Field("sensor", "velocity_noise_std", ALL_JOINTS + " >= 0", "Seeded Gaussian velocity noise.", "none", example=1e-4, needs={"sampling.mode": "sampled"}),
+    Field("sensor", "delay", "an integer >= 0 (samples)", "Delay of the joint measurements.", "0", example=1, needs={"sampling.mode": "sampled"}),
+    Field("sensor", "wrench_noise_std", WRENCH + " >= 0 (N, N m)", "Seeded Gaussian noise of the force/torque sensors.", "none", example=0.1, needs={"sampling.mode": "sampled"}),
+    Field("sensor", "wrench_bias", WRENCH + " (N, N m)", "Their constant bias.", "none", example=[0.1, 0.0, 0.0], needs={"sampling.mode": "sampled"}),
+    Field("sensor", "wrench_bandwidth", WRENCH + " > 0 (rad/s)", "Their first-order low-pass filter (read every period with an internal-force loop, else at every logged instant).",
+          "none", example=200.0, needs={"sampling.mode": "sampled"}),
+    # plant, sampling, output
+    Field("plant", "baumgarte", "a finite number >= 0 (1/s)", "Baumgarte's rate `alpha` of the grasp constraints.", "20", 20.0, 30.0),
+    Field("sampling", "mode", "", "How the controller runs.", "`\"continuous\"`", "continuous", "sampled"),
+    Field("sampling", "period", "a finite number > 0 (s)", "Integration step (continuous) or control period (sampled).", "0.001", 0.001, 0.002),
+    Field("sampling", "substeps", "an integer >= 1", "RK4 steps per period.", "1", 1, 2),
+    Field("output", "decimation", "an integer >= 1", "Log every k-th period.", "1", 1, 5),
+)
+
+
+def cooperative_fields(section: str) -> list[Field]:
+    """The documented fields of cooperative `section` (``""`` for the top level), in order.
+
+    Parameters
+    ----------
+    section : str
+
+    Returns
+    -------
+    list of Field
+    """
+    return [f for f in COOP_FIELDS if f.section == section]
+
+
+def cooperative_used_by(section: str, key: str) -> dict[str, str]:
+    """The cooperative kinds of `section` that use its field `key` (kind name to ``"required"``
+    or ``"optional"``), as `used_by` for one arm.
+
+    Parameters
+    ----------
+    section, key : str
+
+    Returns
+    -------
+    dict of str to str
+
+    Examples
+    --------
+    >>> cooperative_used_by("object.trajectory", "times")
+    {'waypoints': 'required'}
+    """
+    return _used_by(kinds.cooperative_registry(), section, key)
+
+
 def _sections() -> dict[str, Section]:
     return {s.path: s for s in SECTIONS}
 
@@ -327,8 +507,12 @@ def used_by(section: str, key: str) -> dict[str, str]:
     -------
     dict of str to str
     """
+    return _used_by(kinds.registry(), section, key)
+
+
+def _used_by(registry: dict[str, list[dict[str, Any]]], section: str, key: str) -> dict[str, str]:
     out: dict[str, str] = {}
-    for path, entries in kinds.registry().items():
+    for path, entries in registry.items():
         if path.rpartition(".")[0] != section:
             continue
         for entry in entries:
@@ -358,6 +542,66 @@ def _code(value: Any) -> str:
     return f"`{value}`"
 
 
+def _render(
+    sections: Sequence[Section],
+    fields_of: Any,
+    registry: dict[str, list[dict[str, Any]]],
+    used: Any,
+    prefix: str,
+    level: str,
+) -> list[str]:
+    """The Markdown of `sections`: a table of fields each, then the kinds of its kind fields."""
+    kind_of_section: dict[str, list[str]] = {}
+    for path in registry:
+        kind_of_section.setdefault(path.rpartition(".")[0], []).append(path)
+    lines: list[str] = []
+    for sec in sections:
+        title = f"[{sec.path}]" if sec.path else "Top level"
+        anchor = prefix + (sec.path.replace(".", "") if sec.path else "top-level")
+        lines += [f'<a id="{anchor}"></a>', "", f"{level} {title}", "", sec.doc + (" **Required.**" if sec.required and sec.path else ""), ""]
+        has_kinds = sec.path in kind_of_section
+        lines += ["| field | what it is | allowed | default | example | used by |", "|---|---|---|---|---|---|"]
+        for f in fields_of(sec.path):
+            allowed = f.allowed
+            if f.path in registry:
+                names = ", ".join(f'`"{k["name"]}"`' for k in registry[f.path])
+                allowed = f"one of {names} (below)"
+            users = used(sec.path, f.key)
+            used_text = ", ".join(f"`{k}`" + (" (required)" if how == "required" else "") for k, how in users.items())
+            if not used_text:
+                used_text = "every kind" if has_kinds and f.path not in registry else "-"
+            default = _cell(f.default) if f.default else "-"
+            shown = _code(f.example) if f.has_example else "-"
+            lines.append(f"| `{f.key}` | {_cell(f.doc)} | {_cell(allowed)} | {default} | {shown} | {used_text} |")
+        lines.append("")
+        for path in kind_of_section.get(sec.path, []):
+            key = path.rpartition(".")[2]
+            extra = path == "controller.kind" and prefix == ""
+            lines += [f"{level}# `{key}`", ""]
+            if extra:
+                lines += ["| kind | adaptive | requires | accepts | what it is |", "|---|---|---|---|---|"]
+            else:
+                lines += ["| kind | requires | accepts | what it is |", "|---|---|---|---|"]
+            for k in registry[path]:
+                req = ", ".join(f"`{x}`" for x in k["required"]) or "-"
+                opt = ", ".join(f"`{x}`" for x in k["optional"]) or "-"
+                adaptive = (" yes |" if k.get("adaptive") else " no |") if extra else ""
+                lines.append(f'| `"{k["name"]}"` |{adaptive} {req} | {opt} | {_cell(k["summary"])} |')
+            lines.append("")
+    return lines
+
+
+def cooperative_format() -> str:
+    """The cooperative part of the reference (`scenario_format` ends with it).
+
+    Returns
+    -------
+    str
+    """
+    text = scenario_format()
+    return text[text.index('<a id="cooperative-scenarios"></a>') :]
+
+
 def scenario_format() -> str:
     """The reference of the scenario format as Markdown: every section and field, its default
     and allowed values, and every kind with the fields it requires and accepts (from the
@@ -367,10 +611,6 @@ def scenario_format() -> str:
     -------
     str
     """
-    registry = kinds.registry()
-    kind_of_section: dict[str, list[str]] = {}
-    for path in registry:
-        kind_of_section.setdefault(path.rpartition(".")[0], []).append(path)
     lines = [
         "# The scenario format",
         "",
@@ -384,44 +624,28 @@ def scenario_format() -> str:
         "kind does not use, and fills in every default, so `Scenario.to_toml()` writes them back. A per-joint",
         "field takes one number for every joint or one per joint; a gain of the adaptation law takes a number,",
         "a list (a diagonal) or a matrix. `adaptarm scenario --template URDF` prints a commented starting file for",
-        "an arm, and the files in `scenarios/` and `examples/` are complete cases.",
+        "an arm, and the files in `scenarios/` and `examples/` are complete cases. Several arms carrying one",
+        "object have a format of their own: [cooperative scenarios](#cooperative-scenarios).",
         "",
         "Sections: " + ", ".join(f"[{s.path}](#{s.path.replace('.', '')})" if s.path else "[top level](#top-level)" for s in SECTIONS) + ".",
         "",
     ]
-    for sec in SECTIONS:
-        title = f"[{sec.path}]" if sec.path else "Top level"
-        anchor = sec.path.replace(".", "") if sec.path else "top-level"
-        lines += [f'<a id="{anchor}"></a>', "", f"## {title}", "", sec.doc + (" **Required.**" if sec.required and sec.path else ""), ""]
-        has_kinds = sec.path in kind_of_section
-        lines += ["| field | what it is | allowed | default | example | used by |", "|---|---|---|---|---|---|"]
-        for f in section_fields(sec.path):
-            allowed = f.allowed
-            if f.path in registry:
-                names = ", ".join(f'`"{k["name"]}"`' for k in registry[f.path])
-                allowed = f"one of {names} (below)"
-            users = used_by(sec.path, f.key)
-            used = ", ".join(f"`{k}`" + (" (required)" if how == "required" else "") for k, how in users.items())
-            if not used:
-                used = "every kind" if has_kinds and f.path not in registry else "-"
-            default = _cell(f.default) if f.default else "-"
-            shown = _code(f.example) if f.has_example else "-"
-            lines.append(f"| `{f.key}` | {_cell(f.doc)} | {_cell(allowed)} | {default} | {shown} | {used} |")
-        lines.append("")
-        for path in kind_of_section.get(sec.path, []):
-            key = path.rpartition(".")[2]
-            extra = path == "controller.kind"
-            lines += [f"### `{key}`", ""]
-            if extra:
-                lines += ["| kind | adaptive | requires | accepts | what it is |", "|---|---|---|---|---|"]
-            else:
-                lines += ["| kind | requires | accepts | what it is |", "|---|---|---|---|"]
-            for k in registry[path]:
-                req = ", ".join(f"`{x}`" for x in k["required"]) or "-"
-                opt = ", ".join(f"`{x}`" for x in k["optional"]) or "-"
-                adaptive = (" yes |" if k.get("adaptive") else " no |") if extra else ""
-                lines.append(f'| `"{k["name"]}"` |{adaptive} {req} | {opt} | {_cell(k["summary"])} |')
-            lines.append("")
+    lines += _render(SECTIONS, section_fields, kinds.registry(), used_by, "", "##")
+    lines += [
+        '<a id="cooperative-scenarios"></a>',
+        "",
+        "# Cooperative scenarios",
+        "",
+        "A file with `[[arms]]` describes several arms rigidly holding one object (Zribi & Ahmad 1991; `adaptarm.CooperativeScenario`,",
+        "`adaptarm.simulate`, `adaptarm run`, `adaptarm sweep`). Validation collects every mistake at once as for one arm, and",
+        "fills in the defaults below (`CooperativeScenario.get` and `to_dict` show them). Its kinds are",
+        "`adaptarm.kinds.cooperative_registry()` (`adaptarm kinds --cooperative`). A field of an arm is `arms.<name>.<field>`",
+        "(or `arms.<index>.<field>`): `adaptarm run FILE --set arms.arm1.kd=12 --set load.squeeze=10`.",
+        "",
+        "Sections: " + ", ".join(f"[{s.path}](#coop-{s.path.replace('.', '')})" if s.path else "[top level](#coop-top-level)" for s in COOP_SECTIONS) + ".",
+        "",
+    ]
+    lines += _render(COOP_SECTIONS, cooperative_fields, kinds.cooperative_registry(), cooperative_used_by, "coop-", "##")
     return "\n".join(lines).rstrip() + "\n"
 
 

@@ -21,7 +21,7 @@ from typing import Any
 
 from . import _core
 
-__all__ = ["controller_gains", "controller_kinds", "gain_roles", "is_adaptive", "registry", "shared_gains"]
+__all__ = ["controller_gains", "controller_kinds", "cooperative_registry", "gain_roles", "is_adaptive", "registry", "shared_gains"]
 
 
 @cache
@@ -49,6 +49,33 @@ def registry() -> dict[str, list[dict[str, Any]]]:
     ['none', 'gradient', 'pi', 'composite']
     """
     return {field: [dict(k) for k in entries] for field, entries in _registry().items()}
+
+
+@cache
+def _cooperative() -> dict[str, list[dict[str, Any]]]:
+    return _core.cooperative_kinds()
+
+
+def cooperative_registry() -> dict[str, list[dict[str, Any]]]:
+    """The registry's kinds of cooperative scenarios (several arms carrying one object,
+    ``[[arms]]``): for every field of such a file that names a kind (``"arms.kind"``,
+    ``"controller.kind"``, ``"controller.reference"``, ``"object.trajectory.kind"``,
+    ``"adaptation.kind"``, ``"adaptation.robust"``, ``"sampling.mode"``), its kinds with their
+    summaries and required and optional fields. The cooperative reader validates against these
+    same lists.
+
+    Returns
+    -------
+    dict of str to list of dict
+
+    Examples
+    --------
+    >>> [k["name"] for k in cooperative_registry()["controller.kind"]]
+    ['za91', 'none']
+    >>> [k["name"] for k in cooperative_registry()["arms.kind"]]
+    ['planar_rods', 'urdf']
+    """
+    return {field: [dict(k) for k in entries] for field, entries in _cooperative().items()}
 
 
 def _entry(kind: str) -> dict[str, Any]:

@@ -11,6 +11,10 @@ A sweep is a base scenario and what varies in it:
   (arrays elementwise), seeded by ``seed``: the same draws for every grid point;
 * ``seeds`` repeats of each point with the scenario's noise ``seed`` = 0 .. K-1.
 
+A cooperative scenario (several arms carrying an object, ``[[arms]]``) sweeps the same way, a
+field of an arm by the arm's name or index (``arms.arm1.kd=4,8,16``, ``arms.1.gamma=1,2``,
+``load.squeeze=0,5,10``); its runs go through `adaptarm.simulate` over this machine's cores.
+
 Each run is named by a stable hash of its scenario's TOML (and of the URDF file it names): that
 is what a folder keeps and what resuming looks up. Runs go in chunks through the engine's batch
 (`adaptarm.simulate_batch`) on this machine or, with ``backend="ray"``, as Ray tasks on a cluster;
@@ -55,7 +59,10 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from ._core import AdaptarmError, Run, Scenario, ScenarioError, SimulationError, __version__, load_scenario, simulate, simulate_batch
+from ._core import AdaptarmError, CooperativeScenario, Run, Scenario, ScenarioError, SimulationError, __version__, load_scenario, simulate, simulate_batch
+
+AnyScenario = Scenario | CooperativeScenario
+"""A single-arm or a cooperative scenario: what a sweep varies."""
 from ._progress import Progress
 
 if TYPE_CHECKING:
@@ -86,7 +93,7 @@ DEFAULT_METRIC = "peak_error_after"
 """The metric the best run is chosen by unless told: the largest peak position error over the
 joints after ``output.metrics_after`` (smaller is better)."""
 
-_PATH = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)(?:\[(\d+)\])?$")
+_PATH = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*(?:\.(?:[A-Za-z_][A-Za-z0-9_]*|\d+))*)(?:\[(\d+)\])?$")
 _RESULT_HEAD = ("status", "stop_reason", "stop_time")
 
 
@@ -398,21 +405,28 @@ def _columns_of(path: str, value: Any) -> dict[str, Any]:
     return {path: value}
 
 
-def _urdf_digest(scenario: Scenario, cache: dict[str, str]) -> str:
-    """sha256 of the URDF file a scenario's robot names ('' for a closed-form arm)."""
-    urdf = scenario.get("robot.urdf")
-    if not urdf:
-        return ""
-    path = Path(urdf)
-    if not path.is_absolute():
-        path = Path(scenario.base_dir) / path
-    key = str(path)
-    if key not in cache:
-        try:
-            cache[key] = hashlib.sha256(path.read_bytes()).hexdigest()
-        except OSError:
-            cache[key] = "missing"
-    return cache[key]
+def _urdf_digest(scenario: AnyScenario, cache: dict[str, str]) -> str:
+    """sha256 of the URDF file a scenario's robot names, or of its arms' URDF files one after
+    another ('' for closed-form arms)."""
+    if isinstance(scenario, CooperativeScenario):
+        urdfs = [scenario.get(f"arms.{name}.urdf") for name in scenario.arm_names]
+    else:
+        urdfs = [scenario.get("robot.urdf")]
+    digests = []
+    for urdf in urdfs:
+        if not urdf:
+            continue
+        path = Path(urdf)
+        if not path.is_absolute():
+            path = Path(scenario.base_dir) / path
+        key = str(path)
+        if key not in cache:
+            try:
+                cache[key] = hashlib.sha256(path.read_bytes()).hexdigest()
+            except OSError:
+                cache[key] = "missing"
+        digests.append(cache[key])
+    return ",".join(digests)
 
 
 def run_identity(text: str, urdf_digest: str = "") -> str:
@@ -449,7 +463,7 @@ class _Point:
 
     columns: dict[str, Any]
     changes: dict[str, Any]
-    scenario: Scenario | None = None
+    scenario: AnyScenario | None = None
     text: str = ""
     id: str = ""
 
@@ -463,7 +477,7 @@ class Sweep:
 
     Attributes
     ----------
-    base : Scenario
+    base : Scenario or CooperativeScenario
     grid : list of Axis
     ranges : list of Range
     draws : int
@@ -481,7 +495,7 @@ class Sweep:
     (12, ['controller.lambda', 'adaptation.gamma', 'seed'])
     """
 
-    base: Scenario
+    base: AnyScenario
     grid: list[Axis] = field(default_factory=list)
     ranges: list[Range] = field(default_factory=list)
     draws: int = 0
@@ -492,7 +506,7 @@ class Sweep:
     @classmethod
     def define(
         cls,
-        scenario: Scenario | str | os.PathLike[str] | Mapping[str, Any],
+        scenario: AnyScenario | str | os.PathLike[str] | Mapping[str, Any],
         grid: Mapping[str, Any] | Sequence[str | Axis] | None = None,
         *,
         random: int = 0,
@@ -504,8 +518,8 @@ class Sweep:
 
         Parameters
         ----------
-        scenario : Scenario, path, built-in name or dict
-            The base scenario.
+        scenario : Scenario, CooperativeScenario, path, built-in name or dict
+            The base scenario (a file or dict with ``[[arms]]``: a cooperative one).
         grid : mapping of field to values, or sequence of ``FIELD=VALUES`` texts, optional
             Values are a list (``[10, 20]``, ``[[1, 2], [3, 4]]`` for a vector field) or the
             text of VALUES (``"log:0.01:1:5"``, see `parse_grid`).
@@ -686,17 +700,82 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-def _scenario(s: Scenario | str | os.PathLike[str] | Mapping[str, Any]) -> Scenario:
-    if isinstance(s, Scenario):
+def _scenario(s: AnyScenario | str | os.PathLike[str] | Mapping[str, Any]) -> AnyScenario:
+    if isinstance(s, (Scenario, CooperativeScenario)):
         return s
     if isinstance(s, Mapping):
-        return Scenario.from_dict(s)
+        return CooperativeScenario.from_dict(s) if "arms" in s else Scenario.from_dict(s)
     from . import scenarios
 
     path = Path(s)
     if not path.exists() and isinstance(s, str) and (s in scenarios.names() or s in scenarios.ALIASES):
         return scenarios.load(s)
+    if is_cooperative_file(path):
+        return CooperativeScenario.from_file(path)
     return load_scenario(path)
+
+
+def is_cooperative_file(path: str | os.PathLike[str]) -> bool:
+    """Whether `path` is a scenario file of several arms carrying an object (``[[arms]]``).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+
+    Returns
+    -------
+    bool
+    """
+    p = Path(path)
+    if not p.is_file():
+        return False
+    try:
+        return "arms" in tomllib.loads(p.read_text())
+    except (tomllib.TOMLDecodeError, OSError, UnicodeDecodeError):
+        return False
+
+
+def _is_cooperative_text(text: str) -> bool:
+    try:
+        return "arms" in tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        return False
+
+
+def simulate_many(scenarios: Sequence[AnyScenario], progress: Callable[[int, int], object] | None = None) -> list[Run | SimulationError]:
+    """Runs scenarios, a failed run as its `SimulationError`: single-arm ones through the
+    engine's batch (`simulate_batch`), cooperative ones through `simulate` on a thread per core
+    (each run releases the GIL).
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario or CooperativeScenario
+    progress : callable, optional
+        ``progress(done, total)`` as runs finish.
+
+    Returns
+    -------
+    list of Run or SimulationError
+        In input order.
+    """
+    if all(isinstance(x, Scenario) for x in scenarios):
+        return list(simulate_batch(list(scenarios), progress=progress, errors="return"))
+
+    def one(x: AnyScenario) -> Run | SimulationError:
+        try:
+            return simulate(x)
+        except SimulationError as e:
+            return e
+
+    from concurrent.futures import ThreadPoolExecutor
+
+    out: list[Run | SimulationError] = []
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        for r in pool.map(one, scenarios):
+            out.append(r)
+            if progress is not None:
+                progress(len(out), len(scenarios))
+    return out
 
 
 # ---------------------------------------------------------------------------------------------
@@ -773,10 +852,10 @@ def run_chunk(texts: Sequence[str], base_dir: str | None = None) -> dict[str, An
         ``adaptarm`` (this worker's version), ``ids`` (each run's `run_identity` as the worker
         sees it, URDF included) and ``rows`` (`run_row` of each run), in input order.
     """
-    scenarios = [Scenario.from_toml(t, base_dir=base_dir) for t in texts]
+    scenarios: list[AnyScenario] = [CooperativeScenario.from_toml(t, base_dir=base_dir) if _is_cooperative_text(t) else Scenario.from_toml(t, base_dir=base_dir) for t in texts]
     digests: dict[str, str] = {}
     ids = [run_identity(t, _urdf_digest(s, digests)) for t, s in zip(texts, scenarios)]
-    results = simulate_batch(scenarios, errors="return")
+    results = simulate_many(scenarios)
     return {"adaptarm": __version__, "ids": ids, "rows": [run_row(r) for r in results]}
 
 
@@ -788,7 +867,7 @@ def run_chunk(texts: Sequence[str], base_dir: str | None = None) -> dict[str, An
 class _Job:
     id: str
     text: str
-    scenario: Scenario
+    scenario: AnyScenario
 
 
 class _Sink(Protocol):
@@ -827,7 +906,7 @@ class LocalBackend:
         while i < len(jobs):
             part = jobs[i : i + size]
             t0 = time.monotonic()
-            results = simulate_batch([j.scenario for j in part], progress=lambda done, total: in_flight(done), errors="return")
+            results = simulate_many([j.scenario for j in part], progress=lambda done, total: in_flight(done))
             seconds = time.monotonic() - t0
             if self.chunk is None and not per_run_bytes:
                 first = results[0].run if isinstance(results[0], SimulationError) else results[0]
@@ -1255,7 +1334,7 @@ class Outcome:
 
 
 def sweep(
-    scenario: Sweep | Scenario | str | os.PathLike[str] | Mapping[str, Any],
+    scenario: Sweep | AnyScenario | str | os.PathLike[str] | Mapping[str, Any],
     grid: Mapping[str, Any] | Sequence[str] | None = None,
     *,
     random: int = 0,

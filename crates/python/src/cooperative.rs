@@ -9,8 +9,9 @@ use adaptarm_control::cooperative::{Pose, TaskSpace};
 use adaptarm_sim::cooperative::{holding_configuration, za91_coop, PlantArm};
 use std::path::{Path, PathBuf};
 
-use adaptarm_sim::{is_cooperative, CooperativePlantParts, CooperativeScenario, Plant, StepError};
-use pyo3::types::PyMapping;
+use adaptarm_sim::cooperative_scenario::get_field;
+use adaptarm_sim::{cooperative_registry, is_cooperative, CooperativePlantParts, CooperativeScenario as CoreCooperative, Plant, StepError};
+use pyo3::types::{PyDict, PyMapping};
 use nalgebra::Vector3;
 use numpy::PyArray1;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -18,7 +19,7 @@ use pyo3::prelude::*;
 
 use crate::convert::{vector, vector_out};
 use crate::errors::{control_err, to_py_err};
-use crate::sim::{sim_err, table_from_mapping, Run};
+use crate::sim::{sim_err, table_from_mapping, table_to_py, to_toml, toml_to_py, Run};
 
 fn step_err(py: Python<'_>, e: StepError) -> PyErr {
     match e {
@@ -198,11 +199,244 @@ fn za91_coop_plant(py: Python<'_>, baumgarte: f64) -> PyResult<CooperativePlant>
     Ok(CooperativePlant { inner: Mutex::new(plant), arms, seeds, space: TaskSpace::Planar })
 }
 
-/// Runs `obj` with the cooperative engine when it is a cooperative scenario (a path to a file, or
-/// a mapping, with `[[arms]]`); `None` for anything else (a one-arm scenario).
-pub(crate) fn simulate_cooperative(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Option<Run>> {
+/// A cooperative scenario (several arms carrying one object: `[[arms]]`, `[object]`), read and
+/// validated, every default filled in. `adaptarm.simulate` runs it; `with_values` changes fields
+/// as ``adaptarm run FILE --set PATH=VALUE`` does, a field of an arm by the arm's name or index:
+/// ``arms.arm1.kd``, ``arms.0.kd`` or ``arms[0].kd``.
+///
+/// Examples
+/// --------
+/// >>> from adaptarm.reproduce import zribi1991
+/// >>> s = adaptarm.CooperativeScenario.from_file(zribi1991.SCENARIO_FILE)
+/// >>> s.arm_names, s.get("arms.arm1.kd"), s.get("load.squeeze")
+/// (['arm1', 'arm2'], 8.0, 5.0)
+/// >>> s.with_values({"arms.arm2.kd": 12.0}).get("arms[1].kd")
+/// 12.0
+#[pyclass(module = "adaptarm", frozen)]
+pub struct CooperativeScenario {
+    pub(crate) inner: CoreCooperative,
+}
+
+#[pymethods]
+impl CooperativeScenario {
+    /// Reads and validates a cooperative scenario file.
+    ///
+    /// Parameters
+    /// ----------
+    /// path : str or os.PathLike
+    ///
+    /// Returns
+    /// -------
+    /// CooperativeScenario
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     Every mistake, each with its field path.
+    #[staticmethod]
+    fn from_file(py: Python<'_>, path: PathBuf) -> PyResult<CooperativeScenario> {
+        let inner = CoreCooperative::from_file(&path).map_err(|e| sim_err(py, e, None))?;
+        Ok(CooperativeScenario { inner })
+    }
+
+    /// Reads and validates a cooperative scenario from TOML text.
+    ///
+    /// Parameters
+    /// ----------
+    /// text : str
+    /// base_dir : str or os.PathLike, optional
+    ///     The directory relative paths (URDFs) resolve against; default the current directory.
+    ///
+    /// Returns
+    /// -------
+    /// CooperativeScenario
+    #[staticmethod]
+    #[pyo3(signature = (text, *, base_dir = None))]
+    fn from_toml(py: Python<'_>, text: &str, base_dir: Option<PathBuf>) -> PyResult<CooperativeScenario> {
+        let dir = base_dir.unwrap_or_else(|| std::env::current_dir().unwrap_or_else(|_| PathBuf::from(".")));
+        let inner = CoreCooperative::from_toml_str(text, &dir).map_err(|e| sim_err(py, e, None))?;
+        Ok(CooperativeScenario { inner })
+    }
+
+    /// Reads and validates a cooperative scenario from a dict of the file's structure.
+    ///
+    /// Parameters
+    /// ----------
+    /// d : dict
+    /// base_dir : str or os.PathLike, optional
+    ///
+    /// Returns
+    /// -------
+    /// CooperativeScenario
+    #[staticmethod]
+    #[pyo3(signature = (d, *, base_dir = None))]
+    fn from_dict(py: Python<'_>, d: &Bound<'_, PyMapping>, base_dir: Option<PathBuf>) -> PyResult<CooperativeScenario> {
+        let table = table_from_mapping(py, "", d)?;
+        let dir = base_dir.unwrap_or_else(|| std::env::current_dir().unwrap_or_else(|_| PathBuf::from(".")));
+        let text = toml::to_string(&table).unwrap_or_default();
+        let inner = CoreCooperative::from_table(&table, &dir, &text).map_err(|e| sim_err(py, e, None))?;
+        Ok(CooperativeScenario { inner })
+    }
+
+    /// A copy with fields changed, validated once at the end.
+    ///
+    /// Parameters
+    /// ----------
+    /// changes : dict
+    ///     Dotted paths to new values (``{"load.squeeze": 10.0, "arms.arm1.kd": 12.0}``); an arm
+    ///     by its name (``arms.arm1.kd``) or index (``arms.0.kd``, ``arms[0].kd``); ``None``
+    ///     removes a field so that its default applies.
+    ///
+    /// Returns
+    /// -------
+    /// CooperativeScenario
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     Every path that does not resolve (an arm that does not exist: the message names the
+    ///     arms), or every mistake of the result (an unknown field: the message names the fields).
+    fn with_values(&self, py: Python<'_>, changes: &Bound<'_, PyMapping>) -> PyResult<CooperativeScenario> {
+        let mut list = Vec::new();
+        for item in changes.items()?.iter() {
+            let (k, v): (String, Bound<'_, PyAny>) = item.extract()?;
+            let value = if v.is_none() { None } else { Some(to_toml(py, &k, &v)?) };
+            list.push((k, value));
+        }
+        let inner = self.inner.with_values(&list).map_err(|e| sim_err(py, e, None))?;
+        Ok(CooperativeScenario { inner })
+    }
+
+    /// The value at a dotted path (arms by name or index), every default filled in, or `default`.
+    ///
+    /// Parameters
+    /// ----------
+    /// path : str
+    /// default : object, optional
+    ///
+    /// Returns
+    /// -------
+    /// object
+    #[pyo3(signature = (path, default = None))]
+    fn get<'py>(&self, py: Python<'py>, path: &str, default: Option<Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyAny>> {
+        match get_field(&self.inner.table, path) {
+            Some(v) => toml_to_py(py, v),
+            None => Ok(default.unwrap_or_else(|| py.None().into_bound(py))),
+        }
+    }
+
+    /// The scenario as nested dicts, every default filled in.
+    ///
+    /// Returns
+    /// -------
+    /// dict
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        table_to_py(py, &self.inner.table)
+    }
+
+    /// The scenario as TOML text, every default filled in (reads back to an equal scenario).
+    ///
+    /// Returns
+    /// -------
+    /// str
+    fn to_toml(&self) -> String {
+        toml::to_string(&self.inner.table).unwrap_or_default()
+    }
+
+    /// The scenario's name.
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name.clone()
+    }
+
+    /// Its description.
+    #[getter]
+    fn description(&self) -> String {
+        self.inner.description.clone()
+    }
+
+    /// Final time (s).
+    #[getter]
+    fn duration(&self) -> f64 {
+        self.inner.duration
+    }
+
+    /// Seed of the sensors' noise.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.inner.seed
+    }
+
+    /// The directory relative paths resolve against.
+    #[getter]
+    fn base_dir(&self) -> PathBuf {
+        self.inner.base_dir.clone()
+    }
+
+    /// The arms' names, in order.
+    #[getter]
+    fn arm_names(&self) -> Vec<String> {
+        self.inner.arm_names()
+    }
+
+    /// ``"planar"`` or ``"spatial"``.
+    #[getter]
+    fn space(&self) -> &'static str {
+        self.inner.space.name()
+    }
+
+    fn __repr__(&self) -> String {
+        format!("CooperativeScenario(name={:?}, arms={:?}, controller={:?}, duration={:?})", self.inner.name, self.inner.arm_names(), self.inner.controller, self.inner.duration)
+    }
+}
+
+/// The registry's kinds of cooperative scenarios (``adaptarm.kinds.cooperative_registry()`` reads
+/// it): for every field of a cooperative file that names a kind (``"arms.kind"``,
+/// ``"controller.kind"``, ``"object.trajectory.kind"``, ...), its kinds with their summaries,
+/// required and optional fields and defaults. The cooperative reader validates against these lists.
+///
+/// Returns
+/// -------
+/// dict
+///
+/// Examples
+/// --------
+/// >>> [k["name"] for k in adaptarm._core.cooperative_kinds()["object.trajectory.kind"]]
+/// ['circle_tilt', 'hold', 'waypoints']
+#[pyfunction]
+fn cooperative_kinds(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let out = PyDict::new(py);
+    for cat in cooperative_registry() {
+        let list = pyo3::types::PyList::empty(py);
+        for k in cat.kinds {
+            let d = PyDict::new(py);
+            d.set_item("name", k.name)?;
+            d.set_item("summary", k.summary)?;
+            d.set_item("required", k.required.to_vec())?;
+            d.set_item("optional", k.optional.to_vec())?;
+            list.append(d)?;
+        }
+        out.set_item(cat.field, list)?;
+    }
+    Ok(out)
+}
+
+/// A cooperative scenario from a Python object: a `CooperativeScenario`, a path to a file with
+/// `[[arms]]` or such a mapping; `None` for anything else (a one-arm scenario).
+fn scenario_of(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Option<CoreCooperative>> {
+    if let Ok(s) = obj.cast::<CooperativeScenario>() {
+        return Ok(Some(s.get().inner.clone()));
+    }
     let Some((table, text, dir)) = cooperative_table(py, obj)? else { return Ok(None) };
-    let scenario = CooperativeScenario::from_table(&table, &dir, &text).map_err(|e| sim_err(py, e, None))?;
+    CoreCooperative::from_table(&table, &dir, &text).map(Some).map_err(|e| sim_err(py, e, None))
+}
+
+/// Runs `obj` with the cooperative engine when it is a cooperative scenario (a
+/// `CooperativeScenario`, a path to a file, or a mapping, with `[[arms]]`); `None` for anything
+/// else (a one-arm scenario).
+pub(crate) fn simulate_cooperative(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Option<Run>> {
+    let Some(scenario) = scenario_of(py, obj)? else { return Ok(None) };
+    let text = scenario.text.clone();
     let result = py.detach(|| std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| scenario.run())));
     match result {
         Ok(Ok(run)) => Ok(Some(Run::from_core(run, Some(text)))),
@@ -226,8 +460,7 @@ pub(crate) fn simulate_cooperative(py: Python<'_>, obj: &Bound<'_, PyAny>) -> Py
 #[pyfunction]
 #[pyo3(signature = (scenario))]
 fn cooperative_plant(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResult<CooperativePlant> {
-    let (table, text, dir) = cooperative_table(py, scenario)?.ok_or_else(|| PyValueError::new_err("cooperative_plant takes a cooperative scenario: a path to a TOML file or a dict with [[arms]]"))?;
-    let s = CooperativeScenario::from_table(&table, &dir, &text).map_err(|e| sim_err(py, e, None))?;
+    let s = scenario_of(py, scenario)?.ok_or_else(|| PyValueError::new_err("cooperative_plant takes a cooperative scenario: a CooperativeScenario, a path to a TOML file or a dict with [[arms]]"))?;
     let plant = s.plant().map_err(|e| sim_err(py, e, None))?;
     Ok(CooperativePlant { inner: Mutex::new(plant), arms: s.plant_arms_public(), seeds: s.arms.iter().map(|a| a.posture.clone()).collect(), space: s.space })
 }
@@ -252,6 +485,8 @@ fn cooperative_table(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Option<
 /// Registers the class and the function.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<CooperativePlant>()?;
+    m.add_class::<CooperativeScenario>()?;
+    m.add_function(wrap_pyfunction!(cooperative_kinds, m)?)?;
     m.add_function(wrap_pyfunction!(za91_coop_plant, m)?)?;
     m.add_function(wrap_pyfunction!(cooperative_plant, m)?)?;
     Ok(())

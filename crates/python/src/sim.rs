@@ -88,7 +88,7 @@ fn scenario_error(py: Python<'_>, message: String, mistakes: &[CoreMistake]) -> 
     err
 }
 
-fn one_mistake(py: Python<'_>, path: &str, given: String, allowed: &str) -> PyErr {
+pub(crate) fn one_mistake(py: Python<'_>, path: &str, given: String, allowed: &str) -> PyErr {
     let m = CoreMistake { path: path.into(), given, allowed: allowed.into() };
     let msg = format!("the scenario has 1 mistake:\n  - {m}");
     scenario_error(py, msg, &[m])
@@ -142,7 +142,7 @@ fn stopped(py: Python<'_>, msg: String, kind: &str, t: f64, run: CoreRun, scenar
 const MAX_DEPTH: usize = 16;
 
 /// A Python value as a TOML value; `None` inside a mapping means "leave the key out".
-fn to_toml(py: Python<'_>, path: &str, obj: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+pub(crate) fn to_toml(py: Python<'_>, path: &str, obj: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
     let depth = path.matches(['.', '[']).count();
     if depth > MAX_DEPTH {
         return Err(one_mistake(py, path, "a value nested too deeply".into(), &format!("at most {MAX_DEPTH} levels of lists and tables")));
@@ -214,7 +214,7 @@ pub(crate) fn table_from_mapping(py: Python<'_>, path: &str, m: &Bound<'_, PyMap
     Ok(table)
 }
 
-fn toml_to_py<'py>(py: Python<'py>, v: &toml::Value) -> PyResult<Bound<'py, PyAny>> {
+pub(crate) fn toml_to_py<'py>(py: Python<'py>, v: &toml::Value) -> PyResult<Bound<'py, PyAny>> {
     Ok(match v {
         toml::Value::String(s) => PyString::new(py, s).into_any(),
         toml::Value::Integer(i) => i.into_pyobject(py)?.into_any(),
@@ -229,7 +229,7 @@ fn toml_to_py<'py>(py: Python<'py>, v: &toml::Value) -> PyResult<Bound<'py, PyAn
     })
 }
 
-fn table_to_py<'py>(py: Python<'py>, t: &toml::Table) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn table_to_py<'py>(py: Python<'py>, t: &toml::Table) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     for (k, v) in t {
         d.set_item(k, toml_to_py(py, v)?)?;

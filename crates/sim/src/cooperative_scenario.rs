@@ -86,7 +86,7 @@ use crate::cooperative::{holding_configuration, planar_rod_arm, CooperativePlant
 use crate::disturbance::{Disturbance, SinusoidDisturbance};
 use crate::error::SimError;
 use crate::passivity::MonitorConfig;
-use crate::registry::{with_defaults, CoopArmKind, CoopControllerKind, CoopLawKind, CoopReferenceKind, CoopRobustKind, Kind, ObjectTrajectoryKind, COOP_ARM_FIELDS};
+use crate::registry::{drop_stale_defaults, with_defaults, CoopArmKind, CoopControllerKind, CoopLawKind, CoopReferenceKind, CoopRobustKind, Kind, ObjectTrajectoryKind, COOP_ARM_FIELDS};
 use crate::sensor::{Bias, Delay, GaussianNoise, LowPass, Quantisation, SensorChain};
 use crate::toml_reader::{show, Check, PerJoint, Rule, Section};
 
@@ -321,6 +321,30 @@ fn arm_name_of(arms: &[toml::Value], i: usize) -> String {
     arms[i].get("name").and_then(|v| v.as_str()).map(String::from).unwrap_or_else(|| format!("arm{}", i + 1))
 }
 
+/// The value at the dotted `path` of a cooperative scenario's table (arms as in [`set_field`]),
+/// if there is one.
+pub fn get_field<'a>(table: &'a toml::Table, path: &str) -> Option<&'a toml::Value> {
+    let normal = path.replace('[', ".").replace(']', "");
+    let parts: Vec<&str> = normal.split('.').collect();
+    let mut cur: Option<&toml::Value> = None;
+    let mut tab = Some(table);
+    let mut i = 0;
+    while i < parts.len() {
+        let part = parts[i];
+        if i == 0 && part == "arms" && parts.len() > 1 {
+            let arms = table.get("arms")?.as_array()?;
+            let k = (0..arms.len()).position(|k| arm_name_of(arms, k) == parts[1]).or_else(|| parts[1].parse::<usize>().ok().filter(|k| *k < arms.len()))?;
+            cur = Some(&arms[k]);
+            i += 2;
+        } else {
+            cur = tab?.get(part);
+            i += 1;
+        }
+        tab = cur.and_then(|v| v.as_table());
+    }
+    cur
+}
+
 /// Sets the field at the dotted `path` of a cooperative scenario's table to `value` (`None`
 /// removes it, so that its default applies). A field of an arm is `arms.<name>.<field>` (by the
 /// arm's `name`, `arm1`, `arm2`, ... when it has none), `arms.<index>.<field>` (from 0) or
@@ -521,6 +545,7 @@ impl CooperativeScenario {
         if !mistakes.is_empty() {
             return Err(SimError::Invalid { mistakes });
         }
+        drop_stale(&mut table);
         let text = toml::to_string(&table).unwrap_or_default();
         Self::from_table(&table, &self.base_dir, &text)
     }
@@ -793,6 +818,39 @@ fn arm_kind_fields() -> Vec<&'static str> {
     out
 }
 
+/// `fields` and, when they hold `key` (a kind field of the section, `"reference"`), every field
+/// the kinds of `K` use.
+fn with_fields_of<K: Kind>(mut fields: Vec<&'static str>, key: &str) -> Vec<&'static str> {
+    if fields.contains(&key) {
+        for k in K::ALL {
+            for f in k.required().iter().chain(k.optional()) {
+                if !fields.contains(f) {
+                    fields.push(f);
+                }
+            }
+        }
+    }
+    fields
+}
+
+/// Removes from the sections of `table` the fields their kinds do not use that hold another
+/// kind's default (what a scenario with every default filled in carries from an earlier kind),
+/// so that changing a kind alone stays valid.
+fn drop_stale(table: &mut toml::Table) {
+    if let Some(toml::Value::Table(t)) = table.get_mut("controller") {
+        drop_stale_defaults::<CoopControllerKind>(t, "kind", Some(CoopControllerKind::Za91));
+        drop_stale_defaults::<CoopReferenceKind>(t, "reference", Some(CoopReferenceKind::Consistent));
+    }
+    if let Some(toml::Value::Table(t)) = table.get_mut("adaptation") {
+        drop_stale_defaults::<CoopLawKind>(t, "kind", Some(CoopLawKind::Gradient));
+    }
+    if let Some(toml::Value::Table(o)) = table.get_mut("object") {
+        if let Some(toml::Value::Table(t)) = o.get_mut("trajectory") {
+            drop_stale_defaults::<ObjectTrajectoryKind>(t, "kind", None);
+        }
+    }
+}
+
 /// `["kind"]` and the fields a kind of the registry uses: a section's allowed fields.
 fn kind_and_fields<K: Kind>(kind: K) -> Vec<&'static str> {
     std::iter::once("kind").chain(kind.required().iter().copied()).chain(kind.optional().iter().copied()).collect()
@@ -1002,7 +1060,7 @@ fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path, text: &str) -> Opt
     let ct = top.table(c, "controller").unwrap_or(&empty);
     let cs = Section::new("controller", ct);
     let controller_kind = cs.kind::<CoopControllerKind>(c, "kind", false).unwrap_or(CoopControllerKind::Za91);
-    cs.unknown(c, &kind_and_fields(controller_kind));
+    cs.unknown(c, &with_fields_of::<CoopReferenceKind>(kind_and_fields(controller_kind), "reference"));
     let controller = controller_kind.name().to_string();
     let reference_kind = cs.kind::<CoopReferenceKind>(c, "reference", false).unwrap_or(CoopReferenceKind::Consistent);
     cs.kind_fields(c, "reference", reference_kind, &["clik_gain"]);
@@ -1015,7 +1073,7 @@ fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path, text: &str) -> Opt
     let at = top.table(c, "adaptation").unwrap_or(&empty);
     let asec = Section::new("adaptation", at);
     let law_kind = asec.kind::<CoopLawKind>(c, "kind", false).unwrap_or(CoopLawKind::Gradient);
-    asec.unknown(c, &kind_and_fields(law_kind));
+    asec.unknown(c, &with_fields_of::<CoopRobustKind>(kind_and_fields(law_kind), "robust"));
     let adapt = law_kind == CoopLawKind::Gradient;
     let robust_kind = asec.kind::<CoopRobustKind>(c, "robust", false).unwrap_or(CoopRobustKind::None);
     if adapt {

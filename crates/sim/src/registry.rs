@@ -281,9 +281,9 @@ kinds! {
     /// The cooperative controller (`controller.kind` of a cooperative scenario).
     pub enum CoopControllerKind ("controller.kind") {
         /// Zribi & Ahmad 1991, Theorem 1 (the project's reconstruction).
-        Za91 = "za91", "Zribi & Ahmad 1991, Theorem 1 (the project's reconstruction): object Slotine-Li wrench W_d = Y_o a_o^ - K_o s_o split by the load distribution plus the squeeze, arm torques Y_i a_i^ - K_i s_i + J_i^T F_id (adaptive)", required [], optional ["reference", "clik_gain", "damping"], defaults [("reference", "\"consistent\""), ("damping", "0.0")];
+        Za91 = "za91", "Zribi & Ahmad 1991, Theorem 1 (the project's reconstruction): object Slotine-Li wrench W_d = Y_o a_o^ - K_o s_o split by the load distribution plus the squeeze, arm torques Y_i a_i^ - K_i s_i + J_i^T F_id (adaptive)", required [], optional ["reference", "damping"], defaults [("reference", "\"consistent\""), ("damping", "0.0")];
         /// Zero torque.
-        None = "none", "zero torque on every joint (plant checks: the object falls with the arms); za91's fields are accepted and unused, so a file switches with one change", required [], optional ["reference", "clik_gain", "damping"];
+        None = "none", "zero torque on every joint (plant checks: the object falls with the arms); za91's fields are accepted and unused, so a file switches with one change", required [], optional ["reference", "damping"];
     }
 }
 
@@ -315,7 +315,7 @@ kinds! {
     /// arm and one for the object.
     pub enum CoopLawKind ("adaptation.kind") {
         /// The gradient law.
-        Gradient = "gradient", "gradient laws a_i^' = -Gamma_i Y_i^T s_i per arm and a_o^' = -Gamma_o Y_o^T s_o (gains: arms[i].gamma, object.gamma)", required [], optional ["robust", "sigma0", "m0"], defaults [("robust", "\"none\"")];
+        Gradient = "gradient", "gradient laws a_i^' = -Gamma_i Y_i^T s_i per arm and a_o^' = -Gamma_o Y_o^T s_o (gains: arms[i].gamma, object.gamma)", required [], optional ["robust"], defaults [("robust", "\"none\"")];
         /// Fixed estimates.
         None = "none", "no adaptation: the estimates stay at estimate_scale times the true parameters", required [], optional [];
     }

@@ -160,7 +160,7 @@ fn the_reader_takes_its_kinds_and_fields_from_the_registry() {
     }
     // a field of another trajectory kind is refused, naming the kind's own
     let err = s.with_values(&changes(&[("object.trajectory.kind", "\"hold\"")])).unwrap_err();
-    let m = err.mistakes().iter().find(|m| m.path == "object.trajectory.radius").unwrap_or_else(|| panic!("{err}"));
+    let m = err.mistakes().iter().find(|m| m.path == "object.trajectory.tilt").unwrap_or_else(|| panic!("{err}"));
     assert!(m.allowed.contains("kind, start"), "{m}");
     // every trajectory kind validates with the fields the registry requires
     for k in ObjectTrajectoryKind::ALL {

@@ -892,7 +892,7 @@ impl LoopController for CooperativeController {
     /// `object_pose_error` (`e_o`), `s_object`, `s_arms`, `qd_ref` and `qdd_ref` (`q'_ir`,
     /// `q''_ir`), `wrench_desired` (`F_d`, N m), `internal_wrench_desired` (`F_int^d`),
     /// `object_wrench_desired` (`W_d`), `reference_mismatch` (`G_i^T nu_r - J_i q'_ir`, N m),
-    /// `dissipation` (`D`), `q_plan` (joint variant) and `adaptation_state`.
+    /// `dissipation` (`D`), `q_meas` and `qd_meas` (the sensors' outputs the controller took), `q_plan` (joint variant) and `adaptation_state`.
     fn log_signals(&self) -> Vec<(String, usize)> {
         let (n, m, na) = (self.n, self.m, self.arms.len());
         let mut out: Vec<(String, usize)> = vec![
