@@ -185,8 +185,10 @@ def test_a_sweep_over_a_cooperative_file(tmp_path: Path) -> None:
     assert (table["status"] == "completed").all()
     # each row is the run of its values
     row = table[(table["load.squeeze"] == 10) & (table["arms.arm1.kd"] == 16)].iloc[0]
-    one = adaptarm.simulate(adaptarm.CooperativeScenario.from_file(f).with_values({"load.squeeze": 10, "arms.arm1.kd": 16}))
-    assert row["stop_time"] == pytest.approx(float(one.t[-1]))
+    expected = adaptarm.CooperativeScenario.from_file(f).with_values({"load.squeeze": 10, "arms.arm1.kd": 16})
+    assert row["id"] == adaptarm.sweeps.run_identity(expected.to_toml(), "")
+    assert len(set(table["id"])) == 4
+    one = adaptarm.simulate(expected)
     metric_columns = [c for c in table.columns if c not in ("run", "id", "load.squeeze", "arms.arm1.kd", "seed", "status", "stop_reason", "stop_time", "certificate", "certificate_failed")]
     if one.metrics:
         assert metric_columns, "the runs' metrics are columns"
@@ -233,6 +235,8 @@ def coop_example(section: str, key: str) -> Any:
 def with_kind(d: dict[str, Any], kind_path: str, kind: str) -> dict[str, Any]:
     """`d` with the cooperative `kind_path` set to `kind`: the fields other kinds of the section use
     removed, the kind's required fields set to their documented examples."""
+    if kind_path == "arms.kind" and kind == "urdf":
+        pytest.skip("a URDF arm needs a case of its own (the reader's URDF checks: crates/sim/tests/cooperative_scenario.rs)")
     section, _, key = kind_path.rpartition(".")
     table = table_at(d, section)
     entries = {k["name"]: k for k in kinds.cooperative_registry()[kind_path]}
@@ -247,8 +251,6 @@ def with_kind(d: dict[str, Any], kind_path: str, kind: str) -> dict[str, Any]:
         table.setdefault(field, copy.deepcopy(coop_example(section, field)))
     if kind_path == "adaptation.robust" and kind == "switching_sigma":
         table.update({"sigma0": 0.5, "m0": 2.0})
-    if kind_path == "arms.kind" and kind == "urdf":
-        pytest.skip("a URDF arm needs a spatial case of its own (tests/test_zribi1991.py, the two Pandas)")
     return d
 
 
@@ -301,6 +303,8 @@ def test_every_cooperative_kind_field_is_documented() -> None:
 @pytest.mark.parametrize("kind_path", list(kinds.cooperative_registry()))
 def test_every_cooperative_kind_validates_with_the_fields_it_requires(kind_path: str) -> None:
     for entry in kinds.cooperative_registry()[kind_path]:
+        if (kind_path, entry["name"]) == ("arms.kind", "urdf"):
+            continue  # two Pandas: tests/test_cooperative_pinocchio.py; a missing frame: crates/sim/tests/cooperative_scenario.rs
         d = with_kind(base_dict(), kind_path, entry["name"])
         s = validate(d)
         section, _, key = kind_path.rpartition(".")

@@ -602,7 +602,7 @@ def _sweep(args: argparse.Namespace) -> int:
     print()
     print(outcome.report)
     print("wrote: " + ", ".join(str(p) for p in outcome.files))
-    return 0 if outcome.best is not None else 1
+    return 0 if outcome.best is not None or outcome.metric is None else 1
 
 
 def _scenario(args: argparse.Namespace) -> int:

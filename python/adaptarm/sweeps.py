@@ -1101,7 +1101,7 @@ class _Store:
         assert self.folder is not None
         return self.folder / "chunks"
 
-    def open(self, definition: Sweep, *, restart: bool, metric: str) -> None:
+    def open(self, definition: Sweep, *, restart: bool, metric: str | None) -> None:
         """Checks that the folder holds this base scenario (or nothing), records the definition."""
         if self.folder is None:
             return
@@ -1321,6 +1321,8 @@ class Outcome:
         The best run's row.
     report : str
         The text of ``report.md``.
+    metric : str or None
+        What the best run was chosen by (None: no metric, no best run).
     """
 
     total: int = 0
@@ -1331,6 +1333,7 @@ class Outcome:
     files: list[Path] = field(default_factory=list)
     best: Any = None
     report: str = ""
+    metric: str | None = DEFAULT_METRIC
 
 
 def sweep(
@@ -1344,7 +1347,7 @@ def sweep(
     folder: str | os.PathLike[str] | None = None,
     backend: str | LocalBackend | RayBackend = "local",
     address: str | None = None,
-    metric: str = DEFAULT_METRIC,
+    metric: str | None = DEFAULT_METRIC,
     chunk: int | None = None,
     restart: bool = False,
     plots: bool = True,
@@ -1382,9 +1385,11 @@ def sweep(
         (`RayBackend`), the same results bit for bit.
     address : str, optional
         The Ray cluster (``ray://HOST:10001``); default ``RAY_ADDRESS``, else a local instance.
-    metric : str, optional
+    metric : str or None, optional
         What the best run is chosen by, smaller better (default the largest
-        ``peak_error_after`` over the joints).
+        ``peak_error_after`` over the joints). None: no best run (the table and the report
+        only); a cooperative sweep whose runs have no `DEFAULT_METRIC` takes None when the default
+        is left as it is.
     chunk : int, optional
         Runs per chunk (default: local, about 2 s of work; Ray, about four tasks per worker).
     restart : bool, optional
@@ -1445,15 +1450,22 @@ def sweep(
     )
     sunk = [out.resumed]
     out.done = out.resumed
+    # a cooperative run's metrics are its own: the default metric only where its runs have it
+    optional_metric = metric == DEFAULT_METRIC and isinstance(definition.base, CooperativeScenario)
+    chosen: list[str | None] = [metric]
     if len(finished.columns) > 1:
-        _check_metric(finished.columns, metric)
+        if optional_metric and metric not in finished.columns:
+            chosen[0] = None
+        _check_metric(finished.columns, chosen[0])
 
     def sink(ids: Sequence[str], rows: Sequence[Mapping[str, Any]]) -> None:
         store.append(ids, rows)
         sunk[0] += sum(counts[i] for i in ids)
         out.ran += len(ids)
         out.done = sunk[0]
-        _check_metric(rows[0].keys() if rows else [metric], metric)
+        if optional_metric and rows and metric not in rows[0]:
+            chosen[0] = None
+        _check_metric(rows[0].keys() if rows else [metric], chosen[0])
         display.update(sunk[0])
 
     def in_flight(n: int) -> None:
@@ -1473,7 +1485,8 @@ def sweep(
         out.seconds = time.monotonic() - t0
         raise
     table = _table(definition, store.finished())
-    best = best_run(table, metric) if len(table) else None
+    metric = out.metric = chosen[0]
+    best = best_run(table, metric) if len(table) and metric is not None else None
     out.best = best
     if store.folder is not None:
         out.files += _write_table(store.folder, table)
@@ -1483,9 +1496,9 @@ def sweep(
     return table
 
 
-def _check_metric(columns: Iterable[str], metric: str) -> None:
+def _check_metric(columns: Iterable[str], metric: str | None) -> None:
     cols = list(columns)
-    if metric not in cols:
+    if metric is not None and metric not in cols:
         metrics = [c for c in cols[cols.index("stop_time") + 1 :] if not c.startswith("certificate")] if "stop_time" in cols else cols
         raise SweepError(f"unknown metric {metric!r}; the runs have: {', '.join(metrics)} (the finished runs are kept)")
 
@@ -1516,7 +1529,7 @@ def _cell(v: Any) -> str:
     return str(v)
 
 
-def _report(definition: Sweep, table: Any, metric: str, best: Any, out: Outcome, files: Sequence[str]) -> str:
+def _report(definition: Sweep, table: Any, metric: str | None, best: Any, out: Outcome, files: Sequence[str]) -> str:
     base = definition.base
     values = definition.value_columns()
     n = len(table)
@@ -1536,6 +1549,15 @@ def _report(definition: Sweep, table: Any, metric: str, best: Any, out: Outcome,
         + f"; {out.resumed} found in the folder, {out.ran} run now in {out.seconds:.1f} s.",
         "",
     ]
+    if metric is None:
+        metrics = metric_columns(table) if len(table) else []
+        lines += [
+            "No metric chosen (`--metric`, `metric=`): no best run. The runs' metrics are the table's columns" + (f": {', '.join(metrics)}." if metrics else "."),
+            "",
+            "Files: " + ", ".join(f"`{f}`" for f in files),
+            "",
+        ]
+        return "\n".join(lines)
     explain = f"{metric} (the largest over the joints)" if f"{metric}[0]" in table.columns else metric
     if best is None:
         lines += [f"No completed run has a finite {explain}: no best run.", ""]
@@ -1581,7 +1603,7 @@ def _report(definition: Sweep, table: Any, metric: str, best: Any, out: Outcome,
     return "\n".join(lines)
 
 
-def _write_outputs(folder: Path, definition: Sweep, table: Any, metric: str, best: Any, out: Outcome, want_plots: bool) -> list[Path]:
+def _write_outputs(folder: Path, definition: Sweep, table: Any, metric: str | None, best: Any, out: Outcome, want_plots: bool) -> list[Path]:
     files: list[Path] = []
     if best is not None:
         points = definition.build()
@@ -1593,7 +1615,7 @@ def _write_outputs(folder: Path, definition: Sweep, table: Any, metric: str, bes
         files += [folder / "best.npz", folder / "best.toml"]
     from . import plots
 
-    if want_plots and len(table) and plots.available("sweep"):
+    if want_plots and metric is not None and len(table) and plots.available("sweep"):
         for pattern in ("lines_*.png", "heatmap_*.png", "histogram_*.png", "scatter_*.png"):  # of an earlier grid
             for stale in folder.glob(pattern):
                 stale.unlink(missing_ok=True)

@@ -295,6 +295,7 @@ pub fn fill_defaults(table: &toml::Table) -> toml::Table {
         }
     }
     if let Some(toml::Value::Table(t)) = out.get_mut("controller") {
+        t.entry("kind").or_insert_with(|| toml::Value::String(CoopControllerKind::Za91.name().into()));
         let mut ct = with_defaults::<CoopControllerKind>(t, "kind", Some(CoopControllerKind::Za91));
         if ct.get("kind").and_then(|v| v.as_str()) == Some(CoopControllerKind::Za91.name()) {
             ct = with_defaults::<CoopReferenceKind>(&ct, "reference", Some(CoopReferenceKind::Consistent));
@@ -302,6 +303,7 @@ pub fn fill_defaults(table: &toml::Table) -> toml::Table {
         *t = ct;
     }
     if let Some(toml::Value::Table(t)) = out.get_mut("adaptation") {
+        t.entry("kind").or_insert_with(|| toml::Value::String(CoopLawKind::Gradient.name().into()));
         let mut at = with_defaults::<CoopLawKind>(t, "kind", Some(CoopLawKind::Gradient));
         if at.get("kind").and_then(|v| v.as_str()) == Some(CoopLawKind::Gradient.name()) {
             at = with_defaults::<CoopRobustKind>(&at, "robust", Some(CoopRobustKind::None));
