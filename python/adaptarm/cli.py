@@ -9,7 +9,9 @@ tolerance, 1 when one does not, 2 for a usage error or a model that cannot be lo
 ``adaptarm run FILE [--out DIR] [--plant mujoco]`` runs a scenario file, prints its metrics and
 certificate, and saves the run (``.npz``) and its plots (PNG) in DIR. ``--plant mujoco`` runs the
 scenario's controller against MuJoCo instead of adaptarm's own plant (`adaptarm.mujoco_plant`;
-``reproduce`` and ``compare`` take it too).
+``reproduce`` and ``compare`` take it too). ``--set PATH=VALUE`` changes a field; in a cooperative
+file (``[[arms]]``) a field of an arm is ``arms.<name>.<field>`` or ``arms.<index>.<field>``
+(``--set arms.arm1.kd=12``).
 
 ``adaptarm reproduce NAME [--out DIR]`` reproduces a paper's simulation (`adaptarm.reproduce`,
 ``--list`` names them): ``kelly1989`` runs the KCO89 reference case (the scenario that ships with
@@ -26,6 +28,9 @@ with each controller (gains derived from the file's, shared gains equal: see
 file for any URDF that runs as it is (`adaptarm.templates.scenario_template`); ``adaptarm scenario
 --format-doc`` prints the reference of the scenario format (``docs/scenario-format.md``,
 `adaptarm.docs.scenario_format`).
+
+``adaptarm kinds [--cooperative] [--json]`` lists the registry of kinds: every kind a scenario can
+name, with a line of description and its fields (single-arm scenarios, then cooperative ones).
 
 Exit status of the simulation commands: 0 when the runs complete (and, for ``reproduce``, the
 paper's facts and the certificate hold), 1 when a run stops early or a check fails, 2 for a

@@ -1465,7 +1465,8 @@ def sweep(
         out.done = sunk[0]
         if optional_metric and rows and metric not in rows[0]:
             chosen[0] = None
-        _check_metric(rows[0].keys() if rows else [metric], chosen[0])
+        if rows:
+            _check_metric(rows[0].keys(), chosen[0])
         display.update(sunk[0])
 
     def in_flight(n: int) -> None:
