@@ -13,6 +13,9 @@
 //! * [`base_parameters`]: a numerical minimal parameter set and its regressor.
 //! * [`identification`]: least-squares base parameters from measured motion and torque.
 //! * [`closed_form`]: the KCO89 and PT01 two-link arms.
+//! * [`spatial_real`], [`aba_real`], [`regressor_real`]: the ABA and the Slotine-Li regressor (full
+//!   or base form) written over [`Real`], for runs in SIMD lanes; the `f64` instance gives the bits
+//!   of [`aba`] and [`regressor`].
 //!
 //! Every algorithm takes the model by shared reference and writes into a caller-owned
 //! [`Workspace`]; none allocates after set-up.
@@ -39,6 +42,9 @@ mod tree_dynamics;
 pub mod closed_form;
 pub mod base_parameters;
 pub mod identification;
+pub mod spatial_real;
+pub mod aba_real;
+pub mod regressor_real;
 
 pub use dynamics::Dynamics;
 pub use error::DynamicsError;
@@ -46,4 +52,7 @@ pub use frames::{Frame, FrameKind, Reference};
 pub use model::{ExtraParameters, InertiaCheck, Joint, JointKind, Model};
 pub use workspace::Workspace;
 pub use real::{LaneMask, Lanes, Real};
+pub use aba_real::aba_real;
+pub use regressor_real::{base_column_map, project_real, slotine_li_real};
+pub use spatial_real::{BodyParameters, RealWorkspace};
 pub use closed_form::{Kco89Arm, Pt01Arm};

@@ -1,0 +1,160 @@
+//! Forward dynamics by the articulated-body algorithm over a [`Real`] number type: the ABA of
+//! aba.rs on `f64` or on SIMD lanes of independent runs of one tree (each lane with its own state,
+//! torque and body numbers; the kinematics shared).
+//!
+//! # Math
+//!
+//! Table 7.1 of Featherstone 2008 in world coordinates, exactly as aba.rs (which see):
+//!
+//! ```text
+//! forward:   ^iX_0 = X_J(q_i) X_T,i ^pX_0;  S_i = ^0X_i S_i,body;  v_i = v_p + S_i q'_i
+//!            c_i = v_i x S_i q'_i;  I^A_i = ^iX_0^T I_i ^iX_0;  p^A_i = v_i x* I^A_i v_i
+//! backward:  U_i = I^A_i S_i;  D_i = S_i^T U_i + I_a,i
+//!            u_i = tau_i - F_v,i q'_i - F_c,i sign(q'_i) - S_i^T p^A_i
+//!            I^A_p += I^A_i - U_i D_i^-1 U_i^T;  p^A_p += p^A_i + I^a_i c_i + U_i D_i^-1 u_i
+//! forward:   a'_i = a_p + c_i  (a_root = -g);  q''_i = D_i^-1 (u_i - U_i^T a'_i);  a_i = a'_i + S_i q''_i
+//! ```
+//!
+//! # Bit-identity
+//!
+//! The operations and their order are those of aba.rs, so [`aba_real`] on `f64` gives the bits of
+//! `Dynamics::forward_dynamics` of a `Model` (crates/dynamics/tests/real_algorithms.rs checks it on
+//! the Panda, UR5, Baxter and random trees), and each lane of a [`crate::Lanes`] instance the bits
+//! of the `f64` instance for that lane's inputs. The one difference is the singular case: aba.rs
+//! returns at the first `D_i <= 0` (from the leaves), the lanes cannot, so [`aba_real`] finishes
+//! every lane and returns a mask of the lanes that had one (their `q''` is then no result).
+//!
+//! # References
+//!
+//! Featherstone 2008, *Rigid Body Dynamics Algorithms*, ch. 7.3, table 7.1; Pinocchio's
+//! `abaWorldConvention`; IEEE 754-2019, section 5.4 (why the lanes give the scalar bits).
+
+use crate::error::DynamicsError;
+use crate::model::{AxisKind, Joint, JointKind, Model};
+use crate::real::Real;
+use crate::spatial_real::{
+    check_len, gravity_motion, joint_transform, splat3, ArticulatedInertia, BodyParameters, Motion, RealWorkspace, Transform,
+};
+
+/// `^0X_i S_i`: the joint's motion subspace in world coordinates (aba.rs's `world_subspace`).
+#[inline(always)]
+fn world_subspace<R: Real>(joint: &Joint, x_world: &Transform<R>) -> Motion<R> {
+    let axis = match joint.axis_kind {
+        AxisKind::X => x_world.rot.row(0).transpose(),
+        AxisKind::Y => x_world.rot.row(1).transpose(),
+        AxisKind::Z => x_world.rot.row(2).transpose(),
+        AxisKind::General => x_world.rot.tr_mul(&splat3::<R>(&joint.axis)),
+    };
+    match joint.kind {
+        JointKind::Revolute => Motion::new(axis, x_world.trans.cross(&axis)),
+        JointKind::Prismatic => Motion::new(nalgebra::Vector3::zeros(), axis),
+    }
+}
+
+/// `q'' = H^-1 (tau - C q' - G - F(q'))` into `qdd` by the ABA, for the tree `model` with the body
+/// numbers `params` (lane by lane), in the scratch space `ws`; returns the lanes whose mass matrix
+/// is not positive definite (some pivot `D_i` not positive, or NaN), whose `qdd` is no result.
+///
+/// No allocation; no finiteness check of the inputs (a non-finite input gives non-finite outputs
+/// or a singular lane, as in aba.rs).
+///
+/// # Errors
+///
+/// [`DynamicsError::Shape`] if a slice is not `model.dof()` long or `params` / `ws` were made for
+/// another number of bodies.
+#[inline(always)]
+pub fn aba_real<R: Real>(
+    model: &Model,
+    params: &BodyParameters<R>,
+    ws: &mut RealWorkspace<R>,
+    q: &[R],
+    qd: &[R],
+    tau: &[R],
+    qdd: &mut [R],
+) -> Result<R::Mask, DynamicsError> {
+    let n = model.dof();
+    check_len("q", q, n)?;
+    check_len("qd", qd, n)?;
+    check_len("tau", tau, n)?;
+    check_len("qdd", qdd, n)?;
+    check_len("params.inertia", &params.inertia, n)?;
+    check_len("params.rotor_inertia", &params.rotor_inertia, n)?;
+    check_len("params.viscous", &params.viscous, n)?;
+    check_len("params.coulomb", &params.coulomb, n)?;
+    check_len("workspace", &ws.x_world, n)?;
+    Ok(aba_real_into(model, params, ws, q, qd, tau, qdd))
+}
+
+/// [`aba_real`] without the length checks.
+#[inline(always)]
+pub(crate) fn aba_real_into<R: Real>(
+    model: &Model,
+    params: &BodyParameters<R>,
+    ws: &mut RealWorkspace<R>,
+    q: &[R],
+    qd: &[R],
+    tau: &[R],
+    qdd: &mut [R],
+) -> R::Mask {
+    let n = model.dof();
+    for (i, joint) in model.joints.iter().enumerate() {
+        // ^iX_0 = X_J(q_i) X_T,i ^pX_0;  S_i = ^0X_i S_i,body
+        let x_up = joint_transform(joint, q[i]);
+        let (x_world, v_p) = match joint.parent {
+            Some(p) => (x_up.compose(&ws.x_world[p]), ws.v[p]),
+            None => (x_up, Motion::zero()),
+        };
+        let s = world_subspace(joint, &x_world);
+        // v_i = v_p + S_i q'_i;  c_i = v_i x S_i q'_i  (kept in `a` until the last pass)
+        let s_qd = s.scale(qd[i]);
+        let v = v_p + s_qd;
+        ws.a[i] = v.cross_motion(&s_qd);
+        // I^A_i = ^iX_0^T I_i ^iX_0;  p^A_i = v_i x* I^A_i v_i
+        let inertia = params.inertia[i].transform_to_parent(&x_world);
+        ws.f[i] = v.cross_force(&inertia.mul_motion(&v));
+        ws.ia[i] = ArticulatedInertia::from_rigid(&inertia);
+        ws.v[i] = v;
+        ws.proj[i] = s;
+        ws.x_world[i] = x_world;
+    }
+    let zero = R::zero();
+    let mut singular = zero.lt(zero);
+    for i in (0..n).rev() {
+        let joint = &model.joints[i];
+        let s = ws.proj[i];
+        // U_i = I^A_i S_i;  D_i = S_i^T U_i + I_a,i
+        let u_col = ws.ia[i].mul_motion(&s);
+        let d = s.dot(&u_col) + params.rotor_inertia[i];
+        // not D_i > 0 (NaN too)
+        singular = R::mask_or(singular, R::mask_not(d.gt(zero)));
+        let d_inv = R::one() / d;
+        // u_i = tau_i - F_v,i q'_i - F_c,i sign(q'_i) - S_i^T p^A_i  (kept in `qdd` until the last pass)
+        let u = tau[i] - params.viscous[i] * qd[i] - params.coulomb[i] * qd[i].sign() - s.dot(&ws.f[i]);
+        qdd[i] = u;
+        ws.d_inv[i] = d_inv;
+        ws.u_aba[i] = u_col;
+        if let Some(p) = joint.parent {
+            // I^a_i = I^A_i - U_i D_i^-1 U_i^T;  p^a_i = p^A_i + I^a_i c_i + U_i D_i^-1 u_i
+            let ia = ws.ia[i].sub_outer(&u_col, d_inv);
+            let pa = ws.f[i] + ia.mul_motion(&ws.a[i]) + u_col.scale(u * d_inv);
+            // I^A_p += I^a_i;  p^A_p += p^a_i
+            ws.ia[p] += ia;
+            ws.f[p] += pa;
+        }
+    }
+    let a_root = gravity_motion::<R>(model);
+    for (i, joint) in model.joints.iter().enumerate() {
+        // a'_i = a_p + c_i
+        let a_p = match joint.parent {
+            Some(p) => ws.a[p],
+            None => a_root,
+        };
+        let a = a_p + ws.a[i];
+        // q''_i = D_i^-1 (u_i - U_i^T a'_i)
+        let qdd_i = (qdd[i] - a.dot(&ws.u_aba[i])) * ws.d_inv[i];
+        qdd[i] = qdd_i;
+        // a_i = a'_i + S_i q''_i
+        ws.a[i] = a + ws.proj[i].scale(qdd_i);
+    }
+    singular
+}

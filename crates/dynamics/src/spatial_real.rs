@@ -1,0 +1,515 @@
+//! Spatial (6-D) algebra and joint kinematics over a [`Real`] number type, for the scalar-generic
+//! tree algorithms (aba_real.rs, regressor_real.rs): the same operations as spatial.rs and the
+//! `Joint` methods of model.rs, in the same order, on `f64` or on SIMD lanes of independent runs.
+//!
+//! A model's constants (joint placements, axes, gravity) stay `f64` and are splatted into every
+//! lane where they meet a variable, so the `f64` instance of each function computes the bits of
+//! its spatial.rs / model.rs counterpart, and each lane of a [`crate::Lanes`] instance the bits
+//! of the `f64` instance (the rules of [`crate::real`]). The products and sums of nalgebra's
+//! fixed-size matrices are generic code whose order depends on the dimensions only, not on the
+//! number type, so `Matrix3<R> * Vector3<R>` adds the same products in the same order as
+//! `Matrix3<f64> * Vector3<f64>`.
+//!
+//! # Math
+//!
+//! As spatial.rs (Featherstone's convention, motions `(w, v)`, forces `(n, f)`):
+//!
+//! ```text
+//! X m      = (E w,  E (v - r x w))          X^-1 m = (E^T w,  E^T v + r x E^T w)
+//! m1 x m2  = (w1 x w2,  w1 x v2 + v1 x w2)  m x* f = (w x n + v x f,  w x f)
+//! I m      = (I_o w + h x v,  m v - h x w)
+//! ```
+//!
+//! # References
+//!
+//! Featherstone 2008, *Rigid Body Dynamics Algorithms*, ch. 2; IEEE 754-2019, section 5.4.
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::error::DynamicsError;
+use crate::model::{AxisKind, Joint, JointKind, Model};
+use crate::real::Real;
+use crate::regressor_real::Block;
+use crate::spatial;
+
+/// A constant vector in every lane.
+#[inline(always)]
+pub fn splat3<R: Real>(v: &Vector3<f64>) -> Vector3<R> {
+    Vector3::new(R::splat(v.x), R::splat(v.y), R::splat(v.z))
+}
+
+/// A constant matrix in every lane.
+#[inline(always)]
+pub fn splat33<R: Real>(m: &Matrix3<f64>) -> Matrix3<R> {
+    m.map(R::splat)
+}
+
+/// A spatial motion vector `(w, v)` over `R` (spatial.rs's `Motion`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Motion<R: Real> {
+    /// Angular part `w`.
+    pub ang: Vector3<R>,
+    /// Linear part `v`.
+    pub lin: Vector3<R>,
+}
+
+/// A spatial force vector `(n, f)` over `R` (spatial.rs's `Force`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Force<R: Real> {
+    /// Moment `n` about the frame origin.
+    pub ang: Vector3<R>,
+    /// Linear force `f`.
+    pub lin: Vector3<R>,
+}
+
+impl<R: Real> Motion<R> {
+    /// The zero motion.
+    #[inline(always)]
+    pub fn zero() -> Self {
+        Motion { ang: Vector3::zeros(), lin: Vector3::zeros() }
+    }
+
+    /// `(ang, lin)`.
+    #[inline(always)]
+    pub fn new(ang: Vector3<R>, lin: Vector3<R>) -> Self {
+        Motion { ang, lin }
+    }
+
+    /// A constant motion in every lane.
+    #[inline(always)]
+    pub fn splat(m: &spatial::Motion) -> Self {
+        Motion { ang: splat3(&m.ang), lin: splat3(&m.lin) }
+    }
+
+    /// `self x m = (w x w2, w x v2 + v x w2)`.
+    #[inline(always)]
+    pub fn cross_motion(&self, m: &Motion<R>) -> Motion<R> {
+        Motion { ang: self.ang.cross(&m.ang), lin: self.ang.cross(&m.lin) + self.lin.cross(&m.ang) }
+    }
+
+    /// `self x* f = (w x n + v x f, w x f)`.
+    #[inline(always)]
+    pub fn cross_force(&self, f: &Force<R>) -> Force<R> {
+        Force { ang: self.ang.cross(&f.ang) + self.lin.cross(&f.lin), lin: self.ang.cross(&f.lin) }
+    }
+
+    /// Power `w . n + v . f`.
+    #[inline(always)]
+    pub fn dot(&self, f: &Force<R>) -> R {
+        self.ang.dot(&f.ang) + self.lin.dot(&f.lin)
+    }
+
+    /// `self * k`.
+    #[inline(always)]
+    pub fn scale(&self, k: R) -> Motion<R> {
+        Motion { ang: self.ang * k, lin: self.lin * k }
+    }
+}
+
+impl<R: Real> std::ops::Add for Motion<R> {
+    type Output = Motion<R>;
+    #[inline(always)]
+    fn add(self, o: Motion<R>) -> Motion<R> {
+        Motion { ang: self.ang + o.ang, lin: self.lin + o.lin }
+    }
+}
+
+impl<R: Real> std::ops::AddAssign for Motion<R> {
+    #[inline(always)]
+    fn add_assign(&mut self, o: Motion<R>) {
+        self.ang += o.ang;
+        self.lin += o.lin;
+    }
+}
+
+impl<R: Real> Force<R> {
+    /// The zero force.
+    #[inline(always)]
+    pub fn zero() -> Self {
+        Force { ang: Vector3::zeros(), lin: Vector3::zeros() }
+    }
+
+    /// `self * k`.
+    #[inline(always)]
+    pub fn scale(&self, k: R) -> Force<R> {
+        Force { ang: self.ang * k, lin: self.lin * k }
+    }
+}
+
+impl<R: Real> std::ops::Add for Force<R> {
+    type Output = Force<R>;
+    #[inline(always)]
+    fn add(self, o: Force<R>) -> Force<R> {
+        Force { ang: self.ang + o.ang, lin: self.lin + o.lin }
+    }
+}
+
+impl<R: Real> std::ops::AddAssign for Force<R> {
+    #[inline(always)]
+    fn add_assign(&mut self, o: Force<R>) {
+        self.ang += o.ang;
+        self.lin += o.lin;
+    }
+}
+
+/// A coordinate transform `^B X_A` over `R`: rotation `rot` (`E`) and `trans` (`r`, B's origin in
+/// A coordinates), as spatial.rs's `Transform`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transform<R: Real> {
+    /// `E`: maps A coordinates to B coordinates.
+    pub rot: Matrix3<R>,
+    /// `r`: B's origin in A coordinates.
+    pub trans: Vector3<R>,
+}
+
+impl<R: Real> Transform<R> {
+    /// The identity transform.
+    #[inline(always)]
+    pub fn identity() -> Self {
+        Transform { rot: Matrix3::identity(), trans: Vector3::zeros() }
+    }
+
+    /// `X m = (E w, E (v - r x w))`.
+    #[inline(always)]
+    pub fn apply_motion(&self, m: &Motion<R>) -> Motion<R> {
+        Motion { ang: self.rot * m.ang, lin: self.rot * (m.lin - self.trans.cross(&m.ang)) }
+    }
+
+    /// `X^{-1} m = (E^T w, E^T v + r x E^T w)`.
+    #[inline(always)]
+    pub fn inv_apply_motion(&self, m: &Motion<R>) -> Motion<R> {
+        let ang = self.rot.tr_mul(&m.ang);
+        Motion { ang, lin: self.rot.tr_mul(&m.lin) + self.trans.cross(&ang) }
+    }
+
+    /// `self * other`: with `self = ^C X_B`, `other = ^B X_A`, gives `^C X_A`.
+    #[inline(always)]
+    pub fn compose(&self, other: &Transform<R>) -> Transform<R> {
+        Transform { rot: self.rot * other.rot, trans: other.trans + other.rot.tr_mul(&self.trans) }
+    }
+}
+
+/// A rigid-body inertia over `R`: mass, first moment `h = m c`, rotational inertia `I_o` about the
+/// frame origin (spatial.rs's `SpatialInertia`; per lane, so each run can have its own body).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpatialInertia<R: Real> {
+    /// Mass `m`.
+    pub mass: R,
+    /// First moment `h = m c`.
+    pub h: Vector3<R>,
+    /// Rotational inertia about the frame origin.
+    pub i_o: Matrix3<R>,
+}
+
+impl<R: Real> SpatialInertia<R> {
+    /// The same body in every lane.
+    #[inline(always)]
+    pub fn splat(i: &spatial::SpatialInertia) -> Self {
+        SpatialInertia { mass: R::splat(i.mass), h: splat3(&i.h), i_o: splat33(&i.i_o) }
+    }
+
+    /// Sets lane `lane` to the body `i`.
+    pub fn set_lane(&mut self, lane: usize, i: &spatial::SpatialInertia) {
+        self.mass.set_lane(lane, i.mass);
+        for k in 0..3 {
+            self.h[k].set_lane(lane, i.h[k]);
+        }
+        for k in 0..9 {
+            self.i_o[k].set_lane(lane, i.i_o[k]);
+        }
+    }
+
+    /// `I m = (I_o w + h x v, m v - h x w)`.
+    #[inline(always)]
+    pub fn mul_motion(&self, m: &Motion<R>) -> Force<R> {
+        Force { ang: self.i_o * m.ang + self.h.cross(&m.lin), lin: m.lin * self.mass - self.h.cross(&m.ang) }
+    }
+
+    /// `X^T I X` with `x = ^B X_A` (spatial.rs's `SpatialInertia::transform_to_parent`, the same
+    /// operations in the same order).
+    ///
+    /// # Math
+    ///
+    /// ```text
+    /// h_A = E^T h + m r
+    /// I_A = E^T I_o E + 2 (r . h') 1 - h' r^T - r h'^T + m (|r|^2 1 - r r^T),   h' = E^T h
+    /// ```
+    #[inline(always)]
+    pub fn transform_to_parent(&self, x: &Transform<R>) -> SpatialInertia<R> {
+        let e = &x.rot;
+        let r = &x.trans;
+        let h_rot = e.tr_mul(&self.h);
+        // E^T I_o E, symmetric: the lower triangle from the upper
+        let ie = self.i_o * e;
+        let mut i_a = Matrix3::<R>::zeros();
+        for a in 0..3 {
+            for b in a..3 {
+                let v = e[(0, a)] * ie[(0, b)] + e[(1, a)] * ie[(1, b)] + e[(2, a)] * ie[(2, b)];
+                i_a[(a, b)] = v;
+                i_a[(b, a)] = v;
+            }
+        }
+        // + 2 (r . h') 1 - h' r^T - r h'^T + m (|r|^2 1 - r r^T)   (|r|^2 = r . r, as norm_squared)
+        let diag = R::splat(2.0) * r.dot(&h_rot) + self.mass * r.dot(r);
+        for a in 0..3 {
+            for b in a..3 {
+                let off = -(h_rot[a] * r[b] + r[a] * h_rot[b]) - self.mass * r[a] * r[b];
+                let v = off + if a == b { diag } else { R::zero() };
+                i_a[(a, b)] += v;
+                if a != b {
+                    i_a[(b, a)] += v;
+                }
+            }
+        }
+        SpatialInertia { mass: self.mass, h: h_rot + r * self.mass, i_o: i_a }
+    }
+}
+
+/// An articulated-body inertia `[[A, B], [B^T, C]]` over `R` (spatial.rs's `ArticulatedInertia`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ArticulatedInertia<R: Real> {
+    /// `A` (symmetric).
+    pub ang: Matrix3<R>,
+    /// `B`.
+    pub coupling: Matrix3<R>,
+    /// `C` (symmetric).
+    pub lin: Matrix3<R>,
+}
+
+impl<R: Real> ArticulatedInertia<R> {
+    /// The zero inertia.
+    #[inline(always)]
+    pub fn zero() -> Self {
+        ArticulatedInertia { ang: Matrix3::zeros(), coupling: Matrix3::zeros(), lin: Matrix3::zeros() }
+    }
+
+    /// The rigid body as an articulated inertia: `A = I_o`, `B = [h]x`, `C = m 1`.
+    #[inline(always)]
+    pub fn from_rigid(i: &SpatialInertia<R>) -> Self {
+        let z = R::zero();
+        let h = &i.h;
+        let coupling = Matrix3::new(z, -h.z, h.y, h.z, z, -h.x, -h.y, h.x, z);
+        ArticulatedInertia { ang: i.i_o, coupling, lin: Matrix3::from_diagonal_element(i.mass) }
+    }
+
+    /// `I m = (A w + B v, B^T w + C v)`.
+    #[inline(always)]
+    pub fn mul_motion(&self, m: &Motion<R>) -> Force<R> {
+        Force { ang: self.ang * m.ang + self.coupling * m.lin, lin: self.coupling.tr_mul(&m.ang) + self.lin * m.lin }
+    }
+
+    /// `I - k U U^T` for a force-like column `U`.
+    #[inline(always)]
+    pub fn sub_outer(&self, u: &Force<R>, k: R) -> ArticulatedInertia<R> {
+        let ku = u.scale(k);
+        ArticulatedInertia {
+            ang: self.ang - u.ang * ku.ang.transpose(),
+            coupling: self.coupling - u.ang * ku.lin.transpose(),
+            lin: self.lin - u.lin * ku.lin.transpose(),
+        }
+    }
+}
+
+impl<R: Real> std::ops::AddAssign for ArticulatedInertia<R> {
+    #[inline(always)]
+    fn add_assign(&mut self, o: ArticulatedInertia<R>) {
+        self.ang += o.ang;
+        self.coupling += o.coupling;
+        self.lin += o.lin;
+    }
+}
+
+/// `X_J(q) X_T`: joint `joint`'s transform from its parent at `q` (model.rs's `Joint::transform`,
+/// the same operations in the same order; `X_T` and the axis are the model's `f64` constants).
+#[inline(always)]
+pub fn joint_transform<R: Real>(joint: &Joint, q: R) -> Transform<R> {
+    let t = &joint.x_tree;
+    match joint.kind {
+        JointKind::Revolute => {
+            let (s, c) = q.sin_cos();
+            let e = &t.rot;
+            let el = |i: usize, j: usize| R::splat(e[(i, j)]);
+            // row i of E times a, plus row k of E times b
+            let comb = |i: usize, a: R, k: usize, b: R| [el(i, 0) * a + el(k, 0) * b, el(i, 1) * a + el(k, 1) * b, el(i, 2) * a + el(k, 2) * b];
+            let diff = |i: usize, a: R, k: usize, b: R| [el(i, 0) * a - el(k, 0) * b, el(i, 1) * a - el(k, 1) * b, el(i, 2) * a - el(k, 2) * b];
+            let plain = |i: usize| [el(i, 0), el(i, 1), el(i, 2)];
+            let rows = match joint.axis_kind {
+                // Rot(x, q)^T = [[1, 0, 0], [0, c, s], [0, -s, c]]
+                AxisKind::X => [plain(0), comb(1, c, 2, s), diff(2, c, 1, s)],
+                // Rot(y, q)^T = [[c, 0, -s], [0, 1, 0], [s, 0, c]]
+                AxisKind::Y => [diff(0, c, 2, s), plain(1), comb(0, s, 2, c)],
+                // Rot(z, q)^T = [[c, s, 0], [-s, c, 0], [0, 0, 1]]
+                AxisKind::Z => [comb(0, c, 1, s), diff(1, c, 0, s), plain(2)],
+                AxisKind::General => {
+                    // (1 + sin q [a]x + (1 - cos q) [a]x^2)^T E  (spatial::axis_angle)
+                    let k = spatial::skew(&joint.axis);
+                    let kk = k * k;
+                    let one_c = R::one() - c;
+                    let id = Matrix3::<f64>::identity();
+                    let rod = Matrix3::<R>::from_fn(|i, j| R::splat(id[(i, j)]) + R::splat(k[(i, j)]) * s + R::splat(kk[(i, j)]) * one_c);
+                    let rot = rod.transpose() * splat33::<R>(e);
+                    return Transform { rot, trans: splat3(&t.trans) };
+                }
+            };
+            let rot = Matrix3::new(
+                rows[0][0], rows[0][1], rows[0][2], rows[1][0], rows[1][1], rows[1][2], rows[2][0], rows[2][1], rows[2][2],
+            );
+            Transform { rot, trans: splat3(&t.trans) }
+        }
+        JointKind::Prismatic => {
+            let rot = splat33::<R>(&t.rot);
+            let trans = splat3::<R>(&t.trans) + rot.tr_mul(&(splat3::<R>(&joint.axis) * q));
+            Transform { rot, trans }
+        }
+    }
+}
+
+/// The joint's motion subspace `S` in body coordinates: `(a, 0)` revolute, `(0, a)` prismatic.
+#[inline(always)]
+pub fn motion_subspace<R: Real>(joint: &Joint) -> Motion<R> {
+    Motion::splat(&joint.motion_subspace())
+}
+
+/// `m += S x`, touching only the entry a coordinate axis has (model.rs's `Joint::add_subspace`).
+#[inline(always)]
+pub fn add_subspace<R: Real>(joint: &Joint, m: &mut Motion<R>, x: R) {
+    let part = match joint.kind {
+        JointKind::Revolute => &mut m.ang,
+        JointKind::Prismatic => &mut m.lin,
+    };
+    match joint.axis_kind {
+        AxisKind::X => part.x += x,
+        AxisKind::Y => part.y += x,
+        AxisKind::Z => part.z += x,
+        AxisKind::General => *part += splat3::<R>(&joint.axis) * x,
+    }
+}
+
+/// `v x (S x)` written out for coordinate axes (model.rs's `Joint::cross_subspace`).
+#[inline(always)]
+pub fn cross_subspace<R: Real>(joint: &Joint, v: &Motion<R>, x: R) -> Motion<R> {
+    let z = R::zero();
+    let cross = |w: &Vector3<R>| -> Vector3<R> {
+        match joint.axis_kind {
+            AxisKind::X => Vector3::new(z, w.z * x, (-w.y) * x),
+            AxisKind::Y => Vector3::new((-w.z) * x, z, w.x * x),
+            AxisKind::Z => Vector3::new(w.y * x, (-w.x) * x, z),
+            AxisKind::General => w.cross(&(splat3::<R>(&joint.axis) * x)),
+        }
+    };
+    match joint.kind {
+        JointKind::Revolute => Motion::new(cross(&v.ang), cross(&v.lin)),
+        JointKind::Prismatic => Motion::new(Vector3::zeros(), cross(&v.ang)),
+    }
+}
+
+/// `a_root = (0, -g)`: gravity as a base acceleration.
+#[inline(always)]
+pub fn gravity_motion<R: Real>(model: &Model) -> Motion<R> {
+    Motion::new(Vector3::zeros(), splat3(&-model.gravity))
+}
+
+/// The numbers of a tree's bodies and joints that a run may change, one set per lane: each body's
+/// inertia and each joint's rotor inertia and friction. The kinematics (placements, axes, gravity)
+/// are the [`Model`]'s and shared by all lanes.
+#[derive(Clone, Debug)]
+pub struct BodyParameters<R: Real> {
+    /// Body inertias about the joint frame origins (the model's `Joint::inertia`).
+    pub inertia: Vec<SpatialInertia<R>>,
+    /// Rotor inertias `I_a`.
+    pub rotor_inertia: Vec<R>,
+    /// Viscous friction coefficients `F_v`.
+    pub viscous: Vec<R>,
+    /// Coulomb friction levels `F_c`.
+    pub coulomb: Vec<R>,
+}
+
+impl<R: Real> BodyParameters<R> {
+    /// The model's numbers in every lane.
+    pub fn splat(model: &Model) -> Self {
+        BodyParameters {
+            inertia: model.joints.iter().map(|j| SpatialInertia::splat(&j.inertia)).collect(),
+            rotor_inertia: model.rotor_inertia.iter().map(|&x| R::splat(x)).collect(),
+            viscous: model.viscous.iter().map(|&x| R::splat(x)).collect(),
+            coulomb: model.coulomb.iter().map(|&x| R::splat(x)).collect(),
+        }
+    }
+
+    /// Sets lane `lane` to the numbers of `model`, an arm with the same joints (the same
+    /// kinematics with other inertias or friction, e.g. from `Model::with_parameters`).
+    ///
+    /// # Errors
+    ///
+    /// [`DynamicsError::Shape`] if `model` has another number of joints.
+    pub fn set_lane(&mut self, lane: usize, model: &Model) -> Result<(), DynamicsError> {
+        if model.dof() != self.inertia.len() {
+            return Err(DynamicsError::Shape {
+                argument: "model".into(),
+                expected: format!("an arm of {} joints", self.inertia.len()),
+                actual: format!("{} joints", model.dof()),
+            });
+        }
+        for (i, joint) in model.joints.iter().enumerate() {
+            self.inertia[i].set_lane(lane, &joint.inertia);
+            self.rotor_inertia[i].set_lane(lane, model.rotor_inertia[i]);
+            self.viscous[i].set_lane(lane, model.viscous[i]);
+            self.coulomb[i].set_lane(lane, model.coulomb[i]);
+        }
+        Ok(())
+    }
+}
+
+/// Caller-owned scratch space of the scalar-generic algorithms for one tree (the `R` counterpart
+/// of [`crate::Workspace`]); sized once, then reused: no algorithm allocates.
+#[derive(Clone, Debug)]
+pub struct RealWorkspace<R: Real> {
+    pub(crate) x_up: Vec<Transform<R>>,
+    pub(crate) x_world: Vec<Transform<R>>,
+    pub(crate) v: Vec<Motion<R>>,
+    pub(crate) w: Vec<Motion<R>>,
+    pub(crate) a: Vec<Motion<R>>,
+    pub(crate) f: Vec<Force<R>>,
+    pub(crate) ia: Vec<ArticulatedInertia<R>>,
+    pub(crate) u_aba: Vec<Force<R>>,
+    pub(crate) d_inv: Vec<R>,
+    pub(crate) proj: Vec<Motion<R>>,
+    pub(crate) blocks: Vec<Block<R>>,
+}
+
+impl<R: Real> RealWorkspace<R> {
+    /// Buffers for `model`.
+    pub fn new(model: &Model) -> Self {
+        let n = model.dof();
+        RealWorkspace {
+            x_up: vec![Transform::identity(); n],
+            x_world: vec![Transform::identity(); n],
+            v: vec![Motion::zero(); n],
+            w: vec![Motion::zero(); n],
+            a: vec![Motion::zero(); n],
+            f: vec![Force::zero(); n],
+            ia: vec![ArticulatedInertia::zero(); n],
+            u_aba: vec![Force::zero(); n],
+            d_inv: vec![R::zero(); n],
+            proj: vec![Motion::zero(); n],
+            blocks: vec![Block::zero(); n],
+        }
+    }
+
+    /// The number of bodies it is sized for.
+    pub fn len(&self) -> usize {
+        self.x_up.len()
+    }
+
+    /// Whether it is sized for no body.
+    pub fn is_empty(&self) -> bool {
+        self.x_up.is_empty()
+    }
+}
+
+/// Checks that `x` has `n` entries.
+pub(crate) fn check_len<T>(argument: &str, x: &[T], n: usize) -> Result<(), DynamicsError> {
+    if x.len() != n {
+        return Err(DynamicsError::Shape { argument: argument.to_string(), expected: format!("({n},)"), actual: format!("({},)", x.len()) });
+    }
+    Ok(())
+}
