@@ -33,21 +33,21 @@ use crate::error::DynamicsError;
 use crate::model::{AxisKind, Joint, JointKind, Model};
 use crate::real::Real;
 use crate::spatial_real::{
-    check_len, gravity_motion, joint_transform, splat3, ArticulatedInertia, BodyParameters, Motion, RealWorkspace, Transform,
+    check_len, gravity_motion, joint_transform, splat3, ArticulatedInertia, BodyParameters, Motion, RealWorkspace, Transform, V3,
 };
 
 /// `^0X_i S_i`: the joint's motion subspace in world coordinates (aba.rs's `world_subspace`).
 #[inline(always)]
 fn world_subspace<R: Real>(joint: &Joint, x_world: &Transform<R>) -> Motion<R> {
     let axis = match joint.axis_kind {
-        AxisKind::X => x_world.rot.row(0).transpose(),
-        AxisKind::Y => x_world.rot.row(1).transpose(),
-        AxisKind::Z => x_world.rot.row(2).transpose(),
+        AxisKind::X => x_world.rot.row(0),
+        AxisKind::Y => x_world.rot.row(1),
+        AxisKind::Z => x_world.rot.row(2),
         AxisKind::General => x_world.rot.tr_mul(&splat3::<R>(&joint.axis)),
     };
     match joint.kind {
         JointKind::Revolute => Motion::new(axis, x_world.trans.cross(&axis)),
-        JointKind::Prismatic => Motion::new(nalgebra::Vector3::zeros(), axis),
+        JointKind::Prismatic => Motion::new(V3::zeros(), axis),
     }
 }
 
@@ -118,15 +118,16 @@ pub(crate) fn aba_real_into<R: Real>(
         ws.x_world[i] = x_world;
     }
     let zero = R::zero();
-    let mut singular = zero.lt(zero);
+    // 0 while every D_i > 0, NaN once one is not: 1 / sqrt(D_i) is finite exactly for
+    // 0 < D_i <= inf (NaN below 0 and for NaN, infinite at +-0); one mask at the end
+    let mut chk = zero;
     for i in (0..n).rev() {
         let joint = &model.joints[i];
         let s = ws.proj[i];
         // U_i = I^A_i S_i;  D_i = S_i^T U_i + I_a,i
         let u_col = ws.ia[i].mul_motion(&s);
         let d = s.dot(&u_col) + params.rotor_inertia[i];
-        // not D_i > 0 (NaN too)
-        singular = R::mask_or(singular, R::mask_not(d.gt(zero)));
+        chk += (R::one() / d.sqrt()) * zero;
         let d_inv = R::one() / d;
         // u_i = tau_i - F_v,i q'_i - F_c,i sign(q'_i) - S_i^T p^A_i  (kept in `qdd` until the last pass)
         let u = tau[i] - params.viscous[i] * qd[i] - params.coulomb[i] * qd[i].sign() - s.dot(&ws.f[i]);
@@ -156,5 +157,5 @@ pub(crate) fn aba_real_into<R: Real>(
         // a_i = a'_i + S_i q''_i
         ws.a[i] = a + ws.proj[i].scale(qdd_i);
     }
-    singular
+    R::mask_not(chk.is_finite())
 }

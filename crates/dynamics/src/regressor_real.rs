@@ -29,29 +29,27 @@
 //!
 //! Slotine & Li 1987; Atkeson, An & Hollerbach 1986; Gautier 1991 (base parameters).
 
-use nalgebra::Vector3;
-
 use crate::base_parameters::BaseParameters;
 use crate::error::DynamicsError;
 use crate::model::Model;
 use crate::real::Real;
 use crate::regressor::SKIP;
 use crate::spatial_real::{
-    add_subspace, check_len, cross_subspace, gravity_motion, joint_transform, motion_subspace, Motion, RealWorkspace, Transform,
+    add_subspace, check_len, cross_subspace, gravity_motion, joint_transform, motion_subspace, Motion, RealWorkspace, Transform, V3,
 };
 
 /// One body's regressor block over `R` (regressor.rs's `Block`): the moments of the ten columns
 /// and the forces of the first four.
 #[derive(Clone, Copy, Debug)]
 pub struct Block<R: Real> {
-    pub(crate) n: [Vector3<R>; 10],
-    pub(crate) f: [Vector3<R>; 4],
+    pub(crate) n: [V3<R>; 10],
+    pub(crate) f: [V3<R>; 4],
 }
 
 impl<R: Real> Block<R> {
     /// All zero.
     pub fn zero() -> Self {
-        Block { n: [Vector3::zeros(); 10], f: [Vector3::zeros(); 4] }
+        Block { n: [V3::zeros(); 10], f: [V3::zeros(); 4] }
     }
 }
 
@@ -61,48 +59,57 @@ impl<R: Real> Block<R> {
 fn slotine_li_block<R: Real>(a: &Motion<R>, v: &Motion<R>, w: &Motion<R>, out: &mut Block<R>) {
     let half = R::splat(0.5);
     let z = R::zero();
-    let f_m = a.lin + (v.ang.cross(&w.lin) + w.ang.cross(&v.lin)) * half;
-    let (v1, v2, v3) = (v.ang.x, v.ang.y, v.ang.z);
-    let (w1, w2, w3) = (w.ang.x, w.ang.y, w.ang.z);
-    let (a1, a2, a3) = (a.ang.x, a.ang.y, a.ang.z);
+    let f_m = a.lin + (v.ang.cross(&w.lin) + w.ang.cross(&v.lin)).scale(half);
+    let (v1, v2, v3) = (v.ang[0], v.ang[1], v.ang[2]);
+    let (w1, w2, w3) = (w.ang[0], w.ang[1], w.ang[2]);
+    let (a1, a2, a3) = (a.ang[0], a.ang[1], a.ang[2]);
     let (s11, s22, s33) = (v1 * w1, v2 * w2, v3 * w3);
     let s12 = half * (v1 * w2 + v2 * w1);
     let s13 = half * (v1 * w3 + v3 * w1);
     let s23 = half * (v2 * w3 + v3 * w2);
     let tr = s11 + s22 + s33;
     out.f[0] = f_m;
-    out.n[0] = Vector3::zeros();
+    out.n[0] = V3::zeros();
     // h columns: n = e_k x f_m, f = M e_k
-    out.n[1] = Vector3::new(z, -f_m.z, f_m.y);
-    out.n[2] = Vector3::new(f_m.z, z, -f_m.x);
-    out.n[3] = Vector3::new(-f_m.y, f_m.x, z);
-    out.f[1] = Vector3::new(s11 - tr, s12 + a3, s13 - a2);
-    out.f[2] = Vector3::new(s12 - a3, s22 - tr, s23 + a1);
-    out.f[3] = Vector3::new(s13 + a2, s23 - a1, s33 - tr);
+    out.n[1] = V3::new(z, -f_m[2], f_m[1]);
+    out.n[2] = V3::new(f_m[2], z, -f_m[0]);
+    out.n[3] = V3::new(-f_m[1], f_m[0], z);
+    out.f[1] = V3::new(s11 - tr, s12 + a3, s13 - a2);
+    out.f[2] = V3::new(s12 - a3, s22 - tr, s23 + a1);
+    out.f[3] = V3::new(s13 + a2, s23 - a1, s33 - tr);
     // I_o columns (xx, xy, yy, xz, yz, zz)
-    out.n[4] = Vector3::new(a1, s13, -s12);
-    out.n[5] = Vector3::new(a2 - s13, a1 + s23, s11 - s22);
-    out.n[6] = Vector3::new(-s23, a2, s12);
-    out.n[7] = Vector3::new(a3 + s12, s33 - s11, a1 - s23);
-    out.n[8] = Vector3::new(s22 - s33, a3 - s12, a2 + s13);
-    out.n[9] = Vector3::new(s23, -s13, a3);
+    out.n[4] = V3::new(a1, s13, -s12);
+    out.n[5] = V3::new(a2 - s13, a1 + s23, s11 - s22);
+    out.n[6] = V3::new(-s23, a2, s12);
+    out.n[7] = V3::new(a3 + s12, s33 - s11, a1 - s23);
+    out.n[8] = V3::new(s22 - s33, a3 - s12, a2 + s13);
+    out.n[9] = V3::new(s23, -s13, a3);
+}
+
+/// `$body` for `$c` = each listed index, written out: a loop over the columns would be vectorised
+/// by LLVM across the columns (with gathers), not across the lanes inside each number.
+macro_rules! each_of {
+    ($c:ident in [$($k:literal),*] => $body:block) => {{
+        $({ let $c: usize = $k; $body })*
+    }};
 }
 
 /// `A^0 = (^i X_0)^T A` in place: `n^0 = E^T n + r x E^T f`, `f^0 = E^T f`.
 #[inline(always)]
 fn block_to_world<R: Real>(x: &Transform<R>, b: &mut Block<R>) {
-    for c in 0..4 {
+    each_of!(c in [0, 1, 2, 3] => {
         let f0 = x.rot.tr_mul(&b.f[c]);
         b.f[c] = f0;
         b.n[c] = x.rot.tr_mul(&b.n[c]) + x.trans.cross(&f0);
-    }
-    for c in 4..10 {
+    });
+    each_of!(c in [4, 5, 6, 7, 8, 9] => {
         b.n[c] = x.rot.tr_mul(&b.n[c]);
-    }
+    });
 }
 
 /// The number of columns a regressor written through `columns` has: `p` without a map, else one
 /// more than the largest mapped column.
+#[inline(always)]
 fn width(p: usize, columns: Option<&[usize]>) -> usize {
     match columns {
         None => p,
@@ -132,6 +139,7 @@ pub fn base_column_map(base: &BaseParameters) -> Vec<usize> {
 /// standard parameter, `y` is not `n` times the number of columns long, or `ws` was made for
 /// another number of bodies.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 pub fn slotine_li_real<R: Real>(
     model: &Model,
     ws: &mut RealWorkspace<R>,
@@ -211,22 +219,18 @@ pub(crate) fn slotine_li_real_into<R: Real>(
         let block = &ws.blocks[i];
         for &j in model.ancestors_of(i) {
             let pj = &ws.proj[j];
-            let mut values = [R::zero(); 10];
-            for c in 0..4 {
-                values[c] = pj.ang.dot(&block.n[c]) + pj.lin.dot(&block.f[c]);
-            }
-            for c in 4..10 {
-                values[c] = pj.ang.dot(&block.n[c]);
-            }
-            for (c, value) in values.iter().enumerate() {
-                let k = match columns {
-                    None => 10 * i + c,
-                    Some(map) if map[10 * i + c] == SKIP => continue,
-                    Some(map) => map[10 * i + c],
-                };
-                // regressor.rs writes `1.0 * value`, the same bits
-                y[k * n + j] = *value;
-            }
+            // regressor.rs writes `1.0 * value`, the same bits
+            let mut put = |c: usize, value: R| match columns {
+                None => y[(10 * i + c) * n + j] = value,
+                Some(map) if map[10 * i + c] == SKIP => {}
+                Some(map) => y[map[10 * i + c] * n + j] = value,
+            };
+            each_of!(c in [0, 1, 2, 3] => {
+                put(c, pj.ang.dot(&block.n[c]) + pj.lin.dot(&block.f[c]));
+            });
+            each_of!(c in [4, 5, 6, 7, 8, 9] => {
+                put(c, pj.ang.dot(&block.n[c]));
+            });
         }
     }
     // per-joint columns: rotor q''_r,j, viscous q'_r,j, Coulomb sign(q'_r,j)
@@ -262,6 +266,7 @@ pub(crate) fn slotine_li_real_into<R: Real>(
 ///
 /// [`DynamicsError::Shape`] if `theta` is not one entry per standard parameter or `theta_b` one
 /// per base parameter.
+#[inline(always)]
 pub fn project_real<R: Real>(base: &BaseParameters, theta: &[R], theta_b: &mut [R]) -> Result<(), DynamicsError> {
     let (r, p) = base.map.shape();
     check_len("theta", theta, p)?;

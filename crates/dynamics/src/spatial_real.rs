@@ -5,10 +5,9 @@
 //! A model's constants (joint placements, axes, gravity) stay `f64` and are splatted into every
 //! lane where they meet a variable, so the `f64` instance of each function computes the bits of
 //! its spatial.rs / model.rs counterpart, and each lane of a [`crate::Lanes`] instance the bits
-//! of the `f64` instance (the rules of [`crate::real`]). The products and sums of nalgebra's
-//! fixed-size matrices are generic code whose order depends on the dimensions only, not on the
-//! number type, so `Matrix3<R> * Vector3<R>` adds the same products in the same order as
-//! `Matrix3<f64> * Vector3<f64>`.
+//! of the `f64` instance (the rules of [`crate::real`]). [`V3`] and [`M3`] (this crate's own
+//! small vector and matrix, so that they inline into a `#[target_feature]` kernel) sum their
+//! products in the order nalgebra's `Vector3<f64>` and `Matrix3<f64>` do.
 //!
 //! # Math
 //!
@@ -24,6 +23,8 @@
 //!
 //! Featherstone 2008, *Rigid Body Dynamics Algorithms*, ch. 2; IEEE 754-2019, section 5.4.
 
+use std::ops::{Add, AddAssign, Index, IndexMut, Neg, Sub};
+
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::DynamicsError;
@@ -32,46 +33,228 @@ use crate::real::Real;
 use crate::regressor_real::Block;
 use crate::spatial;
 
+/// A 3-vector over `R`. Its own type rather than nalgebra's `Vector3<R>`: nalgebra's generic
+/// products are not inlined into a `#[target_feature]` kernel, so on lanes they would run as
+/// calls compiled for the baseline CPU. Each operation sums its products in nalgebra's order for
+/// `Vector3<f64>` (`(a_0 b_0 + a_1 b_1) + a_2 b_2`), so the `f64` bits are those of spatial.rs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct V3<R: Real>(pub [R; 3]);
+
+/// A 3 x 3 matrix over `R`, by rows (`m.0[i][j]` is row `i`, column `j`); as [`V3`], nalgebra's
+/// order of products and sums for `Matrix3<f64>`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct M3<R: Real>(pub [[R; 3]; 3]);
+
+impl<R: Real> V3<R> {
+    /// `(x, y, z)`.
+    #[inline(always)]
+    pub fn new(x: R, y: R, z: R) -> Self {
+        V3([x, y, z])
+    }
+
+    /// The zero vector.
+    #[inline(always)]
+    pub fn zeros() -> Self {
+        V3([R::zero(); 3])
+    }
+
+    /// `self . o = (a_0 b_0 + a_1 b_1) + a_2 b_2`.
+    #[inline(always)]
+    pub fn dot(&self, o: &V3<R>) -> R {
+        self.0[0] * o.0[0] + self.0[1] * o.0[1] + self.0[2] * o.0[2]
+    }
+
+    /// `self x o` (nalgebra's `cross`).
+    #[inline(always)]
+    pub fn cross(&self, o: &V3<R>) -> V3<R> {
+        let (a, b) = (&self.0, &o.0);
+        V3([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+    }
+
+    /// `self * k`, entry by entry.
+    #[inline(always)]
+    pub fn scale(&self, k: R) -> V3<R> {
+        V3([self.0[0] * k, self.0[1] * k, self.0[2] * k])
+    }
+
+    /// `u v^T` (`u_i v_j`).
+    #[inline(always)]
+    pub fn outer(&self, v: &V3<R>) -> M3<R> {
+        m3(|i, j| self.0[i] * v.0[j])
+    }
+}
+
+impl<R: Real> Index<usize> for V3<R> {
+    type Output = R;
+    #[inline(always)]
+    fn index(&self, i: usize) -> &R {
+        &self.0[i]
+    }
+}
+
+impl<R: Real> IndexMut<usize> for V3<R> {
+    #[inline(always)]
+    fn index_mut(&mut self, i: usize) -> &mut R {
+        &mut self.0[i]
+    }
+}
+
+impl<R: Real> Add for V3<R> {
+    type Output = V3<R>;
+    #[inline(always)]
+    fn add(self, o: V3<R>) -> V3<R> {
+        V3([self.0[0] + o.0[0], self.0[1] + o.0[1], self.0[2] + o.0[2]])
+    }
+}
+
+impl<R: Real> Sub for V3<R> {
+    type Output = V3<R>;
+    #[inline(always)]
+    fn sub(self, o: V3<R>) -> V3<R> {
+        V3([self.0[0] - o.0[0], self.0[1] - o.0[1], self.0[2] - o.0[2]])
+    }
+}
+
+impl<R: Real> Neg for V3<R> {
+    type Output = V3<R>;
+    #[inline(always)]
+    fn neg(self) -> V3<R> {
+        V3([-self.0[0], -self.0[1], -self.0[2]])
+    }
+}
+
+impl<R: Real> AddAssign for V3<R> {
+    #[inline(always)]
+    fn add_assign(&mut self, o: V3<R>) {
+        for i in 0..3 {
+            self.0[i] += o.0[i];
+        }
+    }
+}
+
+impl<R: Real> M3<R> {
+    /// The zero matrix.
+    #[inline(always)]
+    pub fn zeros() -> Self {
+        M3([[R::zero(); 3]; 3])
+    }
+
+    /// The identity.
+    #[inline(always)]
+    pub fn identity() -> Self {
+        let (o, z) = (R::one(), R::zero());
+        M3([[o, z, z], [z, o, z], [z, z, o]])
+    }
+
+    /// `x 1`.
+    #[inline(always)]
+    pub fn from_diagonal_element(x: R) -> Self {
+        let z = R::zero();
+        M3([[x, z, z], [z, x, z], [z, z, x]])
+    }
+
+    /// Row `i`.
+    #[inline(always)]
+    pub fn row(&self, i: usize) -> V3<R> {
+        V3(self.0[i])
+    }
+
+    /// `M v`: `(M_i0 v_0 + M_i1 v_1) + M_i2 v_2`.
+    #[inline(always)]
+    pub fn mul_v(&self, v: &V3<R>) -> V3<R> {
+        v3(|i| self.0[i][0] * v.0[0] + self.0[i][1] * v.0[1] + self.0[i][2] * v.0[2])
+    }
+
+    /// `M^T v`: `(M_0i v_0 + M_1i v_1) + M_2i v_2`.
+    #[inline(always)]
+    pub fn tr_mul(&self, v: &V3<R>) -> V3<R> {
+        v3(|i| self.0[0][i] * v.0[0] + self.0[1][i] * v.0[1] + self.0[2][i] * v.0[2])
+    }
+
+    /// `A B`: `(A_i0 B_0j + A_i1 B_1j) + A_i2 B_2j`.
+    #[inline(always)]
+    pub fn mul_m(&self, b: &M3<R>) -> M3<R> {
+        let a = &self.0;
+        let b = &b.0;
+        m3(|i, j| a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j])
+    }
+
+    /// `M^T`.
+    #[inline(always)]
+    pub fn transpose(&self) -> M3<R> {
+        m3(|i, j| self.0[j][i])
+    }
+
+    /// `A - B`.
+    #[inline(always)]
+    pub fn sub_m(&self, b: &M3<R>) -> M3<R> {
+        m3(|i, j| self.0[i][j] - b.0[i][j])
+    }
+
+    /// `A += B`.
+    #[inline(always)]
+    pub fn add_assign_m(&mut self, b: &M3<R>) {
+        for i in 0..3 {
+            for j in 0..3 {
+                self.0[i][j] += b.0[i][j];
+            }
+        }
+    }
+}
+
+/// `V3(f(0), f(1), f(2))`, written out (the standard library's array constructor from a
+/// function is not always inlined into a `#[target_feature]` kernel).
+#[inline(always)]
+fn v3<R: Real>(f: impl Fn(usize) -> R) -> V3<R> {
+    V3([f(0), f(1), f(2)])
+}
+
+/// `M3` with entries `f(i, j)`, written out as [`v3`].
+#[inline(always)]
+fn m3<R: Real>(f: impl Fn(usize, usize) -> R) -> M3<R> {
+    M3([[f(0, 0), f(0, 1), f(0, 2)], [f(1, 0), f(1, 1), f(1, 2)], [f(2, 0), f(2, 1), f(2, 2)]])
+}
+
 /// A constant vector in every lane.
 #[inline(always)]
-pub fn splat3<R: Real>(v: &Vector3<f64>) -> Vector3<R> {
-    Vector3::new(R::splat(v.x), R::splat(v.y), R::splat(v.z))
+pub fn splat3<R: Real>(v: &Vector3<f64>) -> V3<R> {
+    V3([R::splat(v.x), R::splat(v.y), R::splat(v.z)])
 }
 
 /// A constant matrix in every lane.
 #[inline(always)]
-pub fn splat33<R: Real>(m: &Matrix3<f64>) -> Matrix3<R> {
-    m.map(R::splat)
+pub fn splat33<R: Real>(m: &Matrix3<f64>) -> M3<R> {
+    m3(|i, j| R::splat(m[(i, j)]))
 }
 
 /// A spatial motion vector `(w, v)` over `R` (spatial.rs's `Motion`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Motion<R: Real> {
     /// Angular part `w`.
-    pub ang: Vector3<R>,
+    pub ang: V3<R>,
     /// Linear part `v`.
-    pub lin: Vector3<R>,
+    pub lin: V3<R>,
 }
 
 /// A spatial force vector `(n, f)` over `R` (spatial.rs's `Force`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Force<R: Real> {
     /// Moment `n` about the frame origin.
-    pub ang: Vector3<R>,
+    pub ang: V3<R>,
     /// Linear force `f`.
-    pub lin: Vector3<R>,
+    pub lin: V3<R>,
 }
 
 impl<R: Real> Motion<R> {
     /// The zero motion.
     #[inline(always)]
     pub fn zero() -> Self {
-        Motion { ang: Vector3::zeros(), lin: Vector3::zeros() }
+        Motion { ang: V3::zeros(), lin: V3::zeros() }
     }
 
     /// `(ang, lin)`.
     #[inline(always)]
-    pub fn new(ang: Vector3<R>, lin: Vector3<R>) -> Self {
+    pub fn new(ang: V3<R>, lin: V3<R>) -> Self {
         Motion { ang, lin }
     }
 
@@ -102,7 +285,7 @@ impl<R: Real> Motion<R> {
     /// `self * k`.
     #[inline(always)]
     pub fn scale(&self, k: R) -> Motion<R> {
-        Motion { ang: self.ang * k, lin: self.lin * k }
+        Motion { ang: self.ang.scale(k), lin: self.lin.scale(k) }
     }
 }
 
@@ -126,13 +309,13 @@ impl<R: Real> Force<R> {
     /// The zero force.
     #[inline(always)]
     pub fn zero() -> Self {
-        Force { ang: Vector3::zeros(), lin: Vector3::zeros() }
+        Force { ang: V3::zeros(), lin: V3::zeros() }
     }
 
     /// `self * k`.
     #[inline(always)]
     pub fn scale(&self, k: R) -> Force<R> {
-        Force { ang: self.ang * k, lin: self.lin * k }
+        Force { ang: self.ang.scale(k), lin: self.lin.scale(k) }
     }
 }
 
@@ -157,22 +340,22 @@ impl<R: Real> std::ops::AddAssign for Force<R> {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Transform<R: Real> {
     /// `E`: maps A coordinates to B coordinates.
-    pub rot: Matrix3<R>,
+    pub rot: M3<R>,
     /// `r`: B's origin in A coordinates.
-    pub trans: Vector3<R>,
+    pub trans: V3<R>,
 }
 
 impl<R: Real> Transform<R> {
     /// The identity transform.
     #[inline(always)]
     pub fn identity() -> Self {
-        Transform { rot: Matrix3::identity(), trans: Vector3::zeros() }
+        Transform { rot: M3::identity(), trans: V3::zeros() }
     }
 
     /// `X m = (E w, E (v - r x w))`.
     #[inline(always)]
     pub fn apply_motion(&self, m: &Motion<R>) -> Motion<R> {
-        Motion { ang: self.rot * m.ang, lin: self.rot * (m.lin - self.trans.cross(&m.ang)) }
+        Motion { ang: self.rot.mul_v(&m.ang), lin: self.rot.mul_v(&(m.lin - self.trans.cross(&m.ang))) }
     }
 
     /// `X^{-1} m = (E^T w, E^T v + r x E^T w)`.
@@ -185,7 +368,7 @@ impl<R: Real> Transform<R> {
     /// `self * other`: with `self = ^C X_B`, `other = ^B X_A`, gives `^C X_A`.
     #[inline(always)]
     pub fn compose(&self, other: &Transform<R>) -> Transform<R> {
-        Transform { rot: self.rot * other.rot, trans: other.trans + other.rot.tr_mul(&self.trans) }
+        Transform { rot: self.rot.mul_m(&other.rot), trans: other.trans + other.rot.tr_mul(&self.trans) }
     }
 }
 
@@ -196,9 +379,9 @@ pub struct SpatialInertia<R: Real> {
     /// Mass `m`.
     pub mass: R,
     /// First moment `h = m c`.
-    pub h: Vector3<R>,
+    pub h: V3<R>,
     /// Rotational inertia about the frame origin.
-    pub i_o: Matrix3<R>,
+    pub i_o: M3<R>,
 }
 
 impl<R: Real> SpatialInertia<R> {
@@ -212,17 +395,19 @@ impl<R: Real> SpatialInertia<R> {
     pub fn set_lane(&mut self, lane: usize, i: &spatial::SpatialInertia) {
         self.mass.set_lane(lane, i.mass);
         for k in 0..3 {
-            self.h[k].set_lane(lane, i.h[k]);
+            self.h.0[k].set_lane(lane, i.h[k]);
         }
-        for k in 0..9 {
-            self.i_o[k].set_lane(lane, i.i_o[k]);
+        for a in 0..3 {
+            for b in 0..3 {
+                self.i_o.0[a][b].set_lane(lane, i.i_o[(a, b)]);
+            }
         }
     }
 
     /// `I m = (I_o w + h x v, m v - h x w)`.
     #[inline(always)]
     pub fn mul_motion(&self, m: &Motion<R>) -> Force<R> {
-        Force { ang: self.i_o * m.ang + self.h.cross(&m.lin), lin: m.lin * self.mass - self.h.cross(&m.ang) }
+        Force { ang: self.i_o.mul_v(&m.ang) + self.h.cross(&m.lin), lin: m.lin.scale(self.mass) - self.h.cross(&m.ang) }
     }
 
     /// `X^T I X` with `x = ^B X_A` (spatial.rs's `SpatialInertia::transform_to_parent`, the same
@@ -240,13 +425,13 @@ impl<R: Real> SpatialInertia<R> {
         let r = &x.trans;
         let h_rot = e.tr_mul(&self.h);
         // E^T I_o E, symmetric: the lower triangle from the upper
-        let ie = self.i_o * e;
-        let mut i_a = Matrix3::<R>::zeros();
+        let ie = self.i_o.mul_m(e);
+        let mut i_a = M3::<R>::zeros();
         for a in 0..3 {
             for b in a..3 {
-                let v = e[(0, a)] * ie[(0, b)] + e[(1, a)] * ie[(1, b)] + e[(2, a)] * ie[(2, b)];
-                i_a[(a, b)] = v;
-                i_a[(b, a)] = v;
+                let v = e.0[0][a] * ie.0[0][b] + e.0[1][a] * ie.0[1][b] + e.0[2][a] * ie.0[2][b];
+                i_a.0[a][b] = v;
+                i_a.0[b][a] = v;
             }
         }
         // + 2 (r . h') 1 - h' r^T - r h'^T + m (|r|^2 1 - r r^T)   (|r|^2 = r . r, as norm_squared)
@@ -255,13 +440,13 @@ impl<R: Real> SpatialInertia<R> {
             for b in a..3 {
                 let off = -(h_rot[a] * r[b] + r[a] * h_rot[b]) - self.mass * r[a] * r[b];
                 let v = off + if a == b { diag } else { R::zero() };
-                i_a[(a, b)] += v;
+                i_a.0[a][b] += v;
                 if a != b {
-                    i_a[(b, a)] += v;
+                    i_a.0[b][a] += v;
                 }
             }
         }
-        SpatialInertia { mass: self.mass, h: h_rot + r * self.mass, i_o: i_a }
+        SpatialInertia { mass: self.mass, h: h_rot + r.scale(self.mass), i_o: i_a }
     }
 }
 
@@ -269,18 +454,18 @@ impl<R: Real> SpatialInertia<R> {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ArticulatedInertia<R: Real> {
     /// `A` (symmetric).
-    pub ang: Matrix3<R>,
+    pub ang: M3<R>,
     /// `B`.
-    pub coupling: Matrix3<R>,
+    pub coupling: M3<R>,
     /// `C` (symmetric).
-    pub lin: Matrix3<R>,
+    pub lin: M3<R>,
 }
 
 impl<R: Real> ArticulatedInertia<R> {
     /// The zero inertia.
     #[inline(always)]
     pub fn zero() -> Self {
-        ArticulatedInertia { ang: Matrix3::zeros(), coupling: Matrix3::zeros(), lin: Matrix3::zeros() }
+        ArticulatedInertia { ang: M3::zeros(), coupling: M3::zeros(), lin: M3::zeros() }
     }
 
     /// The rigid body as an articulated inertia: `A = I_o`, `B = [h]x`, `C = m 1`.
@@ -288,14 +473,14 @@ impl<R: Real> ArticulatedInertia<R> {
     pub fn from_rigid(i: &SpatialInertia<R>) -> Self {
         let z = R::zero();
         let h = &i.h;
-        let coupling = Matrix3::new(z, -h.z, h.y, h.z, z, -h.x, -h.y, h.x, z);
-        ArticulatedInertia { ang: i.i_o, coupling, lin: Matrix3::from_diagonal_element(i.mass) }
+        let coupling = M3([[z, -h[2], h[1]], [h[2], z, -h[0]], [-h[1], h[0], z]]);
+        ArticulatedInertia { ang: i.i_o, coupling, lin: M3::from_diagonal_element(i.mass) }
     }
 
     /// `I m = (A w + B v, B^T w + C v)`.
     #[inline(always)]
     pub fn mul_motion(&self, m: &Motion<R>) -> Force<R> {
-        Force { ang: self.ang * m.ang + self.coupling * m.lin, lin: self.coupling.tr_mul(&m.ang) + self.lin * m.lin }
+        Force { ang: self.ang.mul_v(&m.ang) + self.coupling.mul_v(&m.lin), lin: self.coupling.tr_mul(&m.ang) + self.lin.mul_v(&m.lin) }
     }
 
     /// `I - k U U^T` for a force-like column `U`.
@@ -303,9 +488,9 @@ impl<R: Real> ArticulatedInertia<R> {
     pub fn sub_outer(&self, u: &Force<R>, k: R) -> ArticulatedInertia<R> {
         let ku = u.scale(k);
         ArticulatedInertia {
-            ang: self.ang - u.ang * ku.ang.transpose(),
-            coupling: self.coupling - u.ang * ku.lin.transpose(),
-            lin: self.lin - u.lin * ku.lin.transpose(),
+            ang: self.ang.sub_m(&u.ang.outer(&ku.ang)),
+            coupling: self.coupling.sub_m(&u.ang.outer(&ku.lin)),
+            lin: self.lin.sub_m(&u.lin.outer(&ku.lin)),
         }
     }
 }
@@ -313,9 +498,9 @@ impl<R: Real> ArticulatedInertia<R> {
 impl<R: Real> std::ops::AddAssign for ArticulatedInertia<R> {
     #[inline(always)]
     fn add_assign(&mut self, o: ArticulatedInertia<R>) {
-        self.ang += o.ang;
-        self.coupling += o.coupling;
-        self.lin += o.lin;
+        self.ang.add_assign_m(&o.ang);
+        self.coupling.add_assign_m(&o.coupling);
+        self.lin.add_assign_m(&o.lin);
     }
 }
 
@@ -346,19 +531,17 @@ pub fn joint_transform<R: Real>(joint: &Joint, q: R) -> Transform<R> {
                     let kk = k * k;
                     let one_c = R::one() - c;
                     let id = Matrix3::<f64>::identity();
-                    let rod = Matrix3::<R>::from_fn(|i, j| R::splat(id[(i, j)]) + R::splat(k[(i, j)]) * s + R::splat(kk[(i, j)]) * one_c);
-                    let rot = rod.transpose() * splat33::<R>(e);
+                    let rod = m3::<R>(|i, j| R::splat(id[(i, j)]) + R::splat(k[(i, j)]) * s + R::splat(kk[(i, j)]) * one_c);
+                    let rot = rod.transpose().mul_m(&splat33::<R>(e));
                     return Transform { rot, trans: splat3(&t.trans) };
                 }
             };
-            let rot = Matrix3::new(
-                rows[0][0], rows[0][1], rows[0][2], rows[1][0], rows[1][1], rows[1][2], rows[2][0], rows[2][1], rows[2][2],
-            );
+            let rot = M3(rows);
             Transform { rot, trans: splat3(&t.trans) }
         }
         JointKind::Prismatic => {
             let rot = splat33::<R>(&t.rot);
-            let trans = splat3::<R>(&t.trans) + rot.tr_mul(&(splat3::<R>(&joint.axis) * q));
+            let trans = splat3::<R>(&t.trans) + rot.tr_mul(&splat3::<R>(&joint.axis).scale(q));
             Transform { rot, trans }
         }
     }
@@ -378,35 +561,38 @@ pub fn add_subspace<R: Real>(joint: &Joint, m: &mut Motion<R>, x: R) {
         JointKind::Prismatic => &mut m.lin,
     };
     match joint.axis_kind {
-        AxisKind::X => part.x += x,
-        AxisKind::Y => part.y += x,
-        AxisKind::Z => part.z += x,
-        AxisKind::General => *part += splat3::<R>(&joint.axis) * x,
+        AxisKind::X => part[0] += x,
+        AxisKind::Y => part[1] += x,
+        AxisKind::Z => part[2] += x,
+        AxisKind::General => *part += splat3::<R>(&joint.axis).scale(x),
     }
 }
 
 /// `v x (S x)` written out for coordinate axes (model.rs's `Joint::cross_subspace`).
 #[inline(always)]
 pub fn cross_subspace<R: Real>(joint: &Joint, v: &Motion<R>, x: R) -> Motion<R> {
-    let z = R::zero();
-    let cross = |w: &Vector3<R>| -> Vector3<R> {
-        match joint.axis_kind {
-            AxisKind::X => Vector3::new(z, w.z * x, (-w.y) * x),
-            AxisKind::Y => Vector3::new((-w.z) * x, z, w.x * x),
-            AxisKind::Z => Vector3::new(w.y * x, (-w.x) * x, z),
-            AxisKind::General => w.cross(&(splat3::<R>(&joint.axis) * x)),
-        }
-    };
     match joint.kind {
-        JointKind::Revolute => Motion::new(cross(&v.ang), cross(&v.lin)),
-        JointKind::Prismatic => Motion::new(Vector3::zeros(), cross(&v.ang)),
+        JointKind::Revolute => Motion::new(cross_axis(joint, &v.ang, x), cross_axis(joint, &v.lin, x)),
+        JointKind::Prismatic => Motion::new(V3::zeros(), cross_axis(joint, &v.ang, x)),
+    }
+}
+
+/// `w x (a x)` for the joint's axis `a`, written out for coordinate axes.
+#[inline(always)]
+fn cross_axis<R: Real>(joint: &Joint, w: &V3<R>, x: R) -> V3<R> {
+    let z = R::zero();
+    match joint.axis_kind {
+        AxisKind::X => V3::new(z, w[2] * x, (-w[1]) * x),
+        AxisKind::Y => V3::new((-w[2]) * x, z, w[0] * x),
+        AxisKind::Z => V3::new(w[1] * x, (-w[0]) * x, z),
+        AxisKind::General => w.cross(&splat3::<R>(&joint.axis).scale(x)),
     }
 }
 
 /// `a_root = (0, -g)`: gravity as a base acceleration.
 #[inline(always)]
 pub fn gravity_motion<R: Real>(model: &Model) -> Motion<R> {
-    Motion::new(Vector3::zeros(), splat3(&-model.gravity))
+    Motion::new(V3::zeros(), splat3(&-model.gravity))
 }
 
 /// The numbers of a tree's bodies and joints that a run may change, one set per lane: each body's
@@ -507,6 +693,7 @@ impl<R: Real> RealWorkspace<R> {
 }
 
 /// Checks that `x` has `n` entries.
+#[inline(always)]
 pub(crate) fn check_len<T>(argument: &str, x: &[T], n: usize) -> Result<(), DynamicsError> {
     if x.len() != n {
         return Err(DynamicsError::Shape { argument: argument.to_string(), expected: format!("({n},)"), actual: format!("({},)", x.len()) });
