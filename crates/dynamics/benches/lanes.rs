@@ -95,6 +95,93 @@ fn regressor_avx2(model: &Model, map: &[usize], c: &mut Case<Lanes<4>>) {
     regressor_case(model, map, c)
 }
 
+/// The state and gains of one control step of the Panda Slotine-Li sampled structure, per lane.
+struct Step<R: Real> {
+    case: Case<R>,
+    theta: Vec<R>,
+    s: Vec<R>,
+    k: [Vec<R>; 4],
+    v: [Vec<R>; 4],
+    q_stage: Vec<R>,
+}
+
+/// The arithmetic of one 1 kHz control step of the README's Panda Slotine-Li case, for the cost
+/// floor only (not the engine's step, which the lanes have not taken over yet): the base
+/// regressor `Y_b(q, q', q'_r, q''_r)`, `tau = Y_b theta^ - K_D s`, the gradient law's Euler
+/// update `theta^ -= T Gamma Y_b^T s`, then one RK4 step of the arm with `tau` held (four ABAs).
+#[inline(always)]
+fn control_step<R: Real>(model: &Model, map: &[usize], st: &mut Step<R>) {
+    let n = model.dof();
+    let r = st.theta.len();
+    let (lambda, kd, gamma_t, h) = (R::splat(5.0), R::splat(10.0), R::splat(1e-3 * 0.5), 1e-3);
+    let c = &mut st.case;
+    for i in 0..n {
+        // reference at rest: q'_r = -lambda e, q''_r = -lambda e', s = q' - q'_r
+        c.qd_r[i] = -lambda * (c.q[i] - R::splat(0.1));
+        c.qdd_r[i] = -lambda * c.qd[i];
+        st.s[i] = c.qd[i] - c.qd_r[i];
+    }
+    slotine_li_real(model, &mut c.ws, &c.q, &c.qd, &c.qd_r, &c.qdd_r, Some(map), &mut c.y_b).unwrap();
+    for i in 0..n {
+        let mut t = R::zero() - kd * st.s[i];
+        for k in 0..r {
+            t += c.y_b[k * n + i] * st.theta[k];
+        }
+        c.tau[i] = t;
+    }
+    for k in 0..r {
+        let mut d = R::zero();
+        for i in 0..n {
+            d += c.y_b[k * n + i] * st.s[i];
+        }
+        st.theta[k] -= gamma_t * d;
+    }
+    // RK4 of (q, q') with tau held: stage j has velocity v_j and acceleration k_j = ABA(q_j, v_j, tau)
+    let (h2, hr, h6, two) = (R::splat(0.5 * h), R::splat(h), R::splat(h / 6.0), R::splat(2.0));
+    aba_real(model, &c.params, &mut c.ws, &c.q, &c.qd, &c.tau, &mut st.k[0]).unwrap();
+    st.v[0].copy_from_slice(&c.qd);
+    for (j, scale) in [(1usize, h2), (2, h2), (3, hr)] {
+        for i in 0..n {
+            st.q_stage[i] = c.q[i] + scale * st.v[j - 1][i];
+            st.v[j][i] = c.qd[i] + scale * st.k[j - 1][i];
+        }
+        let (_, todo) = st.k.split_at_mut(j);
+        aba_real(model, &c.params, &mut c.ws, &st.q_stage, &st.v[j], &c.tau, &mut todo[0]).unwrap();
+    }
+    for i in 0..n {
+        c.q[i] += h6 * (st.v[0][i] + two * (st.v[1][i] + st.v[2][i]) + st.v[3][i]);
+        c.qd[i] += h6 * (st.k[0][i] + two * (st.k[1][i] + st.k[2][i]) + st.k[3][i]);
+    }
+}
+
+impl<R: Real> Step<R> {
+    fn new(model: &Model, base: &BaseParameterArm) -> Self {
+        let n = model.dof();
+        let r = base.base.count();
+        let z = || vec![R::zero(); n];
+        Step {
+            case: Case::new(model, r),
+            theta: base.base.values.iter().map(|&x| R::splat(x * 0.8)).collect(),
+            s: z(),
+            k: [z(), z(), z(), z()],
+            v: [z(), z(), z(), z()],
+            q_stage: z(),
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn step_avx512(model: &Model, map: &[usize], st: &mut Step<Lanes<8>>) {
+    control_step(model, map, st)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn step_avx2(model: &Model, map: &[usize], st: &mut Step<Lanes<4>>) {
+    control_step(model, map, st)
+}
+
 fn bench(c: &mut Criterion) {
     let model = panda();
     let n = model.dof();
@@ -155,7 +242,28 @@ fn bench(c: &mut Criterion) {
         }
     }
     g.finish();
+
+    // one control step per run (the cost floor of the lanes, see `control_step`)
+    let mut g = c.benchmark_group("lanes_panda_slotine_li_step_floor");
+    g.throughput(Throughput::Elements(1));
+    let mut s1 = Step::<f64>::new(&model, &arm);
+    g.bench_function("real_f64", |b| b.iter(|| control_step(&model, &map, black_box(&mut s1))));
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") {
+            let mut s4 = Step::<Lanes<4>>::new(&model, &arm);
+            g.throughput(Throughput::Elements(4));
+            // SAFETY: the CPU has AVX2 (checked above)
+            g.bench_function("lanes4_avx2", |b| b.iter(|| unsafe { step_avx2(&model, &map, black_box(&mut s4)) }));
+        }
+        if std::is_x86_feature_detected!("avx512f") {
+            let mut s8 = Step::<Lanes<8>>::new(&model, &arm);
+            g.throughput(Throughput::Elements(8));
+            // SAFETY: the CPU has AVX-512F (checked above)
+            g.bench_function("lanes8_avx512", |b| b.iter(|| unsafe { step_avx512(&model, &map, black_box(&mut s8)) }));
+        }
+    }
+    g.finish();
 }
 
-criterion_group!(benches, bench);
-criterion_main!(benches);
+criterion_group!(benches, bench);criterion_main!(benches);
