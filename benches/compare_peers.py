@@ -588,6 +588,59 @@ def mujoco_case(repeat: int, duration: float) -> dict[str, Any] | None:
     return out
 
 
+def peer_throughput_case(repeat: int, runs: int = 2000, steps: int = 100) -> dict[str, Any] | None:
+    """Many Panda runs at once on this machine's cores, by the peers' own batch calls: Pinocchio's
+    ``abaInParallel`` (forward dynamics of ``runs`` states over a ``ModelPool``, one thread per
+    core), and MuJoCo's ``rollout`` open loop (``runs`` trajectories of ``steps`` RK4 steps of 1 ms,
+    joint torques held from a table, one thread per core): evaluations and plant steps per second.
+    Wall time, best of `repeat`; the figures to put beside adaptarm's lanes (README, "The Panda in
+    SIMD lanes")."""
+    try:
+        import mujoco
+        import pinocchio as pin
+        from conftest import robots_dir
+        from mujoco import rollout
+
+        from adaptarm.mujoco_plant import MujocoArm
+    except ImportError:
+        return None
+    cores = os.cpu_count() or 1
+    urdf = robots_dir() / "panda_description" / "urdf" / "panda.urdf"
+    full = pin.buildModelFromUrdf(str(urdf))
+    locked = [full.getJointId(j) for j in PANDA_FINGERS]
+    model = pin.buildReducedModel(full, locked, pin.neutral(full))
+    rng = np.random.default_rng(5)
+    q = rng.uniform(-1.0, 1.0, (model.nq, runs))
+    v = rng.uniform(-1.0, 1.0, (model.nv, runs))
+    tau = rng.uniform(-5.0, 5.0, (model.nv, runs))
+    a = np.zeros((model.nv, runs))
+    pool = pin.ModelPool(model, cores)
+    t, _ = best_of(lambda: pin.abaInParallel(cores, pool, q, v, tau, a), repeat)
+    out: dict[str, Any] = {"runs": runs, "cores": cores, "aba_in_parallel_per_s": runs / t}
+    data = model.createData()
+    t1, _ = best_of(lambda: [pin.aba(model, data, q[:, k], v[:, k], tau[:, k]) for k in range(runs)], repeat)
+    out["aba_python_loop_per_s"] = runs / t1
+
+    lean = {"output": {"decimation": 1, "monitors": False, "metrics_after": 0.0}, "sampling": {"mode": "sampled", "substeps": 1}}
+    sc = adaptarm.Scenario.from_dict(panda_scenario(urdf, "slotine_li", duration=0.01, **lean)).with_values({"plant.engine": "mujoco", "plant.mujoco_integrator": "rk4"})
+    arm = MujocoArm.from_scenario(sc)
+    m = arm.model
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    d = mujoco.MjData(m)
+    state0 = np.zeros(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, d, state0, spec)
+    initial = np.tile(state0, (runs, 1))
+    control = rng.uniform(-1.0, 1.0, (runs, steps, m.nv))
+    datas = [mujoco.MjData(m) for _ in range(cores)]
+    qfrc = mujoco.mjtState.mjSTATE_QFRC_APPLIED
+    with rollout.Rollout(nthread=cores) as r:
+        t, _ = best_of(lambda: r.rollout(m, datas, initial, control, control_spec=qfrc), repeat)
+    out["mujoco_rollout_steps_per_s"] = runs * steps / t
+    out["mujoco"] = mujoco.__version__
+    out["rollout_steps"] = steps
+    return out
+
+
 def verdict(ok: bool) -> str:
     return "meets target" if ok else "MISSES target"
 
@@ -650,6 +703,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"    adaptarm.simulate, plant.engine = \"mujoco\" (MuJoCo Euler)      {mj['mujoco_euler_us_per_step']:8.2f} us per control step   (max |q diff| {mj['euler_max_q_difference']:.1e} rad)")
         print(f"    MuJoCo's bare mj_step on the same model, from Python: RK4       {mj['bare_mj_step_rk4_us']:8.2f} us, Euler {mj['bare_mj_step_euler_us']:.2f} us per step")
         print(f"    a Python loop: Controller.step + MujocoArm.set_torque/step/state {mj['python_loop_us_per_step']:7.2f} us per control step\n")
+
+    pt = peer_throughput_case(repeat)
+    if pt is None:
+        print("(p) skipped: mujoco / pinocchio / example-robot-data not installed\n")
+    else:
+        print(f"(p) the Panda, many runs at once by the peers' batch calls ({pt['runs']} runs, {pt['cores']} threads)")
+        print(f"    pin.abaInParallel                                              {pt['aba_in_parallel_per_s']:.3e} ABAs per second (a Python loop of pin.aba: {pt['aba_python_loop_per_s']:.3e})")
+        print(f"    mujoco.rollout {pt['mujoco']}, open loop, RK4, {pt['rollout_steps']} steps of 1 ms      {pt['mujoco_rollout_steps_per_s']:.3e} plant steps per second\n")
 
     c = batch_case(repeat if not args.quick else 1, 1000 if args.quick else 10_000)
     print(f"(c) batch of {c['runs']} KCO89 runs with varied gains over {info['cores']} cores ({c['plant_steps']:.2e} plant steps)")
