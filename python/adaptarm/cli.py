@@ -364,6 +364,11 @@ def _run_cooperative(args: argparse.Namespace) -> int:
     print(f"largest grasp residual {run['grasp_residual'].max():.2e}; largest torque {np.abs(run.tau).max():.2f} N m")
     if stopped is not None:
         print(f"STOPPED EARLY: {stopped}")
+    print()
+    print(report.metrics_table(run))
+    print()
+    print(report.certificate_text(run))
+    print()
     print(f"wrote: {npz}")
     return 0 if stopped is None else 1
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from ._core import Run
 
-__all__ = ["certificate_held", "certificate_text", "check_lines", "comparison_table", "metrics_table", "summary", "write_text", "write_texts"]
+__all__ = ["certificate_held", "certificate_text", "check_lines", "comparison_table", "cooperative_metrics_table", "metrics_table", "summary", "write_text", "write_texts"]
 
 
 def _num(x: Any, fmt: str = ".3e") -> str:
@@ -52,6 +52,8 @@ def metrics_table(run: Run) -> str:
     m = run.metrics
     if m is None:
         return "(no metrics)"
+    if "arms" in m:
+        return cooperative_metrics_table(run)
     after = m["options"]["after"]
     head = [
         "joint",
@@ -93,6 +95,47 @@ def metrics_table(run: Run) -> str:
         else:
             text = f"parameter error |theta^(T) - theta| = {m['parameter_error']:.3e} (relative {_num(m.get('parameter_error_relative'), '.3f')})"
         lines.append(f"{text}; settling band {m['settling_band']:.3g} rad ({_band_origin(m)})")
+    return "\n".join(lines)
+
+
+def cooperative_metrics_table(run: Run) -> str:
+    """A cooperative run's metrics (several arms carrying an object): the object's pose error,
+    the internal wrench against its set point, the grasp residual, then one row per arm (torques,
+    parameter error, estimate norm) and the object's estimates (Markdown tables).
+
+    Parameters
+    ----------
+    run : Run
+
+    Returns
+    -------
+    str
+    """
+    m = run.metrics
+    if m is None:
+        return "(no metrics)"
+    after = m["after"]
+    lines = [_row(["object and grasps", "final", "RMS", f"max after {after:g} s"]), _row(["---"] * 4)]
+    for label, key in (
+        ("position error (m)", "object_position_error"),
+        ("orientation error (rad)", "object_orientation_error"),
+        ("internal force error (N)", "internal_force_error"),
+        ("internal moment error (N m)", "internal_moment_error"),
+    ):
+        if m.get(f"{key}_rms") is not None:
+            lines.append(_row([label, _num(m.get(f"{key}_final")), _num(m[f"{key}_rms"]), _num(m[f"{key}_max_after"])]))
+    lines.append(_row(["grasp residual (m, rad)", "-", "-", f"{_num(m['grasp_residual_max'])} (largest over the run)"]))
+    lines += ["", _row(["arm", "torque RMS (N m)", "torque peak (N m)", "parameter error (relative)", "largest estimate norm"]), _row(["---"] * 5)]
+    errs = m.get("arm_parameter_error_relative") or [None] * len(m["arms"])
+    norms = m.get("estimate_norm_max") or []
+    for i, arm in enumerate(m["arms"]):
+        lines.append(_row([arm, _num(m["arm_torque_rms"][i], ".3f"), _num(m["arm_torque_peak"][i], ".3f"), _num(errs[i], ".3f"), _num(norms[i] if i < len(norms) else None)]))
+    if m.get("object_parameter_error_relative") is not None:
+        lines.append(_row(["object", "-", "-", _num(m["object_parameter_error_relative"], ".3f"), _num(norms[-1] if norms else None)]))
+    if m.get("parameter_error") is not None:
+        lines += ["", f"parameter error |theta^(T) - theta| = {m['parameter_error']:.3e} (relative {_num(m.get('parameter_error_relative'), '.3f')})"]
+    if m.get("energy_drift") is not None:
+        lines += ["", f"energy drift max |E(t) - E(0)| = {m['energy_drift']:.3e} J (relative {_num(m.get('energy_drift_relative'))})"]
     return "\n".join(lines)
 
 
@@ -221,7 +264,7 @@ def certificate_held(run: Run) -> bool:
     c = run.certificate
     if c is None:
         return True
-    keys = ("h1_passive", "h2_output_strictly_passive", "v_l2_bound", "lyapunov_nonincreasing")
+    keys = ("h1_passive", "h2_output_strictly_passive", "v_l2_bound", "lyapunov_nonincreasing", "lyapunov_balance")
     return all(c[k]["held"] for k in keys if c.get(k) is not None and c[k]["applicable"])
 
 

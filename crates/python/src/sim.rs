@@ -28,7 +28,7 @@ use adaptarm_sim::registry::Kind;
 use adaptarm_sim::log::Series;
 use adaptarm_sim::npz::{npy_bytes, npy_f64, read_npz, zip_stored};
 use adaptarm_sim::{run_batch_with, run_many, BatchOptions, Mistake as CoreMistake, Run as CoreRun, RunProgress, Scenario as CoreScenario, SimError};
-use numpy::ndarray::Array2;
+use numpy::ndarray::{Array2, ArrayD, IxDyn};
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyKeyError, PyOSError, PyValueError};
@@ -773,6 +773,13 @@ impl Scenario {
 /// ||v||^2_T, ``storage`` = v^T H v / 2, ``h_min_eig``, and ``lyapunov`` (where the adaptation gain
 /// is known). ``run[name]`` gives any array by name, ``run.names`` lists them.
 ///
+/// A cooperative run (several arms carrying an object) has ``q``, ``qd``, ``tau`` over all arms,
+/// ``theta_hat`` (arm and object parameters), ``object_pose``, ``object_pose_ref``,
+/// ``object_twist``, ``grasp_residual``, ``energy``, ``s_arms``, ``s_object``, ``dissipation``,
+/// ``lyapunov``, and the wrenches ``contact_wrench``, ``internal_wrench``, ``wrench_desired``,
+/// ``internal_wrench_desired`` and ``reference_mismatch`` of shape (N, arms, 3 or 6)
+/// (``info["array_shapes"]``; saved and loaded with that shape).
+///
 /// Examples
 /// --------
 /// >>> run = adaptarm.simulate(adaptarm.scenarios.load("kco89"))
@@ -797,10 +804,29 @@ impl Run {
             "format": "adaptarm-run",
             "version": 1,
             "info": to(serde_json::to_value(&run.info)),
-            "metrics": to(serde_json::to_value(&run.metrics)),
+            // a cooperative run has its own metrics in the place of the single-arm ones
+            "metrics": match &run.cooperative_metrics {
+                Some(m) => to(serde_json::to_value(m)),
+                None => to(serde_json::to_value(&run.metrics)),
+            },
             "certificate": to(serde_json::to_value(&run.certificate)),
         });
         Run { series: run.log.series, meta, scenario_toml, cache: Mutex::new(HashMap::new()) }
+    }
+
+    /// The shape of one row of array `s` (`info["array_shapes"]`: a cooperative run's wrenches,
+    /// `(arms, 3 or 6)`), where it holds `width` values; `None` for a flat row.
+    fn row_shape(&self, s: &Series) -> Option<Vec<usize>> {
+        let shape: Vec<usize> = self.info_field("array_shapes").get(&s.name)?.as_array()?.iter().map(|x| x.as_u64().map(|k| k as usize)).collect::<Option<_>>()?;
+        (!s.scalar && shape.iter().product::<usize>() == s.width).then_some(shape)
+    }
+
+    /// The shape `s` is handed out and saved with: `(N,)`, `(N, width)` or `(N, arms, m)`.
+    fn shape_of(&self, s: &Series) -> Vec<usize> {
+        match self.row_shape(s) {
+            Some(row) => std::iter::once(s.rows()).chain(row).collect(),
+            None => s.shape(),
+        }
     }
 
     fn array<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Option<Bound<'py, PyAny>>> {
@@ -814,6 +840,10 @@ impl Run {
         };
         let a = if s.scalar {
             PyArray1::from_vec(py, s.data.clone()).into_any()
+        } else if let Some(row) = self.row_shape(s) {
+            let shape: Vec<usize> = std::iter::once(s.rows()).chain(row).collect();
+            let arr = ArrayD::from_shape_vec(IxDyn(&shape), s.data.clone()).map_err(|e| AdaptarmError::new_err(format!("internal error: array '{name}': {e}")))?;
+            arr.into_pyarray(py).into_any()
         } else {
             let rows = s.rows();
             let arr = Array2::from_shape_vec((rows, s.width), s.data.clone()).map_err(|e| AdaptarmError::new_err(format!("internal error: array '{name}': {e}")))?;
@@ -839,7 +869,7 @@ impl Run {
     }
 
     fn npz_bytes(&self) -> PyResult<Vec<u8>> {
-        let mut entries: Vec<(String, Vec<u8>)> = self.series.iter().map(|s| (format!("{}.npy", s.name), npy_f64(&s.shape(), &s.data))).collect();
+        let mut entries: Vec<(String, Vec<u8>)> = self.series.iter().map(|s| (format!("{}.npy", s.name), npy_f64(&self.shape_of(s), &s.data))).collect();
         entries.push(("metadata.npy".into(), npy_bytes(self.meta.to_string().as_bytes())));
         if let Some(text) = &self.scenario_toml {
             entries.push(("scenario.npy".into(), npy_bytes(text.as_bytes())));
@@ -971,7 +1001,9 @@ impl Run {
     }
 
     /// The Lyapunov function `V = v^T H v / 2 + theta~^T Gamma^-1 theta~ / 2`, shape (N,), or None
-    /// when it is not known for this run.
+    /// when it is not known for this run. A cooperative run's is `V = sum_i s_i^T H_i s_i / 2 +
+    /// s_o^T M_o s_o / 2 + sum a~^T Gamma^-1 a~ / 2` with the true arm and object inertias and
+    /// parameters (Zribi & Ahmad 1991; None without a controller).
     #[getter]
     fn lyapunov<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
         self.array(py, "lyapunov")
@@ -1020,6 +1052,19 @@ impl Run {
     /// for an estimate in a URDF arm's standard parameters, ``B`` its base map in
     /// ``info["identifiable"]``; otherwise equal to ``parameter_error``) and
     /// ``parameter_error_base_relative``. None if not computed.
+    ///
+    /// A cooperative run (several arms carrying an object) has these instead (``after`` s: from
+    /// ``output.metrics_after``): ``object_position_error_final``, ``_rms``, ``_max_after`` (m)
+    /// and ``object_orientation_error_final``, ``_rms``, ``_max_after`` (rad) of the plant's
+    /// object pose against the desired one; ``internal_force_error_rms``, ``_max_after`` (N) and
+    /// ``internal_moment_error_rms``, ``_max_after`` (N m) of the internal wrench against its set
+    /// point; ``grasp_residual_max``; ``torque_rms``, ``torque_peak`` per joint and
+    /// ``arm_torque_rms``, ``arm_torque_peak`` per arm (``arms`` names them);
+    /// ``parameter_error`` and ``parameter_error_relative`` over all estimates,
+    /// ``arm_parameter_error``, ``arm_parameter_error_relative`` per arm,
+    /// ``object_parameter_error``, ``object_parameter_error_relative``; ``estimate_norm_max``
+    /// per law (the arms', then the object's); ``energy_drift``, ``energy_drift_relative`` of a
+    /// zero-torque run (``controller.kind = "none"``).
     #[getter]
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         json_to_py(py, self.meta.get("metrics").unwrap_or(&Json::Null))
@@ -1029,7 +1074,12 @@ impl Run {
     /// ``alpha``, ``mu2``; the inequalities ``h1_passive``, ``h2_output_strictly_passive``,
     /// ``v_l2_bound``, ``lyapunov_nonincreasing`` (each a dict with ``statement``, ``applicable``,
     /// ``held``, ``worst_margin``, ``worst_at``, ``tolerance``, or None); ``text``: all of it as
-    /// sentences.
+    /// sentences. A cooperative run's certificate has ``lyapunov_balance`` (``V + D - X = V(0)``,
+    /// ``D`` the dissipation integral, ``X`` the joint variant's extra term; ``E(t) = E(0)``
+    /// without a controller), ``lyapunov_nonincreasing``, ``extra_term_integral`` (``X(T)``),
+    /// ``beta1`` and ``beta2`` the parameter and kinetic parts of ``V(0)``, ``alpha`` the smallest
+    /// eigenvalue of the arms' and the object's inertias, ``mu2`` the smallest gain ``K``, and
+    /// ``assumptions_not_met``.
     #[getter]
     fn certificate<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         json_to_py(py, self.meta.get("certificate").unwrap_or(&Json::Null))
@@ -1541,26 +1591,41 @@ pub fn load_run(py: Python<'_>, path: PathBuf) -> PyResult<Run> {
     let mut series = Vec::new();
     let mut meta = None;
     let mut scenario = None;
+    let mut row_shapes = Vec::new();
     for a in arrays {
         match a.name.as_str() {
             "metadata" => meta = Some(serde_json::from_slice::<Json>(&a.data).map_err(|e| PyValueError::new_err(format!("'{what}': metadata is not JSON: {e}")))?),
             "scenario" => scenario = Some(String::from_utf8_lossy(&a.data).to_string()),
             _ => {
-                if a.descr != "<f8" || a.shape.is_empty() || a.shape.len() > 2 {
-                    return Err(PyValueError::new_err(format!("'{what}': array '{}' is {} with shape {:?}; expected float64 of 1 or 2 dimensions", a.name, a.descr, a.shape)));
+                if a.descr != "<f8" || a.shape.is_empty() || a.shape.len() > 3 {
+                    return Err(PyValueError::new_err(format!("'{what}': array '{}' is {} with shape {:?}; expected float64 of 1, 2 or 3 dimensions", a.name, a.descr, a.shape)));
                 }
                 let data = a.to_f64();
-                let (scalar, width) = if a.shape.len() == 1 { (true, 1) } else { (false, a.shape[1]) };
+                let (scalar, width) = if a.shape.len() == 1 { (true, 1) } else { (false, a.shape[1..].iter().product()) };
                 if data.len() != a.shape.iter().product::<usize>() {
                     return Err(PyValueError::new_err(format!("'{what}': array '{}' is truncated", a.name)));
+                }
+                if a.shape.len() == 3 {
+                    row_shapes.push((a.name.clone(), a.shape[1..].to_vec()));
                 }
                 series.push(Series { name: a.name, width, scalar, data });
             }
         }
     }
-    let meta = meta.ok_or_else(|| PyValueError::new_err(format!("'{what}' has no metadata; not a run written by adaptarm")))?;
+    let mut meta = meta.ok_or_else(|| PyValueError::new_err(format!("'{what}' has no metadata; not a run written by adaptarm")))?;
     if meta.get("format").and_then(|f| f.as_str()) != Some("adaptarm-run") {
         return Err(PyValueError::new_err(format!("'{what}': metadata format is not 'adaptarm-run'")));
+    }
+    // the file's own row shapes (a 3-D array) are the run's, whatever the metadata says
+    if !row_shapes.is_empty() {
+        if let Some(info) = meta.get_mut("info").and_then(|i| i.as_object_mut()) {
+            let shapes = info.entry("array_shapes").or_insert_with(|| Json::Object(Default::default()));
+            if let Some(map) = shapes.as_object_mut() {
+                for (name, shape) in row_shapes {
+                    map.insert(name, serde_json::json!(shape));
+                }
+            }
+        }
     }
     Ok(Run { series, meta, scenario_toml: scenario, cache: Mutex::new(HashMap::new()) })
 }

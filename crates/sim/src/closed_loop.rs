@@ -829,6 +829,7 @@ impl Engine {
             evaluations: 0,
             streamed: None,
             lanes: 1,
+            array_shapes: Default::default(),
         };
         let mut core = Core {
             ns,
@@ -1190,7 +1191,7 @@ impl Engine {
             }
             None => (self.log, None),
         };
-        let mut run = Run { info, log, metrics: None, certificate: None };
+        let mut run = Run { info, log, metrics: None, cooperative_metrics: None, certificate: None };
         run.metrics = compute_metrics(&run, self.settings.metrics).ok();
         if self.core.monitors {
             run.certificate = certify(&run, &self.monitors_config, &self.theory_gaps);

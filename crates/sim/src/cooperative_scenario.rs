@@ -63,7 +63,16 @@
 //! period = 0.001
 //! [output]
 //! decimation = 1
+//! metrics_after = 10.0              # s: the "after" metrics start here (default min(10, duration / 2))
 //! ```
+//!
+//! # The run
+//!
+//! [`CooperativeScenario::run`] runs the simulation and then adds what the engine's general loop
+//! does not know: the Lyapunov function `lyapunov` and the certificate
+//! (crate::cooperative_lyapunov, with the true arm and object models), the cooperative metrics
+//! (crate::metrics::CooperativeMetrics) and the wrench arrays' row shape `(arms, 3 or 6)`
+//! (`RunInfo::array_shapes`); `theta_true` is the arms' and the object's true parameters.
 //!
 //! # References
 //!
@@ -83,8 +92,10 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::closed_loop::{Integrator, Mode, Settings, Simulation};
 use crate::cooperative::{holding_configuration, planar_rod_arm, CooperativePlant, CooperativePlantParts, PlantArm};
+use crate::cooperative_lyapunov::{CooperativeLyapunov, CooperativeLyapunovParts, LawTerm};
 use crate::disturbance::{Disturbance, SinusoidDisturbance};
 use crate::error::SimError;
+use crate::metrics::compute_cooperative_metrics;
 use crate::passivity::MonitorConfig;
 use crate::toml_reader::{show, Check, PerJoint, Rule, Section};
 
@@ -173,6 +184,8 @@ pub struct CooperativeScenario {
     pub substeps: usize,
     /// Log decimation.
     pub decimation: usize,
+    /// Start of the "after" metrics (s).
+    pub metrics_after: f64,
     /// The file's text (for the run's record).
     pub text: String,
 }
@@ -410,18 +423,93 @@ impl CooperativeScenario {
             settings: Settings { duration: self.duration, mode: self.mode, period: self.period, integrator: Integrator::Rk4 { substeps: self.substeps }, decimation: self.decimation, ..Default::default() },
             initial_q: Some(q0),
             initial_qd: Some(qd0),
-            theta_true: None,
+            theta_true: (self.controller != "none").then(|| self.theta_true()),
             progress: None,
         })
     }
 
-    /// Builds and runs the scenario.
+    /// The true parameters in the controller's order: every arm's (its model's), then the
+    /// object's.
+    pub fn theta_true(&self) -> Vec<f64> {
+        let mut theta: Vec<f64> = self.arms.iter().flat_map(|a| Dynamics::parameters(a.model.as_ref())).collect();
+        theta.extend_from_slice(&self.object_parameters);
+        theta
+    }
+
+    /// The Lyapunov function and certificate of this scenario's runs: the true arm and object
+    /// models, the laws' gains and switching-sigma bounds (`M0 = m0 |a^(0)|` per law, as the
+    /// controller has them), the reference variant.
+    ///
+    /// # Errors
+    ///
+    /// As [`CooperativeLyapunov::new`] (parts that do not fit: not for a validated scenario).
+    pub fn lyapunov(&self) -> Result<CooperativeLyapunov, SimError> {
+        let theta = self.theta_true();
+        let mut laws = Vec::new();
+        if self.adapt && self.controller != "none" {
+            let m0_of = |r: std::ops::Range<usize>, scale: f64| self.switching_sigma.map(|(_, m0)| m0 * (scale * r.map(|j| theta[j] * theta[j]).sum::<f64>().sqrt()).max(1e-12));
+            let mut off = 0;
+            for a in &self.arms {
+                let p = Dynamics::num_parameters(a.model.as_ref());
+                laws.push(LawTerm { name: a.name.clone(), range: off..off + p, gamma: a.gamma, switching_sigma_m0: m0_of(off..off + p, a.estimate_scale) });
+                off += p;
+            }
+            let p_o = self.object_parameters.len();
+            laws.push(LawTerm { name: "object".into(), range: off..off + p_o, gamma: self.object_gamma, switching_sigma_m0: m0_of(off..off + p_o, self.object_estimate_scale) });
+        }
+        let k_min = self.arms.iter().flat_map(|a| a.kd.iter()).chain(&self.object_kd).copied().fold(f64::INFINITY, f64::min);
+        CooperativeLyapunov::new(CooperativeLyapunovParts {
+            space: self.space,
+            arms: self.arms.iter().map(|a| a.model.clone()).collect(),
+            object_parameters: self.object_parameters.clone(),
+            laws,
+            theta_true: theta,
+            reference: self.reference.name().into(),
+            zero_torque: self.controller == "none",
+            k_min,
+            tolerance: 1e-6,
+        })
+    }
+
+    /// Adds to a run of this scenario (complete or stopped early) what the engine's loop does
+    /// not compute: `lyapunov`, the certificate (with the set-up's departures from the theory,
+    /// `gaps`: [`Simulation::theory_gaps`] of the built simulation), the cooperative metrics and
+    /// the wrench arrays' row shape (see the module documentation).
+    pub fn finish(&self, run: &mut crate::Run, gaps: &[String]) {
+        let m = self.space.dim();
+        let na = self.arms.len();
+        for name in ["contact_wrench", "internal_wrench", "wrench_desired", "internal_wrench_desired", "reference_mismatch"] {
+            if run.log.get(name).is_some_and(|s| s.width == na * m) {
+                run.info.array_shapes.insert(name.into(), vec![na, m]);
+            }
+        }
+        if let Ok(l) = self.lyapunov() {
+            l.apply(run, gaps);
+        }
+        run.cooperative_metrics = compute_cooperative_metrics(run, self.metrics_after).ok();
+    }
+
+    /// Builds and runs the scenario, and adds its Lyapunov function, certificate, metrics and
+    /// array shapes ([`CooperativeScenario::finish`]).
     ///
     /// # Errors
     ///
     /// As [`CooperativeScenario::build`] and [`Simulation::run`].
     pub fn run(&self) -> Result<crate::Run, SimError> {
-        self.build()?.run()
+        let sim = self.build()?;
+        let gaps = sim.theory_gaps();
+        match sim.run() {
+            Ok(mut run) => {
+                self.finish(&mut run, &gaps);
+                Ok(run)
+            }
+            Err(mut e) => {
+                if let Some(run) = e.partial_run_mut() {
+                    self.finish(run, &gaps);
+                }
+                Err(e)
+            }
+        }
     }
 }
 
@@ -781,8 +869,9 @@ fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path, text: &str) -> Opt
     }
     let ot = top.table(c, "output").unwrap_or(&empty);
     let os = Section::new("output", ot);
-    os.unknown(c, &["decimation"]);
+    os.unknown(c, &["decimation", "metrics_after"]);
     let decimation = os.integer(c, "decimation", 1).unwrap_or(1) as usize;
+    let metrics_after = os.number(c, "metrics_after", Rule::NonNegative).unwrap_or_else(|| duration.map_or(10.0, |d| (0.5 * d).min(10.0)));
     if arms.len() != arm_tables.len() {
         return None;
     }
@@ -814,6 +903,7 @@ fn parse(c: &mut Check, table: &toml::Table, base_dir: &Path, text: &str) -> Opt
         period,
         substeps,
         decimation,
+        metrics_after,
         text: text.to_string(),
     })
 }

@@ -192,6 +192,22 @@ impl SimError {
         }
     }
 
+    /// As [`SimError::partial_run`], to change (a cooperative run's certificate is added after
+    /// the engine's run).
+    pub fn partial_run_mut(&mut self) -> Option<&mut Run> {
+        match self {
+            SimError::NonFinite { run, .. }
+            | SimError::Diverged { run, .. }
+            | SimError::DynamicsFailed { run, .. }
+            | SimError::ControllerFailed { run, .. }
+            | SimError::StepSizeTooSmall { run, .. }
+            | SimError::StreamFailed { run, .. }
+            | SimError::PlantFailed { run, .. }
+            | SimError::Cancelled { run, .. } => Some(run),
+            _ => None,
+        }
+    }
+
     /// As [`SimError::partial_run`], by value.
     pub fn into_partial_run(self) -> Option<Run> {
         match self {

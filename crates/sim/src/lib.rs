@@ -11,8 +11,8 @@
 //!   [`sensor`]: what is outside the controller. The controller itself, with its model, law,
 //!   velocity source, trajectory and torque limits, is [`adaptarm_control::ControllerStack`].
 //! * [`closed_loop`]: the engine ([`ClosedLoop::run`]).
-//! * [`log`], [`metrics`], [`passivity`], [`lyapunov`]: what a run returns; [`progress`]: how far
-//!   a running one has got.
+//! * [`log`], [`metrics`], [`passivity`], [`lyapunov`], [`cooperative_lyapunov`]: what a run
+//!   returns; [`progress`]: how far a running one has got.
 //! * [`scenario`], [`runner`]: scenario files, one call per scenario, batches.
 //! * [`npz`]: saving a run.
 //! * [`robot`], [`robot_cache`], [`toml_reader`]: building a scenario's arms (URDF robots reused
@@ -31,6 +31,7 @@ pub mod disturbance;
 pub mod plant;
 pub mod cooperative;
 pub mod cooperative_scenario;
+pub mod cooperative_lyapunov;
 pub mod sensor;
 pub mod log;
 pub mod metrics;
@@ -52,12 +53,13 @@ pub use dop853::{Dop853, Tolerances};
 pub use advice::Warning;
 pub use error::{Mistake, SimError, StepError};
 pub use log::{Channel, LogLayout, Run, RunInfo, RunLog, RunStatus, Series};
-pub use metrics::{compute_metrics, Metrics, MetricsOptions, SettlingBand};
+pub use metrics::{compute_cooperative_metrics, compute_metrics, CooperativeMetrics, Metrics, MetricsOptions, SettlingBand};
 pub use ode::{FnSystem, OdeSystem};
 pub use passivity::{certify, Certificate, Inequality, MonitorConfig, StrictPassivity};
 pub use plant::{ArmPlant, Friction, PayloadChange, Plant};
 pub use cooperative::{CooperativePlant, CooperativePlantParts, PlantArm};
 pub use cooperative_scenario::{is_cooperative, CooperativeScenario};
+pub use cooperative_lyapunov::{CooperativeLyapunov, CooperativeLyapunovParts, LawTerm};
 pub use adaptarm_control::{ControllerStack, LoopController, StackParts, TorqueLimits, VelocitySource};
 pub use progress::RunProgress;
 pub use rk4::Rk4;

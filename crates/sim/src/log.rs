@@ -327,6 +327,13 @@ pub struct RunInfo {
     /// then keeps only every `keep_every`-th row.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub streamed: Option<StreamedLog>,
+    /// The shape of one row of the arrays whose rows are not flat vectors, by name: a
+    /// cooperative run's `contact_wrench`, `internal_wrench`, `wrench_desired`,
+    /// `internal_wrench_desired` and `reference_mismatch` are `(arms, 3 or 6)`. The log keeps
+    /// every row flat (`width` = the product); a saved file and Python's arrays have the shape
+    /// `(N, arms, 3 or 6)`.
+    #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub array_shapes: std::collections::BTreeMap<String, Vec<usize>>,
 }
 
 /// A log streamed to a file while the run went.
@@ -349,6 +356,10 @@ pub struct Run {
     pub log: RunLog,
     /// Tracking metrics, when computed.
     pub metrics: Option<crate::metrics::Metrics>,
+    /// The metrics of a cooperative run (several arms carrying an object), when computed; such
+    /// a run has no single-arm `metrics`, and its saved file and Python's `run.metrics` carry
+    /// these in their place.
+    pub cooperative_metrics: Option<crate::metrics::CooperativeMetrics>,
     /// The passivity and Lyapunov certificate, when computed.
     pub certificate: Option<crate::passivity::Certificate>,
 }

@@ -1,6 +1,9 @@
 //! Tracking metrics of a run, per joint: RMS and peak position error (overall and after a given
 //! time), settling time within a band, RMS and peak torque, velocity-estimation error, and the
-//! final parameter error where the true parameters are known.
+//! final parameter error where the true parameters are known. A cooperative run (several arms
+//! carrying one object) has its own set ([`CooperativeMetrics`]): the object's pose error, the
+//! internal wrench against its set point, the grasp residual, the torques per arm, the arms' and
+//! the object's parameter errors and estimate norms, and the energy drift of a zero-torque run.
 //!
 //! # Math
 //!
@@ -11,7 +14,20 @@
 //!        max( max_i (max_t q_d,i - min_t q_d,i), max_i |e_i(0)| )
 //! parameter error = |theta^(T) - theta(T)|  (Euclidean; and per parameter)
 //! ```
+//!
+//! Cooperative runs (the object's pose `p, R` from the plant, `p_d, R_d` desired):
+//!
+//! ```text
+//! position error     |p - p_d|                 (planar: x, y)
+//! orientation error  |log(R R_d^T)|            (planar: the angle difference wrapped to [-pi, pi])
+//! internal wrench    F_int - F_int^d           force rows and moment rows apart (N, N m), all arms
+//! arm torque         |tau_i|                   (Euclidean over arm i's joints; its peak: max_j |tau_ij|)
+//! parameter error    |a^_l(T) - a_l| / |a_l|   per law l (each arm's, the object's)
+//! energy drift       max_t |E(t) - E(0)|       (zero torque only)
+//! ```
 
+use adaptarm_control::cooperative::pose::rotation_from_quaternion;
+use adaptarm_control::cooperative::{Pose, TaskSpace};
 use serde::Serialize;
 
 use crate::error::SimError;
@@ -255,6 +271,209 @@ pub fn compute_metrics(run: &Run, options: MetricsOptions) -> Result<Metrics, Si
                     m.parameter_error_base = m.parameter_error;
                     m.parameter_error_base_relative = m.parameter_error_relative;
                 }
+            }
+        }
+    }
+    Ok(m)
+}
+
+/// Metrics of a cooperative run (several arms carrying one object; see the module
+/// documentation). The "after" metrics use the rows with `t >= after`; the others the whole run.
+/// The tracking and internal-wrench metrics are `None` for a run without a controller's
+/// reference (`controller.kind = "none"`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CooperativeMetrics {
+    /// The "after" metrics start here (s).
+    pub after: f64,
+    /// The arms' names (the prefixes of the joint names), in order.
+    pub arms: Vec<String>,
+    /// `|p - p_d|` at the last row (m).
+    pub object_position_error_final: Option<f64>,
+    /// RMS of `|p - p_d|` over the run (m).
+    pub object_position_error_rms: Option<f64>,
+    /// Largest `|p - p_d|` over `t >= after` (m).
+    pub object_position_error_max_after: Option<f64>,
+    /// `|log(R R_d^T)|` at the last row (rad).
+    pub object_orientation_error_final: Option<f64>,
+    /// RMS of `|log(R R_d^T)|` over the run (rad).
+    pub object_orientation_error_rms: Option<f64>,
+    /// Largest `|log(R R_d^T)|` over `t >= after` (rad).
+    pub object_orientation_error_max_after: Option<f64>,
+    /// RMS of the norm of the internal wrench's force rows minus their set point, all arms (N).
+    pub internal_force_error_rms: Option<f64>,
+    /// Largest such norm over `t >= after` (N).
+    pub internal_force_error_max_after: Option<f64>,
+    /// RMS of the norm of the internal wrench's moment rows minus their set point (N m).
+    pub internal_moment_error_rms: Option<f64>,
+    /// Largest such norm over `t >= after` (N m).
+    pub internal_moment_error_max_after: Option<f64>,
+    /// The largest grasp residual over the run and the grasps (m and rad).
+    pub grasp_residual_max: f64,
+    /// RMS of each joint's torque (N m), joint order.
+    pub torque_rms: Vec<f64>,
+    /// Peak of each joint's `|tau|` (N m).
+    pub torque_peak: Vec<f64>,
+    /// RMS of `|tau_i|` (Euclidean over the arm's joints) per arm (N m).
+    pub arm_torque_rms: Vec<f64>,
+    /// Largest `|tau_ij|` over the run and the arm's joints, per arm (N m).
+    pub arm_torque_peak: Vec<f64>,
+    /// `|theta^(T) - theta|` over all estimates, where the true parameters are known.
+    pub parameter_error: Option<f64>,
+    /// `parameter_error / |theta|`.
+    pub parameter_error_relative: Option<f64>,
+    /// `|a^_i(T) - a_i|` per arm.
+    pub arm_parameter_error: Option<Vec<f64>>,
+    /// `|a^_i(T) - a_i| / |a_i|` per arm.
+    pub arm_parameter_error_relative: Option<Vec<f64>>,
+    /// `|a^_o(T) - a_o|`.
+    pub object_parameter_error: Option<f64>,
+    /// `|a^_o(T) - a_o| / |a_o|`.
+    pub object_parameter_error_relative: Option<f64>,
+    /// `max_t |a^_l(t)|` per law: each arm's, then the object's (empty without estimates).
+    pub estimate_norm_max: Vec<f64>,
+    /// `max_t |E(t) - E(0)|` of a zero-torque run (J; `None` with a controller).
+    pub energy_drift: Option<f64>,
+    /// `energy_drift / max_t |E(t)|`.
+    pub energy_drift_relative: Option<f64>,
+}
+
+/// The prefix before the first `/` of each name, and the ranges of consecutive names with the
+/// same prefix.
+fn groups(names: &[String]) -> Vec<(String, std::ops::Range<usize>)> {
+    let mut out: Vec<(String, std::ops::Range<usize>)> = Vec::new();
+    for (k, name) in names.iter().enumerate() {
+        let prefix = name.split('/').next().unwrap_or("").to_string();
+        match out.last_mut() {
+            Some((p, r)) if *p == prefix => r.end = k + 1,
+            _ => out.push((prefix, k..k + 1)),
+        }
+    }
+    out
+}
+
+/// The position and orientation errors of the object at row `k` (`pose` and `pose_d` rows).
+fn pose_errors(space: TaskSpace, p: &[f64], pd: &[f64]) -> (f64, f64) {
+    match space {
+        TaskSpace::Planar => {
+            let pos = ((p[0] - pd[0]).powi(2) + (p[1] - pd[1]).powi(2)).sqrt();
+            let r = Pose::planar(0.0, 0.0, p[2]).rot * Pose::planar(0.0, 0.0, pd[2]).rot.transpose();
+            (pos, r[(1, 0)].atan2(r[(0, 0)]).abs())
+        }
+        TaskSpace::Spatial => {
+            let pos = (0..3).map(|j| (p[j] - pd[j]).powi(2)).sum::<f64>().sqrt();
+            let r = rotation_from_quaternion(&p[3..7]) * rotation_from_quaternion(&pd[3..7]).transpose();
+            (pos, adaptarm_control::cooperative::pose::log_rotation(&r).norm())
+        }
+    }
+}
+
+/// The metrics of a cooperative run (see [`CooperativeMetrics`]): its log (`t`, `tau`,
+/// `object_pose`, `grasp_residual`; with a controller `object_pose_ref`, `internal_wrench`,
+/// `internal_wrench_desired`, `theta_hat`; `energy`) and info (joint and parameter names
+/// `arm/...` and `object/...`, the true parameters). The arms, the task space and the laws
+/// follow from the names and the arrays' widths.
+///
+/// # Errors
+///
+/// [`SimError::BadOption`] when the log lacks `t`, `tau`, `object_pose` or `grasp_residual`, or
+/// the object's pose is neither planar (3) nor spatial (7) wide.
+pub fn compute_cooperative_metrics(run: &Run, after: f64) -> Result<CooperativeMetrics, SimError> {
+    let t = need(run, "t")?.data.as_slice();
+    let (tau, pose, residual) = (need(run, "tau")?, need(run, "object_pose")?, need(run, "grasp_residual")?);
+    let space = match pose.width {
+        3 => TaskSpace::Planar,
+        7 => TaskSpace::Spatial,
+        w => return Err(SimError::BadOption { name: "object_pose".into(), value: format!("{w} values per row"), allowed: "3 (planar x, y, angle) or 7 (x, y, z, quaternion)".into() }),
+    };
+    let rows = t.len();
+    let from = t.iter().position(|&tk| tk >= after).unwrap_or(rows);
+    let arms = groups(&run.info.joint_names);
+    let n = tau.width;
+    let tq = |i: usize| move |k: usize| tau.data[k * n + i];
+    let arm_norm = |r: std::ops::Range<usize>| move |k: usize| r.clone().map(|j| tau.data[k * n + j].powi(2)).sum::<f64>().sqrt();
+    let mut m = CooperativeMetrics {
+        after,
+        arms: arms.iter().map(|(a, _)| a.clone()).collect(),
+        object_position_error_final: None,
+        object_position_error_rms: None,
+        object_position_error_max_after: None,
+        object_orientation_error_final: None,
+        object_orientation_error_rms: None,
+        object_orientation_error_max_after: None,
+        internal_force_error_rms: None,
+        internal_force_error_max_after: None,
+        internal_moment_error_rms: None,
+        internal_moment_error_max_after: None,
+        grasp_residual_max: peak(residual.data.len(), 0, |k| residual.data[k]),
+        torque_rms: (0..n).map(|i| rms(t, 0, tq(i))).collect(),
+        torque_peak: (0..n).map(|i| peak(rows, 0, tq(i))).collect(),
+        arm_torque_rms: arms.iter().map(|(_, r)| rms(t, 0, arm_norm(r.clone()))).collect(),
+        arm_torque_peak: arms.iter().map(|(_, r)| r.clone().map(|i| peak(rows, 0, tq(i))).fold(0.0, f64::max)).collect(),
+        parameter_error: None,
+        parameter_error_relative: None,
+        arm_parameter_error: None,
+        arm_parameter_error_relative: None,
+        object_parameter_error: None,
+        object_parameter_error_relative: None,
+        estimate_norm_max: Vec::new(),
+        energy_drift: None,
+        energy_drift_relative: None,
+    };
+    if let Some(pose_d) = run.log.get("object_pose_ref") {
+        if pose_d.width == pose.width && rows > 0 {
+            let errors: Vec<(f64, f64)> = (0..rows).map(|k| pose_errors(space, pose.row(k), pose_d.row(k))).collect();
+            m.object_position_error_final = Some(errors[rows - 1].0);
+            m.object_position_error_rms = Some(rms(t, 0, |k| errors[k].0));
+            m.object_position_error_max_after = Some(peak(rows, from, |k| errors[k].0));
+            m.object_orientation_error_final = Some(errors[rows - 1].1);
+            m.object_orientation_error_rms = Some(rms(t, 0, |k| errors[k].1));
+            m.object_orientation_error_max_after = Some(peak(rows, from, |k| errors[k].1));
+        }
+    }
+    if let (Some(fi), Some(fd)) = (run.log.get("internal_wrench"), run.log.get("internal_wrench_desired")) {
+        let dim = space.dim();
+        if fi.width == fd.width && fi.width % dim == 0 && rows > 0 {
+            let lin = if space == TaskSpace::Planar { 2 } else { 3 };
+            let part = |force: bool| {
+                move |k: usize| {
+                    let (a, b) = (fi.row(k), fd.row(k));
+                    (0..fi.width).filter(|j| (j % dim < lin) == force).map(|j| (a[j] - b[j]).powi(2)).sum::<f64>().sqrt()
+                }
+            };
+            m.internal_force_error_rms = Some(rms(t, 0, part(true)));
+            m.internal_force_error_max_after = Some(peak(rows, from, part(true)));
+            m.internal_moment_error_rms = Some(rms(t, 0, part(false)));
+            m.internal_moment_error_max_after = Some(peak(rows, from, part(false)));
+        }
+    }
+    if let Some(theta_hat) = run.log.get("theta_hat") {
+        let laws = groups(&run.info.parameter_names);
+        if laws.last().map(|(r, _)| r.as_str()) == Some("object") && theta_hat.width == run.info.parameter_names.len() {
+            m.estimate_norm_max = laws.iter().map(|(_, r)| (0..theta_hat.rows()).map(|k| r.clone().map(|j| theta_hat.row(k)[j].powi(2)).sum::<f64>().sqrt()).fold(0.0, f64::max)).collect();
+            if let (Some(theta), Some(last)) = (run.info.theta_true_final.as_ref(), theta_hat.last()) {
+                if theta.len() == last.len() {
+                    let err = |r: std::ops::Range<usize>| r.clone().map(|j| (last[j] - theta[j]).powi(2)).sum::<f64>().sqrt();
+                    let size = |r: std::ops::Range<usize>| r.clone().map(|j| theta[j].powi(2)).sum::<f64>().sqrt();
+                    let rel = |e: f64, s: f64| if s > 0.0 { e / s } else { f64::NAN };
+                    let all = 0..theta.len();
+                    m.parameter_error = Some(err(all.clone()));
+                    m.parameter_error_relative = Some(rel(err(all.clone()), size(all)));
+                    let (object, arm_laws) = laws.split_last().expect("the object's law is there");
+                    m.arm_parameter_error = Some(arm_laws.iter().map(|(_, r)| err(r.clone())).collect());
+                    m.arm_parameter_error_relative = Some(arm_laws.iter().map(|(_, r)| rel(err(r.clone()), size(r.clone()))).collect());
+                    m.object_parameter_error = Some(err(object.1.clone()));
+                    m.object_parameter_error_relative = Some(rel(err(object.1.clone()), size(object.1.clone())));
+                }
+            }
+        }
+    }
+    if run.info.controller == "none" {
+        if let Some(e) = run.log.get("energy") {
+            if let Some(&e0) = e.data.first() {
+                let drift = peak(e.data.len(), 0, |k| e.data[k] - e0);
+                let scale = peak(e.data.len(), 0, |k| e.data[k]);
+                m.energy_drift = Some(drift);
+                m.energy_drift_relative = (scale > 0.0).then(|| drift / scale);
             }
         }
     }

@@ -4,10 +4,13 @@
 //! # Format
 //!
 //! * `<name>.npy` for every array of the run's log (`t`, `q`, `qd`, `q_ref`, ...; see
-//!   [`crate::log`]): little-endian `float64` (`'<f8'`), C order, shape `(N,)` or `(N, width)`.
+//!   [`crate::log`]): little-endian `float64` (`'<f8'`), C order, shape `(N,)` or `(N, width)`,
+//!   or `(N, a, b)` for an array whose rows have a shape (`RunInfo::array_shapes`: a cooperative
+//!   run's wrenches, `(N, arms, 3 or 6)`).
 //! * `metadata.npy`: `uint8` bytes of a UTF-8 JSON object `{"format": "adaptarm-run", "version": 1,
 //!   "info": ..., "metrics": ..., "certificate": ...}` ([`crate::log::RunInfo`],
-//!   [`crate::metrics::Metrics`], [`crate::passivity::Certificate`]).
+//!   [`crate::metrics::Metrics`] or, for a cooperative run, [`crate::metrics::CooperativeMetrics`];
+//!   [`crate::passivity::Certificate`]).
 //! * `scenario.npy` (when given): `uint8` bytes of the scenario's TOML text.
 //!
 //! Reading it in Python:
@@ -167,12 +170,21 @@ pub fn zip_stored(entries: &[(String, Vec<u8>)]) -> Result<Vec<u8>, SimError> {
 ///
 /// As [`zip_stored`].
 pub fn run_to_npz(run: &Run, scenario_toml: Option<&str>) -> Result<Vec<u8>, SimError> {
-    let mut entries: Vec<(String, Vec<u8>)> = run.log.series.iter().map(|s| (format!("{}.npy", s.name), npy_f64(&s.shape(), &s.data))).collect();
+    let mut entries: Vec<(String, Vec<u8>)> = run.log.series.iter().map(|s| (format!("{}.npy", s.name), npy_f64(&series_shape(run, s), &s.data))).collect();
     entries.push(("metadata.npy".into(), npy_bytes(&run_metadata(run))));
     if let Some(text) = scenario_toml {
         entries.push(("scenario.npy".into(), npy_bytes(text.as_bytes())));
     }
     zip_stored(&entries)
+}
+
+/// The shape `s` is saved with: `(N,)`, `(N, width)`, or `(N, ...)` with the row shape of
+/// `RunInfo::array_shapes` where it has `width` values.
+pub fn series_shape(run: &Run, s: &crate::log::Series) -> Vec<usize> {
+    match run.info.array_shapes.get(&s.name) {
+        Some(row) if !s.scalar && row.iter().product::<usize>() == s.width => std::iter::once(s.rows()).chain(row.iter().copied()).collect(),
+        _ => s.shape(),
+    }
 }
 
 /// The JSON metadata of `run` as bytes: `{"format": "adaptarm-run", "version": 1, "info", "metrics",
@@ -182,7 +194,10 @@ pub fn run_metadata(run: &Run) -> Vec<u8> {
         "format": "adaptarm-run",
         "version": 1,
         "info": run.info,
-        "metrics": run.metrics,
+        "metrics": match &run.cooperative_metrics {
+            Some(m) => serde_json::json!(m),
+            None => serde_json::json!(run.metrics),
+        },
         "certificate": run.certificate,
     })
     .to_string()

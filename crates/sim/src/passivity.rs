@@ -130,6 +130,13 @@ pub struct Certificate {
     pub v_l2_bound: Option<Inequality>,
     /// `V` does not increase (when `V` is logged).
     pub lyapunov_nonincreasing: Option<Inequality>,
+    /// A cooperative run's balance `V(t) + D(t) - X(t) = V(0)` (`D` the dissipation integral,
+    /// `X` the joint variant's extra term; `<=` under switching sigma), or a zero-torque run's
+    /// `E(t) = E(0)` (crate::cooperative_lyapunov); `None` for one arm.
+    pub lyapunov_balance: Option<Inequality>,
+    /// A cooperative run's `X(T) = int sum_i (G_i^T nu_r - J_i q'_ir)^T (F_id - F_i)`: the
+    /// joint-reference variant's extra term, integrated (zero for consistent references).
+    pub extra_term_integral: Option<f64>,
     /// Why the theory promises nothing for this run (empty when it promises what it states).
     pub assumptions_not_met: Vec<String>,
     /// Everything above as sentences, one per line.
@@ -272,5 +279,5 @@ pub fn certify(run: &Run, config: &MonitorConfig, gaps: &[String]) -> Option<Cer
     lines.push(format!("Constants: alpha = {alpha:.6e} (smallest eigenvalue of H along the run), beta2 = {beta2:.6e}{}{}.",
         beta1.map_or(String::new(), |b| format!(", beta1 = {b:.6e}")),
         mu2.map_or(String::new(), |m| format!(", mu2 = {m:.6e}"))));
-    Some(Certificate { theory: config.theory.to_string(), beta1, beta2, alpha, mu2, h1_passive, h2_output_strictly_passive, v_l2_bound, lyapunov_nonincreasing, assumptions_not_met: gaps.to_vec(), text: lines.join("\n") })
+    Some(Certificate { theory: config.theory.to_string(), beta1, beta2, alpha, mu2, h1_passive, h2_output_strictly_passive, v_l2_bound, lyapunov_nonincreasing, lyapunov_balance: None, extra_term_integral: None, assumptions_not_met: gaps.to_vec(), text: lines.join("\n") })
 }

@@ -176,8 +176,9 @@ def lyapunov(run: Run, s: dict[str, Any]) -> np.ndarray:
 
 
 def extra_term_integral(run: Run) -> np.ndarray:
-    """``X(t) = int sum_i (G_i^T nu_r - J_i q'_ir)^T (F_id - F_i) dt`` (trapezoids over the log)."""
-    rate = np.sum(run["reference_mismatch"] * (run["wrench_desired"] - run["contact_wrench"]), axis=1)
+    """``X(t) = int sum_i (G_i^T nu_r - J_i q'_ir)^T (F_id - F_i) dt`` (trapezoids over the log;
+    the wrench arrays are (N, arms, 3))."""
+    rate = np.sum(run["reference_mismatch"] * (run["wrench_desired"] - run["contact_wrench"]), axis=(1, 2))
     x = np.zeros_like(rate)
     x[1:] = np.cumsum(0.5 * np.diff(run.t) * (rate[1:] + rate[:-1]))
     return x
@@ -288,8 +289,8 @@ def checks(runs: dict[str, Run], cases: dict[str, dict[str, Any]]) -> list[tuple
     out.append((f"the grasps hold in every run: grasp residual <= {res:.1e} m/rad (<= 1e-9)", res <= 1e-9))
     sh, eq = runs["shares"], runs["no_squeeze"]
     late_s, late_e = sh.t >= 2.0, eq.t >= 2.0
-    share = float(np.mean(sh["contact_wrench"][late_s, 1] / (sh["contact_wrench"][late_s, 1] + sh["contact_wrench"][late_s, 4])))
-    share_eq = float(np.mean(c["contact_wrench"][c.t >= 2.0, 1] / (c["contact_wrench"][c.t >= 2.0, 1] + c["contact_wrench"][c.t >= 2.0, 4])))
+    share = float(np.mean(sh["contact_wrench"][late_s, 0, 1] / (sh["contact_wrench"][late_s, 0, 1] + sh["contact_wrench"][late_s, 1, 1])))
+    share_eq = float(np.mean(c["contact_wrench"][c.t >= 2.0, 0, 1] / (c["contact_wrench"][c.t >= 2.0, 0, 1] + c["contact_wrench"][c.t >= 2.0, 1, 1])))
     out.append((f"load shares 3 : 1 give arm 1 {share:.2f} of the lift ({share_eq:.2f} with 1 : 1)", share > 0.65 and abs(share_eq - 0.5) < 0.1))
     sq0 = float(np.mean(eq["squeeze"][late_e, 0]))
     sq5 = float(np.mean(c["squeeze"][(c.t >= 2.0) & (c.t <= 8.0), 0]))
@@ -388,8 +389,8 @@ def figures(runs: dict[str, Run], cases: dict[str, dict[str, Any]], out: str | o
     f = runs["force_loop"]
     for a in range(2):
         for k, lab in enumerate(["f_x", "f_y", "m_z"]):
-            line = axes[a].plot(f.t, f["contact_wrench"][:, 3 * a + k], lw=1.0, label=f"arm{a + 1} {lab}")[0]
-            axes[a].plot(f.t, f["internal_wrench"][:, 3 * a + k], "--", lw=0.8, color=line.get_color())
+            line = axes[a].plot(f.t, f["contact_wrench"][:, a, k], lw=1.0, label=f"arm{a + 1} {lab}")[0]
+            axes[a].plot(f.t, f["internal_wrench"][:, a, k], "--", lw=0.8, color=line.get_color())
         axes[a].set_ylabel("N, N m")
         axes[a].legend(fontsize=7)
     paths.append(_plots.save_figure(fig, d / "wrenches.png"))
@@ -404,7 +405,7 @@ def figures(runs: dict[str, Run], cases: dict[str, dict[str, Any]], out: str | o
     for name in ("consistent", "shares"):
         r = runs[name]
         w = r["contact_wrench"]
-        axes[1].plot(r.t, w[:, 1] / (w[:, 1] + w[:, 4]), lw=1.0, label=f"{name} ({cases[name]['load']['shares']})")
+        axes[1].plot(r.t, w[:, 0, 1] / (w[:, 0, 1] + w[:, 1, 1]), lw=1.0, label=f"{name} ({cases[name]['load']['shares']})")
     axes[1].set_ylabel("arm 1's share of f_y")
     axes[1].legend(fontsize=7)
     paths.append(_plots.save_figure(fig, d / "load_distribution.png"))
@@ -441,23 +442,28 @@ def figures(runs: dict[str, Run], cases: dict[str, dict[str, Any]], out: str | o
 
 
 def certificate(runs: dict[str, Run], cases: dict[str, dict[str, Any]]) -> str:
-    """The Lyapunov balance of the consistent and joint runs, in words and numbers."""
+    """The Lyapunov balance of the consistent and joint runs, in words and numbers, from the
+    core's certificate of each run (``run.certificate``, ``run.lyapunov``)."""
     lines = ["ZA91-coop Lyapunov certificate (the project's reconstruction of ZA91 Theorem 1)", ""]
+    texts = []
     for name in ("consistent", "joint"):
         r = runs[name]
-        v = lyapunov(r, cases[name])
+        c = r.certificate
+        v = r.lyapunov
         d = r["dissipation"][:, 0]
-        x = extra_term_integral(r)
+        balance, mono = c["lyapunov_balance"], c["lyapunov_nonincreasing"]
         lines.append(
-            f"{name}: V(0) = {v[0]:.6f}, V(end) = {v[-1]:.6f}, D(end) = int s^T K s = {d[-1]:.6f}, X(end) = {x[-1]:.3e}, "
-            f"max |V + D - X - V(0)| = {np.abs(v + d - x - v[0]).max():.2e}, largest rise of V {np.diff(v).max():.2e}"
+            f"{name}: V(0) = {v[0]:.6f}, V(end) = {v[-1]:.6f}, D(end) = int s^T K s = {d[-1]:.6f}, X(end) = {c['extra_term_integral']:.3e}, "
+            f"max |V + D - X - V(0)| = {-balance['worst_margin']:.2e} ({'held' if balance['held'] else 'did NOT hold'} to {balance['tolerance']:.1e}), "
+            f"largest rise of V {-mono['worst_margin']:.2e}"
         )
+        texts += ["", f"{name}:", c["text"]]
     lines += [
         "",
         "consistent references: V' = -sum s_i^T K_i s_i - s_o^T K_o s_o exactly (the internal wrenches do no work on consistent motions);",
         "joint references (the paper's): V' gains sum_i (G_i^T nu_r - J_i q'_ir)^T (F_id - F_i), whose integral X is reported.",
     ]
-    return "\n".join(lines)
+    return "\n".join(lines + texts)
 
 
 #: The plants this reproduction runs on: only adaptarm's own closed-chain plant (rigid grasps as
