@@ -351,6 +351,9 @@ impl CooperativeLyapunov {
             tolerance: tol,
         };
         lines.push(sentence("Lyapunov", &nonincreasing));
+        if joint {
+            lines.push("Joint references (the paper's variant): their extra term X has either sign, so the theory promises the balance with X, not that V decreases.".into());
+        }
         if !ideal {
             lines.push(format!("Not promised for this run, whose set-up leaves the theory's assumptions: {}.", gaps.join("; ")));
         }
