@@ -21,8 +21,10 @@ def test_a_cooperative_dict_runs_with_named_arrays() -> None:
     assert run.q.shape == (n, 6) and run.tau.shape == (n, 6)
     assert run.joint_names[:2] == ["arm1/joint1", "arm1/joint2"] and run.joint_names[-1] == "arm2/joint3"
     assert run.theta_hat.shape == (n, 64) and run.parameter_names[-1] == "object/I_zz"
-    for name, width in [("object_pose", 3), ("object_pose_ref", 3), ("object_twist", 3), ("contact_wrench", 6), ("internal_wrench", 6), ("grasp_residual", 2), ("energy", 1)]:
+    for name, width in [("object_pose", 3), ("object_pose_ref", 3), ("object_twist", 3), ("grasp_residual", 2), ("energy", 1)]:
         assert run[name].shape == (n, width), name
+    for name in ("contact_wrench", "internal_wrench"):
+        assert run[name].shape == (n, 2, 3), name
     assert run["grasp_residual"].max() < 1e-9
     # the bar starts where it should and tracks its reference
     assert np.allclose(run["object_pose"][0], [0.6, 0.45, 0.0], atol=1e-12)
@@ -60,7 +62,7 @@ def test_adaptarm_run_takes_a_cooperative_file(tmp_path) -> None:
     assert out.returncode == 0, out.stderr
     assert "arms" in out.stdout and "grasp residual" in out.stdout
     back = adaptarm.load_run(tmp_path / "o" / "coop.npz")
-    assert back["contact_wrench"].shape[1] == 6
+    assert back["contact_wrench"].shape[1:] == (2, 3)
 
 
 def test_two_pandas_lift_and_turn_a_box() -> None:
