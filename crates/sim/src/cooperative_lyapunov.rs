@@ -285,7 +285,11 @@ impl CooperativeLyapunov {
         let (x, quadrature) = integrate_with_error(t, &extra_term_rate(run)?);
         let joint = self.parts.reference == "joint";
         let mut gaps: Vec<String> = gaps.to_vec();
-        let errors0 = trace.parameter0 > 0.0;
+        // with fixed estimates V has no parameter part: are the estimates the true parameters?
+        let errors0 = match need(run, "theta_hat")?.data.get(..self.parts.theta_true.len()) {
+            Some(first) => first.iter().zip(&self.parts.theta_true).any(|(a, b)| a != b),
+            None => false,
+        };
         if self.parts.laws.is_empty() && errors0 {
             gaps.push("fixed estimates with errors (adaptation = none): V' gains s^T Y a~ terms of either sign".into());
         }

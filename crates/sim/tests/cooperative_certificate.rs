@@ -109,6 +109,11 @@ fn a_disturbance_or_switching_sigma_is_named_in_the_certificate() {
     let c = run.certificate.as_ref().unwrap();
     assert_eq!(c.assumptions_not_met.len(), 3, "{:?}", c.assumptions_not_met);
     assert!(c.assumptions_not_met[0].starts_with("switching sigma of arm1 with M0"), "{:?}", c.assumptions_not_met);
+    // fixed estimates 40 % off: V' gains s^T Y a~, nothing is promised
+    let (_, run) = za91(0.2, &[("kind = \"gradient\"", "kind = \"none\"")]);
+    let c = run.certificate.as_ref().unwrap();
+    assert!(c.assumptions_not_met.len() == 1 && c.assumptions_not_met[0].starts_with("fixed estimates with errors"), "{:?}", c.assumptions_not_met);
+    assert!(c.beta1.is_none() && !c.lyapunov_balance.as_ref().unwrap().applicable);
 }
 
 fn rms(t: &[f64], x: &[f64]) -> f64 {

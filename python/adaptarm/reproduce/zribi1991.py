@@ -18,7 +18,9 @@ What is run (from ``adaptarm/data/za91_coop.toml``, the case's scenario file):
 from the logged sliding variables and estimates with the arms' mass matrices evaluated
 independently (`planar_mass_matrix`), and checked against the logged dissipation
 ``D = int s^T K s + s_o^T K_o s_o``: ``V + D`` stays at ``V(0)`` (consistent), ``V + D - X`` with
-``X`` the extra term's integral (joint variant).
+``X`` the extra term's integral (joint variant). The core computes the same ``V`` with the true
+models (``run.lyapunov``) and certifies the balance (``run.certificate``), which `certificate`
+reports; the two ``V`` agree to rounding (tests/test_cooperative_run.py).
 
 Examples
 --------
