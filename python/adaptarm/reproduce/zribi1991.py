@@ -450,8 +450,9 @@ def certificate(runs: dict[str, Run], cases: dict[str, dict[str, Any]]) -> str:
     texts = []
     for name in ("consistent", "joint"):
         r = runs[name]
-        c = r.certificate
-        v = r.lyapunov
+        c, v = r.certificate, r.lyapunov
+        if c is None or v is None:
+            raise ValueError(f"the {name} run has no certificate or Lyapunov function (every cooperative run of adaptarm.simulate has both)")
         d = r["dissipation"][:, 0]
         balance, mono = c["lyapunov_balance"], c["lyapunov_nonincreasing"]
         lines.append(
