@@ -814,7 +814,7 @@ impl CooperativeScenario {
     pub fn finish(&self, run: &mut crate::Run, gaps: &[String]) {
         let m = self.space.dim();
         let na = self.arms.len();
-        for name in ["contact_wrench", "internal_wrench", "wrench_desired", "internal_wrench_desired", "reference_mismatch"] {
+        for name in ["contact_wrench", "contact_wrench_measured", "internal_wrench", "wrench_desired", "internal_wrench_desired", "reference_mismatch"] {
             if run.log.get(name).is_some_and(|s| s.width == na * m) {
                 run.info.array_shapes.insert(name.into(), vec![na, m]);
             }
