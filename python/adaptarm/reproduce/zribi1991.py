@@ -12,7 +12,10 @@ What is run (from ``adaptarm/data/za91_coop.toml``, the case's scenario file):
   measured grasp wrenches (``force_loop``), and the effect of the load shares (``shares``:
   ``3 : 1``) and of the squeeze (``no_squeeze``: 0 N against 5 N);
 * the bar held still under a bounded torque disturbance for 600 s with the plain gradient law
-  (``gradient_disturbed``) and with switching sigma (``sigma_disturbed``).
+  (``gradient_disturbed``) and with switching sigma (``sigma_disturbed``);
+* beyond the paper, two Pandas lifting a 0.3 m box by 0.1 m and turning it by 0.3 rad with the
+  same controller in 3-D (redundant arms, 18 joints; ``two_pandas``, from
+  ``adaptarm/data/two_panda_box.toml``), sampled at 1 kHz with the internal-force loop.
 
 ``V = sum_i s_i^T H_i s_i / 2 + s_o^T M_o s_o / 2 + sum a~^T Gamma^-1 a~ / 2`` is computed here
 from the logged sliding variables and estimates with the arms' mass matrices evaluated
@@ -44,7 +47,7 @@ from .. import report
 from .._core import Run, SimulationError, simulate
 from . import Outcome
 
-__all__ = ["TITLE", "VERDICT", "checks", "figures", "lyapunov", "planar_mass_matrix", "reproduce", "run_all", "scenario"]
+__all__ = ["TITLE", "VERDICT", "checks", "figures", "lyapunov", "planar_mass_matrix", "reproduce", "run_all", "scenario", "two_panda_checks", "two_panda_figures", "two_panda_scenario"]
 
 TITLE = "Zribi & Ahmad 1991 (ZA91-coop): two planar arms carrying a bar, adaptive in arm and load parameters, switching sigma"
 """What is reproduced (the report's title)."""
@@ -54,6 +57,15 @@ VERDICT = ("the paper's facts hold", "SOME CHECKS FAIL")
 
 SCENARIO_FILE = Path(__file__).resolve().parent.parent / "data" / "za91_coop.toml"
 """The case's scenario file."""
+
+TWO_PANDA_FILE = Path(__file__).resolve().parent.parent / "data" / "two_panda_box.toml"
+"""The two-Panda case's scenario file (its URDF, ``panda.urdf``, beside it)."""
+
+TWO_PANDA_CASES = ("two_pandas",)
+"""The spatial cases among `run_all`'s (their table row, checks and figures are their own)."""
+
+TWO_PANDA_SETTLED = 2.8
+"""The two-Panda checks' tracking starts here (s): 0.5 s after the lift-and-turn ends (2.3 s)."""
 
 DISTURBED_DURATION = 600.0
 """The long run under disturbance (s)."""
@@ -79,6 +91,37 @@ def scenario(**changes: Any) -> dict[str, Any]:
     dict
     """
     s = tomllib.loads(SCENARIO_FILE.read_text())
+    for key, value in changes.items():
+        path = key.replace("__", ".").split(".")
+        node = s
+        for p in path[:-1]:
+            node = node.setdefault(p, {})
+        node[path[-1]] = copy.deepcopy(value)
+    return s
+
+
+def two_panda_scenario(**changes: Any) -> dict[str, Any]:
+    """The two-Panda scenario (``two_panda_box.toml``) as a dict with its URDF paths made absolute,
+    with dotted-path changes as `scenario`.
+
+    Parameters
+    ----------
+    **changes
+        Field changes; a key ``a__b`` means ``a.b``.
+
+    Returns
+    -------
+    dict
+
+    Examples
+    --------
+    >>> s = two_panda_scenario(duration=0.1)
+    >>> s["space"], [a["name"] for a in s["arms"]], s["object"]["mass"]
+    ('spatial', ['panda1', 'panda2'], 1.2)
+    """
+    s = tomllib.loads(TWO_PANDA_FILE.read_text())
+    for arm in s["arms"]:
+        arm["urdf"] = str(TWO_PANDA_FILE.parent / arm["urdf"])
     for key, value in changes.items():
         path = key.replace("__", ".").split(".")
         node = s
@@ -201,6 +244,7 @@ def _cases() -> dict[str, dict[str, Any]]:
         "no_squeeze": scenario(**{"duration": 8.0, "load.squeeze": 0.0}),
         "gradient_disturbed": scenario(**long),
         "sigma_disturbed": scenario(**long, **{"adaptation.robust": "switching_sigma", "adaptation.sigma0": SIGMA0, "adaptation.m0": M0_RELATIVE}),
+        "two_pandas": two_panda_scenario(),
     }
 
 
@@ -320,6 +364,8 @@ def checks(runs: dict[str, Run], cases: dict[str, dict[str, Any]]) -> list[tuple
     half = sg.t >= sg.t[-1] / 2
     e_late, e_early = float(np.abs(sg["object_pose_error"][half]).max()), float(np.abs(sg["object_pose_error"][~half & (sg.t > 10.0)]).max())
     out.append((f"switching sigma: errors bounded (largest pose error {e_early:.2e} in the first half, {e_late:.2e} in the second)", e_late < 2.0 * e_early + 1e-4))
+    if "two_pandas" in runs:
+        out += two_panda_checks(runs["two_pandas"], cases["two_pandas"])
     return out
 
 
@@ -328,6 +374,9 @@ def table(runs: dict[str, Run], cases: dict[str, dict[str, Any]]) -> str:
     the grasp residual."""
     rows = ["| case | duration (s) | pose error after 10 s (mm, mrad) | max abs tau (N m) | mean squeeze after 2 s (N) | max grasp residual |", "|---|---|---|---|---|---|"]
     for name, r in runs.items():
+        if name in TWO_PANDA_CASES:
+            rows.append(two_panda_row(name, r))
+            continue
         t0 = min(10.0, r.t[-1] / 2)
         pos, ang = _after(r, "object_pose_error", t0, slice(0, 2)), _after(r, "object_pose_error", t0, slice(2, 3))
         rows.append(
@@ -437,6 +486,167 @@ def figures(runs: dict[str, Run], cases: dict[str, dict[str, Any]], out: str | o
     axes[1].set_ylim(1e-5, None)
     axes[1].legend(fontsize=7)
     paths.append(_plots.save_figure(fig, d / "sigma_vs_gradient.png"))
+    if "two_pandas" in runs:
+        paths += two_panda_figures(runs["two_pandas"], cases["two_pandas"], d)
+    return paths
+
+
+def _per_arm(a: np.ndarray, arms: int) -> np.ndarray:
+    """A logged wrench array as (N, arms, m), whether it is logged (N, arms * m) or (N, arms, m)."""
+    return np.reshape(np.asarray(a), (a.shape[0], arms, -1))
+
+
+def _rotation_vectors(quat_wxyz: np.ndarray) -> np.ndarray:
+    """Rotation vectors ``log(R)`` (rad, world axes) of unit quaternions ``(w, x, y, z)``, shape (N, 3)."""
+    q = np.asarray(quat_wxyz, dtype=float)
+    q = q * np.where(q[:, :1] < 0.0, -1.0, 1.0)
+    v = q[:, 1:]
+    s = np.linalg.norm(v, axis=1)
+    angle = 2.0 * np.arctan2(s, q[:, 0])
+    scale = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 2.0)
+    return v * scale[:, None]
+
+
+def two_panda_checks(run: Run, s: dict[str, Any]) -> list[tuple[str, bool]]:
+    """The two-Panda case's facts (beyond the paper), checked on its run.
+
+    * tracking once the lift-and-turn has ended (from `TWO_PANDA_SETTLED`): the box's position
+      error below 1 mm and its rotation error below 2 mrad (2 mrad turn the grasp points, 0.15 m
+      from the box's centre, by 0.3 mm), and the box at its goal (up by the lift, turned by the
+      turn, to the same tolerances);
+    * the grasps hold over the whole run: the residual of every grasp (the norm of its position
+      and rotation error, so both) at most 1e-9 m and rad, the bound asked of the plant;
+    * the internal wrench at its set point from 1 s on (the integral internal-force loop has
+      settled; its start transient is the 20 % model error's): ``|P F - F_int^d|`` below 0.05 N and
+      0.05 N m per component (0.5 % of the 10 N squeeze, ZA91-coop's tolerance), the mean
+      squeeze within 0.05 N of the setting.
+
+    Parameters
+    ----------
+    run : Run
+        The ``two_pandas`` run of `run_all`.
+    s : dict
+        Its scenario.
+
+    Returns
+    -------
+    list of (str, bool)
+    """
+    out: list[tuple[str, bool]] = []
+    t = run.t
+    late = t >= TWO_PANDA_SETTLED
+    e = run["object_pose_error"]
+    pos, rot = float(np.abs(e[late, :3]).max()), float(np.abs(e[late, 3:]).max())
+    out.append((f"two Pandas: box pose error after {TWO_PANDA_SETTLED:g} s {pos * 1e3:.3f} mm (< 1 mm) and {rot * 1e3:.3f} mrad (< 2 mrad); largest during the run {np.abs(e[:, :3]).max() * 1e3:.2f} mm", pos < 1e-3 and rot < 2e-3))
+    tr = s["object"]["trajectory"]
+    goal = np.array(tr["poses"][-1], dtype=float)
+    pose = run["object_pose"][-1]
+    lift_err = float(np.abs(pose[:3] - goal[:3]).max())
+    turn = _rotation_vectors(run["object_pose"][-1:, 3:])[0]
+    turn_err = float(np.abs(turn - goal[3:]).max())  # a turn about z alone: its roll-pitch-yaw is its rotation vector
+    out.append((f"two Pandas: the box is lifted by {pose[2] - tr['start'][2]:.4f} m and turned by {turn[2]:.4f} rad about z (goal {goal[2] - tr['start'][2]:g} m, {goal[5]:g} rad; off by {lift_err * 1e3:.3f} mm, {turn_err * 1e3:.3f} mrad)", lift_err < 1e-3 and turn_err < 2e-3))
+    res = float(run["grasp_residual"].max())
+    out.append((f"two Pandas: the grasps hold, grasp residual <= {res:.1e} m and rad over the whole run (<= 1e-9)", res <= 1e-9))
+    arms = len(s["arms"])
+    settled = t >= 1.0
+    d = _per_arm(run["internal_wrench"], arms)[settled] - _per_arm(run["internal_wrench_desired"], arms)[settled]
+    df, dm = float(np.abs(d[:, :, :3]).max()), float(np.abs(d[:, :, 3:]).max())
+    squeeze = float(s["load"].get("squeeze", 0.0))
+    sq = float(np.abs(run["squeeze"][settled, 0] - squeeze).max())
+    out.append((f"two Pandas: internal wrench at its set point after 1 s, |P F - F_int^d| <= {df:.1e} N and {dm:.1e} N m (< 0.05), squeeze within {sq:.1e} N of {squeeze:g} N", df < 0.05 and dm < 0.05 and sq < 0.05))
+    return out
+
+
+def two_panda_row(name: str, run: Run) -> str:
+    """The two-Panda case's row of `table` (its pose error after `TWO_PANDA_SETTLED`)."""
+    late = run.t >= TWO_PANDA_SETTLED
+    e = run["object_pose_error"]
+    pos, rot = float(np.abs(e[late, :3]).max()), float(np.abs(e[late, 3:]).max())
+    return f"| {name} (spatial, 18 joints) | {run.t[-1]:g} | {pos * 1e3:.3f}, {rot * 1e3:.3f} (after {TWO_PANDA_SETTLED:g} s) | {np.abs(run.tau).max():.2f} | {np.mean(run['squeeze'][run.t >= 2.0, 0]):.2f} | {run['grasp_residual'].max():.1e} |"
+
+
+def two_panda_figures(run: Run, s: dict[str, Any], out: str | os.PathLike[str]) -> list[Path]:
+    """The two-Panda case's figures: the box's position and orientation against the desired ones,
+    pose errors and the grasp residual, torques per arm, contact and internal wrenches.
+
+    Parameters
+    ----------
+    run : Run
+    s : dict
+        Its scenario.
+    out : str or os.PathLike
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    d = Path(out)
+    paths = []
+    t = run.t
+    names = [a["name"] for a in s["arms"]]
+    arms = len(names)
+    pose, ref = run["object_pose"], run["object_pose_ref"]
+    fig, axes = _plots.joint_axes(2, "Two Pandas: the box's position and orientation (solid) against the desired (dashed)")
+    for k, lab in enumerate("xyz"):
+        line = axes[0].plot(t, pose[:, k], lw=1.0, label=lab)[0]
+        axes[0].plot(t, ref[:, k], "--", lw=0.8, color=line.get_color())
+    axes[0].set_ylabel("position (m)")
+    axes[0].legend(fontsize=7)
+    rv, rv_ref = _rotation_vectors(pose[:, 3:]), _rotation_vectors(ref[:, 3:])
+    for k, lab in enumerate("xyz"):
+        line = axes[1].plot(t, rv[:, k], lw=1.0, label=f"rotation vector {lab}")[0]
+        axes[1].plot(t, rv_ref[:, k], "--", lw=0.8, color=line.get_color())
+    axes[1].set_ylabel("orientation log R (rad)")
+    axes[1].legend(fontsize=7)
+    paths.append(_plots.save_figure(fig, d / "two_pandas_pose.png"))
+
+    fig, axes = _plots.joint_axes(3, "Two Pandas: pose errors e_o and the grasp residual")
+    e = run["object_pose_error"]
+    for k, lab in enumerate(["e_x", "e_y", "e_z"]):
+        axes[0].plot(t, e[:, k], lw=1.0, label=lab)
+    axes[0].set_ylabel("position (m)")
+    for k, lab in enumerate(["e_rx", "e_ry", "e_rz"]):
+        axes[1].plot(t, e[:, 3 + k], lw=1.0, label=lab)
+    axes[1].set_ylabel("rotation (rad)")
+    for ax in axes[:2]:
+        ax.set_yscale("symlog", linthresh=1e-5)
+        ax.axvline(TWO_PANDA_SETTLED, color="k", lw=0.5, ls=":")
+        ax.legend(fontsize=7, ncol=3)
+    res = run["grasp_residual"]
+    for i, n in enumerate(names):
+        axes[2].plot(t, np.maximum(res[:, i], 1e-16), lw=1.0, label=n)
+    axes[2].axhline(1e-9, color="k", lw=0.6, ls=":")
+    axes[2].set_yscale("log")
+    axes[2].set_ylabel("grasp residual (m, rad)")
+    axes[2].legend(fontsize=7)
+    paths.append(_plots.save_figure(fig, d / "two_pandas_errors.png"))
+
+    fig, axes = _plots.joint_axes(arms, "Two Pandas: joint torques per arm")
+    per = run.tau.shape[1] // arms
+    for a in range(arms):
+        for i in range(per):
+            axes[a].plot(t, run.tau[:, per * a + i], lw=0.9, label=run.joint_names[per * a + i].split("/")[-1])
+        axes[a].set_ylabel(f"{names[a]} tau (N m, N)")
+        axes[a].legend(fontsize=6, ncol=3)
+    paths.append(_plots.save_figure(fig, d / "two_pandas_torques.png"))
+
+    fig, axes = _plots.joint_axes(2 * arms, "Two Pandas: contact wrenches F_i (solid) and internal wrenches P F (dashed)")
+    f, fi = _per_arm(run["contact_wrench"], arms), _per_arm(run["internal_wrench"], arms)
+    for a in range(arms):
+        for part, labels, unit in ((0, ["f_x", "f_y", "f_z"], "N"), (1, ["m_x", "m_y", "m_z"], "N m")):
+            ax = axes[2 * a + part]
+            for k, lab in enumerate(labels):
+                line = ax.plot(t, f[:, a, 3 * part + k], lw=1.0, label=lab)[0]
+                ax.plot(t, fi[:, a, 3 * part + k], "--", lw=0.8, color=line.get_color())
+            ax.set_ylabel(f"{names[a]} ({unit})")
+            ax.legend(fontsize=6, ncol=3)
+            # the scale of the run after the first 0.1 s (the start transient's spike off the axes)
+            tail = f[t >= 0.1, a, 3 * part : 3 * part + 3]
+            if tail.size:
+                lo, hi = float(tail.min()), float(tail.max())
+                pad = 0.1 * (hi - lo) + 1e-3
+                ax.set_ylim(lo - pad, hi + pad)
+    paths.append(_plots.save_figure(fig, d / "two_pandas_wrenches.png"))
     return paths
 
 
@@ -494,7 +704,7 @@ def reproduce(out: str | os.PathLike[str], *, plots: bool = True, progress: Any 
         p = d / f"zribi1991_{name}.npz"
         r.save(p)
         written.append(p)
-    written += report.write_texts(d, {"scenario.toml": SCENARIO_FILE.read_text(), "cases.json": json.dumps(cases, indent=1)})
+    written += report.write_texts(d, {"scenario.toml": SCENARIO_FILE.read_text(), "scenario_two_pandas.toml": TWO_PANDA_FILE.read_text(), "cases.json": json.dumps(cases, indent=1)})
     cks = checks(runs, cases)
     tab = table(runs, cases)
     cert = certificate(runs, cases)
