@@ -99,9 +99,92 @@ def test_adaptarm_reproduce_zribi1991_holds_the_papers_facts(tmp_path, capsys) -
     assert main(["reproduce", "zribi1991", "--out", str(out), "-q"]) == 0
     text = capsys.readouterr().out
     assert "the paper's facts hold" in text and "FAIL" not in text
-    for name in ("report.md", "table.md", "certificate.txt", "zribi1991_consistent.npz", "zribi1991_sigma_disturbed.npz"):
+    # the two-Panda case is part of the reproduction and of its exit status
+    assert "two Pandas: the grasps hold" in text and "| two_pandas (spatial, 18 joints) |" in text
+    for name in ("report.md", "table.md", "certificate.txt", "zribi1991_consistent.npz", "zribi1991_sigma_disturbed.npz", "zribi1991_two_pandas.npz", "scenario_two_pandas.toml"):
         assert (out / name).is_file(), name
     # only adaptarm's own closed-chain plant: MuJoCo's welds are not rigid grasps
     assert main(["reproduce", "zribi1991", "--plant", "mujoco", "--out", str(tmp_path / "m"), "-q"]) == 2
     assert "--plant mujoco is not available for zribi1991; allowed: adaptarm" in capsys.readouterr().err
     assert not (tmp_path / "m").exists()
+
+
+# ---------------------------------------------------------------------------------------------
+# beyond the paper: two Pandas carrying a box (python/adaptarm/data/two_panda_box.toml)
+
+
+@pytest.fixture(scope="module")
+def two_pandas() -> tuple[adaptarm.Run, dict]:
+    """The reproduction's two-Panda run (3.5 s at 1 kHz, about 1 s of computing)."""
+    runs, cases = zribi1991.run_all(cases=["two_pandas"])
+    return runs["two_pandas"], cases["two_pandas"]
+
+
+def test_the_shipped_two_panda_scenario_validates_and_a_short_run_tracks() -> None:
+    # the file as shipped (its URDF found beside it) validates and builds its plant
+    plant = adaptarm._core.cooperative_plant(str(zribi1991.TWO_PANDA_FILE))
+    assert plant.space == "spatial" and plant.dof == 18
+    # its URDF is example-robot-data's, unchanged
+    from conftest import robots_dir
+
+    assert (zribi1991.TWO_PANDA_FILE.parent / "panda.urdf").read_bytes() == (robots_dir() / "panda_description/urdf/panda.urdf").read_bytes()
+    s = zribi1991.two_panda_scenario(duration=0.4, output__decimation=1)
+    run = adaptarm.simulate(s)
+    n = run.t.size
+    assert n == 401 and run.q.shape == (n, 18) and run.joint_names[0] == "panda1/panda_joint1" and run.joint_names[-1] == "panda2/panda_finger_joint2"
+    assert run["object_pose"].shape == (n, 7) and run["object_pose_error"].shape == (n, 6)
+    assert np.allclose(run["object_pose"][0], [0.45, 0.0, 0.4, 1.0, 0.0, 0.0, 0.0], atol=1e-12)
+    assert run["grasp_residual"].max() < 1e-9
+    # the start transient of 20 %-off estimates stays below 5 mm and 2 mrad and is decaying
+    e = run["object_pose_error"]
+    assert np.abs(e[:, :3]).max() < 5e-3 and np.abs(e[:, 3:]).max() < 2e-3
+    norm = np.linalg.norm(e[:, :3], axis=1)
+    assert np.argmax(norm) < n - 50 and norm[-1] < 0.9 * norm.max()
+    # the box has started to rise with its reference (the lift begins at 0.3 s)
+    assert run["object_pose_ref"][-1, 2] > 0.4 and abs(run["object_pose"][-1, 2] - run["object_pose_ref"][-1, 2]) < 5e-3
+
+
+def test_adaptarm_run_takes_the_two_panda_file(tmp_path) -> None:
+    text = zribi1991.TWO_PANDA_FILE.read_text().replace("duration = 3.5", "duration = 0.1")
+    (tmp_path / "two_panda_box.toml").write_text(text)
+    (tmp_path / "panda.urdf").write_bytes((zribi1991.TWO_PANDA_FILE.parent / "panda.urdf").read_bytes())
+    out = subprocess.run([sys.executable, "-m", "adaptarm", "run", str(tmp_path / "two_panda_box.toml"), "--out", str(tmp_path / "o")], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "18 joints of 2 arms" in out.stdout
+    assert adaptarm.load_run(tmp_path / "o" / "two_panda_box.npz").q.shape[1] == 18
+
+
+def test_the_two_panda_checks_hold_and_can_fail(two_pandas) -> None:
+    run, s = two_pandas
+    checks = zribi1991.two_panda_checks(run, s)
+    for line, ok in checks:
+        print(ok, line)
+    assert len(checks) == 4 and all(ok for _, ok in checks)
+    assert run["grasp_residual"].max() <= 1e-9
+    # a goal the box did not reach fails the goal check (and only it)
+    wrong = zribi1991.two_panda_scenario()
+    wrong["object"]["trajectory"]["poses"] = [[0.45, 0.0, 0.52, 0.0, 0.0, 0.3]]
+    oks = [ok for _, ok in zribi1991.two_panda_checks(run, wrong)]
+    assert oks == [True, False, True, True]
+    # another squeeze setting than the run's fails the internal-wrench check
+    wrong = zribi1991.two_panda_scenario(load__squeeze=9.0)
+    assert [ok for _, ok in zribi1991.two_panda_checks(run, wrong)][3] is False
+
+
+def test_the_two_panda_case_has_its_row_and_figures(two_pandas, tmp_path) -> None:
+    run, s = two_pandas
+    row = zribi1991.two_panda_row("two_pandas", run)
+    assert row.startswith("| two_pandas (spatial, 18 joints) | 3.5 |")
+    pytest.importorskip("matplotlib")
+    paths = zribi1991.two_panda_figures(run, s, tmp_path)
+    assert [p.name for p in paths] == ["two_pandas_pose.png", "two_pandas_errors.png", "two_pandas_torques.png", "two_pandas_wrenches.png"]
+    assert all(p.stat().st_size > 10_000 for p in paths)
+
+
+def test_the_wrench_helpers_take_either_layout() -> None:
+    flat = np.arange(24.0).reshape(2, 12)
+    assert np.array_equal(zribi1991._per_arm(flat, 2), zribi1991._per_arm(flat.reshape(2, 2, 6), 2))
+    assert zribi1991._per_arm(flat, 2)[1, 1, 0] == 18.0
+    # rotation vectors of quaternions: a turn of 0.3 rad about z, and its sign-flipped quaternion
+    q = np.array([[np.cos(0.15), 0.0, 0.0, np.sin(0.15)], [-np.cos(0.15), 0.0, 0.0, -np.sin(0.15)], [1.0, 0.0, 0.0, 0.0]])
+    assert np.allclose(zribi1991._rotation_vectors(q), [[0.0, 0.0, 0.3], [0.0, 0.0, 0.3], [0.0, 0.0, 0.0]], atol=1e-15)
