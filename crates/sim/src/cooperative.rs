@@ -56,7 +56,7 @@
 use std::sync::Arc;
 
 use adaptarm_control::cooperative::grasp::{grasp_apply, grasp_transpose_apply, grasp_transpose_dot_apply};
-use adaptarm_control::cooperative::linalg::{cholesky_in_place, cholesky_solve, mat_vec};
+use adaptarm_control::cooperative::linalg::{cholesky_in_place, cholesky_solve, cholesky_solve_columns, mat_vec};
 use adaptarm_control::cooperative::pose::{quaternion_derivative, rotation_from_quaternion, rot_z};
 use adaptarm_control::cooperative::{ArmKinematics, LoadDistribution, Pose, RigidObject, TaskSpace};
 use adaptarm_dynamics::spatial::SpatialInertia;
@@ -392,11 +392,9 @@ impl CooperativePlant {
             cholesky_solve(&a.hl, nn, &mut a.a);
             a.kin.update(qi, qdi).map_err(ctl)?;
             let j = &a.kin.jacobian;
-            for k in 0..m {
-                let xk = &mut a.x[k * nn..(k + 1) * nn];
-                xk.copy_from_slice(&j[k * nn..(k + 1) * nn]);
-                cholesky_solve(&a.hl, nn, xk);
-            }
+            // X = H^-1 J^T, the m columns solved together
+            a.x[..m * nn].copy_from_slice(&j[..m * nn]);
+            cholesky_solve_columns(&a.hl, nn, &mut a.x, m);
             // D_ii = J X
             for r in 0..m {
                 for c in 0..m {
@@ -436,9 +434,9 @@ impl CooperativePlant {
                 let base = (jdx * m + c) * m;
                 self.g[base..base + m].copy_from_slice(&col[..m]);
                 self.y[base..base + m].copy_from_slice(&col[..m]);
-                cholesky_solve(&self.mo, m, &mut self.y[base..base + m]);
             }
         }
+        cholesky_solve_columns(&self.mo, m, &mut self.y, nm);
         // D += G^T Y: entry (i r, j c) = G_i[:, r] . Y_j[:, c]
         for ir in 0..nm {
             for jc in 0..nm {

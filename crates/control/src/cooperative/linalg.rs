@@ -60,6 +60,39 @@ pub fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
     }
 }
 
+/// Solves `L L^T X = B` in place for `cols` right-hand sides (`b` holds them one after the
+/// other, column `c` at `b[c n..(c + 1) n]`; each becomes its `x`) with the factor of
+/// [`cholesky_in_place`]. Each column gets exactly [`cholesky_solve`]'s operations in its order
+/// (so the same bits); the columns are interleaved row by row, so that one column's division
+/// overlaps the next one's dot product instead of every row waiting on the last (a single
+/// triangular solve is bound by that chain of latencies).
+pub fn cholesky_solve_columns(l: &[f64], n: usize, b: &mut [f64], cols: usize) {
+    debug_assert!(b.len() >= n * cols);
+    // L Y = B
+    for i in 0..n {
+        let row = &l[i * n..i * n + i];
+        let pivot = l[i * n + i];
+        for bc in b[..n * cols].chunks_exact_mut(n) {
+            let mut sum = bc[i];
+            for k in 0..i {
+                sum -= row[k] * bc[k];
+            }
+            bc[i] = sum / pivot;
+        }
+    }
+    // L^T X = Y
+    for i in (0..n).rev() {
+        let pivot = l[i * n + i];
+        for bc in b[..n * cols].chunks_exact_mut(n) {
+            let mut sum = bc[i];
+            for k in i + 1..n {
+                sum -= l[k * n + i] * bc[k];
+            }
+            bc[i] = sum / pivot;
+        }
+    }
+}
+
 /// `out = A x` for the row-major `rows x cols` matrix `a`.
 #[inline]
 pub fn mat_vec(a: &[f64], rows: usize, cols: usize, x: &[f64], out: &mut [f64]) {
@@ -112,6 +145,14 @@ mod tests {
         for i in 0..3 {
             assert!((rhs[i] - x[i]).abs() < 1e-13, "{rhs:?}");
         }
+        // several right-hand sides at once: the bits of one solve per column
+        let mut many = [0.3, -1.2, 2.0, 1.0, 0.5, -0.25, 1e-3, 7.0, -3.5];
+        let mut one = many;
+        cholesky_solve_columns(&l, 3, &mut many, 3);
+        for c in one.chunks_exact_mut(3) {
+            cholesky_solve(&l, 3, c);
+        }
+        assert_eq!(many.map(f64::to_bits), one.map(f64::to_bits));
         let mut bad = [1.0, 2.0, 2.0, 1.0];
         assert_eq!(cholesky_in_place(&mut bad, 2), Some(1));
         let mut t = [0.0; 3];
