@@ -169,6 +169,9 @@ def test_the_two_panda_checks_hold_and_can_fail(two_pandas) -> None:
     # another squeeze setting than the run's fails the internal-wrench check
     wrong = zribi1991.two_panda_scenario(load__squeeze=9.0)
     assert [ok for _, ok in zribi1991.two_panda_checks(run, wrong)][3] is False
+    # a run too short for the checks fails them instead of raising
+    short = adaptarm.simulate(zribi1991.two_panda_scenario(duration=0.05))
+    assert [ok for _, ok in zribi1991.two_panda_checks(short, s)] == [False]
 
 
 def test_the_two_panda_case_has_its_row_and_figures(two_pandas, tmp_path) -> None:

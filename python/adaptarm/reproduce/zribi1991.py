@@ -535,6 +535,8 @@ def two_panda_checks(run: Run, s: dict[str, Any]) -> list[tuple[str, bool]]:
     out: list[tuple[str, bool]] = []
     t = run.t
     late = t >= TWO_PANDA_SETTLED
+    if not late.any() or t[-1] < 1.0:
+        return [(f"two Pandas: the run ends at {t[-1]:g} s, before the checks' {TWO_PANDA_SETTLED:g} s", False)]
     e = run["object_pose_error"]
     pos, rot = float(np.abs(e[late, :3]).max()), float(np.abs(e[late, 3:]).max())
     out.append((f"two Pandas: box pose error after {TWO_PANDA_SETTLED:g} s {pos * 1e3:.3f} mm (< 1 mm) and {rot * 1e3:.3f} mrad (< 2 mrad); largest during the run {np.abs(e[:, :3]).max() * 1e3:.2f} mm", pos < 1e-3 and rot < 2e-3))
@@ -558,8 +560,9 @@ def two_panda_checks(run: Run, s: dict[str, Any]) -> list[tuple[str, bool]]:
 
 
 def two_panda_row(name: str, run: Run) -> str:
-    """The two-Panda case's row of `table` (its pose error after `TWO_PANDA_SETTLED`)."""
-    late = run.t >= TWO_PANDA_SETTLED
+    """The two-Panda case's row of `table` (its pose error after `TWO_PANDA_SETTLED`, or over
+    the last half of a shorter run)."""
+    late = run.t >= min(TWO_PANDA_SETTLED, run.t[-1] / 2)
     e = run["object_pose_error"]
     pos, rot = float(np.abs(e[late, :3]).max()), float(np.abs(e[late, 3:]).max())
     return f"| {name} (spatial, 18 joints) | {run.t[-1]:g} | {pos * 1e3:.3f}, {rot * 1e3:.3f} (after {TWO_PANDA_SETTLED:g} s) | {np.abs(run.tau).max():.2f} | {np.mean(run['squeeze'][run.t >= 2.0, 0]):.2f} | {run['grasp_residual'].max():.1e} |"
