@@ -190,8 +190,12 @@ def test_a_sweep_over_a_cooperative_file(tmp_path: Path) -> None:
     assert len(set(table["id"])) == 4
     one = adaptarm.simulate(expected)
     metric_columns = [c for c in table.columns if c not in ("run", "id", "load.squeeze", "arms.arm1.kd", "seed", "status", "stop_reason", "stop_time", "certificate", "certificate_failed")]
-    if one.metrics:
-        assert metric_columns, "the runs' metrics are columns"
+    assert one.metrics and "object_position_error_max_after" in metric_columns, "the runs' metrics are columns"
+    assert row["object_position_error_max_after"] == one.metrics["object_position_error_max_after"]
+    # the best run is the one of the smallest object position error (the cooperative default)
+    report = (tmp_path / "sw" / "report.md").read_text()
+    best = table.loc[table["object_position_error_max_after"].idxmin()]
+    assert "object_position_error_max_after" in report and str(best["id"]) in report
 
 
 # ---- the generated reference ---------------------------------------------------------------------

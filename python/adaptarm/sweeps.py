@@ -93,6 +93,10 @@ DEFAULT_METRIC = "peak_error_after"
 """The metric the best run is chosen by unless told: the largest peak position error over the
 joints after ``output.metrics_after`` (smaller is better)."""
 
+COOPERATIVE_DEFAULT_METRIC = "object_position_error_max_after"
+"""What `DEFAULT_METRIC` stands for in a sweep of a cooperative scenario: the largest position
+error of the object after ``output.metrics_after`` (smaller is better)."""
+
 _PATH = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*(?:\.(?:[A-Za-z_][A-Za-z0-9_]*|\d+))*)(?:\[(\d+)\])?$")
 _RESULT_HEAD = ("status", "stop_reason", "stop_time")
 
@@ -1425,6 +1429,8 @@ def sweep(
         definition = Sweep.define(scenario, grid, random=random, ranges=ranges, seeds=seeds, seed=seed)
     engine = _backend(backend, address, chunk)
     points = definition.build()
+    if metric == DEFAULT_METRIC and isinstance(definition.base, CooperativeScenario):
+        metric = COOPERATIVE_DEFAULT_METRIC
     store = _Store(folder)
     store.open(definition, restart=restart, metric=metric)
     finished = store.finished()
@@ -1451,7 +1457,7 @@ def sweep(
     sunk = [out.resumed]
     out.done = out.resumed
     # a cooperative run's metrics are its own: the default metric only where its runs have it
-    optional_metric = metric == DEFAULT_METRIC and isinstance(definition.base, CooperativeScenario)
+    optional_metric = metric == COOPERATIVE_DEFAULT_METRIC and isinstance(definition.base, CooperativeScenario)
     chosen: list[str | None] = [metric]
     if len(finished.columns) > 1:
         if optional_metric and metric not in finished.columns:
