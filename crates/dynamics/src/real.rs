@@ -14,10 +14,29 @@
 //! 754, lane by lane as in scalar code, so a lane computes exactly what the `f64` instance computes
 //! from the same inputs, provided the operations are the same and in the same order (the generic
 //! code fixes both) and none is contracted into a fused multiply-add (Rust never contracts; the
-//! lane code calls no FMA). Functions the hardware does not provide correctly rounded (`sin`,
-//! `cos`, `tanh`) are taken lane by lane from the scalar libm, so they too give the scalar bits.
+//! lane code calls no FMA). Functions the hardware does not provide correctly rounded are either
+//! taken lane by lane from the scalar libm (`tanh`), so they give the libm's bits, or computed by
+//! this module in the basic operations above with the same code for `f64` and for lanes
+//! (`sin_cos`), so that a lane gives the bits of the `f64` instance.
 //! Comparisons give per-lane masks and branches become per-lane selects with the semantics of the
 //! scalar code (`f64::clamp`, `f64::max` with NaN, the sign with `sign(0) = 0`).
+//!
+//! # `sin` and `cos` are not the libm's
+//!
+//! [`Real::sin_cos`] (for `f64` and for [`Lanes`]) is [`sin_cos`]: a Cody-Waite reduction by a
+//! four-part `pi/2` carried as a double-double and fdlibm's kernel polynomials, in additions,
+//! subtractions and multiplications only (no branch, select or integer operation), so that
+//! LLVM emits it as vector instructions inside the `#[target_feature]` lane kernels (the libm's
+//! `sincos` is a call per lane, a third of a lane batch's time before). It is within **1 ulp of
+//! glibc's `sin`/`cos`** for `|x| <= SIN_COS_VECTOR_LIMIT` (`1.6e6`; tested over 2.8 million
+//! random arguments, uniform over several ranges and log-uniform from `2^-40`, and the doubles
+//! nearest to multiples of `pi/4` up to the limit, where the reduction cancels and the quadrant
+//! changes), the libm's own bits beyond it and for non-finite arguments (those lanes take the
+//! scalar libm after the vector path), and the libm's bits for `0`, `-0`, subnormals and other
+//! `|x| < 2^-27`. So a code written over [`Real`] gives the same bits on `f64` and in lanes, and
+//! differs from the same code with the libm's `sin`/`cos` by what one ulp of an angle's sine
+//! grows to (the KCO89 loop: below 1e-12 relative in every logged array, see `adaptarm-sim`'s
+//! lane tests). `tanh` is still the libm's, lane by lane.
 //!
 //! # Vectorisation
 //!
@@ -29,7 +48,10 @@
 //!
 //! # References
 //!
-//! IEEE 754-2019, section 5.4 (correctly rounded arithmetic); Hairer, Norsett & Wanner 1993 on
+//! IEEE 754-2019, section 5.4 (correctly rounded arithmetic); Cody & Waite 1980, *Software
+//! Manual for the Elementary Functions* (the reduction); Sun's fdlibm `k_sin.c`, `k_cos.c` and
+//! `e_rem_pio2.c` (the polynomials and the parts of `pi/2`); Knuth, TAOCP vol. 2, 4.2.2 (TwoSum);
+//! Hairer, Norsett & Wanner 1993 on
 //! running many independent integrations together; MuJoCo's `rollout` for batches of one model.
 
 use std::fmt::Debug;
@@ -72,7 +94,8 @@ pub trait Real:
     /// Sets lane `i` to `x`.
     fn set_lane(&mut self, i: usize, x: f64);
 
-    /// `(sin x, cos x)` lane by lane, from the scalar libm (`f64::sin`, `f64::cos`).
+    /// `(sin x, cos x)` lane by lane by [`sin_cos`] (within 1 ulp of the libm's; the same bits
+    /// for `f64` and in every lane: see the module documentation).
     fn sin_cos(self) -> (Self, Self);
 
     /// `tanh x` lane by lane, from the scalar libm.
@@ -146,6 +169,119 @@ pub trait Real:
     }
 }
 
+/// Largest `|x|` the vector path of [`sin_cos`] reduces itself (below `2^20 pi/2`, so the
+/// multiple `k` of `pi/2` has at most 20 bits and every `k * PIO2_i` is exact); larger and
+/// non-finite arguments take the scalar libm.
+pub const SIN_COS_VECTOR_LIMIT: f64 = 1.6e6;
+
+// pi/2 = PIO2_1 + PIO2_2 + PIO2_3 + PIO2_3T to about 150 bits: the first three have 33 significant
+// bits each (so k * PIO2_i is exact for |k| < 2^20). The values of fdlibm's `__ieee754_rem_pio2`.
+const INV_PIO2: f64 = 6.36619772367581382433e-01;
+const PIO2_1: f64 = 1.57079632673412561417e+00;
+const PIO2_2: f64 = 6.07710050630396597660e-11;
+const PIO2_3: f64 = 2.02226624871116645580e-21;
+const PIO2_3T: f64 = 8.47842766036889956997e-32;
+/// `1.5 * 2^52`: `(y + TO_INT) - TO_INT` rounds `y` to the nearest integer (ties to even) for
+/// `|y| < 2^51`, and the low bits of `y + TO_INT` are that integer in two's complement.
+const TO_INT: f64 = 6755399441055744.0;
+// fdlibm's minimax polynomials of `__kernel_sin` and `__kernel_cos` on [-pi/4, pi/4]
+const S1: f64 = -1.66666666666666324348e-01;
+const S2: f64 = 8.33333333332248946124e-03;
+const S3: f64 = -1.98412698298579493134e-04;
+const S4: f64 = 2.75573137070700676789e-06;
+const S5: f64 = -2.50507602534068634195e-08;
+const S6: f64 = 1.58969099521155010221e-10;
+const C1: f64 = 4.16666666666666019037e-02;
+const C2: f64 = -1.38888888888741095749e-03;
+const C3: f64 = 2.48015872894767294178e-05;
+const C4: f64 = -2.75573143513906633035e-07;
+const C5: f64 = 2.08757232129817482790e-09;
+const C6: f64 = -1.13596475577881948265e-11;
+
+/// `a - b = s + e` exactly, `s` the rounded difference (Knuth's TwoSum, no branch).
+#[inline(always)]
+fn two_diff<R: Real>(a: R, b: R) -> (R, R) {
+    let s = a - b;
+    let bv = s - a;
+    (s, (a - (s - bv)) - (b + bv))
+}
+
+/// `(sin x, cos x)` for `|x| <= SIN_COS_VECTOR_LIMIT` in additions, subtractions and
+/// multiplications only (no branch, select, bit or integer operation, which keep LLVM from
+/// vectorising a function over lanes), so that each operation is one vector instruction in the
+/// lane kernels; other `x` give garbage or NaN (the caller takes libm for them).
+///
+/// # Math
+///
+/// `x = k pi/2 + r`, `k = round(x 2/pi)` (by adding and subtracting `1.5 * 2^52`), `r` as a
+/// double-double `y0 + y1` from the four-part `pi/2` (Cody & Waite; exact products, the rounding
+/// error of each subtraction carried by TwoSum), `sin` and `cos` of `r in [-pi/4, pi/4]` by
+/// fdlibm's kernels with the tail `y1`, and the quadrant `k = 2h + p (mod 4)` (`p, h in {0, 1}`
+/// from exact floors of `k/2`, `k/4`): with `a = (1 - p)(1 - 2h)`, `b = p (2h - 1)`,
+/// `sin x = a sin r - b cos r`, `cos x = a cos r + b sin r`, the term with a zero factor an
+/// exact zero (so the other term's bits come through, `sin(-0) = -0` too). The same operations
+/// in the same order for `f64` and for [`Lanes`], none a fused multiply-add, so every lane
+/// gives the bits of the scalar call.
+#[inline(always)]
+fn sin_cos_reduced<R: Real>(x: R) -> (R, R) {
+    let c = R::splat;
+    let round = |y: R| (y + c(TO_INT)) - c(TO_INT);
+    let k = round(x * c(INV_PIO2));
+    // r = x - k pi/2 as y0 + y1: x - k PIO2_1 is exact (Sterbenz), the next two parts are
+    // subtracted with their rounding errors kept, the last part joins the tail; `r2 - (0 - tail)`
+    // is `r2 + tail` but keeps `-0` for `x = -0`
+    let t = x - k * c(PIO2_1);
+    let (r1, e1) = two_diff(t, k * c(PIO2_2));
+    let (r2, e2) = two_diff(r1, k * c(PIO2_3));
+    let tail = (e1 + e2) - k * c(PIO2_3T);
+    let y0 = r2 - (c(0.0) - tail);
+    let y1 = tail - (y0 - r2);
+    // the kernels (fdlibm's __kernel_sin with the tail, __kernel_cos); for |x| < 2^-27 they
+    // round to x and 1
+    let z = y0 * y0;
+    let v = z * y0;
+    let rs = c(S2) + z * (c(S3) + z * (c(S4) + z * (c(S5) + z * c(S6))));
+    let sin_r = y0 - ((z * (c(0.5) * y1 - v * rs) - y1) - v * c(S1));
+    let zz = z * z;
+    let rc = z * (c(C1) + z * (c(C2) + z * c(C3))) + zz * zz * (c(C4) + z * (c(C5) + z * c(C6)));
+    let hz = c(0.5) * z;
+    let one_minus = c(1.0) - hz;
+    let cos_r = one_minus + (((c(1.0) - one_minus) - hz) + (z * rc - y0 * y1));
+    // the quadrant: k mod 4 = 2h + p, from floor(k/2) = round(k/2 - 1/4) and
+    // floor(k/4) = round(k/4 - 3/8) (exact for these integers)
+    let half = round(k * c(0.5) - c(0.25));
+    let quarter = round(k * c(0.25) - c(0.375));
+    let p = k - c(2.0) * half;
+    let h = half - c(2.0) * quarter;
+    let a = (c(1.0) - p) * (c(1.0) - c(2.0) * h);
+    // p (2h - 1) as 2hp - p: +0, not -0, for p = h = 0 (so sin(-0) = -0 - 0 = -0)
+    let b = (c(2.0) * h) * p - p;
+    (a * sin_r - b * cos_r, a * cos_r + b * sin_r)
+}
+
+/// `(sin x, cos x)` as [`Real::sin_cos`] computes it for `f64` and in every lane of [`Lanes`]:
+/// the branch-free reduction and polynomials for `|x| <= SIN_COS_VECTOR_LIMIT`, the scalar
+/// libm (`f64::sin_cos`) beyond it and for non-finite `x`. Within 1 ulp of the libm (measured
+/// by the tests over 2.8 million random arguments of several ranges and 4 million doubles
+/// nearest to multiples of `pi/4`; see the module documentation).
+///
+/// # Math
+///
+/// `x = k pi/2 + r`, `|r| <= pi/4`; `sin x`, `cos x` from `sin r`, `cos r` by the quadrant
+/// `k mod 4`.
+///
+/// # References
+///
+/// Cody & Waite 1980; fdlibm's `k_sin.c`, `k_cos.c`, `e_rem_pio2.c`.
+#[inline(always)]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    if x.abs() <= SIN_COS_VECTOR_LIMIT {
+        sin_cos_reduced(x)
+    } else {
+        f64::sin_cos(x)
+    }
+}
+
 impl Real for f64 {
     type Mask = bool;
     const LANES: usize = 1;
@@ -164,7 +300,7 @@ impl Real for f64 {
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        f64::sin_cos(self)
+        sin_cos(self)
     }
     #[inline(always)]
     fn tanh(self) -> Self {
@@ -370,9 +506,19 @@ impl<const N: usize> Real for Lanes<N> {
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        let (mut s, mut c) = ([0.0; N], [0.0; N]);
+        // every lane through the branch-free reduction and kernels (one vector loop), then the
+        // libm for the lanes outside its range (none in a run that stays finite)
+        let (Lanes(mut s), Lanes(mut c)) = sin_cos_reduced(self);
+        let mut far = false;
         for i in 0..N {
-            (s[i], c[i]) = self.0[i].sin_cos();
+            far |= !(self.0[i].abs() <= SIN_COS_VECTOR_LIMIT);
+        }
+        if far {
+            for i in 0..N {
+                if !(self.0[i].abs() <= SIN_COS_VECTOR_LIMIT) {
+                    (s[i], c[i]) = f64::sin_cos(self.0[i]);
+                }
+            }
         }
         (Lanes(s), Lanes(c))
     }
@@ -461,12 +607,121 @@ mod tests {
         same(a / b, &|x, y| x / y);
         same(-a, &|x, _| -x);
         same(Real::sqrt(a), &|x, _| x.sqrt());
-        same(Real::sin_cos(a).0, &|x, _| x.sin());
-        same(Real::sin_cos(a).1, &|x, _| x.cos());
+        same(Real::sin_cos(a).0, &|x, _| sin_cos(x).0);
+        same(Real::sin_cos(a).1, &|x, _| sin_cos(x).1);
         same(Real::tanh(a), &|x, _| x.tanh());
         same(Real::clamp(a, Lanes::splat(-1.0), Lanes::splat(1.0)), &|x, _| x.clamp(-1.0, 1.0));
         same(Real::max(a, b), &|x, y| x.max(y));
         same(Real::sign(a), &|x, _| <f64 as Real>::sign(x));
         same(Real::abs(a), &|x, _| x.abs());
+    }
+
+    /// splitmix64: reproducible random bits without a dependency.
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> u64 {
+            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            z ^ (z >> 31)
+        }
+        /// Uniform in `[-1, 1)`.
+        fn unit(&mut self) -> f64 {
+            (self.next() >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        }
+    }
+
+    /// The distance in units in the last place between two finite numbers (adjacent doubles
+    /// are 1 apart, across zero too).
+    fn ulps(a: f64, b: f64) -> u64 {
+        let key = |x: f64| {
+            let b = x.to_bits() as i64;
+            if b < 0 {
+                -(b & i64::MAX)
+            } else {
+                b
+            }
+        };
+        key(a).abs_diff(key(b))
+    }
+
+    /// The largest distance of [`sin_cos`] from the libm over `xs`, in ulps, and where.
+    fn worst(xs: impl Iterator<Item = f64>) -> (u64, f64, usize) {
+        let mut w = (0, 0.0, 0);
+        let mut count = 0;
+        for x in xs {
+            let (s, c) = sin_cos(x);
+            let (ls, lc) = f64::sin_cos(x);
+            let d = ulps(s, ls).max(ulps(c, lc));
+            if d > w.0 {
+                w = (d, x, 0);
+            }
+            count += 1;
+        }
+        w.2 = count;
+        w
+    }
+
+    /// The vectorisable `sin_cos` is within 1 ulp of the libm's: uniform arguments over the
+    /// ranges a run sees and beyond, log-uniform magnitudes from `2^-40` to the vector path's
+    /// limit, the doubles nearest to multiples of `pi/2` and `pi/4` (where the reduction cancels
+    /// and the quadrant changes), and special values; beyond the limit it is the libm's.
+    #[test]
+    fn sin_cos_is_within_one_ulp_of_libm() {
+        let mut rng = Rng(0x5EED);
+        let n = 400_000;
+        for scale in [std::f64::consts::FRAC_PI_4, std::f64::consts::PI, 10.0, 1e3, 1e5, SIN_COS_VECTOR_LIMIT] {
+            let (d, x, count) = worst((0..n).map(|_| scale * rng.unit()));
+            assert!(d <= 1, "|x| < {scale:e}: {d} ulps at x = {x:e} (of {count})");
+        }
+        let (d, x, _) = worst((0..n).map(|_| {
+            let e = -40.0 + 60.5 * (0.5 * rng.unit() + 0.5);
+            (rng.unit().signum()) * 2f64.powf(e)
+        }));
+        assert!(d <= 1, "log-uniform: {d} ulps at x = {x:e}");
+        // near k pi/2 and k pi/4 for k up to the limit: the nearest doubles and their neighbours
+        let near = (1..=2_000_000i64).step_by(7).chain([1, 2, 3, 4, 5, 1_018_591]).flat_map(|k| {
+            let base = k as f64 * std::f64::consts::FRAC_PI_4;
+            (-3i64..=3).map(move |j| f64::from_bits((base.to_bits() as i64 + j) as u64)).flat_map(|x| [x, -x])
+        });
+        let (d, x, count) = worst(near.filter(|x| x.abs() <= SIN_COS_VECTOR_LIMIT));
+        assert!(d <= 1, "near multiples of pi/4: {d} ulps at x = {x:e} (of {count})");
+        // beyond the limit, and special values: the libm's bits
+        for x in [1.6e6 + 1.0, -2e6, 1e10, 1e300, f64::MAX, f64::INFINITY, f64::NEG_INFINITY] {
+            assert_eq!(sin_cos(x).0.to_bits(), x.sin().to_bits(), "{x:e}");
+            assert_eq!(sin_cos(x).1.to_bits(), x.cos().to_bits(), "{x:e}");
+        }
+        for x in [0.0, -0.0, 5e-324, -5e-324, 1e-300, 7.450580596923828e-9, -7.450580596923828e-9] {
+            assert_eq!(sin_cos(x).0.to_bits(), x.sin().to_bits(), "{x:e}");
+            assert_eq!(sin_cos(x).1.to_bits(), x.cos().to_bits(), "{x:e}");
+        }
+        assert!(sin_cos(f64::NAN).0.is_nan() && sin_cos(f64::NAN).1.is_nan());
+    }
+
+    /// Every lane of `Lanes::sin_cos` is the scalar [`sin_cos`]'s bits, also when some lanes are
+    /// beyond the vector path's limit or not finite.
+    #[test]
+    fn lane_sin_cos_is_the_scalar_bits() {
+        let mut rng = Rng(7);
+        for round in 0..2000 {
+            let xs: [f64; 8] = std::array::from_fn(|i| match (round + i) % 11 {
+                0 => 1e7 * rng.unit(),
+                1 if round % 5 == 0 => f64::NAN,
+                2 if round % 7 == 0 => f64::INFINITY,
+                _ => 4.0 * rng.unit(),
+            });
+            let (s, c) = Real::sin_cos(Lanes(xs));
+            let (s4, c4) = Real::sin_cos(Lanes([xs[0], xs[1], xs[2], xs[3]]));
+            for i in 0..8 {
+                let (ws, wc) = sin_cos(xs[i]);
+                assert!(s.0[i].to_bits() == ws.to_bits() || (ws.is_nan() && s.0[i].is_nan()), "{}", xs[i]);
+                assert!(c.0[i].to_bits() == wc.to_bits() || (wc.is_nan() && c.0[i].is_nan()), "{}", xs[i]);
+                if i < 4 {
+                    assert!(s4.0[i].to_bits() == ws.to_bits() || ws.is_nan());
+                    assert!(c4.0[i].to_bits() == wc.to_bits() || wc.is_nan());
+                }
+            }
+        }
     }
 }

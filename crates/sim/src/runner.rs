@@ -185,16 +185,17 @@ pub fn build_stack(s: &Scenario) -> Result<ControllerStack, SimError> {
 }
 
 /// Runs a whole scenario in one call: builds the loop and runs it (no file is written). A KCO89
-/// run of the lane structure ([`crate::lanes`]) is stepped by the lane code on `f64`, the same
-/// run as the engine's bit for bit ([`run_in_engine`] is the engine alone).
+/// run of the lane structure ([`crate::lanes`]) is stepped by the lane code on `f64`: bit for
+/// bit the same run in a lane batch, and the engine's run ([`run_in_engine`]) to 1e-12 in every
+/// logged array (its `sin`/`cos` are vectorisable ones within 1 ulp of the libm's).
 ///
 /// # Errors
 ///
 /// As [`build_loop`] and [`ClosedLoop::run`] (a run that stops early returns an error carrying
 /// the partial run).
 pub fn run_scenario(s: &Scenario) -> Result<Run, SimError> {
-    // a run of the lane structure runs in the lane code on f64 (the same run bit for bit, about
-    // 2.5x faster: see crate::lanes)
+    // a run of the lane structure runs in the lane code on f64 (bit for bit the run in a lane
+    // batch; the engine's run to 1e-12, its sin/cos being vectorisable ones: see crate::lanes)
     if let Some(result) = crate::lanes::run_alone(s) {
         return result;
     }

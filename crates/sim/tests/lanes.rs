@@ -1,6 +1,9 @@
-//! The lane engine: every run of a lane batch is the same run as alone, bit for bit in every
-//! logged array, with each instruction set this CPU has; a run that stops early stops alone with
-//! its partial log while its lane-mates go on; runs of another structure take the ordinary path.
+//! The lane engine: every run of a lane batch is the same run as alone (`run_scenario`, the lane
+//! code on `f64`), bit for bit in every logged array, with each instruction set this CPU has,
+//! and the general engine's run (`run_in_engine`, the libm's `sin`/`cos` where the lane code has
+//! its own vectorised ones) to 1e-12 in every logged array; a run that stops early stops alone
+//! with its partial log while its lane-mates go on; runs of another structure take the ordinary
+//! path.
 
 use std::path::Path;
 
@@ -52,6 +55,35 @@ fn assert_same_run(lane: &Run, alone: &Run, what: &str) {
     assert_eq!(info, alone.info, "{what}: info");
 }
 
+/// The largest difference of two logs over every array, relative to `max(1, |engine value|)`.
+fn largest_difference(lane: &Run, engine: &Run, what: &str) -> f64 {
+    assert_eq!(lane.log.names(), engine.log.names(), "{what}: arrays");
+    let mut worst = 0.0f64;
+    for (a, b) in lane.log.series.iter().zip(&engine.log.series) {
+        assert_eq!(a.data.len(), b.data.len(), "{what}: {} rows", a.name);
+        for (k, (x, y)) in a.data.iter().zip(&b.data).enumerate() {
+            let d = (x - y).abs() / y.abs().max(1.0);
+            assert!(d.is_finite() || x.to_bits() == y.to_bits(), "{what}: {}[{k}] is {x:e} in the lane code, {y:e} in the engine", a.name);
+            worst = worst.max(if d.is_finite() { d } else { 0.0 });
+        }
+    }
+    worst
+}
+
+/// Every array to 1e-12 (relative to `max(1, |value|)`), and the same status and counts.
+fn assert_close_to_engine(lane: &Result<Run, SimError>, engine: &Result<Run, SimError>, what: &str) -> f64 {
+    let (a, b) = match (lane, engine) {
+        (Ok(a), Ok(b)) => (a, b),
+        (a, b) => panic!("{what}: {:?} in the lane code, {:?} in the engine", a.as_ref().map(|_| ()), b.as_ref().map(|_| ())),
+    };
+    let d = largest_difference(a, b, what);
+    assert!(d <= 1e-12, "{what}: the lane code differs from the engine by {d:e}");
+    let mut info = a.info.clone();
+    info.lanes = b.info.lanes;
+    assert_eq!(info, b.info, "{what}: info");
+    d
+}
+
 fn assert_same_result(lane: &Result<Run, SimError>, alone: &Result<Run, SimError>, what: &str) {
     match (lane, alone) {
         (Ok(a), Ok(b)) => assert_same_run(a, b, what),
@@ -73,8 +105,11 @@ fn every_run_of_a_lane_batch_is_the_run_alone_bit_for_bit() {
     let base = kco89().with_values(&[("duration", num(1.0))]).unwrap();
     // 19 runs: two full groups of 8 and a partial one with AVX-512
     let scenarios: Vec<Scenario> = (0..19).map(|i| varied(&base, i)).collect();
-    let alone: Vec<_> = scenarios.iter().map(run_in_engine).collect();
+    let alone: Vec<_> = scenarios.iter().map(run_scenario).collect();
     assert!(alone.iter().all(|r| r.is_ok()));
+    for (i, (a, s)) in alone.iter().zip(&scenarios).enumerate() {
+        assert_close_to_engine(a, &run_in_engine(s), &format!("run {i} alone"));
+    }
     // the runs really differ
     let last = |r: &Result<Run, SimError>| r.as_ref().unwrap().log.get("theta_hat").unwrap().data.last().copied().unwrap();
     assert_ne!(last(&alone[0]).to_bits(), last(&alone[1]).to_bits());
@@ -101,8 +136,29 @@ fn lanes_with_monitors_off_decimation_and_substeps_are_the_runs_alone() {
         let (runs, report) = run_batch_with(&scenarios, &BatchOptions { isa: Some(isa), ..BatchOptions::default() });
         assert_eq!(report.lane_runs, 5);
         for (i, (r, s)) in runs.iter().zip(&scenarios).enumerate() {
-            assert_same_result(r.as_ref().unwrap(), &run_in_engine(s), &format!("{isa:?} run {i}"));
+            assert_same_result(r.as_ref().unwrap(), &run_scenario(s), &format!("{isa:?} run {i}"));
+            assert_close_to_engine(r.as_ref().unwrap(), &run_in_engine(s), &format!("{isa:?} run {i} against the engine"));
         }
+    }
+}
+
+/// The lane code (alone and in lanes) against the general engine over the whole shipped KCO89
+/// scenario (2 s, monitors and every row): to 1e-12 in every array, metrics to 1e-12 too.
+#[test]
+fn the_lane_code_agrees_with_the_engine_to_1e_12_over_the_shipped_kco89_run() {
+    let s = kco89();
+    let (lane, engine) = (run_scenario(&s), run_in_engine(&s));
+    let d = assert_close_to_engine(&lane, &engine, "kco89.toml");
+    eprintln!("kco89.toml: the lane code differs from the engine by at most {d:e} (relative to max(1, |x|))");
+    let (lm, em) = (lane.as_ref().unwrap().metrics.as_ref().unwrap(), engine.as_ref().unwrap().metrics.as_ref().unwrap());
+    for (a, b) in lm.rms_error.iter().zip(&em.rms_error).chain(lm.peak_error.iter().zip(&em.peak_error)) {
+        assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "metrics: {a:e} vs {b:e}");
+    }
+    let varied_runs: Vec<Scenario> = (0..8).map(|i| varied(&s, i)).collect();
+    let (runs, _) = run_batch_with(&varied_runs, &BatchOptions::default());
+    for (i, (r, v)) in runs.iter().zip(&varied_runs).enumerate() {
+        let d = assert_close_to_engine(r.as_ref().unwrap(), &run_in_engine(v), &format!("varied run {i} in lanes"));
+        eprintln!("varied run {i}: {d:e}");
     }
 }
 
@@ -114,7 +170,7 @@ fn a_run_that_stops_early_stops_alone_and_its_lane_mates_go_on() {
     scenarios[2] = scenarios[2].with_values(&[("adaptation.gamma", num(1000.0))]).unwrap();
     // no bound to speak of: the state overflows and goes non-finite
     scenarios[5] = scenarios[5].with_values(&[("adaptation.gamma", num(1e6)), ("output.divergence_bound", num(1e300))]).unwrap();
-    let alone: Vec<_> = scenarios.iter().map(run_in_engine).collect();
+    let alone: Vec<_> = scenarios.iter().map(run_scenario).collect();
     assert!(matches!(alone[2], Err(SimError::Diverged { .. })), "{:?}", alone[2].as_ref().err());
     assert!(matches!(alone[5], Err(SimError::NonFinite { .. }) | Err(SimError::DynamicsFailed { .. })), "{:?}", alone[5].as_ref().err());
     for isa in isas() {
@@ -123,6 +179,7 @@ fn a_run_that_stops_early_stops_alone_and_its_lane_mates_go_on() {
             assert_same_result(r.as_ref().unwrap(), a, &format!("{isa:?} run {i}"));
             if i != 2 && i != 5 {
                 assert!(r.as_ref().unwrap().is_ok(), "{isa:?} run {i} completes");
+                assert_close_to_engine(r.as_ref().unwrap(), &run_in_engine(&scenarios[i]), &format!("{isa:?} run {i} against the engine"));
             }
         }
         let partial = runs[2].as_ref().unwrap().as_ref().unwrap_err().partial_run().unwrap();
@@ -140,15 +197,17 @@ fn runs_of_another_structure_take_the_ordinary_path_in_the_same_batch() {
     assert_eq!(report.lane_runs, 2);
     assert_eq!(runs[1].as_ref().unwrap().as_ref().unwrap().info.lanes, 1);
     for (r, s) in runs.iter().zip(&scenarios) {
-        assert_same_result(r.as_ref().unwrap(), &run_in_engine(s), "mixed batch");
+        assert_same_result(r.as_ref().unwrap(), &run_scenario(s), "mixed batch");
     }
+    // the sampled run is the engine's own
+    assert_same_result(runs[1].as_ref().unwrap(), &run_in_engine(&sampled), "the sampled run");
     // run_batch is the same batch
     for (r, s) in run_batch(&scenarios).iter().zip(&scenarios) {
-        assert_same_result(r, &run_in_engine(s), "run_batch");
+        assert_same_result(r, &run_scenario(s), "run_batch");
     }
-    // run_scenario runs the lane structure in the lane code on f64: the engine's run too
+    // run_scenario runs the lane structure in the lane code on f64: the engine's run to 1e-12
     for s in &scenarios {
-        assert_same_result(&run_scenario(s), &run_in_engine(s), "run_scenario");
+        assert_close_to_engine(&run_scenario(s), &run_in_engine(s), "run_scenario");
     }
     // and with lanes off every run is alone
     let (runs, report) = run_batch_with(&scenarios, &BatchOptions { no_lanes: true, ..BatchOptions::default() });

@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use adaptarm_sim::npz::{read_npz, StreamWriter};
-use adaptarm_sim::{run_scenario, RunLog, Scenario, SimError};
+use adaptarm_sim::{run_in_engine, run_scenario, RunLog, Scenario, SimError};
 
 fn kco89() -> Scenario {
     Scenario::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/kco89.toml")).unwrap()
@@ -44,7 +44,9 @@ fn a_streamed_log_goes_to_its_file_whole_and_the_run_keeps_a_bounded_part() {
     let streamed = plain
         .with_values(&[("output.stream", toml::Value::from(true)), ("output.file", toml::Value::from(file.display().to_string())), ("output.keep_rows", toml::Value::from(500))])
         .unwrap();
-    let whole = run_scenario(&plain).unwrap();
+    // the engine's run in memory (run_scenario would take the lane code, whose sin/cos are not
+    // the libm's; a streamed run is the engine's)
+    let whole = run_in_engine(&plain).unwrap();
     let run = run_scenario(&streamed).unwrap();
     let info = run.info.streamed.as_ref().unwrap();
     assert_eq!(info.rows, 20001);
