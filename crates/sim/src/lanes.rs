@@ -26,8 +26,12 @@
 //! only integrate the state from one period to the next, with the engine's operations in the
 //! engine's order (the closed-form arm, the KCO89 signals, the regressor, the torque sum, the
 //! forward dynamics, the filter and law derivatives, the monitor rates, RK4's stages), so each
-//! lane's state is bit for bit the state of the same run alone (see the bit-identity rules of
-//! [`adaptarm_dynamics::real`]), and so is every logged array.
+//! lane's state is bit for bit the state of the same run alone in the lane code on `f64` (what
+//! [`crate::run_scenario`] runs for this structure; see the bit-identity rules of
+//! [`adaptarm_dynamics::real`]), and so is every logged array. One function differs from the
+//! engine's: `sin`/`cos` of the arm's angle are [`adaptarm_dynamics::real::sin_cos`] (vectorised,
+//! within 1 ulp of the libm's the engine calls), so a lane run and [`crate::run_in_engine`]'s run
+//! agree to 1e-12 (relative to `max(1, |x|)`) in every logged array, not bit for bit.
 //!
 //! A run whose step could fail or stop it (a non-finite or diverging state, a non-finite input
 //! of the arm or the controller, a singular inertia) is handed back to the engine at the start
@@ -531,6 +535,10 @@ fn run_group<R: LaneKernel>(members: Vec<Member>) -> Vec<(usize, Result<Run, Sim
         let mut row = RowOut::zero();
         let ok = R::period_fn(&p, &sh, t0, time(k + 1), &mut x, &mut row);
         let logged = k % settings.decimation == 0;
+        if !logged && !R::any(R::mask_not(ok)) {
+            // nothing to log and every lane goes on: no per-lane work this period
+            continue;
+        }
         let r = if logged { reference(&sh, t0) } else { ([0.0; 2], [0.0; 2], [0.0; 2]) };
         for lane in 0..slots.len() {
             let Some(m) = slots[lane].as_mut() else { continue };
@@ -601,8 +609,8 @@ fn host(s: &Scenario) -> Result<HostedRun, Result<Run, SimError>> {
     HostedRun::new(sim)
 }
 
-/// Scenario `s` alone in the lane code on `f64` when it has the lane structure (the same run as
-/// the engine's, bit for bit), else `None`.
+/// Scenario `s` alone in the lane code on `f64` when it has the lane structure (bit for bit each
+/// lane of a batch with it; the engine's run to 1e-12), else `None`.
 pub(crate) fn run_alone(s: &Scenario) -> Option<Result<Run, SimError>> {
     let numbers = kco89_numbers(s).filter(|n| n.theta[0] > 0.0)?;
     Some(match host(s) {
@@ -619,8 +627,8 @@ enum Job {
 
 /// Runs every scenario, in lanes where runs share a structure (see the module documentation)
 /// and alone otherwise, over all cores; results in input order, each the same as
-/// [`crate::run_in_engine`] gives (bit for bit in every logged array), and a report of what shared
-/// lanes. A result is `None` only for a run skipped after [`BatchOptions::cancel`] was set.
+/// [`crate::run_scenario`] gives (bit for bit in every logged array; within 1e-12 of
+/// [`crate::run_in_engine`]'s, see the module documentation), and a report of what shared lanes. A result is `None` only for a run skipped after [`BatchOptions::cancel`] was set.
 pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Option<Result<Run, SimError>>>, BatchReport) {
     let isa = match opts.isa {
         Some(i) if i.available() => i,
