@@ -169,6 +169,9 @@ impl Default for Settings {
 /// Rows of a streamed log kept in memory between writes to its file.
 const STREAM_CHUNK_ROWS: usize = 4096;
 
+/// Logs smaller than this (bytes) are not checked against the available memory.
+const SMALL_LOG_BYTES: u64 = 4 << 20;
+
 /// The memory the process may still take (bytes): `MemAvailable` of `/proc/meminfo`, and the
 /// room left under a cgroup v2 memory limit; `None` where neither can be read.
 pub fn available_memory() -> Option<u64> {
@@ -764,7 +767,9 @@ impl Engine {
                 let d = settings.decimation;
                 let logged_rows = steps / d + 1 + usize::from(steps % d != 0);
                 let bytes = (logged_rows as u64).saturating_mul(row_bytes);
-                if let Some(avail) = available_memory() {
+                // a log under 4 MiB is never what runs a machine out of memory, and reading
+                // /proc and the cgroup files per run was 6 % of a batch of short runs
+                if let Some(avail) = (bytes >= SMALL_LOG_BYTES).then(available_memory).flatten() {
                     if bytes > avail / 10 * 8 {
                         let decimation = ((bytes as f64 / (0.5 * avail as f64)).ceil() as usize).max(2) * settings.decimation;
                         return Err(SimError::Invalid {

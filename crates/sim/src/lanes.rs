@@ -547,14 +547,11 @@ fn run_group<R: LaneKernel>(members: Vec<Member>) -> Vec<(usize, Result<Run, Sim
                 // the stack's logged values at (t_k, x_k): q_ref, qd_ref, qdd_ref, q_meas, qd_hat,
                 // tau, tau_cmd, v, theta_hat, controller_state (w), adaptation_state (theta^)
                 let (tau, v) = ([row.tau[0].lane(lane), row.tau[1].lane(lane)], [row.v[0].lane(lane), row.v[1].lane(lane)]);
-                let th = &xi[6..10];
-                let mut c = [0.0; 26];
-                let parts: [&[f64]; 11] = [&r.0, &r.1, &r.2, &xi[0..2], &xi[2..4], &tau, &tau, &v, th, &xi[4..6], th];
-                let mut k = 0;
-                for part in parts {
-                    c[k..k + part.len()].copy_from_slice(part);
-                    k += part.len();
-                }
+                // (written out: a loop over the parts copied each with a call to memcpy)
+                let c = [
+                    r.0[0], r.0[1], r.1[0], r.1[1], r.2[0], r.2[1], xi[0], xi[1], xi[2], xi[3], tau[0], tau[1], tau[0], tau[1], v[0], v[1], xi[6], xi[7], xi[8], xi[9], xi[4], xi[5],
+                    xi[6], xi[7], xi[8], xi[9],
+                ];
                 let m12 = row.m12.lane(lane);
                 let h = [p.theta[0].lane(lane), m12, m12, p.theta[1].lane(lane)];
                 m.host.log_row_given(t0, &xi[..dim], &c, &h) || m.host.log_row(t0, &xi[..dim])

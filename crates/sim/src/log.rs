@@ -227,17 +227,7 @@ impl RunLog {
     /// Appends `values` to the array of `channel`.
     #[inline]
     pub fn put(&mut self, channel: Channel, values: &[f64]) {
-        let data = &mut self.series[channel.0].data;
-        // a short row (a joint vector, the estimates) value by value: `extend_from_slice` of a
-        // length not known at compile time is a call to `memcpy` per array and row
-        if values.len() <= 8 {
-            data.reserve(values.len());
-            for &v in values {
-                data.push(v);
-            }
-        } else {
-            data.extend_from_slice(values);
-        }
+        self.series[channel.0].data.extend_from_slice(values);
     }
 
     /// Appends one value to the array of `channel`.
