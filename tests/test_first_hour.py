@@ -149,8 +149,12 @@ def test_a_long_run_is_refused_or_streamed_never_fatal(tmp_path) -> None:
     assert run.info["streamed"]["rows"] == 10001 and len(run.t) <= 202
     back = adaptarm.load_run(f)
     whole = adaptarm.simulate(s.with_values({"duration": 10.0}))
-    assert back.q.shape == whole.q.shape and np.array_equal(back.q, whole.q) and np.array_equal(back.theta_hat, whole.theta_hat)
-    assert np.array_equal(np.load(f)["tau"], whole.tau)
+    # the streamed run is the engine's; the run in memory takes the lane code, whose sin/cos are
+    # not the libm's (the same run to 1e-12)
+    assert back.q.shape == whole.q.shape
+    np.testing.assert_allclose(back.q, whole.q, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(back.theta_hat, whole.theta_hat, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(np.load(f)["tau"], whole.tau, rtol=1e-12, atol=1e-12)
     with pytest.raises(adaptarm.ScenarioError):
         s.with_values({"output.stream": True, "output.file": None})
     # the command line keeps the streamed file as the engine wrote it
