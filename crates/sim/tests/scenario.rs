@@ -6,7 +6,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use adaptarm_sim::{load_scenario, run_scenario, Mistake, Scenario, SimError};
+use adaptarm_sim::{load_scenario, run_in_engine, Mistake, Scenario, SimError};
 
 fn kco89_path() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/kco89.toml")
@@ -53,7 +53,8 @@ fn the_reference_scenario_loads_and_equals_the_loop_built_in_rust() {
     let s = load_scenario(kco89_path()).unwrap();
     assert_eq!(s.name, "kco89");
     assert_eq!(s.duration, 2.0);
-    let from_file = run_scenario(&s).unwrap();
+    // the engine's run (run_scenario takes the lane code, whose sin/cos are not the libm's)
+    let from_file = run_in_engine(&s).unwrap();
     let built = common::kco89_loop().run().unwrap();
     assert_eq!(from_file.log.get("q"), built.log.get("q"));
     assert_eq!(from_file.log.get("theta_hat"), built.log.get("theta_hat"));
