@@ -26,8 +26,12 @@
 //! only integrate the state from one period to the next, with the engine's operations in the
 //! engine's order (the closed-form arm, the KCO89 signals, the regressor, the torque sum, the
 //! forward dynamics, the filter and law derivatives, the monitor rates, RK4's stages), so each
-//! lane's state is bit for bit the state of the same run alone (see the bit-identity rules of
-//! [`adaptarm_dynamics::real`]), and so is every logged array.
+//! lane's state is bit for bit the state of the same run alone in the lane code on `f64` (what
+//! [`crate::run_scenario`] runs for this structure; see the bit-identity rules of
+//! [`adaptarm_dynamics::real`]), and so is every logged array. One function differs from the
+//! engine's: `sin`/`cos` of the arm's angle are [`adaptarm_dynamics::real::sin_cos`] (vectorised,
+//! within 1 ulp of the libm's the engine calls), so a lane run and [`crate::run_in_engine`]'s run
+//! agree to 1e-12 (relative to `max(1, |x|)`) in every logged array, not bit for bit.
 //!
 //! A run whose step could fail or stop it (a non-finite or diverging state, a non-finite input
 //! of the arm or the controller, a singular inertia) is handed back to the engine at the start
@@ -531,6 +535,10 @@ fn run_group<R: LaneKernel>(members: Vec<Member>) -> Vec<(usize, Result<Run, Sim
         let mut row = RowOut::zero();
         let ok = R::period_fn(&p, &sh, t0, time(k + 1), &mut x, &mut row);
         let logged = k % settings.decimation == 0;
+        if !logged && !R::any(R::mask_not(ok)) {
+            // nothing to log and every lane goes on: no per-lane work this period
+            continue;
+        }
         let r = if logged { reference(&sh, t0) } else { ([0.0; 2], [0.0; 2], [0.0; 2]) };
         for lane in 0..slots.len() {
             let Some(m) = slots[lane].as_mut() else { continue };
@@ -539,14 +547,11 @@ fn run_group<R: LaneKernel>(members: Vec<Member>) -> Vec<(usize, Result<Run, Sim
                 // the stack's logged values at (t_k, x_k): q_ref, qd_ref, qdd_ref, q_meas, qd_hat,
                 // tau, tau_cmd, v, theta_hat, controller_state (w), adaptation_state (theta^)
                 let (tau, v) = ([row.tau[0].lane(lane), row.tau[1].lane(lane)], [row.v[0].lane(lane), row.v[1].lane(lane)]);
-                let th = &xi[6..10];
-                let mut c = [0.0; 26];
-                let parts: [&[f64]; 11] = [&r.0, &r.1, &r.2, &xi[0..2], &xi[2..4], &tau, &tau, &v, th, &xi[4..6], th];
-                let mut k = 0;
-                for part in parts {
-                    c[k..k + part.len()].copy_from_slice(part);
-                    k += part.len();
-                }
+                // (written out: a loop over the parts copied each with a call to memcpy)
+                let c = [
+                    r.0[0], r.0[1], r.1[0], r.1[1], r.2[0], r.2[1], xi[0], xi[1], xi[2], xi[3], tau[0], tau[1], tau[0], tau[1], v[0], v[1], xi[6], xi[7], xi[8], xi[9], xi[4], xi[5],
+                    xi[6], xi[7], xi[8], xi[9],
+                ];
                 let m12 = row.m12.lane(lane);
                 let h = [p.theta[0].lane(lane), m12, m12, p.theta[1].lane(lane)];
                 m.host.log_row_given(t0, &xi[..dim], &c, &h) || m.host.log_row(t0, &xi[..dim])
@@ -601,8 +606,8 @@ fn host(s: &Scenario) -> Result<HostedRun, Result<Run, SimError>> {
     HostedRun::new(sim)
 }
 
-/// Scenario `s` alone in the lane code on `f64` when it has the lane structure (the same run as
-/// the engine's, bit for bit), else `None`.
+/// Scenario `s` alone in the lane code on `f64` when it has the lane structure (bit for bit each
+/// lane of a batch with it; the engine's run to 1e-12), else `None`.
 pub(crate) fn run_alone(s: &Scenario) -> Option<Result<Run, SimError>> {
     let numbers = kco89_numbers(s).filter(|n| n.theta[0] > 0.0)?;
     Some(match host(s) {
@@ -619,8 +624,8 @@ enum Job {
 
 /// Runs every scenario, in lanes where runs share a structure (see the module documentation)
 /// and alone otherwise, over all cores; results in input order, each the same as
-/// [`crate::run_in_engine`] gives (bit for bit in every logged array), and a report of what shared
-/// lanes. A result is `None` only for a run skipped after [`BatchOptions::cancel`] was set.
+/// [`crate::run_scenario`] gives (bit for bit in every logged array; within 1e-12 of
+/// [`crate::run_in_engine`]'s, see the module documentation), and a report of what shared lanes. A result is `None` only for a run skipped after [`BatchOptions::cancel`] was set.
 pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Option<Result<Run, SimError>>>, BatchReport) {
     let isa = match opts.isa {
         Some(i) if i.available() => i,
