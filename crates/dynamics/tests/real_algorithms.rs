@@ -1,8 +1,11 @@
 //! The scalar-generic ABA and Slotine-Li regressor (aba_real.rs, regressor_real.rs) against the
-//! `f64` algorithms (aba.rs, regressor.rs, base_parameters.rs), bit for bit: the `f64` instance
-//! against `Dynamics::forward_dynamics` / `Dynamics::regressor` of the same `Model` (and of a
-//! `BaseParameterArm` over it), and every lane of `Lanes<8>` and `Lanes<4>` against the `f64`
-//! algorithm on that lane's own state and body numbers. On the Panda (fingers locked, and with
+//! `f64` algorithms (aba.rs, regressor.rs, base_parameters.rs): the `f64` instance against
+//! `Dynamics::forward_dynamics` / `Dynamics::regressor` of the same `Model` (and of a
+//! `BaseParameterArm` over it) to 1e-12 (relative to `max(1, |value|)`: the same operations in
+//! the same order, but `Real::sin_cos` is real.rs's vectorisable `sin_cos`, within 1 ulp of the
+//! libm the `f64` algorithms call; with no joint angle in play, the projection, bit for bit), and
+//! every lane of `Lanes<8>` and `Lanes<4>` against the `f64` instance on that lane's own state and
+//! body numbers, bit for bit. On the Panda (fingers locked, and with
 //! them), UR5 and Baxter of example-robot-data where installed, a hand-written branched URDF and
 //! random trees, each with and without rotor inertia and friction.
 
@@ -71,6 +74,14 @@ fn same(a: f64, b: f64) -> bool {
     a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
 }
 
+/// Every value to 1e-12 relative to `max(1, |value|)`.
+fn assert_close(name: &str, what: &str, got: &[f64], want: &[f64]) {
+    assert_eq!(got.len(), want.len(), "{name}: {what} length");
+    for (k, (g, w)) in got.iter().zip(want).enumerate() {
+        assert!((g - w).abs() <= 1e-12 * w.abs().max(1.0), "{name}: {what}[{k}] = {g:e}, f64 algorithm {w:e} (differ by {:e})", g - w);
+    }
+}
+
 fn assert_same(name: &str, what: &str, got: &[f64], want: &[f64]) {
     assert_eq!(got.len(), want.len(), "{name}: {what} length");
     for (k, (g, w)) in got.iter().zip(want).enumerate() {
@@ -78,9 +89,9 @@ fn assert_same(name: &str, what: &str, got: &[f64], want: &[f64]) {
     }
 }
 
-/// The `f64` instance of `aba_real` is `Dynamics::forward_dynamics` of the model, bit for bit.
+/// The `f64` instance of `aba_real` is `Dynamics::forward_dynamics` of the model to 1e-12.
 #[test]
-fn aba_real_on_f64_is_aba_bit_for_bit() {
+fn aba_real_on_f64_is_aba_to_1e_12() {
     for (name, model) in &models() {
         let n = model.dof();
         let mut ws = model.workspace();
@@ -95,13 +106,13 @@ fn aba_real_on_f64_is_aba_bit_for_bit() {
             model.forward_dynamics(&mut ws, &q, &qd, &tau, &mut want).unwrap();
             let singular = aba_real(model, &params, &mut rws, &q, &qd, &tau, &mut got).unwrap();
             assert!(!singular, "{name}: a positive definite arm reported singular");
-            assert_same(name, "qdd", &got, &want);
+            assert_close(name, "qdd", &got, &want);
         }
     }
 }
 
-/// Lane `k` of `aba_real` on `Lanes<W>` is the `f64` ABA of arm `k` (its own inertias and
-/// friction) at state `k`, bit for bit.
+/// Lane `k` of `aba_real` on `Lanes<W>` is the `f64` instance of `aba_real` on arm `k` (its own
+/// inertias and friction) at state `k`, bit for bit.
 fn lanes_aba_is_f64_aba<const W: usize>() {
     for (name, model) in &models() {
         let n = model.dof();
@@ -113,7 +124,7 @@ fn lanes_aba_is_f64_aba<const W: usize>() {
             params.set_lane(k, arm).unwrap();
         }
         let mut rws = RealWorkspace::<Lanes<W>>::new(model);
-        let mut ws = model.workspace();
+        let mut ws = RealWorkspace::<f64>::new(model);
         let mut rng = SplitMix64::new(11);
         for _ in 0..10 {
             let states: Vec<[Vec<f64>; 3]> = (0..W).map(|_| [random_vec(&mut rng, n, 3.0), random_vec(&mut rng, n, 2.0), random_vec(&mut rng, n, 10.0)]).collect();
@@ -124,7 +135,7 @@ fn lanes_aba_is_f64_aba<const W: usize>() {
             assert!(!<Lanes<W> as Real>::any(singular), "{name}: reported singular");
             let mut want = vec![0.0; n];
             for (k, arm) in arms.iter().enumerate() {
-                arm.forward_dynamics(&mut ws, &states[k][0], &states[k][1], &states[k][2], &mut want).unwrap();
+                aba_real(arm, &BodyParameters::<f64>::splat(arm), &mut ws, &states[k][0], &states[k][1], &states[k][2], &mut want).unwrap();
                 let got: Vec<f64> = qdd.iter().map(|x| x.lane(k)).collect();
                 assert_same(&format!("{name}, lane {k} of {W}"), "qdd", &got, &want);
             }
@@ -157,7 +168,7 @@ fn a_singular_lane_is_reported_and_alone() {
     let (q, qd, tau) = (vec![0.3; n], vec![0.2; n], vec![1.0; n]);
     let mut want = vec![0.0; n];
     assert!(matches!(empty.forward_dynamics(&mut ws, &q, &qd, &tau, &mut want), Err(DynamicsError::SingularMassMatrix { .. })));
-    model.forward_dynamics(&mut ws, &q, &qd, &tau, &mut want).unwrap();
+    aba_real(&model, &BodyParameters::<f64>::splat(&model), &mut RealWorkspace::<f64>::new(&model), &q, &qd, &tau, &mut want).unwrap();
     let mut params = BodyParameters::<Lanes<4>>::splat(&model);
     params.set_lane(2, &empty).unwrap();
     let mut rws = RealWorkspace::<Lanes<4>>::new(&model);
@@ -192,10 +203,10 @@ fn wrong_lengths_are_shape_errors() {
 }
 
 /// The `f64` instance of `slotine_li_real` is `Dynamics::regressor` of the model, and through
-/// `base_column_map` that of a `BaseParameterArm` over it, bit for bit; `project_real` is
-/// `BaseParameters::project`.
+/// `base_column_map` that of a `BaseParameterArm` over it, to 1e-12; `project_real` is
+/// `BaseParameters::project` bit for bit.
 #[test]
-fn slotine_li_real_on_f64_is_the_regressor_bit_for_bit() {
+fn slotine_li_real_on_f64_is_the_regressor_to_1e_12() {
     for (name, model) in &models() {
         let n = model.dof();
         let p = model.num_parameters();
@@ -212,10 +223,10 @@ fn slotine_li_real_on_f64_is_the_regressor_bit_for_bit() {
             let s: Vec<Vec<f64>> = [3.0, 2.0, 2.0, 5.0].iter().map(|&a| random_vec(&mut rng, n, a)).collect();
             model.regressor(&mut ws, &s[0], &s[1], &s[2], &s[3], &mut y).unwrap();
             slotine_li_real(model, &mut rws, &s[0], &s[1], &s[2], &s[3], None, &mut got).unwrap();
-            assert_same(name, "Y", &got, y.as_slice());
+            assert_close(name, "Y", &got, y.as_slice());
             arm.regressor(&mut ws_b, &s[0], &s[1], &s[2], &s[3], &mut y_b).unwrap();
             slotine_li_real(model, &mut rws, &s[0], &s[1], &s[2], &s[3], Some(&map), &mut got_b).unwrap();
-            assert_same(name, "Y_b", &got_b, y_b.as_slice());
+            assert_close(name, "Y_b", &got_b, y_b.as_slice());
             let theta = random_vec(&mut rng, p, 1.0);
             let mut theta_b = vec![0.0; r];
             project_real(&arm.base, &theta, &mut theta_b).unwrap();
