@@ -192,6 +192,8 @@ def test_a_sweep_over_a_cooperative_file(tmp_path: Path) -> None:
     metric_columns = [c for c in table.columns if c not in ("run", "id", "load.squeeze", "arms.arm1.kd", "seed", "status", "stop_reason", "stop_time", "certificate", "certificate_failed")]
     assert one.metrics and "object_position_error_max_after" in metric_columns, "the runs' metrics are columns"
     assert row["object_position_error_max_after"] == one.metrics["object_position_error_max_after"]
+    assert row["arm_torque_rms[1]"] == one.metrics["arm_torque_rms"][1] and "arms" not in table.columns
+    assert row["certificate"] in ("held", "failed", "not applicable")
     # the best run is the one of the smallest object position error (the cooperative default)
     report = (tmp_path / "sw" / "report.md").read_text()
     best = table.loc[table["object_position_error_max_after"].idxmin()]

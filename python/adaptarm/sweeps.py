@@ -821,6 +821,8 @@ def run_row(result: Run | SimulationError) -> dict[str, Any]:
             continue
         never = math.inf if name == "settling_time" else math.nan
         if isinstance(value, list):
+            if not all(v is None or _is_number(v) for v in value):
+                continue  # names (a cooperative run's `arms`), not numbers
             xs = [_number(v, never=never) for v in value]
             row[name] = math.nan if not xs or any(math.isnan(x) for x in xs) else max(xs)
             for i, x in enumerate(xs):
@@ -828,7 +830,7 @@ def run_row(result: Run | SimulationError) -> dict[str, Any]:
         elif value is None or _is_number(value):
             row[name] = _number(value, never=never)
     cert = run.certificate
-    keys = ("h1_passive", "h2_output_strictly_passive", "v_l2_bound", "lyapunov_nonincreasing")
+    keys = ("h1_passive", "h2_output_strictly_passive", "v_l2_bound", "lyapunov_nonincreasing", "lyapunov_balance")
     if cert is None:
         row["certificate"], row["certificate_failed"] = "none", None
     else:
