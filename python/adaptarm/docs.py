@@ -429,6 +429,7 @@ COOP_FIELDS: tuple[Field, ...] = (
     Field("sampling", "period", "a finite number > 0 (s)", "Integration step (continuous) or control period (sampled).", "0.001", 0.001, 0.002),
     Field("sampling", "substeps", "an integer >= 1", "RK4 steps per period.", "1", 1, 2),
     Field("output", "decimation", "an integer >= 1", "Log every k-th period.", "1", 1, 5),
+    Field("output", "metrics_after", "a finite number >= 0 (s)", "The \"after\" metrics (`object_position_error_max_after`, ...) start here.", "`min(10, duration / 2)`", example=0.01),
 )
 
 
