@@ -53,7 +53,7 @@ use nalgebra::{DMatrix, Matrix3};
 use crate::error::SimError;
 use crate::log::{Run, Series};
 use crate::lyapunov::{largest_increase, min_eigenvalue_symmetric, quadratic_form};
-use crate::passivity::{Certificate, Inequality};
+use crate::passivity::{sentence, worst, Certificate, Inequality};
 
 /// One adaptation law's part of `V`: its parameters in `theta_hat`, its gain and its
 /// switching-sigma bound.
@@ -318,7 +318,7 @@ impl CooperativeLyapunov {
         );
         lines.push(format!("Theory: {theory}."));
         // the balance V + D - X = V(0) (<= with leakage)
-        let (w, at) = worst_of(t, |k| {
+        let (w, at) = worst(t, |k| {
             let r = v[k] + d[k] - x[k] - v0;
             if leak {
                 -r
@@ -396,7 +396,7 @@ impl CooperativeLyapunov {
         let e0 = e.first().copied().unwrap_or(0.0);
         let scale = e.iter().fold(0.0f64, |a, b| a.max(b.abs())).max(1e-12);
         let tol = self.parts.tolerance * scale;
-        let (w, at) = worst_of(t, |k| -(e[k] - e0).abs());
+        let (w, at) = worst(t, |k| -(e[k] - e0).abs());
         let theory = "no controller (zero torque): the closed chain of arms and object keeps its total energy (the grasp wrenches do no net work on a consistent motion)".to_string();
         let balance = Inequality {
             statement: format!("E(t) = E(0) = {e0:.6e} J (arms and object, kinetic and potential)"),
@@ -445,29 +445,6 @@ impl CooperativeLyapunov {
             }
         }
     }
-}
-
-fn worst_of(t: &[f64], margin: impl Fn(usize) -> f64) -> (f64, f64) {
-    let mut w = f64::INFINITY;
-    let mut at = 0.0;
-    for (k, &tk) in t.iter().enumerate() {
-        let m = margin(k);
-        if m < w || m.is_nan() {
-            w = m;
-            at = tk;
-        }
-    }
-    (w, at)
-}
-
-fn sentence(name: &str, q: &Inequality) -> String {
-    let verdict = match (q.held, q.applicable) {
-        (true, _) => "held",
-        (false, true) => "did NOT hold",
-        (false, false) => "was not met",
-    };
-    let promise = if q.applicable { "promised for this run" } else { "not promised for this run (see below)" };
-    format!("{name}: {} {verdict} (worst margin {:.3e} at t = {:.4} s; tolerance {:.1e}; {promise}).", q.statement, q.worst_margin, q.worst_at, q.tolerance)
 }
 
 #[cfg(test)]

@@ -147,7 +147,8 @@ fn column<'a>(run: &'a Run, name: &str) -> Option<&'a [f64]> {
     run.log.get(name).map(|s| s.data.as_slice())
 }
 
-fn worst(t: &[f64], margin: impl Fn(usize) -> f64) -> (f64, f64) {
+/// The smallest margin over the rows (a NaN counts as the worst) and its time.
+pub(crate) fn worst(t: &[f64], margin: impl Fn(usize) -> f64) -> (f64, f64) {
     let mut w = f64::INFINITY;
     let mut at = 0.0;
     for (k, &tk) in t.iter().enumerate() {
@@ -160,7 +161,8 @@ fn worst(t: &[f64], margin: impl Fn(usize) -> f64) -> (f64, f64) {
     (w, at)
 }
 
-fn sentence(name: &str, q: &Inequality) -> String {
+/// One inequality of a certificate in words.
+pub(crate) fn sentence(name: &str, q: &Inequality) -> String {
     // "did NOT hold" only where the theory promised it: elsewhere a negative margin is a
     // measurement of how far the run is from the ideal, not a failure
     let verdict = match (q.held, q.applicable) {
