@@ -176,7 +176,7 @@ pub const SIN_COS_VECTOR_LIMIT: f64 = 1.6e6;
 
 // pi/2 = PIO2_1 + PIO2_2 + PIO2_3 + PIO2_3T to about 150 bits: the first three have 33 significant
 // bits each (so k * PIO2_i is exact for |k| < 2^20). The values of fdlibm's `__ieee754_rem_pio2`.
-const INV_PIO2: f64 = 6.36619772367581382433e-01;
+const INV_PIO2: f64 = std::f64::consts::FRAC_2_PI;
 const PIO2_1: f64 = 1.57079632673412561417e+00;
 const PIO2_2: f64 = 6.07710050630396597660e-11;
 const PIO2_3: f64 = 2.02226624871116645580e-21;
