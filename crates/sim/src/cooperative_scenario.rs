@@ -336,10 +336,58 @@ fn arm_name_of(arms: &[toml::Value], i: usize) -> String {
     arms[i].get("name").and_then(|v| v.as_str()).map(String::from).unwrap_or_else(|| format!("arm{}", i + 1))
 }
 
+/// `path` with `arms[<index>]` written `arms.<index>` (`arms[1].kd` -> `arms.1.kd`).
+fn normal_path(path: &str) -> String {
+    path.replace('[', ".").replace(']', "")
+}
+
+/// The index of the arm `which` of `arms`: by its name (`arm1`, or its `name`) or its index.
+///
+/// # Errors
+///
+/// A [`Mistake`](crate::Mistake) at `arms.<which>` naming every arm and the indices allowed.
+fn arm_index(arms: &[toml::Value], which: &str) -> Result<usize, crate::Mistake> {
+    let names: Vec<String> = (0..arms.len()).map(|k| arm_name_of(arms, k)).collect();
+    names.iter().position(|n| n == which).or_else(|| which.parse::<usize>().ok().filter(|k| *k < arms.len())).ok_or_else(|| {
+        let listed = names.iter().map(|n| format!("\"{n}\"")).collect::<Vec<_>>().join(", ");
+        crate::Mistake {
+            path: format!("arms.{which}"),
+            given: format!("\"{which}\" (no such arm)"),
+            allowed: format!("an arm's name ({listed}) or its index (0 to {}), e.g. arms.{}.kd", arms.len().saturating_sub(1), names.first().map(String::as_str).unwrap_or("arm1")),
+        }
+    })
+}
+
+/// The one spelling of a field path of a cooperative scenario's table: a field of an arm as
+/// `arms.<name>.<field>` however it was given (`arms.0.kd`, `arms[0].kd` and `arms.arm1.kd` are
+/// all `arms.arm1.kd`), any other path with `[<index>]` written `.<index>`. The same reading of
+/// paths as [`get_field`] and [`set_field`], for callers that compare paths (a sweep that must
+/// not sweep one field twice).
+///
+/// # Errors
+///
+/// A [`Mistake`](crate::Mistake) for an empty part of the path, `arms.<which>` with no
+/// `[[arms]]` tables, or an arm that does not exist (naming the arms that do).
+pub fn field_path(table: &toml::Table, path: &str) -> Result<String, crate::Mistake> {
+    let normal = normal_path(path);
+    let mut parts: Vec<String> = normal.split('.').map(String::from).collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(crate::Mistake { path: path.to_string(), given: format!("the path \"{path}\""), allowed: "a dotted path of field names, e.g. \"load.squeeze\" or \"arms.arm1.kd\"".into() });
+    }
+    if parts.len() > 1 && parts[0] == "arms" {
+        let Some(toml::Value::Array(arms)) = table.get("arms") else {
+            return Err(crate::Mistake { path: "arms".into(), given: "no [[arms]] tables".into(), allowed: format!("[[arms]] tables, to name '{path}'") });
+        };
+        let k = arm_index(arms, &parts[1])?;
+        parts[1] = arm_name_of(arms, k);
+    }
+    Ok(parts.join("."))
+}
+
 /// The value at the dotted `path` of a cooperative scenario's table (arms as in [`set_field`]),
 /// if there is one.
 pub fn get_field<'a>(table: &'a toml::Table, path: &str) -> Option<&'a toml::Value> {
-    let normal = path.replace('[', ".").replace(']', "");
+    let normal = normal_path(path);
     let parts: Vec<&str> = normal.split('.').collect();
     let mut cur: Option<&toml::Value> = None;
     let mut tab = Some(table);
@@ -348,7 +396,7 @@ pub fn get_field<'a>(table: &'a toml::Table, path: &str) -> Option<&'a toml::Val
         let part = parts[i];
         if i == 0 && part == "arms" && parts.len() > 1 {
             let arms = table.get("arms")?.as_array()?;
-            let k = (0..arms.len()).position(|k| arm_name_of(arms, k) == parts[1]).or_else(|| parts[1].parse::<usize>().ok().filter(|k| *k < arms.len()))?;
+            let k = arm_index(arms, parts[1]).ok()?;
             cur = Some(&arms[k]);
             i += 2;
         } else {
@@ -371,8 +419,7 @@ pub fn get_field<'a>(table: &'a toml::Table, path: &str) -> Option<&'a toml::Val
 /// that do), an empty part of the path, or a path through a value that is not a table.
 pub fn set_field(table: &mut toml::Table, path: &str, value: Option<toml::Value>) -> Result<(), crate::Mistake> {
     let mistake = |at: &str, given: String, allowed: String| crate::Mistake { path: at.to_string(), given, allowed };
-    // `arms[1].kd` -> `arms.1.kd`
-    let normal = path.replace('[', ".").replace(']', "");
+    let normal = normal_path(path);
     let parts: Vec<&str> = normal.split('.').collect();
     if parts.iter().any(|p| p.is_empty()) {
         return Err(mistake(path, format!("the path \"{path}\""), "a dotted path of field names, e.g. \"load.squeeze\" or \"arms.arm1.kd\"".into()));
@@ -386,17 +433,7 @@ pub fn set_field(table: &mut toml::Table, path: &str, value: Option<toml::Value>
             let Some(toml::Value::Array(arms)) = cur.get_mut("arms") else {
                 return Err(mistake("arms", "no [[arms]] tables".into(), format!("[[arms]] tables, to set '{path}'")));
             };
-            let which = parts[1];
-            let names: Vec<String> = (0..arms.len()).map(|k| arm_name_of(arms, k)).collect();
-            let index = names.iter().position(|n| n == which).or_else(|| which.parse::<usize>().ok().filter(|k| *k < arms.len()));
-            let Some(k) = index else {
-                let listed = names.iter().map(|n| format!("\"{n}\"")).collect::<Vec<_>>().join(", ");
-                return Err(mistake(
-                    &format!("arms.{which}"),
-                    format!("\"{which}\" (no such arm)"),
-                    format!("an arm's name ({listed}) or its index (0 to {}), e.g. arms.{}.kd", arms.len().saturating_sub(1), names.first().map(String::as_str).unwrap_or("arm1")),
-                ));
-            };
+            let k = arm_index(arms, parts[1])?;
             if i + 2 == parts.len() {
                 match value {
                     Some(v @ toml::Value::Table(_)) => arms[k] = v,

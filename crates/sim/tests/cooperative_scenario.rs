@@ -150,6 +150,21 @@ fn a_wrong_override_names_the_arms_or_the_fields_that_exist() {
 }
 
 #[test]
+fn field_path_is_the_one_spelling_of_the_readers_paths() {
+    use adaptarm_sim::cooperative_scenario::{field_path, get_field};
+    let s = za91();
+    for given in ["arms.arm2.kd", "arms.1.kd", "arms[1].kd"] {
+        assert_eq!(field_path(&s.table, given).unwrap(), "arms.arm2.kd", "{given}");
+        assert_eq!(get_field(&s.table, given), s.table["arms"][1].get("kd"), "{given}");
+    }
+    assert_eq!(field_path(&s.table, "load.squeeze").unwrap(), "load.squeeze");
+    let m = field_path(&s.table, "arms[4].kd").unwrap_err();
+    assert_eq!(m.path, "arms.4");
+    assert!(m.allowed.contains("\"arm1\", \"arm2\"") && m.allowed.contains("0 to 1"), "{m}");
+    assert!(field_path(&s.table, "load..squeeze").is_err());
+}
+
+#[test]
 fn the_reader_takes_its_kinds_and_fields_from_the_registry() {
     let s = za91();
     // a wrong reference names every kind of the registry
