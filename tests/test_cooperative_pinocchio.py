@@ -88,6 +88,7 @@ def test_accelerations_and_grasp_wrenches_agree_with_constraint_dynamics() -> No
         assert plant.grasp_residual(x) < 1e-12
         tau = rng.uniform(-15.0, 15.0, 6)
         qdd, nu_dot, f = plant.forward_dynamics(x, tau)
+        assert qdd.shape == (6,) and nu_dot.shape == (3,) and f.shape == (2, 3)  # a wrench a row, as a run's
 
         qp, vp = to_pinocchio(x)
         a = pin.constraintDynamics(model, data, qp, vp, np.concatenate([tau, np.zeros(6)]), cmodels, cdatas, prox)
@@ -111,7 +112,7 @@ def test_accelerations_and_grasp_wrenches_agree_with_constraint_dynamics() -> No
             force = -(r_tip @ lam[:3])
             moment = -(r_tip @ lam[3:])
             f_pin = np.array([force[0], force[1], moment[2]])
-            worst["wrench"] = max(worst["wrench"], float(np.max(np.abs(f_pin - f[3 * i : 3 * i + 3]))))
+            worst["wrench"] = max(worst["wrench"], float(np.max(np.abs(f_pin - f[i]))))
             # out of the plane nothing is needed to hold the bar
             assert abs(force[2]) < 1e-8 and abs(moment[0]) < 1e-8 and abs(moment[1]) < 1e-8
     print(worst)
@@ -217,6 +218,7 @@ def test_two_pandas_holding_a_box_agree_with_constraint_dynamics(tmp_path) -> No
         assert plant.grasp_residual(x) < 1e-10
         tau = rng.uniform(-10.0, 10.0, 18)
         qdd, nu_dot, f = plant.forward_dynamics(x, tau)
+        assert qdd.shape == (18,) and nu_dot.shape == (6,) and f.shape == (len(hands), 6)  # a wrench a row, as a run's
         # adaptarm's state -> Pinocchio's
         p, qw = x[18:21], x[21:25]
         r = quat_wxyz_to_matrix(qw)
@@ -233,7 +235,7 @@ def test_two_pandas_holding_a_box_agree_with_constraint_dynamics(tmp_path) -> No
             lam = data.lambda_c[6 * i : 6 * i + 6]
             r_hand = data.oMf[fid].rotation
             f_pin = -np.concatenate([r_hand @ lam[:3], r_hand @ lam[3:]])
-            worst["wrench"] = max(worst["wrench"], float(np.max(np.abs(f_pin - f[6 * i : 6 * i + 6]))))
+            worst["wrench"] = max(worst["wrench"], float(np.max(np.abs(f_pin - f[i]))))
     print(worst)
     assert worst["qdd"] < 1e-8, worst
     assert worst["box"] < 1e-8, worst

@@ -6,7 +6,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::Arc;
 
 use adaptarm_control::{ControllerStack, Trajectory as CoreTrajectory};
-use adaptarm_sim::registry::registry;
+use adaptarm_sim::registry::{registry, KindCategory};
 use adaptarm_sim::{build_stack, build_stack_for, StackSpec};
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
@@ -15,7 +15,7 @@ use pyo3::types::{PyDict, PyMapping};
 use crate::convert::vector;
 use crate::errors::control_err;
 use crate::robot::Robot;
-use crate::sim::{internal_error, sim_err, table_from_mapping, Scenario};
+use crate::sim::{internal_error, sim_err, table_from_mapping, toml_to_py, Scenario};
 
 /// Copies a float64 vector argument of length `out.len()` into `out`: a contiguous float64
 /// numpy array directly, anything else through [`vector`] (which raises `ShapeError`,
@@ -397,8 +397,21 @@ impl Trajectory {
 /// ['none', 'gradient', 'pi', 'composite']
 #[pyfunction]
 pub fn kinds(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    registry_dict(py, registry())
+}
+
+/// The categories of a registry as a dict of field to a list of kinds, each a dict of
+/// ``name``, ``summary``, ``required``, ``optional``, ``defaults`` (field to the value validation
+/// fills in) and for controllers ``adaptive``, ``theory`` and ``gain_roles``: the one form of
+/// both registries (`kinds`, `cooperative_kinds`).
+///
+/// # Errors
+///
+/// An internal error for a default whose TOML text does not read (the registry's tests hold
+/// every default to a value of its field).
+pub(crate) fn registry_dict(py: Python<'_>, categories: Vec<KindCategory>) -> PyResult<Bound<'_, PyDict>> {
     let out = PyDict::new(py);
-    for cat in registry() {
+    for cat in categories {
         let list = pyo3::types::PyList::empty(py);
         for k in cat.kinds {
             let d = PyDict::new(py);
@@ -406,6 +419,16 @@ pub fn kinds(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
             d.set_item("summary", k.summary)?;
             d.set_item("required", k.required.to_vec())?;
             d.set_item("optional", k.optional.to_vec())?;
+            let defaults = PyDict::new(py);
+            for (field, text) in k.defaults {
+                let value = format!("x = {text}")
+                    .parse::<toml::Table>()
+                    .ok()
+                    .and_then(|t| t.get("x").cloned())
+                    .ok_or_else(|| crate::errors::AdaptarmError::new_err(format!("internal error: the registry's default of {}.{field} ({text}) is not a TOML value", cat.field)))?;
+                defaults.set_item(*field, toml_to_py(py, &value)?)?;
+            }
+            d.set_item("defaults", defaults)?;
             if let Some(a) = k.adaptive {
                 d.set_item("adaptive", a)?;
             }

@@ -9,15 +9,15 @@ use adaptarm_control::cooperative::{Pose, TaskSpace};
 use adaptarm_sim::cooperative::{holding_configuration, za91_coop, PlantArm};
 use std::path::{Path, PathBuf};
 
-use adaptarm_sim::cooperative_scenario::get_field;
-use adaptarm_sim::{cooperative_registry, is_cooperative, CooperativePlantParts, CooperativeScenario as CoreCooperative, Plant, StepError};
+use adaptarm_sim::cooperative_scenario::{field_path, get_field};
+use adaptarm_sim::{cooperative_registry, is_cooperative, CooperativePlantParts, CooperativeScenario as CoreCooperative, Plant, SimError, StepError};
 use pyo3::types::{PyDict, PyMapping};
 use nalgebra::Vector3;
 use numpy::PyArray1;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
-use crate::convert::{vector, vector_out};
+use crate::convert::{array_out, vector, vector_out};
 use crate::errors::{control_err, to_py_err};
 use crate::sim::{sim_err, table_from_mapping, table_to_py, to_toml, toml_to_py, Run};
 
@@ -137,16 +137,18 @@ impl CooperativePlant {
     /// -------
     /// (numpy.ndarray, numpy.ndarray, numpy.ndarray)
     ///     ``qdd`` (all joints), the object's ``nu'`` (``d/dt [v; w]``, world axes) and the grasp
-    ///     wrenches (arm after arm).
+    ///     wrenches, shape ``(arms, m)``: row ``i`` is arm ``i``'s wrench on the object (``m`` = 3,
+    ///     ``(fx, fy, mz)``, in the plane; 6, ``(f, n)``, in space), as a run's ``grasp_wrench``
+    ///     rows are.
     #[pyo3(signature = (x, tau, t = 0.0))]
-    fn forward_dynamics<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>, tau: &Bound<'py, PyAny>, t: f64) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    fn forward_dynamics<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>, tau: &Bound<'py, PyAny>, t: f64) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>, Bound<'py, PyAny>)> {
         let mut plant = self.lock();
         let (n, m, na) = (plant.nq(), plant.space().dim(), plant.arms());
         let x = vector("x", x, plant.state_dim())?;
         let tau = vector("tau", tau, n)?;
         let (mut qdd, mut nu_dot, mut f) = (vec![0.0; n], vec![0.0; m], vec![0.0; na * m]);
         plant.forward_dynamics(t, &x, &tau, &mut qdd, &mut nu_dot, &mut f).map_err(|e| step_err(py, e))?;
-        Ok((vector_out(py, qdd), vector_out(py, nu_dot), vector_out(py, f)))
+        Ok((vector_out(py, qdd), vector_out(py, nu_dot), array_out(py, &[na, m], f)?))
     }
 
     /// The largest grasp residual (m and rad) at state ``x``.
@@ -307,6 +309,33 @@ impl CooperativeScenario {
         Ok(CooperativeScenario { inner })
     }
 
+    /// The one spelling of a field path, as `with_values` and `get` read it: a field of an arm
+    /// by the arm's name however it was given (``arms.0.kd``, ``arms[0].kd`` and
+    /// ``arms.arm1.kd`` are all ``"arms.arm1.kd"``).
+    ///
+    /// Parameters
+    /// ----------
+    /// path : str
+    ///
+    /// Returns
+    /// -------
+    /// str
+    ///
+    /// Raises
+    /// ------
+    /// ScenarioError
+    ///     An arm that does not exist (the message names the arms), or an empty part of the path.
+    ///
+    /// Examples
+    /// --------
+    /// >>> from adaptarm.reproduce import zribi1991
+    /// >>> s = adaptarm.CooperativeScenario.from_file(zribi1991.SCENARIO_FILE)
+    /// >>> s.field_path("arms[1].kd"), s.field_path("arms.0.gamma"), s.field_path("load.squeeze")
+    /// ('arms.arm2.kd', 'arms.arm1.gamma', 'load.squeeze')
+    fn field_path(&self, py: Python<'_>, path: &str) -> PyResult<String> {
+        field_path(&self.inner.table, path).map_err(|m| sim_err(py, SimError::Invalid { mistakes: vec![m] }, None))
+    }
+
     /// The value at a dotted path (arms by name or index), every default filled in, or `default`.
     ///
     /// Parameters
@@ -405,20 +434,7 @@ impl CooperativeScenario {
 /// ['circle_tilt', 'hold', 'waypoints']
 #[pyfunction]
 fn cooperative_kinds(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
-    let out = PyDict::new(py);
-    for cat in cooperative_registry() {
-        let list = pyo3::types::PyList::empty(py);
-        for k in cat.kinds {
-            let d = PyDict::new(py);
-            d.set_item("name", k.name)?;
-            d.set_item("summary", k.summary)?;
-            d.set_item("required", k.required.to_vec())?;
-            d.set_item("optional", k.optional.to_vec())?;
-            list.append(d)?;
-        }
-        out.set_item(cat.field, list)?;
-    }
-    Ok(out)
+    crate::controller::registry_dict(py, cooperative_registry())
 }
 
 /// A cooperative scenario from a Python object: a `CooperativeScenario`, a path to a file with

@@ -367,6 +367,9 @@ pub struct KindEntry {
     pub required: &'static [&'static str],
     /// Optional fields.
     pub optional: &'static [&'static str],
+    /// The defaults validation fills in for optional fields that have one, as TOML text
+    /// (`("substeps", "1")`; [`Kind::defaults`]).
+    pub defaults: &'static [(&'static str, &'static str)],
     /// Controllers: whether an adaptation law may drive it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub adaptive: Option<bool>,
@@ -402,7 +405,7 @@ fn entries<K: Kind>(extra: impl Fn(K) -> Extra) -> KindCategory {
             .iter()
             .map(|&k| {
                 let (adaptive, theory, gain_roles) = extra(k);
-                KindEntry { name: k.name(), summary: k.summary(), required: k.required(), optional: k.optional(), adaptive, theory, gain_roles }
+                KindEntry { name: k.name(), summary: k.summary(), required: k.required(), optional: k.optional(), defaults: k.defaults(), adaptive, theory, gain_roles }
             })
             .collect(),
     }
