@@ -12,6 +12,7 @@ import json
 import re
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -114,7 +115,7 @@ def test_the_cooperative_kinds_are_listed_with_their_fields() -> None:
     out = subprocess.run([sys.executable, "-m", "adaptarm", "kinds"], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert "cooperative scenarios" in out.stdout and "circle_tilt:" in out.stdout and "slotine_li:" in out.stdout
-    assert "fields: start (required), radius" in out.stdout
+    assert "fields: start (required), radius (default 0.06)" in out.stdout and "substeps (default 1)" in out.stdout
     js = json.loads(subprocess.run([sys.executable, "-m", "adaptarm", "kinds", "--json"], capture_output=True, text=True, timeout=120).stdout)
     assert js["cooperative"] == reg
 
@@ -361,3 +362,135 @@ def test_the_reference_has_the_cooperative_part_and_is_current() -> None:
         assert f"| `{f.key}` |" in docs.cooperative_format()
     doc = Path(__file__).resolve().parent.parent / "docs" / "scenario-format.md"
     assert doc.read_text() == text, "docs/scenario-format.md drifted: python -m adaptarm.docs --write docs/scenario-format.md"
+
+
+@pytest.mark.parametrize("spelling", ["arms[0].kd", "arms.0.kd", "arms.arm1.kd"])
+def test_a_sweep_takes_an_arm_as_set_does(base: adaptarm.CooperativeScenario, spelling: str) -> None:
+    # --set's reader (CooperativeScenario.field_path) reads the sweep's paths: every spelling of
+    # an arm is the same field, its column named by the arm's name
+    sw = adaptarm.sweeps.Sweep.define(base, [f"{spelling}=4,8"], random=2, ranges=["arms[1].gamma=uniform:1:2"])
+    assert [a.path for a in sw.grid] == ["arms.arm1.kd"] and [r.path for r in sw.ranges] == ["arms.arm2.gamma"]
+    points = sw.build()
+    assert [p.scenario.get("arms.arm1.kd") for p in points] == [4, 4, 8, 8]
+    assert points[2].id == adaptarm.sweeps.run_identity(base.with_values({spelling: 8, "arms.1.gamma": points[2].columns["arms.arm2.gamma"]}).to_toml(), "")
+    assert set(points[0].columns) == {"arms.arm1.kd", "arms.arm2.gamma", "seed"}
+    # one element of an arm's vector field
+    listed = base.with_values({"arms.arm1.lambda": [10.0, 11.0, 12.0]})
+    el = adaptarm.sweeps.Sweep.define(listed, [f"{spelling.replace('kd', 'lambda')}[2]=3,4"]).build()
+    assert el[1].scenario.get("arms.arm1.lambda") == [10.0, 11.0, 4] and list(el[1].columns) == ["arms.arm1.lambda[2]", "seed"]
+    # two spellings of one field are one field swept twice
+    with pytest.raises(adaptarm.SweepError, match="swept twice"):
+        adaptarm.sweeps.Sweep.define(base, [f"{spelling}=4,8", "arms.arm1.kd=1,2"])
+
+
+def test_a_sweep_names_the_arms_for_a_wrong_arm(base: adaptarm.CooperativeScenario, tmp_path: Path) -> None:
+    for grid in ("arms.left.kd=4,8", "arms[5].kd=4,8"):
+        with pytest.raises(adaptarm.SweepError) as e:
+            adaptarm.sweeps.Sweep.define(base, [grid])
+        assert grid in str(e.value) and '"arm1", "arm2"' in str(e.value) and "0 to 1" in str(e.value), str(e.value)
+    f = short_file(tmp_path, 0.03)
+    sweep = [sys.executable, "-m", "adaptarm", "sweep", str(f), "--dry-run", "--out", str(tmp_path / "sw")]
+    ok = subprocess.run([*sweep, "--grid", "arms[0].kd=4,8", "--random", "2", "--range", "arms[1].gamma=uniform:1:2"], capture_output=True, text=True, timeout=300)
+    assert ok.returncode == 0 and "arms.arm1.kd = 4, 8" in ok.stdout and "arms.arm2.gamma ~ uniform" in ok.stdout, ok.stdout + ok.stderr
+    bad = subprocess.run([*sweep, "--grid", "arms.left.kd=4,8"], capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2 and '"arm1", "arm2"' in bad.stderr, bad.stderr
+
+
+def test_field_path_is_the_one_spelling_of_a_path(base: adaptarm.CooperativeScenario) -> None:
+    assert base.field_path("arms[1].kd") == base.field_path("arms.1.kd") == base.field_path("arms.arm2.kd") == "arms.arm2.kd"
+    assert base.field_path("load.squeeze") == "load.squeeze" and base.field_path("arms[0].lambda") == "arms.arm1.lambda"
+    with pytest.raises(adaptarm.ScenarioError) as e:
+        base.field_path("arms.arm3.kd")
+    assert "arms.arm3" in mistakes(e) and '"arm1", "arm2"' in mistakes(e)["arms.arm3"].allowed
+
+
+# ---- built-in cooperative scenarios --------------------------------------------------------------
+
+
+def test_the_cooperative_data_files_are_built_in_scenarios(tmp_path: Path) -> None:
+    from typing import get_args
+
+    from adaptarm import scenarios
+
+    data = Path(adaptarm.__file__).parent / "data"
+    assert scenarios.names() == [*adaptarm._core.builtin_scenarios(), "two_panda_box", "za91_coop"]
+    za = scenarios.load("za91_coop")
+    assert isinstance(za, adaptarm.CooperativeScenario) and za.to_toml() == adaptarm.CooperativeScenario.from_file(zribi1991.SCENARIO_FILE).to_toml()
+    assert scenarios.load("zribi1991").to_toml() == za.to_toml() and scenarios.text("za91-coop") == (data / "za91_coop.toml").read_text()
+    assert scenarios.is_cooperative("two-panda-box") and not scenarios.is_cooperative("kco89")
+    assert scenarios.data_file("kco89") is None and scenarios.data_file("zribi1991") == data / "za91_coop.toml"
+    # the Pandas' URDF resolves next to the package's file, and next to a written copy
+    pandas = scenarios.load("two_panda_box")
+    assert isinstance(pandas, adaptarm.CooperativeScenario) and pandas.arm_names == ["panda1", "panda2"]
+    copy_ = scenarios.write("two_panda_box", tmp_path / "edit" / "pandas.toml")
+    assert (tmp_path / "edit" / "panda.urdf").read_bytes() == (data / "panda.urdf").read_bytes()
+    assert adaptarm.CooperativeScenario.from_file(copy_).to_toml().replace(str(tmp_path / "edit"), "D") == pandas.to_toml().replace(str(data), "D")
+    with pytest.raises(KeyError, match="za91_coop"):
+        scenarios.load("za91")
+    # the type checkers' lists of names are the names and aliases
+    typed = {*get_args(scenarios.SINGLE_ARM_NAMES), *get_args(scenarios.COOPERATIVE_NAMES)}
+    assert typed == {*scenarios.names(), *scenarios.ALIASES}
+    assert all(scenarios.is_cooperative(n) for n in get_args(scenarios.COOPERATIVE_NAMES))
+    assert not any(scenarios.is_cooperative(n) for n in get_args(scenarios.SINGLE_ARM_NAMES))
+
+
+def test_adaptarm_run_and_sweep_take_a_cooperative_builtin_by_name(tmp_path: Path) -> None:
+    run = subprocess.run(
+        [sys.executable, "-m", "adaptarm", "run", "zribi1991", "--set", "duration=0.03", "--set", "arms[0].kd=12", "--out", str(tmp_path / "r")],
+        capture_output=True, text=True, timeout=300, cwd=tmp_path,
+    )
+    assert run.returncode == 0, run.stdout + run.stderr
+    saved = adaptarm.load_run(tmp_path / "r" / "zribi1991.npz")
+    expected = adaptarm.simulate(adaptarm.scenarios.load("za91_coop").with_values({"duration": 0.03, "arms.arm1.kd": 12}))
+    assert np.array_equal(saved.tau, expected.tau)
+    sw = subprocess.run(
+        [sys.executable, "-m", "adaptarm", "sweep", "za91_coop", "--grid", "arms.0.kd=4,8", "--dry-run", "--out", str(tmp_path / "s")],
+        capture_output=True, text=True, timeout=300, cwd=tmp_path,
+    )
+    assert sw.returncode == 0 and "2 runs" in sw.stdout, sw.stdout + sw.stderr
+    cmp_ = subprocess.run([sys.executable, "-m", "adaptarm", "compare", "za91_coop", "--controllers", "all"], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert cmp_.returncode == 2 and "cooperative" in cmp_.stderr, cmp_.stderr
+
+
+# ---- the registry's defaults ---------------------------------------------------------------------
+
+
+def _kind_sections(reg: dict[str, list[dict[str, Any]]], scenario: Any) -> list[tuple[str, dict[str, Any]]]:
+    """(section, kind entry) for every field of `reg` that names a kind in `scenario`'s sections."""
+    out = []
+    for field, entries in reg.items():
+        section, _, key = field.rpartition(".")
+        if not section or section == "arms":
+            continue
+        kind = scenario.get(field)
+        out += [(section, k) for k in entries if k["name"] == kind]
+    return out
+
+
+@pytest.mark.parametrize("name", ["kco89", "pt01", "za91_coop"])
+def test_the_registries_export_the_defaults_validation_fills_in(name: str) -> None:
+    from adaptarm import scenarios
+
+    single, coop = kinds.registry(), kinds.cooperative_registry()
+    for reg in (single, coop):
+        for entries in reg.values():
+            for k in entries:
+                assert set(k["defaults"]) <= set(k["optional"]), k
+    assert next(k for k in single["sampling.integrator"] if k["name"] == "rk4")["defaults"] == {"substeps": 1}
+    assert next(k for k in single["controller.kind"] if k["name"] == "pt01")["defaults"] == {"bounded_error": True}
+    assert next(k for k in coop["controller.kind"] if k["name"] == "za91")["defaults"] == {"reference": "consistent", "damping": 0.0}
+    assert kinds.defaults("sampling.integrator", "rk4") == {"substeps": 1} and kinds.defaults("controller.kind", "za91", cooperative=True)["damping"] == 0.0
+    with pytest.raises(ValueError, match="rk4"):
+        kinds.defaults("sampling.integrator", "euler")
+    s = scenarios.load(name)
+    given = tomllib.loads(scenarios.text(name))
+    checked = 0
+    for section, k in _kind_sections(coop if scenarios.is_cooperative(name) else single, s):
+        raw = given
+        for part in section.split("."):
+            raw = raw.get(part, {})
+        for field, value in k["defaults"].items():
+            if field not in raw:
+                assert s.get(f"{section}.{field}") == value, (section, field)
+                checked += 1
+    assert checked >= 1

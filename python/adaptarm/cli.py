@@ -316,9 +316,17 @@ def _overrides(items: Sequence[str], command: str) -> list[tuple[str | None, str
 def _scenario_arg(name: str) -> Scenario:
     """A scenario file, or the name of a built-in scenario when no such file exists."""
     path = Path(name)
-    if not path.exists() and (name in scenarios.names() or name in scenarios.ALIASES):
-        return scenarios.load(name)
+    if _is_builtin(name):
+        s = scenarios.load(name)
+        if not isinstance(s, Scenario):
+            raise ScenarioError(f"the built-in scenario '{name}' is a cooperative one (several arms): adaptarm run and adaptarm sweep take it, adaptarm compare does not")
+        return s
     return load_scenario(path)
+
+
+def _is_builtin(name: str) -> bool:
+    """Whether `name` names a built-in scenario (or an alias) and no file of that name exists."""
+    return not Path(name).exists() and (name in scenarios.names() or name in scenarios.ALIASES)
 
 
 def _with_plant(s: Scenario, plant: str | None) -> Scenario:
@@ -334,7 +342,10 @@ def _with_plant(s: Scenario, plant: str | None) -> Scenario:
 
 
 def _is_cooperative_file(name: str) -> bool:
-    """Whether `name` is a scenario file of several arms carrying an object (``[[arms]]``)."""
+    """Whether `name` is a scenario file of several arms carrying an object (``[[arms]]``), or
+    the name of a cooperative built-in scenario (``za91_coop``)."""
+    if _is_builtin(name):
+        return scenarios.is_cooperative(name)
     path = Path(name)
     if not path.is_file():
         return False
@@ -346,8 +357,10 @@ def _is_cooperative_file(name: str) -> bool:
 
 def _cooperative_arg(name: str, sets: Sequence[str], command: str) -> CooperativeScenario:
     """A cooperative scenario file with ``--set PATH=VALUE`` applied (a field of an arm by the
-    arm's name or index: ``arms.arm1.kd=12``, ``arms.0.kd=12``)."""
-    s = CooperativeScenario.from_file(name)
+    arm's name or index: ``arms.arm1.kd=12``, ``arms.0.kd=12``, ``arms[0].kd=12``); `name` a
+    file or a cooperative built-in scenario."""
+    builtin = scenarios.load(name) if _is_builtin(name) else None
+    s = builtin if isinstance(builtin, CooperativeScenario) else CooperativeScenario.from_file(name)
     changes = {path: value for _, path, value in _overrides(sets, command)}
     return s.with_values(changes) if changes else s
 
@@ -639,7 +652,7 @@ def _scenario(args: argparse.Namespace) -> int:
 
 def _kinds(args: argparse.Namespace) -> int:
     """``adaptarm kinds``: every kind of the registry (single-arm scenarios, then cooperative
-    ones), its line of description and its fields."""
+    ones), its line of description and its fields (an optional one's default with it)."""
     tables = [("single-arm scenarios", kinds.registry()), ("cooperative scenarios ([[arms]], [object])", kinds.cooperative_registry())]
     if args.json:
         print(json.dumps({"single": tables[0][1], "cooperative": tables[1][1]}, indent=2))
@@ -652,7 +665,8 @@ def _kinds(args: argparse.Namespace) -> int:
             print(f"\n{field}:")
             for k in entries:
                 print(f"  {k['name']}: {k['summary']}")
-                fields = [*(f"{f} (required)" for f in k["required"]), *k["optional"]]
+                defaults = k.get("defaults", {})
+                fields = [*(f"{f} (required)" for f in k["required"]), *(f"{f} (default {json.dumps(defaults[f])})" if f in defaults else f for f in k["optional"])]
                 if fields:
                     print(f"      fields: {', '.join(fields)}")
         print()
@@ -668,6 +682,23 @@ def _plant_option(p: argparse.ArgumentParser) -> None:
         help="what integrates the arm: adaptarm's own plant or MuJoCo (pip install 'adaptarm[mujoco]'; a continuous-time "
         "scenario then runs its controller sampled at its period with a zero-order hold); default: the scenario's plant.engine",
     )
+
+
+def _file_argument(p: argparse.ArgumentParser, what: str = "scenario file") -> None:
+    """The positional ``file``: a scenario file or a built-in scenario's name."""
+    p.add_argument("file", help=f"{what} (TOML), or the name of a built-in scenario ({', '.join(scenarios.names())})")
+
+
+def _set_option(p: argparse.ArgumentParser, help: str, metavar: str = "PATH=VALUE") -> None:
+    """``--set PATH=VALUE`` (repeatable): a field of the scenario changed."""
+    p.add_argument("--set", action="append", default=[], metavar=metavar, help=help)
+
+
+def _output_options(p: argparse.ArgumentParser, *, plots: bool = True) -> None:
+    """``--no-plots`` (when the command writes plots) and ``-q/--quiet``."""
+    if plots:
+        p.add_argument("--no-plots", action="store_true", help="do not write plots")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -696,11 +727,10 @@ def _parser() -> argparse.ArgumentParser:
         description="Run a scenario file in the Rust engine, print its metrics and certificate, and save the run "
         "(.npz, read with adaptarm.load_run or numpy.load) and its plots (PNG).",
     )
-    run.add_argument("file", help="scenario file (TOML), or the name of a built-in scenario (kco89)")
+    _file_argument(run)
     run.add_argument("--out", default=None, help="output directory (default: the scenario's output.file, else out/<name>)")
-    run.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help="change a field, e.g. --set controller.lambda=20 (repeatable)")
-    run.add_argument("--no-plots", action="store_true", help="do not write plots")
-    run.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    _set_option(run, "change a field, e.g. --set controller.lambda=20, or an arm's, --set arms.arm1.kd=12 (repeatable)")
+    _output_options(run)
     _plant_option(run)
     run.set_defaults(func=_run)
 
@@ -714,7 +744,7 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("paper", nargs="?", default=None, choices=reproduce.names(), help="which paper (see --list)")
     rep.add_argument("--list", action="store_true", help="list the reproductions and exit")
     rep.add_argument("--out", default=None, help="output directory (default out/<paper>)")
-    rep.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    _output_options(rep, plots=False)
     _plant_option(rep)
     rep.set_defaults(func=_reproduce)
 
@@ -725,18 +755,11 @@ def _parser() -> argparse.ArgumentParser:
         "to the same error bandwidth, gains of the same meaning equal, see adaptarm.compare.derive_controller; override "
         "with --set KIND:PATH=VALUE), over all cores, and write overlay plots, a table and the runs.",
     )
-    cmp_.add_argument("file", help="scenario file (TOML), or the name of a built-in scenario (kco89)")
+    _file_argument(cmp_)
     cmp_.add_argument("--controllers", required=True, help=f"comma-separated, from: {','.join(kinds.controller_kinds())}; or all")
     cmp_.add_argument("--out", default=None, help="output directory (default out/compare_<name>)")
-    cmp_.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="[KIND:]PATH=VALUE",
-        help="change a field for every run, or for one controller: --set slotine_li:controller.kd=[3,1]",
-    )
-    cmp_.add_argument("--no-plots", action="store_true", help="do not write plots")
-    cmp_.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    _set_option(cmp_, "change a field for every run, or for one controller: --set slotine_li:controller.kd=[3,1]", metavar="[KIND:]PATH=VALUE")
+    _output_options(cmp_)
     _plant_option(cmp_)
     cmp_.set_defaults(func=_compare)
 
@@ -750,14 +773,15 @@ def _parser() -> argparse.ArgumentParser:
         "missing. Exit status 0 when the sweep is done and a run completed, 1 when none did or the backend failed, 2 for a "
         "usage error, a scenario with mistakes or a folder holding another base scenario, 130 when interrupted.",
     )
-    swp.add_argument("file", help="base scenario file (TOML), or the name of a built-in scenario (kco89)")
+    _file_argument(swp, "base scenario file")
     swp.add_argument(
         "--grid",
         action="append",
         default=[],
         metavar="FIELD=VALUES",
         help="a swept field (repeatable; several form a product): a list 10,20,30, lin:START:STOP:COUNT, log:START:STOP:COUNT; "
-        "vector fields take arrays, controller.kd=[1,2],[3,4] or lin:[1,1]:[5,9]:3; one element: controller.kp[1]=100,200",
+        "vector fields take arrays, controller.kd=[1,2],[3,4] or lin:[1,1]:[5,9]:3; one element: controller.kp[1]=100,200; "
+        "an arm's field as --set takes it: arms.arm1.kd=4,8 (arms.0.kd, arms[0].kd)",
     )
     swp.add_argument("--random", type=int, default=0, metavar="N", help="N random draws over the --range fields (the same draws at every grid point)")
     swp.add_argument(
@@ -769,7 +793,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     swp.add_argument("--seed", type=int, default=0, help="seed of the random draws (default 0)")
     swp.add_argument("--seeds", type=int, default=1, metavar="K", help="repeat each point with the scenario's noise seed = 0..K-1 (default 1: the file's seed)")
-    swp.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help="change a field of the base scenario (repeatable)")
+    _set_option(swp, "change a field of the base scenario (repeatable)")
     swp.add_argument("--out", default=None, help="the sweep folder (default out/sweep_<name>); the same folder again resumes")
     swp.add_argument("--metric", default="peak_error_after", help="what the best run is chosen by, smaller better (default peak_error_after: the largest over the joints; "
                      "also e.g. rms_error_after, rms_error_after[1], torque_peak, parameter_error_relative)")
@@ -780,8 +804,7 @@ def _parser() -> argparse.ArgumentParser:
     swp.add_argument("--max-retries", type=int, default=3, metavar="N", help="Ray: how often a task whose worker died is run again (default 3)")
     swp.add_argument("--restart", action="store_true", help="discard what the folder holds and start again")
     swp.add_argument("--dry-run", action="store_true", help="check the sweep and print what it would run, run nothing")
-    swp.add_argument("--no-plots", action="store_true", help="do not write plots")
-    swp.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    _output_options(swp)
     swp.set_defaults(func=_sweep)
 
     scn = sub.add_parser(

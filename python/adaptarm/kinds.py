@@ -12,6 +12,8 @@ Examples
 (True, True, ('kv', 'kp', 'a'))
 >>> kinds.shared_gains("slotine_li", "passivity_based")
 {'lambda': 'lambda', 'kd': 'kd'}
+>>> kinds.defaults("sampling.integrator", "dop853")
+{'rtol': 1e-10, 'atol': 1e-12}
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from typing import Any
 
 from . import _core
 
-__all__ = ["controller_gains", "controller_kinds", "cooperative_registry", "gain_roles", "is_adaptive", "registry", "shared_gains"]
+__all__ = ["controller_gains", "controller_kinds", "cooperative_registry", "defaults", "gain_roles", "is_adaptive", "registry", "shared_gains"]
 
 
 @cache
@@ -36,8 +38,9 @@ def _controllers() -> list[dict[str, Any]]:
 def registry() -> dict[str, list[dict[str, Any]]]:
     """The registry of kinds of the core: for every scenario field that names a kind
     (``"controller.kind"``, ``"adaptation.kind"``, ``"observer.kind"``, ...), its kinds with their
-    summaries, required and optional fields, and for controllers ``adaptive``, ``theory`` (the
-    theorem their certificate applies) and ``gain_roles``.
+    summaries, required and optional fields, ``defaults`` (optional field to the value validation
+    fills in when the scenario does not give it), and for controllers ``adaptive``, ``theory``
+    (the theorem their certificate applies) and ``gain_roles``.
 
     Returns
     -------
@@ -61,8 +64,8 @@ def cooperative_registry() -> dict[str, list[dict[str, Any]]]:
     ``[[arms]]``): for every field of such a file that names a kind (``"arms.kind"``,
     ``"controller.kind"``, ``"controller.reference"``, ``"object.trajectory.kind"``,
     ``"adaptation.kind"``, ``"adaptation.robust"``, ``"sampling.mode"``), its kinds with their
-    summaries and required and optional fields. The cooperative reader validates against these
-    same lists.
+    summaries, required and optional fields and ``defaults`` (as in `registry`). The cooperative
+    reader validates against these same lists.
 
     Returns
     -------
@@ -177,3 +180,33 @@ def shared_gains(a: str, b: str) -> dict[str, str]:
     """
     rb = {role: gain for gain, role in gain_roles(b).items()}
     return {gain: rb[role] for gain, role in gain_roles(a).items() if role in rb}
+
+
+def defaults(field: str, kind: str, *, cooperative: bool = False) -> dict[str, Any]:
+    """The defaults kind `kind` of the scenario field `field` fills in: optional field to the
+    value validation gives it when a scenario does not.
+
+    Parameters
+    ----------
+    field : str
+        A field that names a kind (``"sampling.integrator"``, ``"controller.kind"``).
+    kind : str
+    cooperative : bool, optional
+        From the registry of cooperative scenarios (`cooperative_registry`).
+
+    Returns
+    -------
+    dict of str to object
+
+    Raises
+    ------
+    ValueError
+        An unknown field or kind (the message lists the known ones).
+    """
+    reg = _cooperative() if cooperative else _registry()
+    if field not in reg:
+        raise ValueError(f"'{field}' names no kind{' of cooperative scenarios' if cooperative else ''}; the fields that do: {', '.join(reg)}")
+    for entry in reg[field]:
+        if entry["name"] == kind:
+            return dict(entry["defaults"])
+    raise ValueError(f"unknown {field} '{kind}'; known: {', '.join(e['name'] for e in reg[field])}")

@@ -12,8 +12,10 @@ A sweep is a base scenario and what varies in it:
 * ``seeds`` repeats of each point with the scenario's noise ``seed`` = 0 .. K-1.
 
 A cooperative scenario (several arms carrying an object, ``[[arms]]``) sweeps the same way, a
-field of an arm by the arm's name or index (``arms.arm1.kd=4,8,16``, ``arms.1.gamma=1,2``,
-``load.squeeze=0,5,10``); its runs go through `adaptarm.simulate` over this machine's cores.
+field of an arm by the arm's name or index as ``--set`` takes it (``arms.arm1.kd=4,8,16``,
+``arms.1.gamma=1,2``, ``arms[1].gamma=1,2``, ``load.squeeze=0,5,10``; the table's column names
+the arm by name, ``arms.arm2.gamma``); its runs go through `adaptarm.simulate` over this
+machine's cores.
 
 Each run is named by a stable hash of its scenario's TOML (and of the URDF file it names): that
 is what a folder keeps and what resuming looks up. Runs go in chunks through the engine's batch
@@ -53,7 +55,7 @@ import sys
 import time
 import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -97,7 +99,9 @@ COOPERATIVE_DEFAULT_METRIC = "object_position_error_max_after"
 """What `DEFAULT_METRIC` stands for in a sweep of a cooperative scenario: the largest position
 error of the object after ``output.metrics_after`` (smaller is better)."""
 
-_PATH = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*(?:\.(?:[A-Za-z_][A-Za-z0-9_]*|\d+))*)(?:\[(\d+)\])?$")
+# a dotted path (a part may be an index, ``arms.0.kd`` or ``arms[0].kd``: a cooperative
+# scenario's arm), then optionally ``[k]``, one element of a vector field
+_PATH = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*(?:\.(?:[A-Za-z_][A-Za-z0-9_]*|\d+)|\[\d+\](?=[.\[]))*)(?:\[(\d+)\])?$")
 _RESULT_HEAD = ("status", "stop_reason", "stop_time")
 
 
@@ -262,7 +266,7 @@ def _spaced(kind: str, parts: list[str], where: str) -> list[Any]:
 
 def _check_path(path: str, where: str) -> None:
     if not _PATH.match(path):
-        raise SweepError(f"{where}: {path!r} is not a field path; give a dotted path such as controller.lambda, or one element of a vector field, controller.kp[1]")
+        raise SweepError(f"{where}: {path!r} is not a field path; give a dotted path such as controller.lambda, one element of a vector field, controller.kp[1], or a field of a cooperative scenario's arm, arms.arm1.kd (arms.0.kd, arms[0].kd)")
 
 
 def parse_grid(text: str) -> Axis:
@@ -400,6 +404,18 @@ def _base_of(field_path: str) -> tuple[str, int | None]:
     m = _PATH.match(field_path)
     assert m is not None
     return m.group(1), (int(m.group(2)) if m.group(2) is not None else None)
+
+
+def _arm_path(base: CooperativeScenario, path: str, where: str) -> str:
+    """The one spelling of a swept field of a cooperative scenario: its arm by name, as
+    `CooperativeScenario.field_path` (the reader of ``--set`` and `with_values`) gives it
+    (``arms.0.kd``, ``arms[0].kd`` -> ``arms.arm1.kd``), and the element index, if any, kept."""
+    name, index = _base_of(path)
+    try:
+        canonical = base.field_path(name)
+    except ScenarioError as e:
+        raise SweepError(f"{where}: {e}") from None
+    return canonical if index is None else f"{canonical}[{index}]"
 
 
 def _columns_of(path: str, value: Any) -> dict[str, Any]:
@@ -548,6 +564,9 @@ class Sweep:
         base = _scenario(scenario)
         axes = [parse_grid(g) if isinstance(g, str) else g for g in grid] if isinstance(grid, Sequence) else [_axis_of(k, v) for k, v in (grid or {}).items()]
         rs = [parse_range(r) if isinstance(r, str) else r for r in ranges] if isinstance(ranges, Sequence) else [_range_of(k, v) for k, v in (ranges or {}).items()]
+        if isinstance(base, CooperativeScenario):
+            axes = [replace(a, path=_arm_path(base, a.path, f"grid {a.text or a.path!r}")) for a in axes]
+            rs = [replace(r, path=_arm_path(base, r.path, f"range {r.text or r.path!r}")) for r in rs]
         out = cls(base, axes, rs, int(random), int(seeds), int(seed))
         out._check()
         return out
