@@ -121,4 +121,10 @@ pub trait LoopController: Send + std::fmt::Debug {
     fn as_stack(&self) -> Option<&ControllerStack> {
         None
     }
+
+    /// [`LoopController::as_stack`], mutable (to restore a saved state with
+    /// [`ControllerStack::set_state`], e.g. a run handed back by `adaptarm-sim`'s lanes).
+    fn as_stack_mut(&mut self) -> Option<&mut ControllerStack> {
+        None
+    }
 }

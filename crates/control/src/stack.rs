@@ -995,6 +995,10 @@ impl LoopController for ControllerStack {
     fn as_stack(&self) -> Option<&ControllerStack> {
         Some(self)
     }
+
+    fn as_stack_mut(&mut self) -> Option<&mut ControllerStack> {
+        Some(self)
+    }
 }
 
 /// Why a controller with these torque limits and this velocity source leaves the passivity

@@ -1238,6 +1238,32 @@ impl HostedRun {
         Ok(HostedRun { engine })
     }
 
+    /// The engine of `sim` in sampled mode with a controller stack, for the sampled lanes
+    /// ([`crate::lanes_slotine_li`]); `Err` with the simulation's own result when it cannot be
+    /// hosted (another mode, no stack, a progress reporter) or does not build.
+    pub(crate) fn new_sampled(sim: Simulation) -> Result<Self, Result<Run, SimError>> {
+        let engine = match Engine::new(sim) {
+            Ok(e) => e,
+            Err(e) => return Err(Err(e)),
+        };
+        if engine.settings.mode != Mode::Sampled || engine.core.ctrl.as_stack().is_none() || engine.progress.is_some() || engine.stream.is_some() {
+            return Err(engine.run());
+        }
+        Ok(HostedRun { engine })
+    }
+
+    /// The run's controller stack, where it has one.
+    pub(crate) fn stack(&self) -> Option<&adaptarm_control::ControllerStack> {
+        self.engine.core.ctrl.as_stack()
+    }
+
+    /// Restores the controller stack's state (`ControllerStack::state` layout), e.g. its state
+    /// after step `k - 1` before [`HostedRun::resume`] at step `k` of a sampled run; `false`
+    /// (nothing changed) when there is no stack or it refuses the state.
+    pub(crate) fn set_stack_state(&mut self, state: &[f64]) -> bool {
+        self.engine.core.ctrl.as_stack_mut().is_some_and(|st| st.set_state(state).is_ok())
+    }
+
     /// The integrated state `x = [q, q', z, m]` at the start.
     pub(crate) fn state(&self) -> &[f64] {
         &self.engine.x
@@ -1299,7 +1325,8 @@ impl HostedRun {
         log.put(ch.qd, c.plant.velocities(xp));
         put_all(log, &ch.controller, &e.controller_widths, controller_row);
         if let Some(mc) = &ch.monitors {
-            let m = &e.x[ns + nz..];
+            // (the stack's state z is part of x in continuous time only)
+            let m = &e.x[ns + if e.settings.mode == Mode::Continuous { nz } else { 0 }..];
             log.put_value(mc.h2_supply, m[0]);
             log.put_value(mc.h1_supply, -m[0]);
             log.put_value(mc.v_norm2, m[1]);

@@ -619,6 +619,8 @@ pub(crate) fn run_alone(s: &Scenario) -> Option<Result<Run, SimError>> {
 /// A unit of a batch's work: a lane group or one run alone.
 enum Job {
     Group(Vec<(usize, Kco89Numbers)>),
+    /// A sampled Slotine-Li lane group ([`crate::lanes_slotine_li`]).
+    SlotineLi(Vec<(usize, crate::lanes_slotine_li::SlotineLiNumbers)>),
     Alone(usize),
 }
 
@@ -636,6 +638,7 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
     // group the lane runs by what they share, in input order within a group
     let mut keyed: Vec<(GroupKey, usize, Kco89Numbers)> = Vec::new();
     let mut jobs: Vec<Job> = Vec::new();
+    let mut slotine_li = Vec::new();
     for (i, s) in scenarios.iter().enumerate() {
         match (!opts.no_lanes).then(|| kco89_numbers(s)).flatten() {
             Some(n) => {
@@ -648,12 +651,21 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
                 };
                 keyed.push((key, i, n));
             }
-            None => jobs.push(Job::Alone(i)),
+            // the sampled Slotine-Li structure on a URDF arm, else alone
+            None => match (!opts.no_lanes).then(|| crate::lanes_slotine_li::slotine_li_numbers(s)).flatten() {
+                Some((key, n)) => slotine_li.push((key, i, n)),
+                None => jobs.push(Job::Alone(i)),
+            },
         }
     }
+    let slotine_li_runs = slotine_li.len();
+    for group in crate::lanes_slotine_li::slotine_li_groups(slotine_li, w) {
+        jobs.push(Job::SlotineLi(group));
+    }
+    let slotine_li_groups = jobs.iter().filter(|j| matches!(j, Job::SlotineLi(_))).count();
     keyed.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.cmp(&b.1)));
-    let lane_runs = keyed.len();
-    let mut groups = 0;
+    let lane_runs = keyed.len() + slotine_li_runs;
+    let mut groups = slotine_li_groups;
     let mut start = 0;
     while start < keyed.len() {
         let mut end = start;
@@ -678,6 +690,7 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
             }
             let out = match job {
                 Job::Alone(i) => vec![(*i, run_in_engine(&scenarios[*i]))],
+                Job::SlotineLi(list) => crate::lanes_slotine_li::run_slotine_li_group(scenarios, list, isa),
                 Job::Group(list) => {
                     let mut out = Vec::new();
                     let mut members = Vec::with_capacity(list.len());

@@ -46,6 +46,7 @@ pub mod robot;
 pub mod robot_cache;
 pub mod runner;
 pub mod lanes;
+mod lanes_slotine_li;
 pub mod npz;
 
 pub use closed_loop::{ClosedLoop, InitialState, Integrator, Mode, Settings, Simulation};

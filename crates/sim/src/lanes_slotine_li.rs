@@ -1,0 +1,715 @@
+//! The sampled Slotine-Li lane group: runs of a URDF arm (the Panda, a UR5, ...) under the
+//! adaptive Slotine-Li controller, stepped in lock-step in SIMD lanes, one run per lane, inside
+//! the batch of [`crate::run_batch_with`] (see [`crate::lanes`] for the lane engine, the
+//! instruction-set dispatch and the hosting of runs by the engine).
+//!
+//! # Which runs share lanes
+//!
+//! A URDF arm (any joints fixed, any gravity) with no friction, disturbance or payload change in
+//! the plant, adaptarm's own plant, the controller's model in standard or base parameters (any
+//! `parameter_scale` or `model.parameters`: they only change `theta^(0)`), the Slotine-Li
+//! controller, the gradient law with a diagonal `Gamma` and no robust modification, measured
+//! velocity, no sensor model or torque limit, sampled mode (zero-order hold, forward Euler on the
+//! estimates), RK4 with any number of substeps, a log kept in memory. Within a group the numbers
+//! may differ: `Lambda`, `K_D`, `Gamma`, `theta^(0)`, the initial state `q(0)`, `q'(0)`, the
+//! divergence bound. Runs form a group when they share the robot (the same `[robot]` section
+//! and URDF file, hence the same plant and kinematics), the parameterisation, the time grid
+//! (duration, period, substeps, decimation), the `[trajectory]` (evaluated once per control step
+//! in `f64` and shared by the lanes) and the monitors setting. Every other run keeps the engine's
+//! path.
+//!
+//! # The same run as alone
+//!
+//! The engine builds each run, logs every row from the lanes' state and outputs
+//! (`HostedRun::log_row_given`, with the plant's mass matrix computed per logged row by the
+//! plant's own `f64` code) and finishes it. The lanes replicate one control step of
+//! `Engine::run_from` in sampled mode with the engine's operations in its order:
+//!
+//! ```text
+//! theta^_k = theta^_{k-1} + (t_k - t_{k-1}) theta^'_{k-1}          (not at k = 0)
+//! e = q - q_d, e' = q' - q'_d, q''_r = q''_d - Lambda e', q'_r = q'_d - Lambda e, s = q' - q'_r
+//! Phi = Y(q, q', q'_r, q''_r)  (regressor_real.rs, base columns where the model is in base form)
+//! tau_k = -K_D s + sum_j Phi_j theta^_j;   theta^'_k = -Gamma (Phi^T s)
+//! m += (t_{k+1} - t_k) (s^T Phi (theta^ - theta), s^T s)            (monitors)
+//! (q, q') over [t_k, t_{k+1}]: RK4 substeps of the ABA (aba_real.rs) with tau_k held
+//! ```
+//!
+//! The regressor and the ABA over [`adaptarm_dynamics::Real`] give the `f64` engine's bits; the
+//! one function that differs is `sin`/`cos` of the joint angles ([`adaptarm_dynamics::real::sin_cos`],
+//! within 1 ulp of the libm's), so a lane run agrees with [`crate::run_in_engine`]'s run to
+//! 1e-12 (relative to `max(1, |x|)`) in every logged array, not bit for bit (crates/sim/tests/
+//! lanes_slotine_li.rs).
+//!
+//! A run whose step could fail or stop it (a non-finite input of the controller's regressor or of
+//! the ABA, a singular inertia, a non-finite or diverging state or estimate) is handed back to the
+//! engine at the start of that step with its state and its controller stack's state after the
+//! step before (`ControllerStack::set_state`): the engine redoes the step and stops it (or
+//! carries on) as alone, with its partial log. Its lane-mates go on.
+//!
+//! # Allocation
+//!
+//! A group allocates its lane buffers once; a control step allocates nothing (a logged row
+//! writes into the run's preallocated log).
+//!
+//! # References
+//!
+//! Slotine & Li 1987 (the controller and law); Featherstone 2008, table 7.1 (the ABA); Kelly,
+//! Carelli & Ortega 1989, eq. 3.2 (the structure); MuJoCo's `rollout` and Pinocchio's
+//! `abaInParallel` (many runs of one model at once).
+
+use std::sync::Arc;
+
+use adaptarm_control::GainMatrix;
+use adaptarm_dynamics::{aba_real, base_column_map, slotine_li_real, BodyParameters, Dynamics, Lanes, Model, Real, RealWorkspace};
+use nalgebra::DMatrix;
+
+use crate::closed_loop::{HostedRun, Integrator};
+use crate::error::SimError;
+use crate::lanes::Isa;
+use crate::log::Run;
+use crate::registry::{each, gain_matrix, scaled_gain, ControllerKind, IntegratorKind, LawKind, LeakageKind, ModeKind, Parameterisation, PlantEngine, RobotKind, VelocityKind};
+use crate::robot::build_robot;
+use crate::runner::{build_loop, run_in_engine};
+use crate::scenario::Scenario;
+
+/// The numbers of one sampled Slotine-Li run that may differ within a lane group, with the
+/// arms it was built with.
+#[derive(Clone, Debug)]
+pub(crate) struct SlotineLiNumbers {
+    lambda: Vec<f64>,
+    k_d: Vec<f64>,
+    /// `diag(Gamma)`.
+    gamma: Vec<f64>,
+    /// The plant's true dynamics (a tree).
+    plant: Arc<dyn Dynamics>,
+    /// The controller's model (standard or base parameters).
+    model: Arc<dyn Dynamics>,
+}
+
+/// The group key and the numbers of `s` when it is a run of the lane structure (see the module
+/// documentation), else `None`.
+pub(crate) fn slotine_li_numbers(s: &Scenario) -> Option<(String, SlotineLiNumbers)> {
+    let ok = s.robot.kind == RobotKind::Urdf
+        && matches!(s.model.parameterisation, Parameterisation::Standard | Parameterisation::Base)
+        && s.plant.viscous.is_none()
+        && s.plant.coulomb.is_none()
+        && s.plant.payload.is_none()
+        && s.plant.disturbance.is_none()
+        && s.controller.kind == ControllerKind::SlotineLi
+        && s.adaptation.kind == LawKind::Gradient
+        && s.adaptation.robust.as_ref().is_none_or(|r| r.leakage == LeakageKind::None && r.lower.is_none() && r.upper.is_none() && r.dead_zone.is_none())
+        && s.observer.kind == VelocityKind::Measured
+        && s.sensor.quantisation.is_none()
+        && s.sensor.noise_std.is_none()
+        && s.sensor.velocity_noise_std.is_none()
+        && s.sensor.delay == 0
+        && s.actuator.saturation.is_none()
+        && s.actuator.rate_limit.is_none()
+        && s.sampling.mode == ModeKind::Sampled
+        && s.sampling.integrator == IntegratorKind::Rk4
+        && s.plant.engine == PlantEngine::Adaptarm
+        && !s.output.stream;
+    if !ok {
+        return None;
+    }
+    let robot = build_robot(s).ok()?;
+    robot.plant.kinematics()?;
+    robot.model.kinematics()?;
+    let n = robot.model.dof();
+    let p = robot.model.num_parameters();
+    let c = &s.controller;
+    let lambda = each(&c.lambda, n, 0.0);
+    let k_d = each(&c.kd, n, 0.0);
+    // the gain as the registry builds it (scaled when relative)
+    let theta0 = s.initial.theta_hat.as_ref().and_then(|t| t.resolve(p));
+    let scale = if s.adaptation.gain_scale_relative() { crate::advice::relative_gain_scale(&robot.model.parameters(), theta0.as_deref()) } else { vec![1.0; p] };
+    let gamma = match gain_matrix("gamma", &scaled_gain(s.adaptation.gamma.as_ref()?, &scale), p).ok()? {
+        GainMatrix::Diagonal(d) => d,
+        GainMatrix::Full { .. } => return None,
+    };
+    let key = format!(
+        "{:?}|{:?}|{:?}|{:?}|{:?}|{:016x}|{:016x}|{}|{}|{}",
+        s.urdf_path(),
+        s.robot,
+        s.model.parameterisation,
+        s.base_dir,
+        s.trajectory,
+        s.duration.to_bits(),
+        s.sampling.period.to_bits(),
+        s.sampling.substeps.unwrap_or(1),
+        s.output.decimation,
+        s.output.monitors
+    );
+    Some((key, SlotineLiNumbers { lambda, k_d, gamma, plant: robot.plant, model: robot.model }))
+}
+
+/// Splits the keyed runs (any order) into lane groups of at most `w` runs sharing a key, each in
+/// input order.
+pub(crate) fn slotine_li_groups(mut keyed: Vec<(String, usize, SlotineLiNumbers)>, w: usize) -> Vec<Vec<(usize, SlotineLiNumbers)>> {
+    keyed.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.cmp(&b.1)));
+    let mut groups: Vec<Vec<(usize, SlotineLiNumbers)>> = Vec::new();
+    let mut last: Option<String> = None;
+    for (key, i, n) in keyed {
+        let fresh = last.as_ref() != Some(&key) || groups.last().is_none_or(|g| g.len() >= w);
+        if fresh {
+            groups.push(Vec::new());
+        }
+        if let Some(g) = groups.last_mut() {
+            g.push((i, n));
+        }
+        last = Some(key);
+    }
+    groups
+}
+
+/// What a lane group shares: the arms (kinematics and the plant's bodies), the column map, the
+/// sizes and the settings.
+struct Shared<'a> {
+    /// The controller model's kinematics (the regressor's tree).
+    model: &'a Model,
+    /// The plant (the ABA's tree and bodies).
+    plant: &'a Model,
+    columns: Option<&'a [usize]>,
+    n: usize,
+    p: usize,
+    monitors: bool,
+    /// The first value of `f64`'s `Iterator::sum` (the engine's dot products start there).
+    sum_start: f64,
+}
+
+/// The reference `(q_d, q'_d, q''_d)` of one control step, the same in every lane.
+struct Ref {
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    qdd: Vec<f64>,
+}
+
+/// The times of one control step: `dt = t_k - t_{k-1}` (the estimates' Euler step), the monitor
+/// step `t_{k+1} - t_k` and the RK4 substep sizes.
+struct StepTimes<'a> {
+    first: bool,
+    dt: f64,
+    h_period: f64,
+    substeps: &'a [f64],
+}
+
+/// The lane buffers of a group: numbers, state, the state before the last step, outputs and
+/// scratch.
+struct State<R: Real> {
+    body: BodyParameters<R>,
+    ws: RealWorkspace<R>,
+    lambda: Vec<R>,
+    k_d: Vec<R>,
+    gamma: Vec<R>,
+    theta_true: Vec<R>,
+    bound: R,
+    q: Vec<R>,
+    qd: Vec<R>,
+    m: [R; 2],
+    theta: Vec<R>,
+    dtheta: Vec<R>,
+    tau: Vec<R>,
+    // before the last step (the handback point and the logged row's state)
+    q0: Vec<R>,
+    qd0: Vec<R>,
+    m0: [R; 2],
+    theta0: Vec<R>,
+    dtheta0: Vec<R>,
+    tau0: Vec<R>,
+    // outputs of the sample
+    f1: Vec<R>,
+    f2: Vec<R>,
+    s: Vec<R>,
+    y: Vec<R>,
+    // RK4 stages: velocities v_j and accelerations a_j, the stage position
+    v: [Vec<R>; 4],
+    a: [Vec<R>; 4],
+    q_stage: Vec<R>,
+}
+
+impl<R: Real> State<R> {
+    fn new(sh: &Shared) -> Self {
+        let (n, p) = (sh.n, sh.p);
+        let z = |k: usize| vec![R::zero(); k];
+        State {
+            body: BodyParameters::splat(sh.plant),
+            ws: RealWorkspace::new(sh.plant),
+            lambda: z(n),
+            k_d: z(n),
+            gamma: z(p),
+            theta_true: z(p),
+            bound: R::zero(),
+            q: z(n),
+            qd: z(n),
+            m: [R::zero(); 2],
+            theta: z(p),
+            dtheta: z(p),
+            tau: z(n),
+            q0: z(n),
+            qd0: z(n),
+            m0: [R::zero(); 2],
+            theta0: z(p),
+            dtheta0: z(p),
+            tau0: z(n),
+            f1: z(n),
+            f2: z(n),
+            s: z(n),
+            y: z(n * p),
+            v: [z(n), z(n), z(n), z(n)],
+            a: [z(n), z(n), z(n), z(n)],
+            q_stage: z(n),
+        }
+    }
+
+    /// Lane `dst` becomes a copy of lane `src` (numbers and state).
+    fn copy_lane(&mut self, dst: usize, src: usize) {
+        for v in [&mut self.lambda, &mut self.k_d, &mut self.gamma, &mut self.theta_true, &mut self.q, &mut self.qd, &mut self.theta, &mut self.dtheta, &mut self.tau] {
+            for x in v.iter_mut() {
+                let a = x.lane(src);
+                x.set_lane(dst, a);
+            }
+        }
+        for x in self.m.iter_mut().chain(std::iter::once(&mut self.bound)) {
+            let a = x.lane(src);
+            x.set_lane(dst, a);
+        }
+    }
+}
+
+/// Adds to `chk` a number that is `0` where `x` is finite and NaN where it is not.
+#[inline(always)]
+fn check_finite<R: Real>(chk: &mut R, x: R) {
+    *chk += x * R::zero();
+}
+
+/// One control step of every lane (see the module documentation); the lanes that passed every
+/// check of the engine's step and end finite and inside the bound.
+#[inline(always)]
+fn step<R: Real>(st: &mut State<R>, sh: &Shared, r: &Ref, times: &StepTimes) -> R::Mask {
+    let (n, p) = (sh.n, sh.p);
+    st.q0.copy_from_slice(&st.q);
+    st.qd0.copy_from_slice(&st.qd);
+    st.m0 = st.m;
+    st.theta0.copy_from_slice(&st.theta);
+    st.dtheta0.copy_from_slice(&st.dtheta);
+    st.tau0.copy_from_slice(&st.tau);
+    let mut chk = R::zero();
+    // the stack's sample: z_k = z_{k-1} + (t_k - t_{k-1}) z'_{k-1}
+    if !times.first {
+        let dt = R::splat(times.dt);
+        for j in 0..p {
+            st.theta[j] += dt * st.dtheta[j];
+        }
+    }
+    // Slotine-Li signals (sliding_signals)
+    for i in 0..n {
+        check_finite(&mut chk, st.q[i]);
+        check_finite(&mut chk, st.qd[i]);
+        let e = st.q[i] - R::splat(r.q[i]);
+        let ed = st.qd[i] - R::splat(r.qd[i]);
+        st.f1[i] = R::splat(r.qdd[i]) - st.lambda[i] * ed;
+        st.f2[i] = R::splat(r.qd[i]) - st.lambda[i] * e;
+        st.s[i] = st.qd[i] - st.f2[i];
+        check_finite(&mut chk, st.f1[i]);
+        check_finite(&mut chk, st.f2[i]);
+    }
+    // Phi = Y(q, q', f2, f1) (the shapes were checked when the group was made)
+    let _ = slotine_li_real(sh.model, &mut st.ws, &st.q, &st.qd, &st.f2, &st.f1, sh.columns, &mut st.y);
+    // tau = Phi theta^ - K_D f3 (kco89_torque_sum)
+    for i in 0..n {
+        let mut sum = -st.k_d[i] * st.s[i];
+        for j in 0..p {
+            sum += st.y[j * n + i] * st.theta[j];
+        }
+        st.tau[i] = sum;
+        check_finite(&mut chk, sum);
+    }
+    // the gradient law: theta^' = -Gamma Phi^T v
+    let sum0 = R::splat(sh.sum_start);
+    for j in 0..p {
+        let mut dot = sum0;
+        for i in 0..n {
+            dot += st.y[j * n + i] * st.s[i];
+        }
+        st.dtheta[j] = -st.gamma[j] * dot;
+    }
+    if sh.monitors {
+        // [v^T Phi theta~, ||v||^2] (Core::monitor_rates), then forward Euler over the period
+        let mut supply = R::zero();
+        for j in 0..p {
+            let mut col_v = R::zero();
+            for i in 0..n {
+                col_v += st.y[j * n + i] * st.s[i];
+            }
+            supply += (st.theta[j] - st.theta_true[j]) * col_v;
+        }
+        let mut vv = sum0;
+        for i in 0..n {
+            vv += st.s[i] * st.s[i];
+        }
+        let h = R::splat(times.h_period);
+        st.m[0] += h * supply;
+        st.m[1] += h * vv;
+    }
+    // the plant: RK4 substeps of (q, q') with tau held (Rk4::step on ArmPlant::derivative)
+    let nan = R::splat(f64::NAN);
+    for &h in times.substeps {
+        let (h2, hr, h6, two) = (R::splat(0.5 * h), R::splat(h), R::splat(h / 6.0), R::splat(2.0));
+        let State { body, ws, q, qd, tau, v, a, q_stage, .. } = st;
+        v[0].copy_from_slice(qd);
+        let sing = aba_real(sh.plant, body, ws, q, qd, tau, &mut a[0]).unwrap_or_else(|_| R::mask_from_fn(|_| true));
+        chk += R::select(sing, nan, R::zero());
+        for (j, scale) in [(1usize, h2), (2, h2), (3, hr)] {
+            let (done, todo) = v.split_at_mut(j);
+            for i in 0..n {
+                q_stage[i] = q[i] + scale * done[j - 1][i];
+                todo[0][i] = qd[i] + scale * a[j - 1][i];
+                check_finite(&mut chk, q_stage[i]);
+                check_finite(&mut chk, todo[0][i]);
+            }
+            let (_, acc) = a.split_at_mut(j);
+            let sing = aba_real(sh.plant, body, ws, q_stage, &todo[0], tau, &mut acc[0]).unwrap_or_else(|_| R::mask_from_fn(|_| true));
+            chk += R::select(sing, nan, R::zero());
+        }
+        for i in 0..n {
+            q[i] += h6 * (v[0][i] + two * (v[1][i] + v[2][i]) + v[3][i]);
+            qd[i] += h6 * (a[0][i] + two * (a[1][i] + a[2][i]) + a[3][i]);
+        }
+    }
+    // the engine's state check: x and the stack's z, z' finite, max |q_i|, |q'_i| <= bound
+    // (sqrt of a negative number is NaN)
+    for i in 0..n {
+        check_finite(&mut chk, (st.bound - st.q[i].abs()).sqrt());
+        check_finite(&mut chk, (st.bound - st.qd[i].abs()).sqrt());
+    }
+    check_finite(&mut chk, st.m[0]);
+    check_finite(&mut chk, st.m[1]);
+    for j in 0..p {
+        check_finite(&mut chk, st.theta[j]);
+        check_finite(&mut chk, st.dtheta[j]);
+    }
+    chk.is_finite()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn step_avx512(st: &mut State<Lanes<8>>, sh: &Shared, r: &Ref, times: &StepTimes) -> <Lanes<8> as Real>::Mask {
+    step(st, sh, r, times)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn step_avx2(st: &mut State<Lanes<4>>, sh: &Shared, r: &Ref, times: &StepTimes) -> <Lanes<4> as Real>::Mask {
+    step(st, sh, r, times)
+}
+
+fn step_scalar(st: &mut State<f64>, sh: &Shared, r: &Ref, times: &StepTimes) -> bool {
+    step(st, sh, r, times)
+}
+
+/// A lane width's step function (the dispatch target).
+trait StepKernel: Real {
+    fn step_fn(st: &mut State<Self>, sh: &Shared, r: &Ref, times: &StepTimes) -> Self::Mask;
+}
+
+impl StepKernel for Lanes<8> {
+    fn step_fn(st: &mut State<Self>, sh: &Shared, r: &Ref, times: &StepTimes) -> Self::Mask {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU has AVX-512F (checked just above)
+                return unsafe { step_avx512(st, sh, r, times) };
+            }
+        }
+        step(st, sh, r, times)
+    }
+}
+
+impl StepKernel for Lanes<4> {
+    fn step_fn(st: &mut State<Self>, sh: &Shared, r: &Ref, times: &StepTimes) -> Self::Mask {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2 (checked just above)
+                return unsafe { step_avx2(st, sh, r, times) };
+            }
+        }
+        step(st, sh, r, times)
+    }
+}
+
+impl StepKernel for f64 {
+    fn step_fn(st: &mut State<Self>, sh: &Shared, r: &Ref, times: &StepTimes) -> bool {
+        step_scalar(st, sh, r, times)
+    }
+}
+
+/// A run in a lane: its position in the batch, its engine and numbers.
+struct Member {
+    index: usize,
+    host: HostedRun,
+    numbers: SlotineLiNumbers,
+}
+
+/// The controller stack's saved state (`ControllerStack::state` layout: `z`, `z'`, `q_prev`,
+/// `tau_prev`, `theta^`, `t_last`, `phase`) of lane `lane` after a step that ended at `t_last`,
+/// from the estimates `theta`, their rates `dtheta` and the torque `tau` of that step.
+fn stack_state<R: Real>(out: &mut [f64], theta: &[R], dtheta: &[R], tau: &[R], n: usize, lane: usize, t_last: f64) {
+    let p = theta.len();
+    let mut k = 0;
+    for part in [theta, dtheta] {
+        for x in part {
+            out[k] = x.lane(lane);
+            k += 1;
+        }
+    }
+    // q_prev (never written with a measured velocity)
+    for _ in 0..n {
+        out[k] = 0.0;
+        k += 1;
+    }
+    for x in tau.iter().chain(theta) {
+        out[k] = x.lane(lane);
+        k += 1;
+    }
+    debug_assert_eq!(k, 3 * p + 2 * n);
+    out[k] = t_last;
+    // phase: running
+    out[k + 1] = 2.0;
+}
+
+/// Hands lane `lane`'s run back to the engine at step `k` with the plant state `x` and the
+/// stack's state `state` after step `k - 1` (`None` at `k = 0`); a run whose stack refuses the
+/// state runs again alone.
+fn hand_back(s: &Scenario, mut host: HostedRun, k: usize, x: &[f64], state: Option<&[f64]>, w: usize) -> Result<Run, SimError> {
+    if let Some(state) = state {
+        if !host.set_stack_state(state) {
+            return run_in_engine(s);
+        }
+    }
+    host.resume(k, x, w)
+}
+
+/// Steps the members (at most `R::LANES`, of one group) in lanes to the end; each result with
+/// its position in the batch.
+fn run_group<R: StepKernel>(scenarios: &[Scenario], members: Vec<Member>) -> Vec<(usize, Result<Run, SimError>)> {
+    let w = R::LANES;
+    debug_assert!(!members.is_empty() && members.len() <= w);
+    let alone = |members: Vec<Member>| members.into_iter().map(|m| (m.index, run_in_engine(&scenarios[m.index]))).collect::<Vec<_>>();
+    let first = &members[0];
+    let settings = first.host.settings().clone();
+    let k_end = first.host.periods();
+    let monitors = first.host.monitors();
+    let (plant_arm, model_arm) = (first.numbers.plant.clone(), first.numbers.model.clone());
+    let Some((trajectory, p, state_len)) = first.host.stack().map(|s| (s.trajectory().clone(), s.num_parameters(), s.state_len())) else {
+        return alone(members);
+    };
+    let (Some(model), Some(plant)) = (model_arm.kinematics(), plant_arm.kinematics()) else {
+        return alone(members);
+    };
+    let independent = model_arm.base_parameters().map(|b| b.independent.clone());
+    let map = model_arm.base_parameters().map(base_column_map);
+    let sh = Shared { model, plant, columns: map.as_deref(), n: plant.dof(), p, monitors, sum_start: std::iter::empty::<f64>().sum() };
+    let (n, p) = (sh.n, sh.p);
+    let substeps = match settings.integrator {
+        Integrator::Rk4 { substeps } => substeps,
+        Integrator::Dop853 { .. } => 1,
+    };
+    let dim = 2 * n + if sh.monitors { 2 } else { 0 };
+    let mut st = State::<R>::new(&sh);
+    // lane i from member i; lanes past the members repeat member 0 (their results are dropped)
+    let load = |st: &mut State<R>, lane: usize, m: &Member| {
+        let nb = &m.numbers;
+        for i in 0..n {
+            st.lambda[i].set_lane(lane, nb.lambda[i]);
+            st.k_d[i].set_lane(lane, nb.k_d[i]);
+        }
+        let theta0 = m.host.stack().map(|s| s.theta0()).unwrap_or(&[]);
+        for j in 0..p {
+            st.gamma[j].set_lane(lane, nb.gamma[j]);
+            st.theta_true[j].set_lane(lane, m.host.theta_true().map_or(0.0, |t| t[j]));
+            st.theta[j].set_lane(lane, theta0.get(j).copied().unwrap_or(0.0));
+            st.dtheta[j].set_lane(lane, 0.0);
+        }
+        st.bound.set_lane(lane, m.host.settings().divergence_bound);
+        let x = m.host.state();
+        for i in 0..n {
+            st.q[i].set_lane(lane, x[i]);
+            st.qd[i].set_lane(lane, x[n + i]);
+            st.tau[i].set_lane(lane, 0.0);
+        }
+        for (c, mc) in st.m.iter_mut().enumerate() {
+            mc.set_lane(lane, x.get(2 * n + c).copied().unwrap_or(0.0));
+        }
+    };
+    // members whose sizes do not fit the group's run alone
+    let mut out = Vec::with_capacity(members.len());
+    let mut fitting = Vec::with_capacity(members.len());
+    for m in members {
+        let fits = m.host.stack().is_some_and(|s| s.num_parameters() == p && s.dof() == n && s.state_len() == state_len && s.theta0().len() == p)
+            && m.host.state().len() == dim
+            && m.host.monitors() == sh.monitors
+            && m.numbers.lambda.len() == n
+            && m.numbers.k_d.len() == n
+            && m.numbers.gamma.len() == p
+            && m.host.theta_true().is_none_or(|t| t.len() == p)
+            && m.numbers.plant.kinematics() == Some(plant)
+            && m.numbers.model.kinematics().is_some_and(|k| k.joints.len() == n)
+            && m.numbers.model.base_parameters().map(|b| &b.independent) == independent.as_ref()
+            && m.host.periods() == k_end;
+        if fits {
+            fitting.push(m);
+        } else {
+            out.push((m.index, run_in_engine(&scenarios[m.index])));
+        }
+    }
+    if fitting.is_empty() {
+        return out;
+    }
+    for lane in 0..w {
+        load(&mut st, lane, &fitting[lane.min(fitting.len() - 1)]);
+    }
+    let mut slots: Vec<Option<Member>> = fitting.into_iter().map(Some).collect();
+    let time = |k: usize| if k >= k_end { settings.duration } else { k as f64 * settings.period };
+    let mut r = Ref { q: vec![0.0; n], qd: vec![0.0; n], qdd: vec![0.0; n] };
+    let mut subs = vec![0.0; substeps];
+    let mut row = vec![0.0; 8 * n + 2 * p];
+    let mut x = vec![0.0; dim];
+    let mut saved = vec![0.0; state_len];
+    let mut h_mat = DMatrix::<f64>::zeros(n, n);
+    let mut plant_ws = plant.workspace();
+    let mut alive = slots.len();
+    for k in 0..k_end {
+        let (t0, t1) = (time(k), time(k + 1));
+        trajectory.evaluate(t0, &mut r.q, &mut r.qd, &mut r.qdd);
+        let h = (t1 - t0) / substeps as f64;
+        for (j, sub) in subs.iter_mut().enumerate() {
+            let ta = t0 + j as f64 * h;
+            let tb = if j + 1 == substeps { t1 } else { t0 + (j + 1) as f64 * h };
+            *sub = tb - ta;
+        }
+        let times = StepTimes { first: k == 0, dt: if k == 0 { 0.0 } else { t0 - time(k - 1) }, h_period: t1 - t0, substeps: &subs };
+        let ok = R::step_fn(&mut st, &sh, &r, &times);
+        let logged = k % settings.decimation == 0;
+        if !logged && !R::any(R::mask_not(ok)) {
+            continue;
+        }
+        for lane in 0..slots.len() {
+            let Some(m) = slots[lane].as_mut() else { continue };
+            for i in 0..n {
+                x[i] = st.q0[i].lane(lane);
+                x[n + i] = st.qd0[i].lane(lane);
+            }
+            if sh.monitors {
+                x[2 * n] = st.m0[0].lane(lane);
+                x[2 * n + 1] = st.m0[1].lane(lane);
+            }
+            let lane_ok = R::mask_lane(ok, lane);
+            let log_ok = !logged || lane_ok && {
+                // the stack's logged values at t_k: q_ref, qd_ref, qdd_ref, q_meas, qd_hat, tau,
+                // tau_cmd, v, theta_hat, (no controller state), adaptation_state (theta^)
+                let mut c = 0;
+                for part in [&r.q, &r.qd, &r.qdd] {
+                    row[c..c + n].copy_from_slice(part);
+                    c += n;
+                }
+                row[c..c + 2 * n].copy_from_slice(&x[..2 * n]);
+                c += 2 * n;
+                for part in [&st.tau, &st.tau, &st.s] {
+                    for v in part.iter() {
+                        row[c] = v.lane(lane);
+                        c += 1;
+                    }
+                }
+                for _ in 0..2 {
+                    for v in &st.theta {
+                        row[c] = v.lane(lane);
+                        c += 1;
+                    }
+                }
+                // the plant's mass matrix at q_k for the monitors' storage (the plant's own code)
+                let h_ok = !sh.monitors || plant.mass_matrix(&mut plant_ws, &x[..n], &mut h_mat).is_ok();
+                h_ok && m.host.log_row_given(t0, &x, &row, h_mat.as_slice())
+            };
+            if !lane_ok || !log_ok {
+                // the engine redoes this step alone and ends the run as it would alone
+                let Some(m) = slots[lane].take() else { continue };
+                let state = (k > 0).then(|| {
+                    stack_state(&mut saved, &st.theta0, &st.dtheta0, &st.tau0, n, lane, time(k - 1));
+                    &saved[..]
+                });
+                out.push((m.index, hand_back(&scenarios[m.index], m.host, k, &x, state, w)));
+                alive -= 1;
+                // the lane now repeats a live lane's run, so it keeps computing ordinary numbers
+                if let Some(src) = (0..slots.len()).find(|&j| slots[j].is_some()) {
+                    st.copy_lane(lane, src);
+                }
+            }
+        }
+        if alive == 0 {
+            break;
+        }
+    }
+    for (lane, slot) in slots.into_iter().enumerate() {
+        if let Some(m) = slot {
+            for i in 0..n {
+                x[i] = st.q[i].lane(lane);
+                x[n + i] = st.qd[i].lane(lane);
+            }
+            if sh.monitors {
+                x[2 * n] = st.m[0].lane(lane);
+                x[2 * n + 1] = st.m[1].lane(lane);
+            }
+            stack_state(&mut saved, &st.theta, &st.dtheta, &st.tau, n, lane, time(k_end - 1));
+            out.push((m.index, hand_back(&scenarios[m.index], m.host, k_end, &x, Some(&saved), w)));
+        }
+    }
+    out
+}
+
+/// The engine's run of scenario `s` hosted for the sampled lanes, or its result when it cannot be
+/// (it does not build, or does not start: then it ran alone, as [`run_in_engine`] would).
+fn host(s: &Scenario) -> Result<HostedRun, Result<Run, SimError>> {
+    let cl = build_loop(s).map_err(Err)?;
+    cl.validate().map_err(Err)?;
+    let sim = cl.into_simulation().map_err(Err)?;
+    HostedRun::new_sampled(sim)
+}
+
+/// Runs one lane group of [`slotine_li_groups`] with the instruction set `isa`; each result with
+/// its position in the batch.
+pub(crate) fn run_slotine_li_group(scenarios: &[Scenario], list: &[(usize, SlotineLiNumbers)], isa: Isa) -> Vec<(usize, Result<Run, SimError>)> {
+    if cfg!(debug_assertions) {
+        // unoptimised, the step's inlined regressor and ABAs keep every temporary in its own
+        // stack slot (megabytes for 8 lanes): an unoptimised build runs the group on a thread
+        // with room for them (an optimised build needs a few kilobytes)
+        let spawned = std::thread::scope(|sc| {
+            std::thread::Builder::new().stack_size(512 << 20).spawn_scoped(sc, || run_group_of(scenarios, list, isa)).map(|h| h.join())
+        });
+        match spawned {
+            Ok(Ok(out)) => return out,
+            Ok(Err(panic)) => std::panic::resume_unwind(panic),
+            Err(_) => {}
+        }
+    }
+    run_group_of(scenarios, list, isa)
+}
+
+fn run_group_of(scenarios: &[Scenario], list: &[(usize, SlotineLiNumbers)], isa: Isa) -> Vec<(usize, Result<Run, SimError>)> {
+    let mut out = Vec::new();
+    let mut members = Vec::with_capacity(list.len());
+    for (i, numbers) in list {
+        match host(&scenarios[*i]) {
+            Ok(host) => members.push(Member { index: *i, host, numbers: numbers.clone() }),
+            Err(result) => out.push((*i, result)),
+        }
+    }
+    if !members.is_empty() {
+        out.extend(match isa {
+            Isa::Avx512 => run_group::<Lanes<8>>(scenarios, members),
+            Isa::Avx2 => run_group::<Lanes<4>>(scenarios, members),
+            Isa::Scalar => members.into_iter().flat_map(|m| run_group::<f64>(scenarios, vec![m])).collect(),
+        });
+    }
+    out
+}
