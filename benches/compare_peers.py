@@ -35,6 +35,11 @@ against ``pin.computeJointJacobians`` + ``pin.getFrameJacobian``, and its bias a
     semi-implicit Euler at the same 1 ms step), per control step beside adaptarm's own plant, with
     MuJoCo's own ``mj_step`` and a plain Python loop of `adaptarm.Controller` and
     `adaptarm.mujoco_plant.MujocoArm` (``examples/mujoco_loop.py``'s loop) beside them.
+(p) The Panda, many runs at once (issue 11): Pinocchio's ``abaInParallel`` (forward dynamics of
+    2,000 states over the cores) and MuJoCo's ``rollout`` (2,000 open-loop RK4 trajectories of 100
+    steps), beside adaptarm's ``simulate_batch`` of 2,000 closed-loop Panda Slotine-Li runs of
+    (b)'s case (adapting, 1 kHz, RK4, 0.1 s, gains, estimates and initial states varied), stepped
+    in SIMD lanes: control steps per second (wall and per CPU second) against the 1e6 target.
 
 Every figure is the best of ``--repeat`` repetitions (the machine is shared).
 
@@ -65,9 +70,9 @@ sys.path.insert(0, str(HERE.parent / "tests"))
 
 import adaptarm  # noqa: E402
 import kco89_reference as ref  # noqa: E402
-from sim_cases import PANDA_FINGERS, PANDA_KD, panda_scenario  # noqa: E402
+from sim_cases import PANDA_AMPLITUDE, PANDA_FINGERS, PANDA_KD, PANDA_OFFSET, panda_scenario  # noqa: E402
 
-TARGETS = {"numpy": 1000.0, "solve_ivp": 200.0, "panda_us": 5.0, "batch_steps_per_s": 4e7, "stack_step_us": 4.0, "batched_calls_ratio": 5.0}
+TARGETS = {"numpy": 1000.0, "solve_ivp": 200.0, "panda_us": 5.0, "batch_steps_per_s": 4e7, "stack_step_us": 4.0, "batched_calls_ratio": 5.0, "panda_batch_control_steps_per_s": 1e6}
 
 
 def best_of(f: Callable[[], Any], repeat: int, inner: int = 1) -> tuple[float, Any]:
@@ -638,6 +643,41 @@ def peer_throughput_case(repeat: int, runs: int = 2000, steps: int = 100) -> dic
     out["mujoco_rollout_steps_per_s"] = runs * steps / t
     out["mujoco"] = mujoco.__version__
     out["rollout_steps"] = steps
+
+    # adaptarm: `runs` closed-loop Panda Slotine-Li runs (adapting on the base parameters, sampled
+    # at 1 kHz, one RK4 plant step per control step, `steps` steps each, gains, estimates and
+    # initial states varied) through simulate_batch: in SIMD lanes where the CPU has them
+    base = adaptarm.Scenario.from_dict(
+        panda_scenario(urdf, "slotine_li", duration=steps * 1e-3, output={"decimation": 10, "monitors": False, "metrics_after": 0.0}, sampling={"mode": "sampled"})
+    )
+    scenarios = []
+    for i in range(runs):
+        f = (i % 50) / 50.0
+        q0 = [q + a + 0.01 * f * (j - 3) for j, (q, a) in enumerate(zip(PANDA_OFFSET, PANDA_AMPLITUDE))]
+        scenarios.append(
+            base.with_values(
+                {
+                    "controller.lambda": 8.0 + 4.0 * f,
+                    "controller.kd": [k * (0.8 + 0.4 * f) for k in PANDA_KD],
+                    "adaptation.gamma": 0.2 + (i % 7) * 0.1,
+                    "model.parameter_scale": 1.1 + 0.4 * f,
+                    "initial.q": q0,
+                }
+            )
+        )
+    best, cpu, results = float("inf"), float("inf"), []
+    for _ in range(max(1, repeat)):
+        c0, w0 = time.process_time(), time.perf_counter()
+        res = adaptarm.simulate_batch(scenarios)
+        c1, w1 = time.process_time(), time.perf_counter()
+        if w1 - w0 < best:
+            best, cpu, results = w1 - w0, c1 - c0, res
+    control_steps = sum(r.info["control_steps"] for r in results)
+    out["adaptarm_batch_control_steps_per_s"] = control_steps / best
+    out["adaptarm_batch_control_steps_per_cpu_s"] = control_steps / cpu
+    out["adaptarm_batch_runs_in_lanes"] = sum(1 for r in results if r.info["lanes"] > 1)
+    out["adaptarm_batch_lane_width"] = max(r.info["lanes"] for r in results)
+    out["adaptarm_batch_completed"] = all(r.status == "completed" for r in results)
     return out
 
 
@@ -710,7 +750,12 @@ def main(argv: list[str] | None = None) -> int:
     else:
         print(f"(p) the Panda, many runs at once by the peers' batch calls ({pt['runs']} runs, {pt['cores']} threads)")
         print(f"    pin.abaInParallel                                              {pt['aba_in_parallel_per_s']:.3e} ABAs per second (a Python loop of pin.aba: {pt['aba_python_loop_per_s']:.3e})")
-        print(f"    mujoco.rollout {pt['mujoco']}, open loop, RK4, {pt['rollout_steps']} steps of 1 ms      {pt['mujoco_rollout_steps_per_s']:.3e} plant steps per second\n")
+        print(f"    mujoco.rollout {pt['mujoco']}, open loop, RK4, {pt['rollout_steps']} steps of 1 ms      {pt['mujoco_rollout_steps_per_s']:.3e} plant steps per second")
+        print(
+            f"    adaptarm.simulate_batch, closed loop: Slotine-Li adapting, 1 kHz, RK4   {pt['adaptarm_batch_control_steps_per_s']:.3e} control steps per second "
+            f"({pt['adaptarm_batch_control_steps_per_cpu_s']:.3e} per CPU second; {pt['adaptarm_batch_runs_in_lanes']} runs in lanes of {pt['adaptarm_batch_lane_width']}, all completed: {pt['adaptarm_batch_completed']})"
+        )
+        print(f"    target >= {TARGETS['panda_batch_control_steps_per_s']:.0e} control steps per second: {verdict(pt['adaptarm_batch_control_steps_per_s'] >= TARGETS['panda_batch_control_steps_per_s'])}\n")
 
     c = batch_case(repeat if not args.quick else 1, 1000 if args.quick else 10_000)
     print(f"(c) batch of {c['runs']} KCO89 runs with varied gains over {info['cores']} cores ({c['plant_steps']:.2e} plant steps)")
