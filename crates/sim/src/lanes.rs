@@ -620,7 +620,7 @@ pub(crate) fn run_alone(s: &Scenario) -> Option<Result<Run, SimError>> {
 enum Job {
     Group(Vec<(usize, Kco89Numbers)>),
     /// A sampled Slotine-Li lane group ([`crate::lanes_slotine_li`]).
-    SlotineLi(Vec<(usize, crate::lanes_slotine_li::SlotineLiNumbers)>),
+    SlotineLi(Vec<usize>),
     Alone(usize),
 }
 
@@ -652,8 +652,8 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
                 keyed.push((key, i, n));
             }
             // the sampled Slotine-Li structure on a URDF arm, else alone
-            None => match (!opts.no_lanes).then(|| crate::lanes_slotine_li::slotine_li_numbers(s)).flatten() {
-                Some((key, n)) => slotine_li.push((key, i, n)),
+            None => match (!opts.no_lanes).then(|| crate::lanes_slotine_li::slotine_li_key(s)).flatten() {
+                Some(key) => slotine_li.push((key, i)),
                 None => jobs.push(Job::Alone(i)),
             },
         }

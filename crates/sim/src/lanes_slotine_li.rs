@@ -57,8 +57,6 @@
 //! Carelli & Ortega 1989, eq. 3.2 (the structure); MuJoCo's `rollout` and Pinocchio's
 //! `abaInParallel` (many runs of one model at once).
 
-use std::sync::Arc;
-
 use adaptarm_control::GainMatrix;
 use adaptarm_dynamics::{aba_real, base_column_map, slotine_li_real, BodyParameters, Dynamics, Lanes, Model, Real, RealWorkspace};
 use nalgebra::DMatrix;
@@ -72,23 +70,19 @@ use crate::robot::build_robot;
 use crate::runner::{build_loop, run_in_engine};
 use crate::scenario::Scenario;
 
-/// The numbers of one sampled Slotine-Li run that may differ within a lane group, with the
-/// arms it was built with.
+/// The numbers of one sampled Slotine-Li run that may differ within a lane group, from its
+/// scenario and its built controller stack.
 #[derive(Clone, Debug)]
-pub(crate) struct SlotineLiNumbers {
+struct SlotineLiNumbers {
     lambda: Vec<f64>,
     k_d: Vec<f64>,
     /// `diag(Gamma)`.
     gamma: Vec<f64>,
-    /// The plant's true dynamics (a tree).
-    plant: Arc<dyn Dynamics>,
-    /// The controller's model (standard or base parameters).
-    model: Arc<dyn Dynamics>,
 }
 
-/// The group key and the numbers of `s` when it is a run of the lane structure (see the module
-/// documentation), else `None`.
-pub(crate) fn slotine_li_numbers(s: &Scenario) -> Option<(String, SlotineLiNumbers)> {
+/// The group key of `s` when it is a run of the lane structure (see the module documentation),
+/// else `None`. Cheap: nothing is built (the arms are built once per run when it is hosted).
+pub(crate) fn slotine_li_key(s: &Scenario) -> Option<String> {
     let ok = s.robot.kind == RobotKind::Urdf
         && matches!(s.model.parameterisation, Parameterisation::Standard | Parameterisation::Base)
         && s.plant.viscous.is_none()
@@ -97,6 +91,8 @@ pub(crate) fn slotine_li_numbers(s: &Scenario) -> Option<(String, SlotineLiNumbe
         && s.plant.disturbance.is_none()
         && s.controller.kind == ControllerKind::SlotineLi
         && s.adaptation.kind == LawKind::Gradient
+        // a diagonal Gamma (a full one stays full when scaled)
+        && s.adaptation.gamma.as_ref().is_some_and(|g| !matches!(g, crate::toml_reader::GainSpec::Full(_)))
         && s.adaptation.robust.as_ref().is_none_or(|r| r.leakage == LeakageKind::None && r.lower.is_none() && r.upper.is_none() && r.dead_zone.is_none())
         && s.observer.kind == VelocityKind::Measured
         && s.sensor.quantisation.is_none()
@@ -112,22 +108,7 @@ pub(crate) fn slotine_li_numbers(s: &Scenario) -> Option<(String, SlotineLiNumbe
     if !ok {
         return None;
     }
-    let robot = build_robot(s).ok()?;
-    robot.plant.kinematics()?;
-    robot.model.kinematics()?;
-    let n = robot.model.dof();
-    let p = robot.model.num_parameters();
-    let c = &s.controller;
-    let lambda = each(&c.lambda, n, 0.0);
-    let k_d = each(&c.kd, n, 0.0);
-    // the gain as the registry builds it (scaled when relative)
-    let theta0 = s.initial.theta_hat.as_ref().and_then(|t| t.resolve(p));
-    let scale = if s.adaptation.gain_scale_relative() { crate::advice::relative_gain_scale(&robot.model.parameters(), theta0.as_deref()) } else { vec![1.0; p] };
-    let gamma = match gain_matrix("gamma", &scaled_gain(s.adaptation.gamma.as_ref()?, &scale), p).ok()? {
-        GainMatrix::Diagonal(d) => d,
-        GainMatrix::Full { .. } => return None,
-    };
-    let key = format!(
+    Some(format!(
         "{:?}|{:?}|{:?}|{:?}|{:?}|{:016x}|{:016x}|{}|{}|{}",
         s.urdf_path(),
         s.robot,
@@ -139,23 +120,37 @@ pub(crate) fn slotine_li_numbers(s: &Scenario) -> Option<(String, SlotineLiNumbe
         s.sampling.substeps.unwrap_or(1),
         s.output.decimation,
         s.output.monitors
-    );
-    Some((key, SlotineLiNumbers { lambda, k_d, gamma, plant: robot.plant, model: robot.model }))
+    ))
+}
+
+/// The numbers of the hosted run of `s` (gains as the registry builds them, `Gamma` scaled when
+/// relative), or `None` when they do not fit the lanes (a full `Gamma`).
+fn slotine_li_numbers(s: &Scenario, host: &HostedRun) -> Option<SlotineLiNumbers> {
+    let stack = host.stack()?;
+    let (n, p) = (stack.dof(), stack.num_parameters());
+    let c = &s.controller;
+    let theta0 = s.initial.theta_hat.as_ref().and_then(|t| t.resolve(p));
+    let scale = if s.adaptation.gain_scale_relative() { crate::advice::relative_gain_scale(&stack.model().parameters(), theta0.as_deref()) } else { vec![1.0; p] };
+    let gamma = match gain_matrix("gamma", &scaled_gain(s.adaptation.gamma.as_ref()?, &scale), p).ok()? {
+        GainMatrix::Diagonal(d) => d,
+        GainMatrix::Full { .. } => return None,
+    };
+    Some(SlotineLiNumbers { lambda: each(&c.lambda, n, 0.0), k_d: each(&c.kd, n, 0.0), gamma })
 }
 
 /// Splits the keyed runs (any order) into lane groups of at most `w` runs sharing a key, each in
 /// input order.
-pub(crate) fn slotine_li_groups(mut keyed: Vec<(String, usize, SlotineLiNumbers)>, w: usize) -> Vec<Vec<(usize, SlotineLiNumbers)>> {
-    keyed.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.cmp(&b.1)));
-    let mut groups: Vec<Vec<(usize, SlotineLiNumbers)>> = Vec::new();
+pub(crate) fn slotine_li_groups(mut keyed: Vec<(String, usize)>, w: usize) -> Vec<Vec<usize>> {
+    keyed.sort();
+    let mut groups: Vec<Vec<usize>> = Vec::new();
     let mut last: Option<String> = None;
-    for (key, i, n) in keyed {
+    for (key, i) in keyed {
         let fresh = last.as_ref() != Some(&key) || groups.last().is_none_or(|g| g.len() >= w);
         if fresh {
             groups.push(Vec::new());
         }
         if let Some(g) = groups.last_mut() {
-            g.push((i, n));
+            g.push(i);
         }
         last = Some(key);
     }
@@ -492,7 +487,7 @@ fn hand_back(s: &Scenario, mut host: HostedRun, k: usize, x: &[f64], state: Opti
 
 /// Steps the members (at most `R::LANES`, of one group) in lanes to the end; each result with
 /// its position in the batch.
-fn run_group<R: StepKernel>(scenarios: &[Scenario], members: Vec<Member>) -> Vec<(usize, Result<Run, SimError>)> {
+fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, members: Vec<Member>) -> Vec<(usize, Result<Run, SimError>)> {
     let w = R::LANES;
     debug_assert!(!members.is_empty() && members.len() <= w);
     let alone = |members: Vec<Member>| members.into_iter().map(|m| (m.index, run_in_engine(&scenarios[m.index]))).collect::<Vec<_>>();
@@ -500,8 +495,7 @@ fn run_group<R: StepKernel>(scenarios: &[Scenario], members: Vec<Member>) -> Vec
     let settings = first.host.settings().clone();
     let k_end = first.host.periods();
     let monitors = first.host.monitors();
-    let (plant_arm, model_arm) = (first.numbers.plant.clone(), first.numbers.model.clone());
-    let Some((trajectory, p, state_len)) = first.host.stack().map(|s| (s.trajectory().clone(), s.num_parameters(), s.state_len())) else {
+    let Some((trajectory, p, state_len, model_arm)) = first.host.stack().map(|s| (s.trajectory().clone(), s.num_parameters(), s.state_len(), s.model().clone())) else {
         return alone(members);
     };
     let (Some(model), Some(plant)) = (model_arm.kinematics(), plant_arm.kinematics()) else {
@@ -553,9 +547,7 @@ fn run_group<R: StepKernel>(scenarios: &[Scenario], members: Vec<Member>) -> Vec
             && m.numbers.k_d.len() == n
             && m.numbers.gamma.len() == p
             && m.host.theta_true().is_none_or(|t| t.len() == p)
-            && m.numbers.plant.kinematics() == Some(plant)
-            && m.numbers.model.kinematics().is_some_and(|k| k.joints.len() == n)
-            && m.numbers.model.base_parameters().map(|b| &b.independent) == independent.as_ref()
+            && m.host.stack().is_some_and(|s| s.model().kinematics().is_some_and(|k| k.joints.len() == n) && s.model().base_parameters().map(|b| &b.independent) == independent.as_ref())
             && m.host.periods() == k_end;
         if fits {
             fitting.push(m);
@@ -678,7 +670,7 @@ fn host(s: &Scenario) -> Result<HostedRun, Result<Run, SimError>> {
 
 /// Runs one lane group of [`slotine_li_groups`] with the instruction set `isa`; each result with
 /// its position in the batch.
-pub(crate) fn run_slotine_li_group(scenarios: &[Scenario], list: &[(usize, SlotineLiNumbers)], isa: Isa) -> Vec<(usize, Result<Run, SimError>)> {
+pub(crate) fn run_slotine_li_group(scenarios: &[Scenario], list: &[usize], isa: Isa) -> Vec<(usize, Result<Run, SimError>)> {
     if cfg!(debug_assertions) {
         // unoptimised, the step's inlined regressor and ABAs keep every temporary in its own
         // stack slot (megabytes for 8 lanes): an unoptimised build runs the group on a thread
@@ -695,20 +687,31 @@ pub(crate) fn run_slotine_li_group(scenarios: &[Scenario], list: &[(usize, Sloti
     run_group_of(scenarios, list, isa)
 }
 
-fn run_group_of(scenarios: &[Scenario], list: &[(usize, SlotineLiNumbers)], isa: Isa) -> Vec<(usize, Result<Run, SimError>)> {
+fn run_group_of(scenarios: &[Scenario], list: &[usize], isa: Isa) -> Vec<(usize, Result<Run, SimError>)> {
     let mut out = Vec::new();
+    // the plant of the group (the same robot section and URDF file: the same tree and bodies)
+    let Some(plant_arm) = list.first().and_then(|&i| build_robot(&scenarios[i]).ok()).map(|r| r.plant).filter(|p| p.kinematics().is_some()) else {
+        return list.iter().map(|&i| (i, run_in_engine(&scenarios[i]))).collect();
+    };
     let mut members = Vec::with_capacity(list.len());
-    for (i, numbers) in list {
-        match host(&scenarios[*i]) {
-            Ok(host) => members.push(Member { index: *i, host, numbers: numbers.clone() }),
-            Err(result) => out.push((*i, result)),
+    for &i in list {
+        match host(&scenarios[i]) {
+            Ok(host) => match slotine_li_numbers(&scenarios[i], &host) {
+                Some(numbers) => members.push(Member { index: i, host, numbers }),
+                None => {
+                    let x = host.state().to_vec();
+                    out.push((i, host.resume(0, &x, 1)));
+                }
+            },
+            Err(result) => out.push((i, result)),
         }
     }
     if !members.is_empty() {
+        let plant = plant_arm.as_ref();
         out.extend(match isa {
-            Isa::Avx512 => run_group::<Lanes<8>>(scenarios, members),
-            Isa::Avx2 => run_group::<Lanes<4>>(scenarios, members),
-            Isa::Scalar => members.into_iter().flat_map(|m| run_group::<f64>(scenarios, vec![m])).collect(),
+            Isa::Avx512 => run_group::<Lanes<8>>(scenarios, plant, members),
+            Isa::Avx2 => run_group::<Lanes<4>>(scenarios, plant, members),
+            Isa::Scalar => members.into_iter().flat_map(|m| run_group::<f64>(scenarios, plant, vec![m])).collect(),
         });
     }
     out
