@@ -271,6 +271,31 @@ impl<R: Real> RowOut<R> {
 /// `(q_d, q'_d, q''_d)` at one time: the reference is the same in every lane.
 type Ref = ([f64; 2], [f64; 2], [f64; 2]);
 
+/// The last reference evaluated (at the end of the last RK4 step), for the next step's start.
+#[derive(Clone, Copy, Debug)]
+struct RefCache {
+    t: f64,
+    r: Ref,
+}
+
+impl RefCache {
+    /// Nothing yet (NaN equals no time).
+    fn empty() -> Self {
+        RefCache { t: f64::NAN, r: ([0.0; 2], [0.0; 2], [0.0; 2]) }
+    }
+
+    /// The reference at `t`: the cached one when `t` has its time's bits (the reference is a
+    /// function of `t` alone), else evaluated.
+    #[inline(always)]
+    fn at(&self, sh: &Shared, t: f64) -> Ref {
+        if self.t.to_bits() == t.to_bits() {
+            self.r
+        } else {
+            reference(sh, t)
+        }
+    }
+}
+
 /// The reference at `t` (`Quintic::evaluate`, what the stack evaluates).
 #[inline(always)]
 fn reference(sh: &Shared, t: f64) -> Ref {
@@ -279,11 +304,14 @@ fn reference(sh: &Shared, t: f64) -> Ref {
     r
 }
 
-/// Adds to `chk` a number that is `0` where `x` is finite and NaN where it is not: the lanes'
-/// checks as arithmetic, one mask at the end of a period instead of one per check.
+/// `0` where all four are finite, NaN where one is not (`x * 0` is `0` for finite `x`, NaN
+/// otherwise): the lanes' checks as arithmetic, one mask at the end of a period instead of one
+/// per check, and a tree of depth 3, so that the checks of a stage add one operation, not a
+/// chain of them, to the dependency chain of the period's `chk`.
 #[inline(always)]
-fn check_finite<R: Real>(chk: &mut R, x: R) {
-    *chk += x * R::zero();
+fn finite4<R: Real>(a: R, b: R, c: R, d: R) -> R {
+    let z = R::zero();
+    (a * z + b * z) + (c * z + d * z)
 }
 
 /// The loop's right-hand side at `(t, x)` for every lane, with the engine's operations in its
@@ -298,9 +326,7 @@ fn derivative<R: Real>(p: &Params<R>, sh: &Shared, r: &Ref, x: &[R; DIM], dx: &m
     let qd = [x[2], x[3]];
     let w = [x[4], x[5]];
     let th = [x[6], x[7], x[8], x[9]];
-    for y in [q[0], q[1], qd[0], qd[1]] {
-        check_finite(chk, y);
-    }
+    let input_check = finite4(q[0], q[1], qd[0], qd[1]);
     // KCO89 signals: v = w + e', f1 = q''_d - K_v e' - K_p e, f2 = q' - v (f3 = 0)
     let mut e = [R::zero(); 2];
     let mut ed = [R::zero(); 2];
@@ -313,8 +339,6 @@ fn derivative<R: Real>(p: &Params<R>, sh: &Shared, r: &Ref, x: &[R; DIM], dx: &m
         v[i] = w[i] + ed[i];
         f1[i] = R::splat(qdd_ref[i]) - p.k_v[i] * ed[i] - p.k_p[i] * e[i];
         f2[i] = qd[i] - v[i];
-        check_finite(chk, f1[i]);
-        check_finite(chk, f2[i]);
     }
     // Phi = Y(q, q', f2, f1), column-major 2 x 4 (Kco89Arm::regressor_rows)
     let (s, c) = (q[1] - q[0]).sin_cos();
@@ -336,7 +360,6 @@ fn derivative<R: Real>(p: &Params<R>, sh: &Shared, r: &Ref, x: &[R; DIM], dx: &m
         for j in 0..4 {
             tau[i] += phi[j * 2 + i] * th[j];
         }
-        check_finite(chk, tau[i]);
     }
     // the arm: H q'' = tau - C q' (closed form, Cramer's rule)
     let [t1, t2, t3, t4] = p.theta;
@@ -345,9 +368,11 @@ fn derivative<R: Real>(p: &Params<R>, sh: &Shared, r: &Ref, x: &[R; DIM], dx: &m
     let cqd = [d * qd[1] * qd[1], -d * qd[0] * qd[0]];
     let rhs = [tau[0] - cqd[0], tau[1] - cqd[1]];
     let det = t1 * t2 - m12 * m12;
-    // det > 0 (theta1 > 0 is checked when the run joins a group): 1 / sqrt(det) is finite
-    // exactly for det > 0 (NaN below, infinite at 0)
-    check_finite(chk, R::one() / det.sqrt());
+    // det > 0 (theta1 > 0 is checked when the run joins a group): sqrt(det) is NaN for det < 0,
+    // and at det = 0 the divisions below make q'' infinite or NaN, which the state check at the
+    // end of the period catches (every later stage and the state carry it); one tree for every
+    // check of this stage, added to `chk` once
+    *chk += finite4(input_check, finite4(f1[0], f1[1], f2[0], f2[1]), finite4(tau[0], tau[1], det.sqrt(), R::zero()), R::zero());
     *row = RowOut { tau, v, m12 };
     dx[0] = qd[0];
     dx[1] = qd[1];
@@ -377,12 +402,15 @@ fn derivative<R: Real>(p: &Params<R>, sh: &Shared, r: &Ref, x: &[R; DIM], dx: &m
 
 /// One RK4 step of size `h` from `t` (`Rk4::step`); `chk` as in [`derivative`].
 #[inline(always)]
-fn rk4_step<R: Real>(p: &Params<R>, sh: &Shared, t: f64, h: f64, x: &mut [R; DIM], chk: &mut R, row: &mut RowOut<R>) {
+fn rk4_step<R: Real>(p: &Params<R>, sh: &Shared, t: f64, h: f64, x: &mut [R; DIM], chk: &mut R, row: &mut RowOut<R>, cache: &mut RefCache) {
     let mut scratch = RowOut::zero();
     let (mut k1, mut k2, mut k3, mut k4, mut tmp) = ([R::zero(); DIM], [R::zero(); DIM], [R::zero(); DIM], [R::zero(); DIM], [R::zero(); DIM]);
     let h2 = 0.5 * h;
-    // the stages at t + h/2 share their reference
-    let (r0, r2, r1) = (reference(sh, t), reference(sh, t + h2), reference(sh, t + h));
+    // the stages at t + h/2 share their reference; the one at t is the last step's at its end
+    // when that time has the same bits
+    let r0 = cache.at(sh, t);
+    let (r2, r1) = (reference(sh, t + h2), reference(sh, t + h));
+    *cache = RefCache { t: t + h, r: r1 };
     derivative(p, sh, &r0, x, &mut k1, chk, row);
     let (h2r, hr) = (R::splat(h2), R::splat(h));
     each_state!(i => { tmp[i] = x[i] + h2r * k1[i]; });
@@ -400,7 +428,7 @@ fn rk4_step<R: Real>(p: &Params<R>, sh: &Shared, t: f64, h: f64, x: &mut [R; DIM
 /// One control period from `t0` to `t1` (the engine's `advance` with RK4 sub-steps); the lanes
 /// that passed every check and end finite and inside the bound.
 #[inline(always)]
-fn period<R: Real>(p: &Params<R>, sh: &Shared, t0: f64, t1: f64, x: &mut [R; DIM], row: &mut RowOut<R>) -> R::Mask {
+fn period<R: Real>(p: &Params<R>, sh: &Shared, t0: f64, t1: f64, x: &mut [R; DIM], row: &mut RowOut<R>, cache: &mut RefCache) -> R::Mask {
     let mut scratch = RowOut::zero();
     let m = sh.substeps;
     let h = (t1 - t0) / m as f64;
@@ -408,67 +436,65 @@ fn period<R: Real>(p: &Params<R>, sh: &Shared, t0: f64, t1: f64, x: &mut [R; DIM
     for j in 0..m {
         let ta = t0 + j as f64 * h;
         let tb = if j + 1 == m { t1 } else { t0 + (j + 1) as f64 * h };
-        rk4_step(p, sh, ta, tb - ta, x, &mut chk, if j == 0 { &mut *row } else { &mut scratch });
+        rk4_step(p, sh, ta, tb - ta, x, &mut chk, if j == 0 { &mut *row } else { &mut scratch }, cache);
     }
-    // the engine's state check: every entry finite, max |q_i|, |q'_i| <= bound (sqrt of a
-    // negative number is NaN)
-    each_state!(i => { check_finite(&mut chk, x[i]); });
-    for i in 0..4 {
-        check_finite(&mut chk, (p.bound - x[i].abs()).sqrt());
-    }
-    chk.is_finite()
+    // the engine's state check: every entry finite (a tree), max |q_i|, |q'_i| <= bound (NaN
+    // compares false and is caught by the first)
+    let finite = finite4(finite4(x[0], x[1], x[2], x[3]), finite4(x[4], x[5], x[6], x[7]), finite4(x[8], x[9], x[10], x[11]), chk);
+    let outside = R::mask_or(R::mask_or(x[0].abs().gt(p.bound), x[1].abs().gt(p.bound)), R::mask_or(x[2].abs().gt(p.bound), x[3].abs().gt(p.bound)));
+    R::mask_and(finite.is_finite(), R::mask_not(outside))
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn period_avx512(p: &Params<Lanes<8>>, sh: &Shared, t0: f64, t1: f64, x: &mut [Lanes<8>; DIM], row: &mut RowOut<Lanes<8>>) -> <Lanes<8> as Real>::Mask {
-    period(p, sh, t0, t1, x, row)
+fn period_avx512(p: &Params<Lanes<8>>, sh: &Shared, t0: f64, t1: f64, x: &mut [Lanes<8>; DIM], row: &mut RowOut<Lanes<8>>, cache: &mut RefCache) -> <Lanes<8> as Real>::Mask {
+    period(p, sh, t0, t1, x, row, cache)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn period_avx2(p: &Params<Lanes<4>>, sh: &Shared, t0: f64, t1: f64, x: &mut [Lanes<4>; DIM], row: &mut RowOut<Lanes<4>>) -> <Lanes<4> as Real>::Mask {
-    period(p, sh, t0, t1, x, row)
+fn period_avx2(p: &Params<Lanes<4>>, sh: &Shared, t0: f64, t1: f64, x: &mut [Lanes<4>; DIM], row: &mut RowOut<Lanes<4>>, cache: &mut RefCache) -> <Lanes<4> as Real>::Mask {
+    period(p, sh, t0, t1, x, row, cache)
 }
 
-fn period_scalar(p: &Params<f64>, sh: &Shared, t0: f64, t1: f64, x: &mut [f64; DIM], row: &mut RowOut<f64>) -> bool {
-    period(p, sh, t0, t1, x, row)
+fn period_scalar(p: &Params<f64>, sh: &Shared, t0: f64, t1: f64, x: &mut [f64; DIM], row: &mut RowOut<f64>, cache: &mut RefCache) -> bool {
+    period(p, sh, t0, t1, x, row, cache)
 }
 
 /// A lane width's period function (the dispatch target).
 trait LaneKernel: Real {
-    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>) -> Self::Mask;
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>, cache: &mut RefCache) -> Self::Mask;
 }
 
 impl LaneKernel for Lanes<8> {
-    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>) -> Self::Mask {
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>, cache: &mut RefCache) -> Self::Mask {
         #[cfg(target_arch = "x86_64")]
         {
             if std::is_x86_feature_detected!("avx512f") {
                 // SAFETY: the CPU has AVX-512F (checked just above)
-                return unsafe { period_avx512(p, sh, t0, t1, x, row) };
+                return unsafe { period_avx512(p, sh, t0, t1, x, row, cache) };
             }
         }
-        period(p, sh, t0, t1, x, row)
+        period(p, sh, t0, t1, x, row, cache)
     }
 }
 
 impl LaneKernel for Lanes<4> {
-    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>) -> Self::Mask {
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>, cache: &mut RefCache) -> Self::Mask {
         #[cfg(target_arch = "x86_64")]
         {
             if std::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU has AVX2 (checked just above)
-                return unsafe { period_avx2(p, sh, t0, t1, x, row) };
+                return unsafe { period_avx2(p, sh, t0, t1, x, row, cache) };
             }
         }
-        period(p, sh, t0, t1, x, row)
+        period(p, sh, t0, t1, x, row, cache)
     }
 }
 
 impl LaneKernel for f64 {
-    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>) -> bool {
-        period_scalar(p, sh, t0, t1, x, row)
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>, cache: &mut RefCache) -> bool {
+        period_scalar(p, sh, t0, t1, x, row, cache)
     }
 }
 
@@ -529,17 +555,21 @@ fn run_group<R: LaneKernel>(members: Vec<Member>) -> Vec<(usize, Result<Run, Sim
     let time = |k: usize| if k >= k_end { settings.duration } else { k as f64 * settings.period };
     let lane_state = |x: &[R; DIM], lane: usize| -> [f64; DIM] { std::array::from_fn(|i| x[i].lane(lane)) };
     let mut alive = slots.len();
+    let mut cache = RefCache::empty();
     for k in 0..k_end {
         let t0 = time(k);
         let prev = x;
         let mut row = RowOut::zero();
-        let ok = R::period_fn(&p, &sh, t0, time(k + 1), &mut x, &mut row);
+        // the reference at t_k for the row (the last step's at its end when the times agree)
+        let r_row = cache.at(&sh, t0);
+        cache = RefCache { t: t0, r: r_row };
+        let ok = R::period_fn(&p, &sh, t0, time(k + 1), &mut x, &mut row, &mut cache);
         let logged = k % settings.decimation == 0;
         if !logged && !R::any(R::mask_not(ok)) {
             // nothing to log and every lane goes on: no per-lane work this period
             continue;
         }
-        let r = if logged { reference(&sh, t0) } else { ([0.0; 2], [0.0; 2], [0.0; 2]) };
+        let r = r_row;
         for lane in 0..slots.len() {
             let Some(m) = slots[lane].as_mut() else { continue };
             let xi = lane_state(&prev, lane);
