@@ -507,6 +507,9 @@ struct Core {
     position_sensor: SensorChain,
     velocity_sensor: SensorChain,
     gain_inverse: Option<Vec<f64>>,
+    /// Whether every off-diagonal entry of `gain_inverse` is zero (the Lyapunov function then
+    /// adds its diagonal terms only, see `gain_form`).
+    gain_diagonal: bool,
     /// The sensors' outputs at the last sample.
     q_meas: Vec<f64>,
     qd_meas: Vec<f64>,
@@ -642,6 +645,31 @@ struct MonitorChannels {
     v_norm2: Channel,
     storage: Channel,
     h_min_eig: Channel,
+}
+
+/// `(theta^ - theta)^T G (theta^ - theta)` for the `p x p` matrix `g` (row-major), summed term
+/// by term in row order, `i` outer and `j` inner. With `diagonal` (every off-diagonal entry of
+/// `g` zero, known at set-up) only the diagonal terms are added when every `theta^_i - theta_i`
+/// is finite: each skipped term is then an exact `+0` or `-0`, which leaves the sum's bits as
+/// they are (the sum starts at `+0`), so the result is the full sum's bit for bit.
+#[inline]
+fn gain_form(g: &[f64], diagonal: bool, theta_hat: &[f64], theta: &[f64]) -> f64 {
+    let p = theta_hat.len();
+    let mut w = 0.0;
+    if diagonal && theta_hat.iter().zip(theta).all(|(a, b)| (a - b).is_finite()) {
+        for i in 0..p {
+            let ti = theta_hat[i] - theta[i];
+            w += ti * g[i * p + i] * ti;
+        }
+        return w;
+    }
+    for i in 0..p {
+        let ti = theta_hat[i] - theta[i];
+        for j in 0..p {
+            w += ti * g[i * p + j] * (theta_hat[j] - theta[j]);
+        }
+    }
+    w
 }
 
 /// Appends the concatenated `row` to `channels` of the given `widths`.
@@ -847,6 +875,7 @@ impl Engine {
             ctrl,
             position_sensor,
             velocity_sensor,
+            gain_diagonal: gain_inverse.as_ref().is_some_and(|g| (0..p * p).all(|k| k / p == k % p || g[k] == 0.0)),
             gain_inverse,
             q_meas: vec![0.0; n],
             qd_meas: vec![0.0; n],
@@ -945,15 +974,7 @@ impl Engine {
             log.put_value(mc.h_min_eig, lam);
             if let (Some(li), Some(g)) = (ch.lyapunov, &c.gain_inverse) {
                 let theta = c.theta_true[c.segment].as_deref().unwrap_or(stack.theta0());
-                let theta_hat = stack.theta_hat();
-                let p = theta_hat.len();
-                let mut w = 0.0;
-                for i in 0..p {
-                    let ti = theta_hat[i] - theta[i];
-                    for j in 0..p {
-                        w += ti * g[i * p + j] * (theta_hat[j] - theta[j]);
-                    }
-                }
+                let w = gain_form(g, c.gain_diagonal, stack.theta_hat(), theta);
                 log.put_value(li, st + 0.5 * w);
             }
         }
@@ -1316,13 +1337,7 @@ impl HostedRun {
             log.put_value(mc.h_min_eig, lam);
             if let (Some(li), Some(g), Some(stack)) = (ch.lyapunov, &c.gain_inverse, c.ctrl.as_stack()) {
                 let theta = c.theta_true[c.segment].as_deref().unwrap_or(stack.theta0());
-                let mut w = 0.0;
-                for i in 0..p {
-                    let ti = theta_hat[i] - theta[i];
-                    for j in 0..p {
-                        w += ti * g[i * p + j] * (theta_hat[j] - theta[j]);
-                    }
-                }
+                let w = gain_form(g, c.gain_diagonal, theta_hat, theta);
                 log.put_value(li, st + 0.5 * w);
             }
         }
@@ -1344,5 +1359,25 @@ impl HostedRun {
         e.rk4.steps = k as u64 * substeps;
         e.core.evaluations = 4 * k as u64 * substeps;
         e.run_from(k)
+    }
+}
+
+#[cfg(test)]
+mod gain_form_tests {
+    use super::gain_form;
+
+    /// The diagonal path gives the full double sum's bits (the skipped terms are exact zeros),
+    /// including `theta^ = theta` (every term zero) and negative differences.
+    #[test]
+    fn the_diagonal_path_is_the_full_sum_bit_for_bit() {
+        let g = [5.0, 0.0, 0.0, 0.0, 0.0, 0.3, 0.0, 0.0, 0.0, 0.0, 17.0, 0.0, 0.0, 0.0, 0.0, 1e-3];
+        let theta = [0.15, 0.04, 0.03, 0.025];
+        for (k, theta_hat) in [[0.0, 0.002, -0.1, 0.03], theta, [1e200, -3.0, 0.1, 1e-300], [0.15, 0.0400001, 1e5, -7.0]].iter().enumerate() {
+            let (fast, full) = (gain_form(&g, true, theta_hat, &theta), gain_form(&g, false, theta_hat, &theta));
+            assert_eq!(fast.to_bits(), full.to_bits(), "case {k}: {fast:e} vs {full:e}");
+        }
+        // a non-finite difference takes the full sum (inf * 0 is NaN there)
+        let inf = [f64::INFINITY, 0.0, 0.0, 0.0];
+        assert!(gain_form(&g, true, &inf, &theta).is_nan() && gain_form(&g, false, &inf, &theta).is_nan());
     }
 }

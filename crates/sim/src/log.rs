@@ -224,14 +224,22 @@ impl RunLog {
         self.series[index].data.push(value);
     }
 
-    /// Appends `values` to the array of `channel`.
-    #[inline]
+    /// Appends `values` to the array of `channel`. Rows of 1 to 4 values (most of a log's
+    /// arrays) are copied as fixed-size arrays, inline, instead of by a call to `memcpy`.
+    #[inline(always)]
     pub fn put(&mut self, channel: Channel, values: &[f64]) {
-        self.series[channel.0].data.extend_from_slice(values);
+        let data = &mut self.series[channel.0].data;
+        match *values {
+            [a] => data.push(a),
+            [a, b] => data.extend_from_slice(&[a, b]),
+            [a, b, c] => data.extend_from_slice(&[a, b, c]),
+            [a, b, c, d] => data.extend_from_slice(&[a, b, c, d]),
+            _ => data.extend_from_slice(values),
+        }
     }
 
     /// Appends one value to the array of `channel`.
-    #[inline]
+    #[inline(always)]
     pub fn put_value(&mut self, channel: Channel, value: f64) {
         self.series[channel.0].data.push(value);
     }
