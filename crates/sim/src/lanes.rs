@@ -402,6 +402,7 @@ fn derivative<R: Real>(p: &Params<R>, sh: &Shared, r: &Ref, x: &[R; DIM], dx: &m
 
 /// One RK4 step of size `h` from `t` (`Rk4::step`); `chk` as in [`derivative`].
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn rk4_step<R: Real>(p: &Params<R>, sh: &Shared, t: f64, h: f64, x: &mut [R; DIM], chk: &mut R, row: &mut RowOut<R>, cache: &mut RefCache) {
     let mut scratch = RowOut::zero();
     let (mut k1, mut k2, mut k3, mut k4, mut tmp) = ([R::zero(); DIM], [R::zero(); DIM], [R::zero(); DIM], [R::zero(); DIM], [R::zero(); DIM]);
