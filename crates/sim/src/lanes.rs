@@ -164,16 +164,16 @@ struct GroupKey {
     monitors: bool,
 }
 
-/// The numbers of `s` when it is a KCO89 run of the lane structure (see the module
-/// documentation), else `None`.
-fn kco89_numbers(s: &Scenario) -> Option<Kco89Numbers> {
-    let ok = s.robot.kind == RobotKind::Kco89
-        && s.model.parameterisation == Parameterisation::Standard
-        && s.plant.viscous.is_none()
+/// Whether the loop of `s` is one every lane structure can host, whatever its arm, controller,
+/// trajectory and mode: a plant without friction, payload change or disturbance, the gradient
+/// law with no robust modification, measured velocity, no sensor model or actuator limit, RK4,
+/// adaptarm's own plant (an outside engine steps itself) and a log kept in memory (a streamed
+/// log is the engine's to write).
+pub(crate) fn plain_loop(s: &Scenario) -> bool {
+    s.plant.viscous.is_none()
         && s.plant.coulomb.is_none()
         && s.plant.payload.is_none()
         && s.plant.disturbance.is_none()
-        && s.controller.kind == ControllerKind::Kco89
         && s.adaptation.kind == LawKind::Gradient
         && s.adaptation.robust.as_ref().is_none_or(|r| r.leakage == LeakageKind::None && r.lower.is_none() && r.upper.is_none() && r.dead_zone.is_none())
         && s.observer.kind == VelocityKind::Measured
@@ -183,13 +183,20 @@ fn kco89_numbers(s: &Scenario) -> Option<Kco89Numbers> {
         && s.sensor.delay == 0
         && s.actuator.saturation.is_none()
         && s.actuator.rate_limit.is_none()
+        && s.sampling.integrator == IntegratorKind::Rk4
+        && s.plant.engine == PlantEngine::Adaptarm
+        && !s.output.stream
+}
+
+/// The numbers of `s` when it is a KCO89 run of the lane structure (see the module
+/// documentation), else `None`.
+fn kco89_numbers(s: &Scenario) -> Option<Kco89Numbers> {
+    let ok = s.robot.kind == RobotKind::Kco89
+        && s.model.parameterisation == Parameterisation::Standard
+        && s.controller.kind == ControllerKind::Kco89
         && s.trajectory.kind == TrajectoryKind::Kco89
         && s.sampling.mode == ModeKind::Continuous
-        && s.sampling.integrator == IntegratorKind::Rk4
-        // adaptarm's own plant (an outside engine steps itself), a log kept in memory (a streamed
-        // log is the engine's to write)
-        && s.plant.engine == PlantEngine::Adaptarm
-        && !s.output.stream;
+        && plain_loop(s);
     if !ok {
         return None;
     }

@@ -63,9 +63,9 @@ use nalgebra::DMatrix;
 
 use crate::closed_loop::{HostedRun, Integrator};
 use crate::error::SimError;
-use crate::lanes::Isa;
+use crate::lanes::{plain_loop, Isa};
 use crate::log::Run;
-use crate::registry::{each, gain_matrix, scaled_gain, ControllerKind, IntegratorKind, LawKind, LeakageKind, ModeKind, Parameterisation, PlantEngine, RobotKind, VelocityKind};
+use crate::registry::{each, gain_matrix, scaled_gain, ControllerKind, ModeKind, Parameterisation, RobotKind};
 use crate::robot::build_robot;
 use crate::runner::{build_loop, run_in_engine};
 use crate::scenario::Scenario;
@@ -85,26 +85,11 @@ struct SlotineLiNumbers {
 pub(crate) fn slotine_li_key(s: &Scenario) -> Option<String> {
     let ok = s.robot.kind == RobotKind::Urdf
         && matches!(s.model.parameterisation, Parameterisation::Standard | Parameterisation::Base)
-        && s.plant.viscous.is_none()
-        && s.plant.coulomb.is_none()
-        && s.plant.payload.is_none()
-        && s.plant.disturbance.is_none()
         && s.controller.kind == ControllerKind::SlotineLi
-        && s.adaptation.kind == LawKind::Gradient
         // a diagonal Gamma (a full one stays full when scaled)
         && s.adaptation.gamma.as_ref().is_some_and(|g| !matches!(g, crate::toml_reader::GainSpec::Full(_)))
-        && s.adaptation.robust.as_ref().is_none_or(|r| r.leakage == LeakageKind::None && r.lower.is_none() && r.upper.is_none() && r.dead_zone.is_none())
-        && s.observer.kind == VelocityKind::Measured
-        && s.sensor.quantisation.is_none()
-        && s.sensor.noise_std.is_none()
-        && s.sensor.velocity_noise_std.is_none()
-        && s.sensor.delay == 0
-        && s.actuator.saturation.is_none()
-        && s.actuator.rate_limit.is_none()
         && s.sampling.mode == ModeKind::Sampled
-        && s.sampling.integrator == IntegratorKind::Rk4
-        && s.plant.engine == PlantEngine::Adaptarm
-        && !s.output.stream;
+        && plain_loop(s);
     if !ok {
         return None;
     }

@@ -5,6 +5,8 @@
 //! with its partial log while its lane-mates go on; runs of another structure take the ordinary
 //! path.
 
+mod common;
+
 use std::path::Path;
 
 use adaptarm_sim::{load_scenario, run_batch, run_batch_with, run_in_engine, run_scenario, BatchOptions, Isa, Run, Scenario, SimError};
@@ -55,28 +57,13 @@ fn assert_same_run(lane: &Run, alone: &Run, what: &str) {
     assert_eq!(info, alone.info, "{what}: info");
 }
 
-/// The largest difference of two logs over every array, relative to `max(1, |engine value|)`.
-fn largest_difference(lane: &Run, engine: &Run, what: &str) -> f64 {
-    assert_eq!(lane.log.names(), engine.log.names(), "{what}: arrays");
-    let mut worst = 0.0f64;
-    for (a, b) in lane.log.series.iter().zip(&engine.log.series) {
-        assert_eq!(a.data.len(), b.data.len(), "{what}: {} rows", a.name);
-        for (k, (x, y)) in a.data.iter().zip(&b.data).enumerate() {
-            let d = (x - y).abs() / y.abs().max(1.0);
-            assert!(d.is_finite() || x.to_bits() == y.to_bits(), "{what}: {}[{k}] is {x:e} in the lane code, {y:e} in the engine", a.name);
-            worst = worst.max(if d.is_finite() { d } else { 0.0 });
-        }
-    }
-    worst
-}
-
 /// Every array to 1e-12 (relative to `max(1, |value|)`), and the same status and counts.
 fn assert_close_to_engine(lane: &Result<Run, SimError>, engine: &Result<Run, SimError>, what: &str) -> f64 {
     let (a, b) = match (lane, engine) {
         (Ok(a), Ok(b)) => (a, b),
         (a, b) => panic!("{what}: {:?} in the lane code, {:?} in the engine", a.as_ref().map(|_| ()), b.as_ref().map(|_| ())),
     };
-    let d = largest_difference(a, b, what);
+    let d = common::largest_difference(a, b, what);
     assert!(d <= 1e-12, "{what}: the lane code differs from the engine by {d:e}");
     let mut info = a.info.clone();
     info.lanes = b.info.lanes;

@@ -4,6 +4,8 @@
 //! stops as alone (the same error at the same time, the same partial log) while its lane-mates
 //! go on; runs of other structures take the ordinary path in the same batch.
 
+mod common;
+
 use std::path::Path;
 
 use adaptarm_sim::{load_scenario, run_batch_with, run_in_engine, run_scenario, BatchOptions, Isa, Run, Scenario, SimError};
@@ -69,21 +71,6 @@ fn varied(base: &Scenario, i: usize) -> Scenario {
     .unwrap()
 }
 
-/// The largest difference of two logs over every array, relative to `max(1, |engine value|)`.
-fn largest_difference(lane: &Run, engine: &Run, what: &str) -> f64 {
-    assert_eq!(lane.log.names(), engine.log.names(), "{what}: arrays");
-    let mut worst = 0.0f64;
-    for (a, b) in lane.log.series.iter().zip(&engine.log.series) {
-        assert_eq!(a.data.len(), b.data.len(), "{what}: {} rows", a.name);
-        for (k, (x, y)) in a.data.iter().zip(&b.data).enumerate() {
-            let d = (x - y).abs() / y.abs().max(1.0);
-            assert!(d.is_finite() || x.to_bits() == y.to_bits(), "{what}: {}[{k}] is {x:e} in lanes, {y:e} in the engine", a.name);
-            worst = worst.max(if d.is_finite() { d } else { 0.0 });
-        }
-    }
-    worst
-}
-
 /// Every array to 1e-12, the same info (but the lane width) and, for a stopped run, the same
 /// error at the same time with the same partial log.
 fn assert_close_to_engine(lane: &Result<Run, SimError>, engine: &Result<Run, SimError>, what: &str) -> f64 {
@@ -99,7 +86,7 @@ fn assert_close_to_engine(lane: &Result<Run, SimError>, engine: &Result<Run, Sim
         }
         (a, b) => panic!("{what}: {:?} in lanes, {:?} in the engine", a.as_ref().err().map(|e| e.to_string()), b.as_ref().err().map(|e| e.to_string())),
     };
-    let d = largest_difference(a, b, what);
+    let d = common::largest_difference(a, b, what);
     assert!(d <= 1e-12, "{what}: the lanes differ from the engine by {d:e}");
     let mut info = a.info.clone();
     info.lanes = b.info.lanes;

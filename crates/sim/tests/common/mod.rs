@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use adaptarm_control::{kco89_reference, Gradient, Kco89Controller};
 use adaptarm_dynamics::{Dynamics, Kco89Arm};
-use adaptarm_sim::{ArmPlant, ClosedLoop, Integrator, Mode, Settings, StrictPassivity};
+use adaptarm_sim::{ArmPlant, ClosedLoop, Integrator, Mode, Run, Settings, StrictPassivity};
 
 /// `Gamma^-1` of `Gamma = g I` (p x p), row-major.
 pub fn diag_inverse(g: f64, p: usize) -> Vec<f64> {
@@ -60,3 +60,20 @@ pub fn panda_like() -> Model {
     m
 }
 
+
+/// The largest difference of two runs' logs over every array, relative to
+/// `max(1, |engine value|)`; the same arrays and row counts, and a non-finite difference only
+/// where both hold the same bits (the lane tests compare a lane run with the engine's).
+pub fn largest_difference(lane: &Run, engine: &Run, what: &str) -> f64 {
+    assert_eq!(lane.log.names(), engine.log.names(), "{what}: arrays");
+    let mut worst = 0.0f64;
+    for (a, b) in lane.log.series.iter().zip(&engine.log.series) {
+        assert_eq!(a.data.len(), b.data.len(), "{what}: {} rows", a.name);
+        for (k, (x, y)) in a.data.iter().zip(&b.data).enumerate() {
+            let d = (x - y).abs() / y.abs().max(1.0);
+            assert!(d.is_finite() || x.to_bits() == y.to_bits(), "{what}: {}[{k}] is {x:e} in the lanes, {y:e} in the engine", a.name);
+            worst = worst.max(if d.is_finite() { d } else { 0.0 });
+        }
+    }
+    worst
+}
