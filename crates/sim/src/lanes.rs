@@ -43,7 +43,9 @@
 //! Kelly, Carelli & Ortega 1989, section 4.4 (the case); IEEE 754-2019, section 5.4; MuJoCo's
 //! `rollout` (many runs of one model); Intel's intrinsics guide for AVX-512F/AVX2.
 
+use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::OnceLock;
 
 use adaptarm_control::{kco89_reference, GainMatrix, Quintic, Trajectory};
 use adaptarm_dynamics::{Lanes, Real};
@@ -311,6 +313,49 @@ fn reference(sh: &Shared, t: f64) -> Ref {
     r
 }
 
+/// The reference at the three times of every RK4 step of a run's grid (`t`, `t + h/2`,
+/// `t + h`), in the order the kernel steps: a function of the time grid alone, so one table
+/// serves every lane group of a batch with that grid (the reference is the same in every
+/// run of the structure), instead of two `Quintic` evaluations per step in every group.
+/// Each entry is what the kernel evaluated itself before: the same times, computed with the
+/// same operations, and at a step's start the last step's end when the times have the same
+/// bits.
+struct ReferenceTable {
+    /// `[r(t), r(t + h/2), r(t + h)]` of RK4 step `k * substeps + j` (period `k`, sub-step `j`).
+    steps: Vec<[Ref; 3]>,
+}
+
+impl ReferenceTable {
+    /// The table of `periods` periods of `substeps` RK4 steps each, period `k` from `time(k)`
+    /// to `time(k + 1)` (as [`run_group`] steps them).
+    fn new(sh: &Shared, periods: usize, time: impl Fn(usize) -> f64) -> Self {
+        let m = sh.substeps;
+        let mut steps = Vec::with_capacity(periods * m);
+        let mut cache = RefCache::empty();
+        for k in 0..periods {
+            let (t0, t1) = (time(k), time(k + 1));
+            let h = (t1 - t0) / m as f64;
+            for j in 0..m {
+                // the times of `period` and `rk4_step`
+                let ta = t0 + j as f64 * h;
+                let tb = if j + 1 == m { t1 } else { t0 + (j + 1) as f64 * h };
+                let hs = tb - ta;
+                let r0 = cache.at(sh, ta);
+                let (r2, r1) = (reference(sh, ta + 0.5 * hs), reference(sh, ta + hs));
+                cache = RefCache { t: ta + hs, r: r1 };
+                steps.push([r0, r2, r1]);
+            }
+        }
+        ReferenceTable { steps }
+    }
+
+    /// The entries of period `k`.
+    #[inline(always)]
+    fn period(&self, k: usize, substeps: usize) -> &[[Ref; 3]] {
+        &self.steps[k * substeps..(k + 1) * substeps]
+    }
+}
+
 /// `0` where all four are finite, NaN where one is not (`x * 0` is `0` for finite `x`, NaN
 /// otherwise): the lanes' checks as arithmetic, one mask at the end of a period instead of one
 /// per check, and a tree of depth 3, so that the checks of a stage add one operation, not a
@@ -319,6 +364,18 @@ fn reference(sh: &Shared, t: f64) -> Ref {
 fn finite4<R: Real>(a: R, b: R, c: R, d: R) -> R {
     let z = R::zero();
     (a * z + b * z) + (c * z + d * z)
+}
+
+/// `0` where `x >= 0` is finite (or `-0`), infinite where `x < 0`, NaN where `x` is NaN or `+inf`
+/// (so those fail the check, as `sqrt(x)` made them fail before): `|x| - x` is `0` or at
+/// least twice the smallest subnormal (`9.9e-324`), which three products by `1e308` overflow.
+/// The check of `det H > 0` in multiplications rather than as `sqrt(det)` (NaN for `det < 0`):
+/// the square root and the stage's two divisions share one divider, which in 8 lanes is the
+/// slowest unit a stage uses.
+#[inline(always)]
+fn negative<R: Real>(x: R) -> R {
+    let big = R::splat(1e308);
+    ((x.abs() - x) * big) * big * big
 }
 
 /// The loop's right-hand side at `(t, x)` for every lane, with the engine's operations in its
@@ -375,11 +432,11 @@ fn derivative<R: Real>(p: &Params<R>, sh: &Shared, r: &Ref, x: &[R; DIM], dx: &m
     let cqd = [d * qd[1] * qd[1], -d * qd[0] * qd[0]];
     let rhs = [tau[0] - cqd[0], tau[1] - cqd[1]];
     let det = t1 * t2 - m12 * m12;
-    // det > 0 (theta1 > 0 is checked when the run joins a group): sqrt(det) is NaN for det < 0,
-    // and at det = 0 the divisions below make q'' infinite or NaN, which the state check at the
-    // end of the period catches (every later stage and the state carry it); one tree for every
-    // check of this stage, added to `chk` once
-    *chk += finite4(input_check, finite4(f1[0], f1[1], f2[0], f2[1]), finite4(tau[0], tau[1], det.sqrt(), R::zero()), R::zero());
+    // det > 0 (theta1 > 0 is checked when the run joins a group): `negative(det)` is infinite
+    // for det < 0, and at det = 0 the divisions below make q'' infinite or NaN, which the state
+    // check at the end of the period catches (every later stage and the state carry it); one
+    // tree for every check of this stage, added to `chk` once
+    *chk += finite4(input_check, finite4(f1[0], f1[1], f2[0], f2[1]), finite4(tau[0], tau[1], negative(det), R::zero()), R::zero());
     *row = RowOut { tau, v, m12 };
     dx[0] = qd[0];
     dx[1] = qd[1];
@@ -410,23 +467,20 @@ fn derivative<R: Real>(p: &Params<R>, sh: &Shared, r: &Ref, x: &[R; DIM], dx: &m
 /// One RK4 step of size `h` from `t` (`Rk4::step`); `chk` as in [`derivative`].
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn rk4_step<R: Real>(p: &Params<R>, sh: &Shared, t: f64, h: f64, x: &mut [R; DIM], chk: &mut R, row: &mut RowOut<R>, cache: &mut RefCache) {
+fn rk4_step<R: Real>(p: &Params<R>, sh: &Shared, h: f64, x: &mut [R; DIM], chk: &mut R, row: &mut RowOut<R>, refs: &[Ref; 3]) {
     let mut scratch = RowOut::zero();
     let (mut k1, mut k2, mut k3, mut k4, mut tmp) = ([R::zero(); DIM], [R::zero(); DIM], [R::zero(); DIM], [R::zero(); DIM], [R::zero(); DIM]);
     let h2 = 0.5 * h;
-    // the stages at t + h/2 share their reference; the one at t is the last step's at its end
-    // when that time has the same bits
-    let r0 = cache.at(sh, t);
-    let (r2, r1) = (reference(sh, t + h2), reference(sh, t + h));
-    *cache = RefCache { t: t + h, r: r1 };
-    derivative(p, sh, &r0, x, &mut k1, chk, row);
+    // the reference at t, t + h/2 (both middle stages) and t + h, from the table
+    let [r0, r2, r1] = refs;
+    derivative(p, sh, r0, x, &mut k1, chk, row);
     let (h2r, hr) = (R::splat(h2), R::splat(h));
     each_state!(i => { tmp[i] = x[i] + h2r * k1[i]; });
-    derivative(p, sh, &r2, &tmp, &mut k2, chk, &mut scratch);
+    derivative(p, sh, r2, &tmp, &mut k2, chk, &mut scratch);
     each_state!(i => { tmp[i] = x[i] + h2r * k2[i]; });
-    derivative(p, sh, &r2, &tmp, &mut k3, chk, &mut scratch);
+    derivative(p, sh, r2, &tmp, &mut k3, chk, &mut scratch);
     each_state!(i => { tmp[i] = x[i] + hr * k3[i]; });
-    derivative(p, sh, &r1, &tmp, &mut k4, chk, &mut scratch);
+    derivative(p, sh, r1, &tmp, &mut k4, chk, &mut scratch);
     let h6 = R::splat(h / 6.0);
     let two = R::splat(2.0);
     // (without monitors m stays 0: its derivative is never written)
@@ -436,7 +490,7 @@ fn rk4_step<R: Real>(p: &Params<R>, sh: &Shared, t: f64, h: f64, x: &mut [R; DIM
 /// One control period from `t0` to `t1` (the engine's `advance` with RK4 sub-steps); the lanes
 /// that passed every check and end finite and inside the bound.
 #[inline(always)]
-fn period<R: Real>(p: &Params<R>, sh: &Shared, t0: f64, t1: f64, x: &mut [R; DIM], row: &mut RowOut<R>, cache: &mut RefCache) -> R::Mask {
+fn period<R: Real>(p: &Params<R>, sh: &Shared, t0: f64, t1: f64, x: &mut [R; DIM], row: &mut RowOut<R>, refs: &[[Ref; 3]]) -> R::Mask {
     let mut scratch = RowOut::zero();
     let m = sh.substeps;
     let h = (t1 - t0) / m as f64;
@@ -444,7 +498,7 @@ fn period<R: Real>(p: &Params<R>, sh: &Shared, t0: f64, t1: f64, x: &mut [R; DIM
     for j in 0..m {
         let ta = t0 + j as f64 * h;
         let tb = if j + 1 == m { t1 } else { t0 + (j + 1) as f64 * h };
-        rk4_step(p, sh, ta, tb - ta, x, &mut chk, if j == 0 { &mut *row } else { &mut scratch }, cache);
+        rk4_step(p, sh, tb - ta, x, &mut chk, if j == 0 { &mut *row } else { &mut scratch }, &refs[j]);
     }
     // the engine's state check: every entry finite (a tree), max |q_i|, |q'_i| <= bound (NaN
     // compares false and is caught by the first)
@@ -455,54 +509,54 @@ fn period<R: Real>(p: &Params<R>, sh: &Shared, t0: f64, t1: f64, x: &mut [R; DIM
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn period_avx512(p: &Params<Lanes<8>>, sh: &Shared, t0: f64, t1: f64, x: &mut [Lanes<8>; DIM], row: &mut RowOut<Lanes<8>>, cache: &mut RefCache) -> <Lanes<8> as Real>::Mask {
-    period(p, sh, t0, t1, x, row, cache)
+fn period_avx512(p: &Params<Lanes<8>>, sh: &Shared, t0: f64, t1: f64, x: &mut [Lanes<8>; DIM], row: &mut RowOut<Lanes<8>>, refs: &[[Ref; 3]]) -> <Lanes<8> as Real>::Mask {
+    period(p, sh, t0, t1, x, row, refs)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn period_avx2(p: &Params<Lanes<4>>, sh: &Shared, t0: f64, t1: f64, x: &mut [Lanes<4>; DIM], row: &mut RowOut<Lanes<4>>, cache: &mut RefCache) -> <Lanes<4> as Real>::Mask {
-    period(p, sh, t0, t1, x, row, cache)
+fn period_avx2(p: &Params<Lanes<4>>, sh: &Shared, t0: f64, t1: f64, x: &mut [Lanes<4>; DIM], row: &mut RowOut<Lanes<4>>, refs: &[[Ref; 3]]) -> <Lanes<4> as Real>::Mask {
+    period(p, sh, t0, t1, x, row, refs)
 }
 
-fn period_scalar(p: &Params<f64>, sh: &Shared, t0: f64, t1: f64, x: &mut [f64; DIM], row: &mut RowOut<f64>, cache: &mut RefCache) -> bool {
-    period(p, sh, t0, t1, x, row, cache)
+fn period_scalar(p: &Params<f64>, sh: &Shared, t0: f64, t1: f64, x: &mut [f64; DIM], row: &mut RowOut<f64>, refs: &[[Ref; 3]]) -> bool {
+    period(p, sh, t0, t1, x, row, refs)
 }
 
 /// A lane width's period function (the dispatch target).
 trait LaneKernel: Real {
-    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>, cache: &mut RefCache) -> Self::Mask;
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> Self::Mask;
 }
 
 impl LaneKernel for Lanes<8> {
-    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>, cache: &mut RefCache) -> Self::Mask {
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> Self::Mask {
         #[cfg(target_arch = "x86_64")]
         {
             if std::is_x86_feature_detected!("avx512f") {
                 // SAFETY: the CPU has AVX-512F (checked just above)
-                return unsafe { period_avx512(p, sh, t0, t1, x, row, cache) };
+                return unsafe { period_avx512(p, sh, t0, t1, x, row, refs) };
             }
         }
-        period(p, sh, t0, t1, x, row, cache)
+        period(p, sh, t0, t1, x, row, refs)
     }
 }
 
 impl LaneKernel for Lanes<4> {
-    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>, cache: &mut RefCache) -> Self::Mask {
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> Self::Mask {
         #[cfg(target_arch = "x86_64")]
         {
             if std::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU has AVX2 (checked just above)
-                return unsafe { period_avx2(p, sh, t0, t1, x, row, cache) };
+                return unsafe { period_avx2(p, sh, t0, t1, x, row, refs) };
             }
         }
-        period(p, sh, t0, t1, x, row, cache)
+        period(p, sh, t0, t1, x, row, refs)
     }
 }
 
 impl LaneKernel for f64 {
-    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>, cache: &mut RefCache) -> bool {
-        period_scalar(p, sh, t0, t1, x, row, cache)
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> bool {
+        period_scalar(p, sh, t0, t1, x, row, refs)
     }
 }
 
@@ -515,7 +569,7 @@ struct Member {
 
 /// Steps the members (at most `R::LANES`, sharing a [`GroupKey`]) in lanes to the end; each
 /// result with its position in the batch.
-fn run_group<R: LaneKernel>(members: Vec<Member>) -> Vec<(usize, Result<Run, SimError>)> {
+fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTable>) -> Vec<(usize, Result<Run, SimError>)> {
     let w = R::LANES;
     debug_assert!(!members.is_empty() && members.len() <= w);
     let settings = members[0].host.settings().clone();
@@ -563,15 +617,16 @@ fn run_group<R: LaneKernel>(members: Vec<Member>) -> Vec<(usize, Result<Run, Sim
     let time = |k: usize| if k >= k_end { settings.duration } else { k as f64 * settings.period };
     let lane_state = |x: &[R; DIM], lane: usize| -> [f64; DIM] { std::array::from_fn(|i| x[i].lane(lane)) };
     let mut alive = slots.len();
-    let mut cache = RefCache::empty();
+    // (every group of a batch with this time grid shares the table)
+    let table = table.get_or_init(|| ReferenceTable::new(&sh, k_end, time));
     for k in 0..k_end {
         let t0 = time(k);
         let prev = x;
         let mut row = RowOut::zero();
-        // the reference at t_k for the row (the last step's at its end when the times agree)
-        let r_row = cache.at(&sh, t0);
-        cache = RefCache { t: t0, r: r_row };
-        let ok = R::period_fn(&p, &sh, t0, time(k + 1), &mut x, &mut row, &mut cache);
+        let refs = table.period(k, substeps);
+        // the reference at t_k for the row (the first step's at its start)
+        let r_row = refs[0][0];
+        let ok = R::period_fn(&p, &sh, t0, time(k + 1), &mut x, &mut row, refs);
         let logged = k % settings.decimation == 0;
         if !logged && !R::any(R::mask_not(ok)) {
             // nothing to log and every lane goes on: no per-lane work this period
@@ -649,14 +704,15 @@ fn host(s: &Scenario) -> Result<HostedRun, Result<Run, SimError>> {
 pub(crate) fn run_alone(s: &Scenario) -> Option<Result<Run, SimError>> {
     let numbers = kco89_numbers(s).filter(|n| n.theta[0] > 0.0)?;
     Some(match host(s) {
-        Ok(host) => run_group::<f64>(vec![Member { index: 0, host, numbers }]).pop().map_or_else(|| run_in_engine(s), |(_, r)| r),
+        Ok(host) => run_group::<f64>(vec![Member { index: 0, host, numbers }], &OnceLock::new()).pop().map_or_else(|| run_in_engine(s), |(_, r)| r),
         Err(result) => result,
     })
 }
 
 /// A unit of a batch's work: a lane group or one run alone.
 enum Job {
-    Group(Vec<(usize, Kco89Numbers)>),
+    /// A KCO89 lane group and its time grid.
+    Group(GroupKey, Vec<(usize, Kco89Numbers)>),
     /// A sampled Slotine-Li lane group ([`crate::lanes_slotine_li`]).
     SlotineLi(Vec<usize>),
     Alone(usize),
@@ -710,10 +766,12 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
         while end < keyed.len() && end - start < w && keyed[end].0 == keyed[start].0 {
             end += 1;
         }
-        jobs.push(Job::Group(keyed[start..end].iter().map(|(_, i, n)| (*i, *n)).collect()));
+        jobs.push(Job::Group(keyed[start].0, keyed[start..end].iter().map(|(_, i, n)| (*i, *n)).collect()));
         groups += 1;
         start = end;
     }
+    // one reference table per time grid, built by the first of its groups to run
+    let tables: BTreeMap<GroupKey, OnceLock<ReferenceTable>> = keyed.iter().map(|(key, ..)| (*key, OnceLock::new())).collect();
     let cancelled = || opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
     let finished = |count: usize| {
         if let Some(d) = opts.done {
@@ -729,7 +787,8 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
             let out = match job {
                 Job::Alone(i) => vec![(*i, run_in_engine(&scenarios[*i]))],
                 Job::SlotineLi(list) => crate::lanes_slotine_li::run_slotine_li_group(scenarios, list, isa),
-                Job::Group(list) => {
+                Job::Group(key, list) => {
+                    let table = &tables[key];
                     let mut out = Vec::new();
                     let mut members = Vec::with_capacity(list.len());
                     for (i, n) in list {
@@ -747,10 +806,10 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
                     }
                     if !members.is_empty() {
                         out.extend(match isa {
-                            Isa::Avx512 => run_group::<Lanes<8>>(members),
-                            Isa::Avx2 => run_group::<Lanes<4>>(members),
+                            Isa::Avx512 => run_group::<Lanes<8>>(members, table),
+                            Isa::Avx2 => run_group::<Lanes<4>>(members, table),
                             Isa::Scalar => {
-                                members.into_iter().flat_map(|m| run_group::<f64>(vec![m])).collect()
+                                members.into_iter().flat_map(|m| run_group::<f64>(vec![m], table)).collect()
                             }
                         });
                     }
@@ -766,4 +825,50 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
         ordered[i] = Some(r);
     }
     (ordered, BatchReport { runs: scenarios.len(), lane_runs, groups, isa })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn negative_is_zero_for_non_negative_and_infinite_for_negative_values() {
+        for x in [0.0, -0.0, 1e-320, 0.5, 1e300, f64::MAX] {
+            assert_eq!(negative(x), 0.0, "{x:e}");
+        }
+        // as sqrt(det) was, infinite det fails the check too (the lane goes to the engine)
+        assert!(negative(f64::INFINITY).is_nan());
+        for x in [-5e-324, -1e-310, -1e-300, -0.5, -1e300, f64::NEG_INFINITY] {
+            assert_eq!(negative(x), f64::INFINITY, "{x:e}");
+        }
+        assert!(negative(f64::NAN).is_nan());
+        // lane by lane the same
+        let l = Lanes::<4>([0.0, -5e-324, 2.0, f64::NAN]);
+        let n = negative(l);
+        assert_eq!((n.0[0], n.0[1], n.0[2]), (0.0, f64::INFINITY, 0.0));
+        assert!(n.0[3].is_nan());
+    }
+
+    #[test]
+    fn the_reference_table_holds_what_each_step_evaluates() {
+        // a grid whose sub-step ends do not all have the next start's bits (0.1 / 3)
+        let sh = Shared { trajectory: kco89_reference(), substeps: 3, monitors: false, sum_start: 0.0 };
+        let (periods, period, duration) = (40, 0.1, 3.95);
+        let time = |k: usize| if k >= periods { duration } else { k as f64 * period };
+        let table = ReferenceTable::new(&sh, periods, time);
+        assert_eq!(table.steps.len(), periods * 3);
+        let bits = |r: &Ref| [r.0, r.1, r.2].concat().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        for k in 0..periods {
+            let (t0, t1) = (time(k), time(k + 1));
+            let h = (t1 - t0) / 3.0;
+            for (j, entry) in table.period(k, 3).iter().enumerate() {
+                let ta = t0 + j as f64 * h;
+                let tb = if j == 2 { t1 } else { t0 + (j + 1) as f64 * h };
+                let hs = tb - ta;
+                for (r, t) in entry.iter().zip([ta, ta + 0.5 * hs, ta + hs]) {
+                    assert_eq!(bits(r), bits(&reference(&sh, t)), "period {k}, sub-step {j}, t = {t}");
+                }
+            }
+        }
+    }
 }
