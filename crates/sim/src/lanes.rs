@@ -166,6 +166,14 @@ struct GroupKey {
     monitors: bool,
 }
 
+impl GroupKey {
+    /// What the reference table depends on: duration, period and sub-steps (not the
+    /// decimation or the monitors).
+    fn grid(&self) -> (u64, u64, usize) {
+        (self.duration, self.period, self.substeps)
+    }
+}
+
 /// Whether the loop of `s` is one every lane structure can host, whatever its arm, controller,
 /// trajectory and mode: a plant without friction, payload change or disturbance, the gradient
 /// law with no robust modification, measured velocity, no sensor model or actuator limit, RK4,
@@ -334,12 +342,9 @@ impl ReferenceTable {
         let mut cache = RefCache::empty();
         for k in 0..periods {
             let (t0, t1) = (time(k), time(k + 1));
-            let h = (t1 - t0) / m as f64;
             for j in 0..m {
                 // the times of `period` and `rk4_step`
-                let ta = t0 + j as f64 * h;
-                let tb = if j + 1 == m { t1 } else { t0 + (j + 1) as f64 * h };
-                let hs = tb - ta;
+                let (ta, hs) = substep(t0, t1, m, j);
                 let r0 = cache.at(sh, ta);
                 let (r2, r1) = (reference(sh, ta + 0.5 * hs), reference(sh, ta + hs));
                 cache = RefCache { t: ta + hs, r: r1 };
@@ -354,6 +359,16 @@ impl ReferenceTable {
     fn period(&self, k: usize, substeps: usize) -> &[[Ref; 3]] {
         &self.steps[k * substeps..(k + 1) * substeps]
     }
+}
+
+/// The start and size of RK4 sub-step `j` of `m` in the period from `t0` to `t1` (the engine's
+/// `advance`: equal steps, the last ending exactly at `t1`).
+#[inline(always)]
+fn substep(t0: f64, t1: f64, m: usize, j: usize) -> (f64, f64) {
+    let h = (t1 - t0) / m as f64;
+    let ta = t0 + j as f64 * h;
+    let tb = if j + 1 == m { t1 } else { t0 + (j + 1) as f64 * h };
+    (ta, tb - ta)
 }
 
 /// `0` where all four are finite, NaN where one is not (`x * 0` is `0` for finite `x`, NaN
@@ -493,12 +508,10 @@ fn rk4_step<R: Real>(p: &Params<R>, sh: &Shared, h: f64, x: &mut [R; DIM], chk: 
 fn period<R: Real>(p: &Params<R>, sh: &Shared, t0: f64, t1: f64, x: &mut [R; DIM], row: &mut RowOut<R>, refs: &[[Ref; 3]]) -> R::Mask {
     let mut scratch = RowOut::zero();
     let m = sh.substeps;
-    let h = (t1 - t0) / m as f64;
     let mut chk = R::zero();
     for j in 0..m {
-        let ta = t0 + j as f64 * h;
-        let tb = if j + 1 == m { t1 } else { t0 + (j + 1) as f64 * h };
-        rk4_step(p, sh, tb - ta, x, &mut chk, if j == 0 { &mut *row } else { &mut scratch }, &refs[j]);
+        let (_, h) = substep(t0, t1, m, j);
+        rk4_step(p, sh, h, x, &mut chk, if j == 0 { &mut *row } else { &mut scratch }, &refs[j]);
     }
     // the engine's state check: every entry finite (a tree), max |q_i|, |q'_i| <= bound (NaN
     // compares false and is caught by the first)
@@ -771,7 +784,7 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
         start = end;
     }
     // one reference table per time grid, built by the first of its groups to run
-    let tables: BTreeMap<GroupKey, OnceLock<ReferenceTable>> = keyed.iter().map(|(key, ..)| (*key, OnceLock::new())).collect();
+    let tables: BTreeMap<(u64, u64, usize), OnceLock<ReferenceTable>> = keyed.iter().map(|(key, ..)| (key.grid(), OnceLock::new())).collect();
     let cancelled = || opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
     let finished = |count: usize| {
         if let Some(d) = opts.done {
@@ -788,7 +801,7 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
                 Job::Alone(i) => vec![(*i, run_in_engine(&scenarios[*i]))],
                 Job::SlotineLi(list) => crate::lanes_slotine_li::run_slotine_li_group(scenarios, list, isa),
                 Job::Group(key, list) => {
-                    let table = &tables[key];
+                    let table = &tables[&key.grid()];
                     let mut out = Vec::new();
                     let mut members = Vec::with_capacity(list.len());
                     for (i, n) in list {
