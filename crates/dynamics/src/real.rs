@@ -5,16 +5,18 @@
 //! one run per lane: every arithmetic operation acts on all lanes at once. Code written over
 //! [`Real`] is the same for `f64` and for lanes, instantiated for each. Today that is the KCO89
 //! loop of `adaptarm-sim`'s lane engine (the closed-form arm, the KCO89 signals and regressor, the
-//! gradient law and RK4, written with the `f64` engine's operations in its order); the public
-//! `f64` APIs of this crate are unchanged and not written over [`Real`].
+//! gradient law and RK4, in its own fused arithmetic) and the ABA and Slotine-Li regressor of
+//! the Panda lanes (aba_real.rs, regressor_real.rs); the public `f64` APIs of this crate are
+//! unchanged and not written over [`Real`].
 //!
 //! # Bit-identity
 //!
 //! Addition, subtraction, multiplication, division and square root are correctly rounded in IEEE
 //! 754, lane by lane as in scalar code, so a lane computes exactly what the `f64` instance computes
 //! from the same inputs, provided the operations are the same and in the same order (the generic
-//! code fixes both) and none is contracted into a fused multiply-add (Rust never contracts; the
-//! lane code calls no FMA). Functions the hardware does not provide correctly rounded are either
+//! code fixes both) and none is contracted into a fused multiply-add (Rust never contracts). A
+//! fused multiply-add written as one (the KCO89 lane kernel's, `adaptarm-sim`'s lanes.rs) is
+//! correctly rounded too, so it also gives the same bits for `f64` and in lanes. Functions the hardware does not provide correctly rounded are either
 //! taken lane by lane from the scalar libm (`tanh`), so they give the libm's bits, or computed by
 //! this module in the basic operations above with the same code for `f64` and for lanes
 //! (`sin_cos`), so that a lane gives the bits of the `f64` instance.

@@ -23,15 +23,18 @@
 //! The engine itself builds each run (its state, its log layout, its info) and computes its
 //! initial state, logs every row from the state at that row (with its own outputs at that
 //! point) and finishes the run (metrics, certificate) — see `closed_loop::HostedRun`. The lanes
-//! only integrate the state from one period to the next, with the engine's operations in the
-//! engine's order (the closed-form arm, the KCO89 signals, the regressor, the torque sum, the
-//! forward dynamics, the filter and law derivatives, the monitor rates, RK4's stages), so each
-//! lane's state is bit for bit the state of the same run alone in the lane code on `f64` (what
-//! [`crate::run_scenario`] runs for this structure; see the bit-identity rules of
-//! [`adaptarm_dynamics::real`]), and so is every logged array. One function differs from the
-//! engine's: `sin`/`cos` of the arm's angle are [`adaptarm_dynamics::real::sin_cos`] (vectorised,
-//! within 1 ulp of the libm's the engine calls), so a lane run and [`crate::run_in_engine`]'s run
-//! agree to 1e-12 (relative to `max(1, |x|)`) in every logged array, not bit for bit.
+//! only integrate the state from one period to the next: the engine's quantities (the KCO89
+//! signals, the regressor, the torque, the closed-form arm's forward dynamics, the filter and
+//! law derivatives, the monitor rates, RK4's stages) in the kernel's own arithmetic, each
+//! product-and-sum one fused multiply-add and the regressor's structural zeros left out (about
+//! 60 % of the engine's operations). Every operation is correctly rounded and the same for every
+//! width, so each lane's state is bit for bit the state of the same run alone in the lane code
+//! on `f64` (what [`crate::run_scenario`] runs for this structure; see the bit-identity rules of
+//! [`adaptarm_dynamics::real`]), and so is every logged array. Against the engine
+//! ([`crate::run_in_engine`]) the operations differ (the fused ones, and `sin`/`cos` of the
+//! arm's angle, which are [`adaptarm_dynamics::real::sin_cos`], vectorised, within 1 ulp of the
+//! libm's the engine calls), so the two agree to 1e-12 (relative to `max(1, |x|)`) in every
+//! logged array of a run that does not diverge, not bit for bit.
 //!
 //! A run whose step could fail or stop it (a non-finite or diverging state, a non-finite input
 //! of the arm or the controller, a singular inertia) is handed back to the engine at the start
@@ -236,8 +239,6 @@ struct Shared {
     trajectory: Quintic,
     substeps: usize,
     monitors: bool,
-    /// The first value of `f64`'s `Iterator::sum` (the engine's dot products start there).
-    sum_start: f64,
 }
 
 /// The length of the lane state `x = [q, q', w, theta^, m]`.
@@ -356,155 +357,211 @@ impl ReferenceTable {
     }
 }
 
-/// `0` where all four are finite, NaN where one is not (`x * 0` is `0` for finite `x`, NaN
-/// otherwise): the lanes' checks as arithmetic, one mask at the end of a period instead of one
-/// per check, and a tree of depth 3, so that the checks of a stage add one operation, not a
-/// chain of them, to the dependency chain of the period's `chk`.
-#[inline(always)]
-fn finite4<R: Real>(a: R, b: R, c: R, d: R) -> R {
-    let z = R::zero();
-    (a * z + b * z) + (c * z + d * z)
+/// `self * a + b` with one rounding (IEEE 754 `fusedMultiplyAdd`), lane by lane: correctly
+/// rounded, so the same bits for `f64` and in every lane. For [`Lanes`] it is the vector
+/// instruction itself (`_mm512_fmadd_pd`, `_mm256_fmadd_pd`), not a loop over the lanes: with
+/// a loop, the workspace's thin LTO let LLVM's SLP vectoriser split the kernel's lanes into
+/// 128- and 256-bit pieces (measured 2x slower than the kernel without fused operations).
+trait Fused: Real {
+    /// Only inside the lane kernel of its instruction set (see [`LaneKernel`]): for `Lanes<8>`
+    /// the CPU must have AVX-512F, for `Lanes<4>` AVX2 and FMA.
+    fn fma(self, a: Self, b: Self) -> Self;
 }
 
-/// `0` where `x >= 0` is finite (or `-0`), infinite where `x < 0`, NaN where `x` is NaN or `+inf`
-/// (so those fail the check, as `sqrt(x)` made them fail before): `|x| - x` is `0` or at
-/// least twice the smallest subnormal (`9.9e-324`), which three products by `1e308` overflow.
-/// The check of `det H > 0` in multiplications rather than as `sqrt(det)` (NaN for `det < 0`):
-/// the square root and the stage's two divisions share one divider, which in 8 lanes is the
-/// slowest unit a stage uses.
-#[inline(always)]
-fn negative<R: Real>(x: R) -> R {
-    let big = R::splat(1e308);
-    ((x.abs() - x) * big) * big * big
+impl Fused for f64 {
+    #[inline(always)]
+    fn fma(self, a: f64, b: f64) -> f64 {
+        // one instruction where compiled with the `fma` feature, else the libm's exact fma
+        f64::mul_add(self, a, b)
+    }
 }
 
-/// The loop's right-hand side at `(t, x)` for every lane, with the engine's operations in its
-/// order (`ControllerStack::continuous_outputs`, `ArmPlant::derivative` of the closed-form arm,
-/// `continuous_derivative`, the monitor rates). `chk` turns NaN in the lanes where one of the
-/// engine's checks would fail (a non-finite input of the controller or the arm, an inertia
-/// that is not positive definite).
+#[cfg(target_arch = "x86_64")]
+impl Fused for Lanes<8> {
+    #[inline(always)]
+    fn fma(self, a: Self, b: Self) -> Self {
+        use std::arch::x86_64::{__m512d, _mm512_fmadd_pd};
+        // SAFETY: [f64; 8] and __m512d have the same size and every bit pattern is valid for
+        // both; the instruction runs only where the CPU has AVX-512F (LaneKernel dispatches
+        // Lanes<8> to period_avx512 only then, and never calls the kernel otherwise)
+        unsafe {
+            let v = |l: Self| std::mem::transmute::<[f64; 8], __m512d>(l.0);
+            Lanes(std::mem::transmute::<__m512d, [f64; 8]>(_mm512_fmadd_pd(v(self), v(a), v(b))))
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Fused for Lanes<4> {
+    #[inline(always)]
+    fn fma(self, a: Self, b: Self) -> Self {
+        use std::arch::x86_64::{__m256d, _mm256_fmadd_pd};
+        // SAFETY: as for Lanes<8>, with AVX2 and FMA (period_avx2 only)
+        unsafe {
+            let v = |l: Self| std::mem::transmute::<[f64; 4], __m256d>(l.0);
+            Lanes(std::mem::transmute::<__m256d, [f64; 4]>(_mm256_fmadd_pd(v(self), v(a), v(b))))
+        }
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+impl<const N: usize> Fused for Lanes<N> {
+    #[inline(always)]
+    fn fma(self, a: Self, b: Self) -> Self {
+        Lanes(std::array::from_fn(|i| f64::mul_add(self.0[i], a.0[i], b.0[i])))
+    }
+}
+
+/// The per-lane numbers the kernel uses, derived once per period from [`Params`].
+#[derive(Clone, Copy)]
+struct Derived<R: Real> {
+    neg_k_v: [R; 2],
+    neg_k_p: [R; 2],
+    /// `K_v - lambda` (the filter's `-(lambda - K_v)`).
+    k_v_minus_lambda: [R; 2],
+    neg_lambda: R,
+    neg_gamma: [R; 4],
+    /// `theta_1 theta_2`, the constant part of `det H`.
+    t1t2: R,
+}
+
+impl<R: Real> Derived<R> {
+    #[inline(always)]
+    fn of(p: &Params<R>) -> Self {
+        Derived {
+            neg_k_v: [-p.k_v[0], -p.k_v[1]],
+            neg_k_p: [-p.k_p[0], -p.k_p[1]],
+            k_v_minus_lambda: [p.k_v[0] - p.lambda, p.k_v[1] - p.lambda],
+            neg_lambda: -p.lambda,
+            neg_gamma: [-p.gamma[0], -p.gamma[1], -p.gamma[2], -p.gamma[3]],
+            t1t2: p.theta[0] * p.theta[1],
+        }
+    }
+}
+
+/// The loop's right-hand side at `(t, x)` for every lane: the KCO89 signals, the regressor,
+/// the torque, the closed-form arm's forward dynamics, the filter and law derivatives and the
+/// monitor rates, each product-and-sum one fused multiply-add ([`Fused::fma`]) and the
+/// regressor's structural zeros left out: about 60 % of the engine's operations for the same
+/// quantities (a lane batch is bound by the throughput of its operations, one run by their
+/// chain). `chk` grows where `det H < 0` would make the engine's arm fail; every other failure
+/// of the engine's checks (a non-finite input of the controller or the arm) carries a NaN or an
+/// infinity into the state at the end of the period (the operations here are additions,
+/// multiplications and the divisions by `det H`, finite where the state is), which the
+/// period's state check catches.
+///
+/// # Math
+///
+/// ```text
+/// e = q - q_d,  e' = q' - q'_d,  v = w + e',  f1 = q''_d - K_v e' - K_p e,  f2 = q' - v = q'_d - w
+/// Y = [ f1_1  0     c f1_2 - s q'_2 f2_2   s f1_2 + c q'_2 f2_2 ]      (s, c of q_2 - q_1)
+///     [ 0     f1_2  c f1_1 + s q'_1 f2_1   s f1_1 - c q'_1 f2_1 ]
+/// tau = Y theta^,  H = [t1, m12; m12, t2],  m12 = t3 c + t4 s,  d = t4 c - t3 s
+/// q'' = H^-1 (tau - C q'),  C q' = (d q'_2^2, -d q'_1^2)                      (Cramer's rule)
+/// w' = -lambda w + (K_v - lambda) e' + K_p e,  theta^' = -Gamma Y^T v
+/// m' = (v^T Y (theta^ - theta), v^T v)                                        (the monitors)
+/// ```
+///
+/// Kelly, Carelli & Ortega 1989, eqs. 4.1-4.4 and 4.17 (the case of section 4.4).
 #[inline(always)]
-fn derivative<R: Real>(p: &Params<R>, sh: &Shared, r: &Ref, x: &[R; DIM], dx: &mut [R; DIM], chk: &mut R, row: &mut RowOut<R>) {
+#[allow(clippy::too_many_arguments)]
+fn derivative<R: Fused>(p: &Params<R>, g: &Derived<R>, sh: &Shared, r: &Ref, x: &[R; DIM], dx: &mut [R; DIM], chk: &mut R, row: &mut RowOut<R>) {
     let (q_ref, qd_ref, qdd_ref) = (r.0, r.1, r.2);
     let q = [x[0], x[1]];
     let qd = [x[2], x[3]];
     let w = [x[4], x[5]];
     let th = [x[6], x[7], x[8], x[9]];
-    let input_check = finite4(q[0], q[1], qd[0], qd[1]);
-    // KCO89 signals: v = w + e', f1 = q''_d - K_v e' - K_p e, f2 = q' - v (f3 = 0)
-    let mut e = [R::zero(); 2];
-    let mut ed = [R::zero(); 2];
-    let mut v = [R::zero(); 2];
-    let mut f1 = [R::zero(); 2];
-    let mut f2 = [R::zero(); 2];
-    for i in 0..2 {
-        e[i] = q[i] - R::splat(q_ref[i]);
-        ed[i] = qd[i] - R::splat(qd_ref[i]);
-        v[i] = w[i] + ed[i];
-        f1[i] = R::splat(qdd_ref[i]) - p.k_v[i] * ed[i] - p.k_p[i] * e[i];
-        f2[i] = qd[i] - v[i];
-    }
-    // Phi = Y(q, q', f2, f1), column-major 2 x 4 (Kco89Arm::regressor_rows)
+    let sig = |i: usize| {
+        let e = q[i] - R::splat(q_ref[i]);
+        let ed = qd[i] - R::splat(qd_ref[i]);
+        let f1 = g.neg_k_p[i].fma(e, g.neg_k_v[i].fma(ed, R::splat(qdd_ref[i])));
+        (e, ed, w[i] + ed, f1, R::splat(qd_ref[i]) - w[i])
+    };
+    let (e0, ed0, v0, f10, f20) = sig(0);
+    let (e1, ed1, v1, f11, f21) = sig(1);
+    let (e, ed, v, f1, f2) = ([e0, e1], [ed0, ed1], [v0, v1], [f10, f11], [f20, f21]);
+    // the regressor's third and fourth columns (the first two are f1 on the diagonal)
     let (s, c) = (q[1] - q[0]).sin_cos();
-    let zero = R::zero();
-    let phi = [
-        f1[0],
-        zero,
-        zero,
-        f1[1],
-        c * f1[1] - s * qd[1] * f2[1],
-        c * f1[0] + s * qd[0] * f2[0],
-        s * f1[1] + c * qd[1] * f2[1],
-        s * f1[0] - c * qd[0] * f2[0],
-    ];
-    // tau = Phi theta^ - K_D f3 (kco89_torque_sum; K_D = 0, f3 = 0)
-    let kd_f3 = -R::zero() * R::zero();
-    let mut tau = [kd_f3; 2];
-    for i in 0..2 {
-        for j in 0..4 {
-            tau[i] += phi[j * 2 + i] * th[j];
-        }
-    }
-    // the arm: H q'' = tau - C q' (closed form, Cramer's rule)
+    let u = [qd[0] * f2[0], qd[1] * f2[1]];
+    let y2 = [c.fma(f1[1], -(s * u[1])), c.fma(f1[0], s * u[0])];
+    let y3 = [s.fma(f1[1], c * u[1]), s.fma(f1[0], -(c * u[0]))];
+    // tau = Y theta^ (K_D = 0)
+    let tau = [y3[0].fma(th[3], y2[0].fma(th[2], f1[0] * th[0])), y3[1].fma(th[3], y2[1].fma(th[2], f1[1] * th[1]))];
+    // the arm
     let [t1, t2, t3, t4] = p.theta;
-    let m12 = t3 * c + t4 * s;
-    let d = -t3 * s + t4 * c;
-    let cqd = [d * qd[1] * qd[1], -d * qd[0] * qd[0]];
-    let rhs = [tau[0] - cqd[0], tau[1] - cqd[1]];
-    let det = t1 * t2 - m12 * m12;
-    // det > 0 (theta1 > 0 is checked when the run joins a group): `negative(det)` is infinite
-    // for det < 0, and at det = 0 the divisions below make q'' infinite or NaN, which the state
-    // check at the end of the period catches (every later stage and the state carry it); one
-    // tree for every check of this stage, added to `chk` once
-    *chk += finite4(input_check, finite4(f1[0], f1[1], f2[0], f2[1]), finite4(tau[0], tau[1], negative(det), R::zero()), R::zero());
+    let m12 = t3.fma(c, t4 * s);
+    let d = t4.fma(c, -(t3 * s));
+    let rhs = [(-(d * qd[1])).fma(qd[1], tau[0]), (d * qd[0]).fma(qd[0], tau[1])];
+    let det = (-m12).fma(m12, g.t1t2);
+    // |det| - det: 0 for finite det >= 0, positive for det < 0, NaN for NaN or +inf (theta1 > 0
+    // is checked when the run joins a group; det = 0 makes q'' infinite or NaN, which the state
+    // check catches)
+    *chk += det.abs() - det;
     *row = RowOut { tau, v, m12 };
     dx[0] = qd[0];
     dx[1] = qd[1];
-    dx[2] = (t2 * rhs[0] - m12 * rhs[1]) / det;
-    dx[3] = (t1 * rhs[1] - m12 * rhs[0]) / det;
-    // w' = -lambda w - (lambda - K_v) e' + K_p e
-    for i in 0..2 {
-        dx[4 + i] = -p.lambda * w[i] - (p.lambda - p.k_v[i]) * ed[i] + p.k_p[i] * e[i];
-    }
-    // theta^' = -Gamma Phi^T v (diagonal Gamma)
-    let sum0 = R::splat(sh.sum_start);
-    for j in 0..4 {
-        let dot = sum0 + phi[j * 2] * v[0] + phi[j * 2 + 1] * v[1];
-        dx[6 + j] = -p.gamma[j] * dot;
-    }
+    dx[2] = t2.fma(rhs[0], -(m12 * rhs[1])) / det;
+    dx[3] = t1.fma(rhs[1], -(m12 * rhs[0])) / det;
+    dx[4] = g.neg_lambda.fma(w[0], g.k_v_minus_lambda[0].fma(ed[0], p.k_p[0] * e[0]));
+    dx[5] = g.neg_lambda.fma(w[1], g.k_v_minus_lambda[1].fma(ed[1], p.k_p[1] * e[1]));
+    // Y^T v
+    let yv = [f1[0] * v[0], f1[1] * v[1], y2[0].fma(v[0], y2[1] * v[1]), y3[0].fma(v[0], y3[1] * v[1])];
+    dx[6] = g.neg_gamma[0] * yv[0];
+    dx[7] = g.neg_gamma[1] * yv[1];
+    dx[8] = g.neg_gamma[2] * yv[2];
+    dx[9] = g.neg_gamma[3] * yv[3];
     if sh.monitors {
-        // m' = (v^T Phi (theta^ - theta), v^T v)
-        let mut supply = R::zero();
-        for j in 0..4 {
-            let col_v = R::zero() + phi[j * 2] * v[0] + phi[j * 2 + 1] * v[1];
-            supply += (th[j] - p.theta_true[j]) * col_v;
-        }
-        dx[10] = supply;
-        dx[11] = sum0 + v[0] * v[0] + v[1] * v[1];
+        let dt = |j: usize| th[j] - p.theta_true[j];
+        dx[10] = dt(3).fma(yv[3], dt(2).fma(yv[2], dt(1).fma(yv[1], dt(0) * yv[0])));
+        dx[11] = v[0].fma(v[0], v[1] * v[1]);
     }
 }
 
-/// One RK4 step of size `h` from `t` (`Rk4::step`); `chk` as in [`derivative`].
+/// One RK4 step of size `h` (`Rk4::step`'s stages and weights, each update one fused
+/// multiply-add); `chk` as in [`derivative`].
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn rk4_step<R: Real>(p: &Params<R>, sh: &Shared, h: f64, x: &mut [R; DIM], chk: &mut R, row: &mut RowOut<R>, refs: &[Ref; 3]) {
+fn rk4_step<R: Fused>(p: &Params<R>, g: &Derived<R>, sh: &Shared, h: f64, x: &mut [R; DIM], chk: &mut R, row: &mut RowOut<R>, refs: &[Ref; 3]) {
     let mut scratch = RowOut::zero();
     let (mut k1, mut k2, mut k3, mut k4, mut tmp) = ([R::zero(); DIM], [R::zero(); DIM], [R::zero(); DIM], [R::zero(); DIM], [R::zero(); DIM]);
     let h2 = 0.5 * h;
     // the reference at t, t + h/2 (both middle stages) and t + h, from the table
     let [r0, r2, r1] = refs;
-    derivative(p, sh, r0, x, &mut k1, chk, row);
+    derivative(p, g, sh, r0, x, &mut k1, chk, row);
     let (h2r, hr) = (R::splat(h2), R::splat(h));
-    each_state!(i => { tmp[i] = x[i] + h2r * k1[i]; });
-    derivative(p, sh, r2, &tmp, &mut k2, chk, &mut scratch);
-    each_state!(i => { tmp[i] = x[i] + h2r * k2[i]; });
-    derivative(p, sh, r2, &tmp, &mut k3, chk, &mut scratch);
-    each_state!(i => { tmp[i] = x[i] + hr * k3[i]; });
-    derivative(p, sh, r1, &tmp, &mut k4, chk, &mut scratch);
+    each_state!(i => { tmp[i] = h2r.fma(k1[i], x[i]); });
+    derivative(p, g, sh, r2, &tmp, &mut k2, chk, &mut scratch);
+    each_state!(i => { tmp[i] = h2r.fma(k2[i], x[i]); });
+    derivative(p, g, sh, r2, &tmp, &mut k3, chk, &mut scratch);
+    each_state!(i => { tmp[i] = hr.fma(k3[i], x[i]); });
+    derivative(p, g, sh, r1, &tmp, &mut k4, chk, &mut scratch);
     let h6 = R::splat(h / 6.0);
     let two = R::splat(2.0);
     // (without monitors m stays 0: its derivative is never written)
-    each_state!(i => { x[i] += h6 * (k1[i] + two * (k2[i] + k3[i]) + k4[i]); });
+    each_state!(i => { x[i] = h6.fma(two.fma(k2[i] + k3[i], k1[i]) + k4[i], x[i]); });
 }
 
 /// One control period from `t0` to `t1` (the engine's `advance` with RK4 sub-steps); the lanes
 /// that passed every check and end finite and inside the bound.
 #[inline(always)]
-fn period<R: Real>(p: &Params<R>, sh: &Shared, t0: f64, t1: f64, x: &mut [R; DIM], row: &mut RowOut<R>, refs: &[[Ref; 3]]) -> R::Mask {
+fn period<R: Fused>(p: &Params<R>, sh: &Shared, t0: f64, t1: f64, x: &mut [R; DIM], row: &mut RowOut<R>, refs: &[[Ref; 3]]) -> R::Mask {
     let mut scratch = RowOut::zero();
+    let g = Derived::of(p);
     let m = sh.substeps;
     let h = (t1 - t0) / m as f64;
     let mut chk = R::zero();
     for j in 0..m {
         let ta = t0 + j as f64 * h;
         let tb = if j + 1 == m { t1 } else { t0 + (j + 1) as f64 * h };
-        rk4_step(p, sh, tb - ta, x, &mut chk, if j == 0 { &mut *row } else { &mut scratch }, &refs[j]);
+        rk4_step(p, &g, sh, tb - ta, x, &mut chk, if j == 0 { &mut *row } else { &mut scratch }, &refs[j]);
     }
-    // the engine's state check: every entry finite (a tree), max |q_i|, |q'_i| <= bound (NaN
-    // compares false and is caught by the first)
-    let finite = finite4(finite4(x[0], x[1], x[2], x[3]), finite4(x[4], x[5], x[6], x[7]), finite4(x[8], x[9], x[10], x[11]), chk);
+    // the engine's state check: every entry finite (their sum is finite only then, or infinite
+    // where finite entries near f64::MAX overflow it: such a lane goes to the engine, which
+    // redoes the step as alone would), max |q_i|, |q'_i| <= bound (NaN compares false and is
+    // caught by the first), and chk = 0 (no stage with det H < 0; NaN is not 0)
+    let sum = ((x[0] + x[1]) + (x[2] + x[3])) + ((x[4] + x[5]) + (x[6] + x[7])) + ((x[8] + x[9]) + (x[10] + x[11]));
     let outside = R::mask_or(R::mask_or(x[0].abs().gt(p.bound), x[1].abs().gt(p.bound)), R::mask_or(x[2].abs().gt(p.bound), x[3].abs().gt(p.bound)));
-    R::mask_and(finite.is_finite(), R::mask_not(outside))
+    R::mask_and(R::mask_and(sum.is_finite(), chk.eq_mask(R::zero())), R::mask_not(outside))
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -514,17 +571,19 @@ fn period_avx512(p: &Params<Lanes<8>>, sh: &Shared, t0: f64, t1: f64, x: &mut [L
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 fn period_avx2(p: &Params<Lanes<4>>, sh: &Shared, t0: f64, t1: f64, x: &mut [Lanes<4>; DIM], row: &mut RowOut<Lanes<4>>, refs: &[[Ref; 3]]) -> <Lanes<4> as Real>::Mask {
     period(p, sh, t0, t1, x, row, refs)
 }
 
-fn period_scalar(p: &Params<f64>, sh: &Shared, t0: f64, t1: f64, x: &mut [f64; DIM], row: &mut RowOut<f64>, refs: &[[Ref; 3]]) -> bool {
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma")]
+fn period_fma(p: &Params<f64>, sh: &Shared, t0: f64, t1: f64, x: &mut [f64; DIM], row: &mut RowOut<f64>, refs: &[[Ref; 3]]) -> bool {
     period(p, sh, t0, t1, x, row, refs)
 }
 
 /// A lane width's period function (the dispatch target).
-trait LaneKernel: Real {
+trait LaneKernel: Fused {
     fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> Self::Mask;
 }
 
@@ -537,7 +596,9 @@ impl LaneKernel for Lanes<8> {
                 return unsafe { period_avx512(p, sh, t0, t1, x, row, refs) };
             }
         }
-        period(p, sh, t0, t1, x, row, refs)
+        // without the instruction set (run_batch_with never asks for it then): every lane
+        // fails the period, so every run goes on in the engine
+        <Lanes<8> as Real>::mask_from_fn(|_| false)
     }
 }
 
@@ -545,18 +606,27 @@ impl LaneKernel for Lanes<4> {
     fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> Self::Mask {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU has AVX2 (checked just above)
+            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+                // SAFETY: the CPU has AVX2 and FMA (checked just above)
                 return unsafe { period_avx2(p, sh, t0, t1, x, row, refs) };
             }
         }
-        period(p, sh, t0, t1, x, row, refs)
+        // as for Lanes<8>
+        <Lanes<4> as Real>::mask_from_fn(|_| false)
     }
 }
 
 impl LaneKernel for f64 {
     fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> bool {
-        period_scalar(p, sh, t0, t1, x, row, refs)
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("fma") {
+                // SAFETY: the CPU has FMA (checked just above)
+                return unsafe { period_fma(p, sh, t0, t1, x, row, refs) };
+            }
+        }
+        // without the instruction, f64::mul_add is the libm's exact fma: the same bits, slower
+        period(p, sh, t0, t1, x, row, refs)
     }
 }
 
@@ -579,7 +649,7 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
         Integrator::Rk4 { substeps } => substeps,
         Integrator::Dop853 { .. } => 1,
     };
-    let sh = Shared { trajectory: kco89_reference(), substeps, monitors, sum_start: std::iter::empty::<f64>().sum() };
+    let sh = Shared { trajectory: kco89_reference(), substeps, monitors };
     let mut p = Params::<R> {
         theta: [R::zero(); 4],
         k_v: [R::zero(); 2],
@@ -831,28 +901,53 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
 mod tests {
     use super::*;
 
+    const XS: [f64; 8] = [0.1, -1.7, 0.0, -0.0, 1e300, f64::NAN, f64::INFINITY, 3.0];
+    const YS: [f64; 8] = [10.0, 0.4, -0.0, 3.0, 1e10, 1.0, 0.0, -2.5];
+    const ZS: [f64; 8] = [-1.0, 0.68, 0.0, -0.0, -1e308, 2.0, 1.0, 7.5];
+
+    /// Lane `i` of `got` has the bits of `f64::mul_add(XS[i], YS[i], ZS[i])` (NaN as NaN).
+    fn fused_bits(got: &[f64]) {
+        for (i, g) in got.iter().enumerate() {
+            let want = XS[i].mul_add(YS[i], ZS[i]);
+            assert!(g.to_bits() == want.to_bits() || g.is_nan() && want.is_nan(), "lane {i}: {g:e} against {want:e}");
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    fn fma8() -> Lanes<8> {
+        Fused::fma(Lanes(XS), Lanes(YS), Lanes(ZS))
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn fma4() -> Lanes<4> {
+        let four = |a: [f64; 8]| Lanes([a[0], a[1], a[2], a[3]]);
+        Fused::fma(four(XS), four(YS), four(ZS))
+    }
+
     #[test]
-    fn negative_is_zero_for_non_negative_and_infinite_for_negative_values() {
-        for x in [0.0, -0.0, 1e-320, 0.5, 1e300, f64::MAX] {
-            assert_eq!(negative(x), 0.0, "{x:e}");
+    fn the_fused_multiply_add_rounds_once_and_gives_the_scalar_bits_in_every_lane() {
+        // 0.1 * 10 - 1 is 2^-54 with one rounding, 0 when the product is rounded first
+        assert_eq!(Fused::fma(0.1, 10.0, -1.0), 2f64.powi(-54));
+        fused_bits(&std::array::from_fn::<f64, 8, _>(|i| Fused::fma(XS[i], YS[i], ZS[i])));
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU has AVX-512F
+                fused_bits(&unsafe { fma8() }.0);
+            }
+            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+                // SAFETY: the CPU has AVX2 and FMA
+                fused_bits(&unsafe { fma4() }.0);
+            }
         }
-        // as sqrt(det) was, infinite det fails the check too (the lane goes to the engine)
-        assert!(negative(f64::INFINITY).is_nan());
-        for x in [-5e-324, -1e-310, -1e-300, -0.5, -1e300, f64::NEG_INFINITY] {
-            assert_eq!(negative(x), f64::INFINITY, "{x:e}");
-        }
-        assert!(negative(f64::NAN).is_nan());
-        // lane by lane the same
-        let l = Lanes::<4>([0.0, -5e-324, 2.0, f64::NAN]);
-        let n = negative(l);
-        assert_eq!((n.0[0], n.0[1], n.0[2]), (0.0, f64::INFINITY, 0.0));
-        assert!(n.0[3].is_nan());
     }
 
     #[test]
     fn the_reference_table_holds_what_each_step_evaluates() {
         // a grid whose sub-step ends do not all have the next start's bits (0.1 / 3)
-        let sh = Shared { trajectory: kco89_reference(), substeps: 3, monitors: false, sum_start: 0.0 };
+        let sh = Shared { trajectory: kco89_reference(), substeps: 3, monitors: false };
         let (periods, period, duration) = (40, 0.1, 3.95);
         let time = |k: usize| if k >= periods { duration } else { k as f64 * period };
         let table = ReferenceTable::new(&sh, periods, time);
