@@ -9,7 +9,7 @@ use std::sync::{Arc, Mutex};
 use adaptarm_control::{kco89_reference, Gradient, Quintic, SlotineLi, Trajectory};
 use adaptarm_dynamics::{Dynamics, Kco89Arm};
 use adaptarm_sim::disturbance::Disturbance;
-use adaptarm_sim::{run_batch, run_scenario, ArmPlant, ClosedLoop, Integrator, Mode, Scenario, SimError, StrictPassivity, Tolerances};
+use adaptarm_sim::{run_batch, run_in_engine, run_scenario, ArmPlant, ClosedLoop, Integrator, Mode, Scenario, SimError, StrictPassivity, Tolerances};
 
 fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
@@ -225,7 +225,9 @@ fn a_payload_change_switches_the_plant_and_the_true_parameters() {
     let s = base.with_value("plant.payload", toml::Value::Table(toml::toml! { time = 1.5 parameters = [0.2, 0.06, 0.035, 0.025] })).unwrap();
     let run = run_scenario(&s).unwrap();
     assert_eq!(run.info.theta_true_final.as_deref(), Some(after.as_slice()));
-    let plain = run_scenario(&base).unwrap();
+    // the plain run in the engine, the path the payload run takes (run_scenario would take the
+    // lane code, whose fused arithmetic agrees with the engine to 1e-12, not bit for bit)
+    let plain = run_in_engine(&base).unwrap();
     let k = 1600; // t = 1.6 s
     let e = |r: &adaptarm_sim::Run| (r.log.get("q").unwrap().row(k)[0] - r.log.get("q_ref").unwrap().row(k)[0]).abs();
     let q_before: Vec<f64> = (0..1500).map(|k| run.log.get("q").unwrap().row(k)[0]).collect();
