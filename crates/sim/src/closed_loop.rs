@@ -1101,7 +1101,9 @@ impl Engine {
         } else {
             self.core.eval = Eval::PlantOnly;
         }
-        if let Some(p) = &self.progress {
+        if let (Some(p), 0) = (&self.progress, k0) {
+            // (a run resumed from the lanes at k0 > 0 was started there; starting again would
+            // show its counter going back to 0)
             p.start(k_end);
         }
         let ns = self.core.ns;
@@ -1253,10 +1255,17 @@ impl HostedRun {
             Err(e) => return Err(Err(e)),
         };
         engine.core.eval = Eval::Full;
-        if engine.settings.mode != Mode::Continuous || engine.core.initial_continuous(&mut engine.x).is_err() || engine.progress.is_some() {
+        if engine.settings.mode != Mode::Continuous || engine.core.initial_continuous(&mut engine.x).is_err() {
             return Err(engine.run());
         }
         Ok(HostedRun { engine })
+    }
+
+    /// The run's progress reporter, if it has one: the lane code reports each control step into
+    /// it and checks its cancel request, as the engine's loop does (a cancelled run is handed back
+    /// with [`HostedRun::resume`] at the step, where the engine stops it as it would alone).
+    pub(crate) fn progress(&self) -> Option<&Arc<RunProgress>> {
+        self.engine.progress.as_ref()
     }
 
     /// The engine of `sim` in sampled mode with a controller stack, for the sampled lanes

@@ -48,7 +48,7 @@
 
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
 use adaptarm_control::{kco89_reference, GainMatrix, Quintic, Trajectory};
 use adaptarm_dynamics::{Lanes, Real};
@@ -57,6 +57,7 @@ use rayon::prelude::*;
 use crate::closed_loop::{HostedRun, Integrator};
 use crate::error::SimError;
 use crate::log::Run;
+use crate::progress::RunProgress;
 use crate::registry::{each, gain_matrix, kco89_lambda, scaled_gain, ControllerKind, IntegratorKind, LawKind, LeakageKind, ModeKind, Parameterisation, PlantEngine, RobotKind, TrajectoryKind, VelocityKind};
 use crate::robot::build_robot;
 use crate::runner::{build_loop, run_in_engine};
@@ -702,7 +703,30 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
     let mut alive = slots.len();
     // (every group of a batch with this time grid shares the table)
     let table = table.get_or_init(|| ReferenceTable::new(&sh, k_end, time));
+    // the runs with a progress reporter (a single run with a progress bar): each control step
+    // reported and a cancel request checked before it, as in the engine's loop
+    let watched: Vec<(usize, Arc<RunProgress>)> = slots.iter().enumerate().filter_map(|(lane, m)| Some((lane, m.as_ref()?.host.progress()?.clone()))).collect();
+    for (_, pr) in &watched {
+        pr.start(k_end);
+    }
     for k in 0..k_end {
+        for (lane, pr) in &watched {
+            if slots[*lane].is_none() {
+                continue;
+            }
+            pr.set(k);
+            if pr.is_cancelled() {
+                // the engine stops it at this step as it would alone
+                if let Some(m) = slots[*lane].take() {
+                    out.push((m.index, m.host.resume(k, &lane_state(&x, *lane)[..dim], w)));
+                    alive -= 1;
+                    refill(&mut p, &mut x, &slots, *lane);
+                }
+            }
+        }
+        if alive == 0 {
+            break;
+        }
         let t0 = time(k);
         let prev = x;
         let mut row = RowOut::zero();
@@ -737,27 +761,7 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
                 let Some(m) = slots[lane].take() else { continue };
                 out.push((m.index, m.host.resume(k, &xi[..dim], w)));
                 alive -= 1;
-                // the lane now repeats a live lane's run, so it keeps computing ordinary numbers
-                if let Some(src) = (0..slots.len()).find(|&j| slots[j].is_some()) {
-                    for j in 0..4 {
-                        let (a, b, c) = (p.theta[j].lane(src), p.gamma[j].lane(src), p.theta_true[j].lane(src));
-                        p.theta[j].set_lane(lane, a);
-                        p.gamma[j].set_lane(lane, b);
-                        p.theta_true[j].set_lane(lane, c);
-                    }
-                    for i in 0..2 {
-                        let (a, b) = (p.k_v[i].lane(src), p.k_p[i].lane(src));
-                        p.k_v[i].set_lane(lane, a);
-                        p.k_p[i].set_lane(lane, b);
-                    }
-                    let (l, bd) = (p.lambda.lane(src), p.bound.lane(src));
-                    p.lambda.set_lane(lane, l);
-                    p.bound.set_lane(lane, bd);
-                    for i in 0..DIM {
-                        let v = x[i].lane(src);
-                        x[i].set_lane(lane, v);
-                    }
-                }
+                refill(&mut p, &mut x, &slots, lane);
             }
         }
         if alive == 0 {
@@ -773,20 +777,46 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
     out
 }
 
+/// Makes the freed `lane` repeat a live lane's run (numbers and state), so that it keeps
+/// computing ordinary numbers; nothing when no lane is live.
+fn refill<R: Real>(p: &mut Params<R>, x: &mut [R; DIM], slots: &[Option<Member>], lane: usize) {
+    let Some(src) = (0..slots.len()).find(|&j| slots[j].is_some()) else { return };
+    for j in 0..4 {
+        let (a, b, c) = (p.theta[j].lane(src), p.gamma[j].lane(src), p.theta_true[j].lane(src));
+        p.theta[j].set_lane(lane, a);
+        p.gamma[j].set_lane(lane, b);
+        p.theta_true[j].set_lane(lane, c);
+    }
+    for i in 0..2 {
+        let (a, b) = (p.k_v[i].lane(src), p.k_p[i].lane(src));
+        p.k_v[i].set_lane(lane, a);
+        p.k_p[i].set_lane(lane, b);
+    }
+    let (l, bd) = (p.lambda.lane(src), p.bound.lane(src));
+    p.lambda.set_lane(lane, l);
+    p.bound.set_lane(lane, bd);
+    for xi in x.iter_mut() {
+        let v = xi.lane(src);
+        xi.set_lane(lane, v);
+    }
+}
+
 /// The engine's run of scenario `s` hosted for the lanes, or its result when it cannot be (it
 /// does not build, or does not start: then it ran alone, as [`run_in_engine`] would).
-fn host(s: &Scenario) -> Result<HostedRun, Result<Run, SimError>> {
-    let cl = build_loop(s).map_err(Err)?;
+fn host(s: &Scenario, progress: Option<Arc<RunProgress>>) -> Result<HostedRun, Result<Run, SimError>> {
+    let mut cl = build_loop(s).map_err(Err)?;
+    cl.progress = progress;
     cl.validate().map_err(Err)?;
     let sim = cl.into_simulation().map_err(Err)?;
     HostedRun::new(sim)
 }
 
 /// Scenario `s` alone in the lane code on `f64` when it has the lane structure (bit for bit each
-/// lane of a batch with it; the engine's run to 1e-12), else `None`.
-pub(crate) fn run_alone(s: &Scenario) -> Option<Result<Run, SimError>> {
+/// lane of a batch with it; the engine's run to 1e-12), else `None`; with `progress`, each
+/// control step is reported into it and a cancel request stops the run as the engine does.
+pub(crate) fn run_alone(s: &Scenario, progress: Option<Arc<RunProgress>>) -> Option<Result<Run, SimError>> {
     let numbers = kco89_numbers(s).filter(|n| n.theta[0] > 0.0)?;
-    Some(match host(s) {
+    Some(match host(s, progress) {
         Ok(host) => run_group::<f64>(vec![Member { index: 0, host, numbers }], &OnceLock::new()).pop().map_or_else(|| run_in_engine(s), |(_, r)| r),
         Err(result) => result,
     })
@@ -875,7 +905,7 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
                     let mut out = Vec::new();
                     let mut members = Vec::with_capacity(list.len());
                     for (i, n) in list {
-                        match host(&scenarios[*i]) {
+                        match host(&scenarios[*i], None) {
                             // the lane code checks det H > 0 per step and theta1 > 0 here
                             Ok(host) if n.theta[0] > 0.0 && members.first().is_none_or(|m: &Member| m.host.monitors() == host.monitors()) => {
                                 members.push(Member { index: *i, host, numbers: *n })

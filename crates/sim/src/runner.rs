@@ -196,7 +196,7 @@ pub fn build_stack(s: &Scenario) -> Result<ControllerStack, SimError> {
 pub fn run_scenario(s: &Scenario) -> Result<Run, SimError> {
     // a run of the lane structure runs in the lane code on f64 (bit for bit the run in a lane
     // batch; the engine's run to 1e-12, its sin/cos being vectorisable ones: see crate::lanes)
-    if let Some(result) = crate::lanes::run_alone(s) {
+    if let Some(result) = crate::lanes::run_alone(s, None) {
         return result;
     }
     run_in_engine(s)
@@ -212,12 +212,16 @@ pub fn run_in_engine(s: &Scenario) -> Result<Run, SimError> {
 }
 
 /// [`run_scenario`], reporting the control steps done into `progress` as it runs (another thread
-/// may read it; see [`RunProgress`]).
+/// may read it; see [`RunProgress`]): the same run bit for bit (a run of the lane structure is
+/// stepped by the lane code here too).
 ///
 /// # Errors
 ///
 /// As [`run_scenario`].
 pub fn run_scenario_with_progress(s: &Scenario, progress: Arc<RunProgress>) -> Result<Run, SimError> {
+    if let Some(result) = crate::lanes::run_alone(s, Some(progress.clone())) {
+        return result;
+    }
     let mut cl = build_loop(s)?;
     cl.progress = Some(progress);
     cl.run()

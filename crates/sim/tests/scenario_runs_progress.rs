@@ -73,3 +73,19 @@ fn a_run_cancelled_before_it_starts_stops_at_once() {
         other => panic!("expected Cancelled at t = 0, got {other:?}"),
     }
 }
+
+/// With a progress reporter, a run is the same run bit for bit (a run of the lane structure is
+/// stepped by the lane code either way; the engine's path differs from it in the last bits).
+#[test]
+fn a_run_with_progress_is_the_run_without_bit_for_bit() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/kco89.toml");
+    let s = load_scenario(path).unwrap();
+    let plain = adaptarm_sim::run_scenario(&s).unwrap();
+    let watched = run_scenario_with_progress(&s, Arc::new(RunProgress::new())).unwrap();
+    assert_eq!(plain.log.names(), watched.log.names());
+    for (a, b) in plain.log.series.iter().zip(&watched.log.series) {
+        let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&a.data), bits(&b.data), "{}", a.name);
+    }
+    assert_eq!(plain.metrics, watched.metrics);
+}
