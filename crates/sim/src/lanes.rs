@@ -330,19 +330,29 @@ fn reference(sh: &Shared, t: f64) -> Ref {
 /// Each entry is what the kernel evaluated itself before: the same times, computed with the
 /// same operations, and at a step's start the last step's end when the times have the same
 /// bits.
+/// A run of more than [`TABLE_STEPS`] RK4 steps gets its table in pieces of that many steps as it
+/// goes (each group its own, built when it reaches them): the memory of a table stays bounded
+/// (2.4 MB) however long the run, and a long run starts at once.
 struct ReferenceTable {
-    /// `[r(t), r(t + h/2), r(t + h)]` of RK4 step `k * substeps + j` (period `k`, sub-step `j`).
+    /// The first period it holds.
+    first: usize,
+    /// `[r(t), r(t + h/2), r(t + h)]` of RK4 step `(k - first) * substeps + j` (period `k`,
+    /// sub-step `j`).
     steps: Vec<[Ref; 3]>,
 }
 
+/// The most RK4 steps in one [`ReferenceTable`] (144 bytes each).
+const TABLE_STEPS: usize = 1 << 14;
+
 impl ReferenceTable {
-    /// The table of `periods` periods of `substeps` RK4 steps each, period `k` from `time(k)`
-    /// to `time(k + 1)` (as [`run_group`] steps them).
-    fn new(sh: &Shared, periods: usize, time: impl Fn(usize) -> f64) -> Self {
+    /// The table of periods `first..end` of `substeps` RK4 steps each, period `k` from `time(k)`
+    /// to `time(k + 1)` (as [`run_group`] steps them). (A step's start that is the last step's
+    /// end is evaluated again at the table's first step: the same time, so the same bits.)
+    fn new(sh: &Shared, first: usize, end: usize, time: impl Fn(usize) -> f64) -> Self {
         let m = sh.substeps;
-        let mut steps = Vec::with_capacity(periods * m);
+        let mut steps = Vec::with_capacity((end - first) * m);
         let mut cache = RefCache::empty();
-        for k in 0..periods {
+        for k in first..end {
             let (t0, t1) = (time(k), time(k + 1));
             for j in 0..m {
                 // the times of `period` and `rk4_step`
@@ -353,13 +363,19 @@ impl ReferenceTable {
                 steps.push([r0, r2, r1]);
             }
         }
-        ReferenceTable { steps }
+        ReferenceTable { first, steps }
     }
 
-    /// The entries of period `k`.
+    /// Whether it holds period `k`'s entries.
+    fn holds(&self, k: usize, substeps: usize) -> bool {
+        k >= self.first && (k - self.first + 1) * substeps <= self.steps.len()
+    }
+
+    /// The entries of period `k` (one it holds).
     #[inline(always)]
     fn period(&self, k: usize, substeps: usize) -> &[[Ref; 3]] {
-        &self.steps[k * substeps..(k + 1) * substeps]
+        let i = k - self.first;
+        &self.steps[i * substeps..(i + 1) * substeps]
     }
 }
 
@@ -701,8 +717,11 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
     let time = |k: usize| if k >= k_end { settings.duration } else { k as f64 * settings.period };
     let lane_state = |x: &[R; DIM], lane: usize| -> [f64; DIM] { std::array::from_fn(|i| x[i].lane(lane)) };
     let mut alive = slots.len();
-    // (every group of a batch with this time grid shares the table)
-    let table = table.get_or_init(|| ReferenceTable::new(&sh, k_end, time));
+    // (every group of a batch with this time grid shares the table of a run of up to
+    // TABLE_STEPS steps; a longer run's group builds its own in pieces as it goes)
+    let shared = (k_end * substeps <= TABLE_STEPS).then(|| table.get_or_init(|| ReferenceTable::new(&sh, 0, k_end, time)));
+    let piece = (TABLE_STEPS / substeps).max(1);
+    let mut own: Option<ReferenceTable> = None;
     // the runs with a progress reporter (a single run with a progress bar): each control step
     // reported and a cancel request checked before it, as in the engine's loop
     let watched: Vec<(usize, Arc<RunProgress>)> = slots.iter().enumerate().filter_map(|(lane, m)| Some((lane, m.as_ref()?.host.progress()?.clone()))).collect();
@@ -730,6 +749,15 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
         let t0 = time(k);
         let prev = x;
         let mut row = RowOut::zero();
+        let table = match shared {
+            Some(t) => t,
+            None => {
+                if !own.as_ref().is_some_and(|t| t.holds(k, substeps)) {
+                    own = None;
+                }
+                &*own.get_or_insert_with(|| ReferenceTable::new(&sh, k, (k + piece).min(k_end), time))
+            }
+        };
         let refs = table.period(k, substeps);
         // the reference at t_k for the row (the first step's at its start)
         let r_row = refs[0][0];
@@ -993,7 +1021,7 @@ mod tests {
         let sh = Shared { trajectory: kco89_reference(), substeps: 3, monitors: false };
         let (periods, period, duration) = (40, 0.1, 3.95);
         let time = |k: usize| if k >= periods { duration } else { k as f64 * period };
-        let table = ReferenceTable::new(&sh, periods, time);
+        let table = ReferenceTable::new(&sh, 0, periods, time);
         assert_eq!(table.steps.len(), periods * 3);
         let bits = |r: &Ref| [r.0, r.1, r.2].concat().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
         for k in 0..periods {
@@ -1007,6 +1035,45 @@ mod tests {
                     assert_eq!(bits(r), bits(&reference(&sh, t)), "period {k}, sub-step {j}, t = {t}");
                 }
             }
+        }
+        // a table in pieces (a long run's) holds the whole table's entries, each piece only its own
+        for (first, end) in [(0, 7), (7, 13), (13, 40)] {
+            let piece = ReferenceTable::new(&sh, first, end, time);
+            for k in 0..periods {
+                assert_eq!(piece.holds(k, 3), (first..end).contains(&k), "piece {first}..{end}, period {k}");
+            }
+            for k in first..end {
+                for (a, b) in piece.period(k, 3).iter().flatten().zip(table.period(k, 3).iter().flatten()) {
+                    assert_eq!(bits(a), bits(b), "piece {first}..{end}, period {k}");
+                }
+            }
+        }
+    }
+
+    /// A run longer than one table's steps (its reference in pieces) is the run alone bit for bit
+    /// in a lane group, and the engine's run to 1e-12.
+    #[test]
+    fn a_run_longer_than_a_table_is_stepped_in_pieces_bit_for_bit() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/kco89.toml");
+        let base = crate::load_scenario(path).expect("kco89.toml");
+        // 20 s at 1 kHz: 20,000 steps, more than TABLE_STEPS
+        let long = base.with_values(&[("duration", toml::Value::Float(20.0)), ("output.decimation", toml::Value::Integer(50))]).expect("valid");
+        assert!(20_000 > TABLE_STEPS);
+        let (out, report) = run_batch_with(&[long.clone(), long.clone()], &BatchOptions { isa: Some(Isa::Scalar), ..BatchOptions::default() });
+        assert_eq!(report.lane_runs, 2);
+        let alone = crate::run_scenario(&long).expect("completes");
+        for r in out {
+            let r = r.expect("ran").expect("completes");
+            assert_eq!(r.log.len(), 401);
+            for (a, b) in r.log.series.iter().zip(&alone.log.series) {
+                assert!(a.data.iter().zip(&b.data).all(|(x, y)| x.to_bits() == y.to_bits()), "{}", a.name);
+            }
+        }
+        // and the engine's run to 1e-12 (the pieces hold the engine's reference)
+        let engine = crate::run_in_engine(&long).expect("completes");
+        for (a, b) in alone.log.series.iter().zip(&engine.log.series) {
+            let worst = a.data.iter().zip(&b.data).map(|(x, y)| (x - y).abs() / y.abs().max(1.0)).fold(0.0, f64::max);
+            assert!(worst < 1e-12, "{}: {worst:e}", a.name);
         }
     }
 }
