@@ -870,13 +870,20 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
         None => Isa::detect(),
     };
     let w = isa.width();
-    // group the lane runs by what they share, in input order within a group
-    let mut keyed: Vec<(GroupKey, usize, Kco89Numbers)> = Vec::new();
-    let mut jobs: Vec<Job> = Vec::new();
-    let mut slotine_li = Vec::new();
-    for (i, s) in scenarios.iter().enumerate() {
-        match (!opts.no_lanes).then(|| kco89_numbers(s)).flatten() {
-            Some(n) => {
+    // which structure each run has, over all cores (it builds each KCO89 run's arm: on one
+    // thread, this pass was a serial part of a batch of short runs)
+    enum Class {
+        Kco89(GroupKey, Kco89Numbers),
+        SlotineLi(String),
+        Alone,
+    }
+    let classes: Vec<Class> = scenarios
+        .par_iter()
+        .map(|s| {
+            if opts.no_lanes {
+                return Class::Alone;
+            }
+            if let Some(n) = kco89_numbers(s) {
                 let key = GroupKey {
                     duration: s.duration.to_bits(),
                     period: s.sampling.period.to_bits(),
@@ -884,13 +891,21 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
                     decimation: s.output.decimation,
                     monitors: s.output.monitors,
                 };
-                keyed.push((key, i, n));
+                return Class::Kco89(key, n);
             }
             // the sampled Slotine-Li structure on a URDF arm, else alone
-            None => match (!opts.no_lanes).then(|| crate::lanes_slotine_li::slotine_li_key(s)).flatten() {
-                Some(key) => slotine_li.push((key, i)),
-                None => jobs.push(Job::Alone(i)),
-            },
+            crate::lanes_slotine_li::slotine_li_key(s).map_or(Class::Alone, Class::SlotineLi)
+        })
+        .collect();
+    // group the lane runs by what they share, in input order within a group
+    let mut keyed: Vec<(GroupKey, usize, Kco89Numbers)> = Vec::new();
+    let mut jobs: Vec<Job> = Vec::new();
+    let mut slotine_li = Vec::new();
+    for (i, class) in classes.into_iter().enumerate() {
+        match class {
+            Class::Kco89(key, n) => keyed.push((key, i, n)),
+            Class::SlotineLi(key) => slotine_li.push((key, i)),
+            Class::Alone => jobs.push(Job::Alone(i)),
         }
     }
     let slotine_li_runs = slotine_li.len();
