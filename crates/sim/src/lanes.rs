@@ -330,6 +330,7 @@ fn reference(sh: &Shared, t: f64) -> Ref {
 /// Each entry is what the kernel evaluated itself before: the same times, computed with the
 /// same operations, and at a step's start the last step's end when the times have the same
 /// bits.
+///
 /// A run of more than [`TABLE_STEPS`] RK4 steps gets its table in pieces of that many steps as it
 /// goes (each group its own, built when it reaches them): the memory of a table stays bounded
 /// (2.4 MB) however long the run, and a long run starts at once.
