@@ -717,7 +717,6 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
     let k_end = slots[0].as_ref().map_or(0, |m| m.host.periods());
     let time = |k: usize| if k >= k_end { settings.duration } else { k as f64 * settings.period };
     let lane_state = |x: &[R; DIM], lane: usize| -> [f64; DIM] { std::array::from_fn(|i| x[i].lane(lane)) };
-    let mut alive = slots.len();
     // (every group of a batch with this time grid shares the table of a run of up to
     // TABLE_STEPS steps; a longer run's group builds its own in pieces as it goes)
     let shared = (k_end * substeps <= TABLE_STEPS).then(|| table.get_or_init(|| ReferenceTable::new(&sh, 0, k_end, time)));
@@ -737,14 +736,11 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
             pr.set(k);
             if pr.is_cancelled() {
                 // the engine stops it at this step as it would alone
-                if let Some(m) = slots[*lane].take() {
-                    out.push((m.index, m.host.resume(k, &lane_state(&x, *lane)[..dim], w)));
-                    alive -= 1;
-                    refill(&mut p, &mut x, &slots, *lane);
-                }
+                let xi = lane_state(&x, *lane);
+                out.extend(hand_back(&mut slots, &mut p, &mut x, *lane, k, &xi[..dim], w));
             }
         }
-        if alive == 0 {
+        if slots.iter().all(Option::is_none) {
             break;
         }
         let t0 = time(k);
@@ -787,13 +783,10 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
             };
             if !R::mask_lane(ok, lane) || !log_ok {
                 // the engine redoes this step alone and ends the run as it would alone
-                let Some(m) = slots[lane].take() else { continue };
-                out.push((m.index, m.host.resume(k, &xi[..dim], w)));
-                alive -= 1;
-                refill(&mut p, &mut x, &slots, lane);
+                out.extend(hand_back(&mut slots, &mut p, &mut x, lane, k, &xi[..dim], w));
             }
         }
-        if alive == 0 {
+        if slots.iter().all(Option::is_none) {
             break;
         }
     }
@@ -806,10 +799,14 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
     out
 }
 
-/// Makes the freed `lane` repeat a live lane's run (numbers and state), so that it keeps
-/// computing ordinary numbers; nothing when no lane is live.
-fn refill<R: Real>(p: &mut Params<R>, x: &mut [R; DIM], slots: &[Option<Member>], lane: usize) {
-    let Some(src) = (0..slots.len()).find(|&j| slots[j].is_some()) else { return };
+/// Hands the run in `lane` back to the engine at step `k`, with its state `xi` at that step's
+/// start (the engine redoes the step alone, or stops the run there, as it would alone): its
+/// result with its position in the batch, `None` when the lane holds no run. The freed lane then
+/// repeats a live lane's run (numbers and state), so that it keeps computing ordinary numbers.
+fn hand_back<R: Real>(slots: &mut [Option<Member>], p: &mut Params<R>, x: &mut [R; DIM], lane: usize, k: usize, xi: &[f64], w: usize) -> Option<(usize, Result<Run, SimError>)> {
+    let m = slots[lane].take()?;
+    let result = (m.index, m.host.resume(k, xi, w));
+    let Some(src) = (0..slots.len()).find(|&j| slots[j].is_some()) else { return Some(result) };
     for j in 0..4 {
         let (a, b, c) = (p.theta[j].lane(src), p.gamma[j].lane(src), p.theta_true[j].lane(src));
         p.theta[j].set_lane(lane, a);
@@ -824,10 +821,11 @@ fn refill<R: Real>(p: &mut Params<R>, x: &mut [R; DIM], slots: &[Option<Member>]
     let (l, bd) = (p.lambda.lane(src), p.bound.lane(src));
     p.lambda.set_lane(lane, l);
     p.bound.set_lane(lane, bd);
-    for xi in x.iter_mut() {
-        let v = xi.lane(src);
-        xi.set_lane(lane, v);
+    for xj in x.iter_mut() {
+        let v = xj.lane(src);
+        xj.set_lane(lane, v);
     }
+    Some(result)
 }
 
 /// The engine's run of scenario `s` hosted for the lanes, or its result when it cannot be (it
