@@ -1072,7 +1072,9 @@ mod tests {
         let base = crate::load_scenario(path).expect("kco89.toml");
         // 20 s at 1 kHz: 20,000 steps, more than TABLE_STEPS
         let long = base.with_values(&[("duration", toml::Value::Float(20.0)), ("output.decimation", toml::Value::Integer(50))]).expect("valid");
-        assert!(20_000 > TABLE_STEPS);
+        // the scenario's RK4 steps (its periods times its sub-steps), not a literal
+        let steps = (long.duration / long.sampling.period).round() as usize * long.sampling.substeps.unwrap_or(1);
+        assert!(steps > TABLE_STEPS, "{steps} steps");
         let (out, report) = run_batch_with(&[long.clone(), long.clone()], &BatchOptions { isa: Some(Isa::Scalar), ..BatchOptions::default() });
         assert_eq!(report.lane_runs, 2);
         let alone = crate::run_scenario(&long).expect("completes");
