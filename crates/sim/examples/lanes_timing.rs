@@ -27,9 +27,13 @@ fn cpu_seconds() -> f64 {
 fn fastest_cpu(reps: usize, mut f: impl FnMut()) -> (f64, f64) {
     (0..reps)
         .map(|_| {
-            let (t, c) = (Instant::now(), cpu_seconds());
+            // (the CPU time read first: reading /proc takes tens of microseconds, which would
+            // be counted in a short call's wall time)
+            let c = cpu_seconds();
+            let t = Instant::now();
             f();
-            (t.elapsed().as_secs_f64(), cpu_seconds() - c)
+            let wall = t.elapsed().as_secs_f64();
+            (wall, cpu_seconds() - c)
         })
         .fold((f64::INFINITY, f64::NAN), |a, b| if b.0 < a.0 { b } else { a })
 }
@@ -59,12 +63,14 @@ fn main() {
     println!("cores: {}, best ISA: {:?}", std::thread::available_parallelism().map_or(1, |n| n.get()), Isa::detect());
     let only = std::env::args().nth(3);
     for isa in [Isa::Avx512, Isa::Avx2, Isa::Scalar].into_iter().filter(|i| i.available() && only.as_deref().is_none_or(|o| o == i.name())) {
+        let mut siblings = 0;
         let (t, cpu) = fastest_cpu(reps, || {
             let (out, report) = run_batch_with(&scenarios, &BatchOptions { isa: Some(isa), ..BatchOptions::default() });
             assert_eq!(report.lane_runs, runs);
             assert!(out.iter().all(|r| matches!(r, Some(Ok(_)))));
+            siblings = report.siblings;
         });
-        println!("batch of {runs} KCO89 runs in lanes ({}): {:.3} s, {:.3e} plant steps/s; {:.3} CPU s, {:.3e} plant steps per CPU second", isa.name(), t, steps / t, cpu, steps / cpu);
+        println!("batch of {runs} KCO89 runs in lanes ({}, {siblings} siblings): {:.3} s, {:.3e} plant steps/s; {:.3} CPU s, {:.3e} plant steps per CPU second", isa.name(), t, steps / t, cpu, steps / cpu);
     }
     if only.as_deref() == Some("one") {
         let one = [base.clone()];
@@ -96,16 +102,21 @@ fn main() {
     println!("batch of {runs} KCO89 runs alone (no lanes): {:.3} s, {:.3e} plant steps/s; {:.3} CPU s, {:.3e} plant steps per CPU second", t, steps / t, cpu, steps / cpu);
     // one run, monitors on, every row logged
     let one = [base.clone()];
-    let t_lane = fastest(50 * reps, || {
-        let (out, _) = run_batch_with(&one, &BatchOptions { isa: Some(Isa::Scalar), ..BatchOptions::default() });
-        assert!(matches!(out[0], Some(Ok(_))));
-    });
+    // the lane code and the floor in turn, the fastest of each: the machine's speed changes
+    // within seconds, and timing one after the other would compare different speeds
+    let mut log = Vec::with_capacity(2001 * floor::ROW);
+    let (mut t_lane, mut t_floor) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..50 * reps {
+        t_lane = t_lane.min(fastest(1, || {
+            let (out, _) = run_batch_with(&one, &BatchOptions { isa: Some(Isa::Scalar), ..BatchOptions::default() });
+            assert!(matches!(out[0], Some(Ok(_))));
+        }));
+        t_floor = t_floor.min(fastest(4, || {
+            std::hint::black_box(floor::run(&floor::Gains::paper(), &mut log));
+        }));
+    }
     let t_engine = fastest(50 * reps, || {
         run_in_engine(&base).expect("completes");
-    });
-    let mut log = Vec::with_capacity(2001 * floor::ROW);
-    let t_floor = fastest(200 * reps, || {
-        std::hint::black_box(floor::run(&floor::Gains::paper(), &mut log));
     });
     println!("one KCO89 run (2 s, 1 kHz, monitors on, every row): lane code {:.3} ms, engine {:.3} ms, floor {:.3} ms; lane code / floor {:.2}", t_lane * 1e3, t_engine * 1e3, t_floor * 1e3, t_lane / t_floor);
 }

@@ -1244,6 +1244,138 @@ impl Engine {
 /// goes on, so the run ends (or stops) exactly as it would alone.
 pub(crate) struct HostedRun {
     engine: Engine,
+    /// The rows given by [`HostedRun::log_row_given`] not yet in the log.
+    rows: RowStager,
+}
+
+/// The rows given by the lane code not yet in a run's log, each row's values in the order of
+/// `columns`; [`RowStager::flush`] moves them into the log's arrays. Appending a whole row to
+/// one buffer, and to each array a block of rows at a time, costs less than a push into each of
+/// the row's twenty-odd arrays per row.
+#[derive(Clone, Default)]
+struct RowStager {
+    staged: Vec<f64>,
+    /// The arrays of a row in the order of its values, with their widths (empty until set).
+    columns: Vec<(Channel, usize)>,
+    /// The number of values in a row.
+    width: usize,
+}
+
+/// The arrays of a row given by the lane code ([`HostedRun::log_row_given`]), in the order of its
+/// values: the order of the engine's `log_row`.
+fn given_columns(e: &Engine) -> Vec<(Channel, usize)> {
+    let (ch, c) = (&e.channels, &e.core);
+    let xp = &e.x[..c.ns];
+    let mut columns = vec![(ch.t, 1), (ch.q, c.plant.positions(xp).len()), (ch.qd, c.plant.velocities(xp).len())];
+    columns.extend(ch.controller.iter().copied().zip(e.controller_widths.iter().copied()));
+    if let Some(mc) = &ch.monitors {
+        columns.extend([mc.h2_supply, mc.h1_supply, mc.v_norm2, mc.storage, mc.h_min_eig].map(|m| (m, 1)));
+        columns.extend(ch.lyapunov.filter(|_| c.gain_inverse.is_some()).map(|li| (li, 1)));
+    }
+    columns
+}
+
+/// A run of the lane code that shares everything but its numbers with a [`HostedRun`] (its
+/// template, see [`HostedRun::sibling`]) and has no engine of its own: a lane group builds one
+/// engine, not one per run (building an engine was about a fifth of a batch of short runs). It
+/// logs its rows into a log of the template's layout and finishes with the template's info and
+/// settings; a sibling that the lane code cannot take to its end gets an engine of its own then,
+/// built from its scenario, which adopts its rows ([`HostedRun::adopt`]) and goes on.
+pub(crate) struct Sibling {
+    log: RunLog,
+    rows: RowStager,
+    /// Joints, and the controller's logged values per row.
+    n: usize,
+    controller_width: usize,
+    info: RunInfo,
+    settings: Settings,
+    /// The integrated state at the start: the template's, which depends on none of the
+    /// numbers a sibling has of its own.
+    x0: Vec<f64>,
+}
+
+impl Sibling {
+    /// The integrated state at the start.
+    pub(crate) fn state(&self) -> &[f64] {
+        &self.x0
+    }
+
+    /// Logs the row of time `t` from the state `x = [q, q', ...]` with the controller's logged
+    /// values `controller_row` (as [`HostedRun::log_row_given`] without monitors).
+    pub(crate) fn log_row_given(&mut self, t: f64, x: &[f64], controller_row: &[f64]) {
+        debug_assert_eq!(controller_row.len(), self.controller_width);
+        let row = &mut self.rows.staged;
+        row.push(t);
+        row.extend_from_slice(&x[..2 * self.n]);
+        row.extend_from_slice(controller_row);
+        if self.rows.full() {
+            self.rows.flush(&mut self.log);
+        }
+    }
+
+    /// The run's settings (the template's).
+    pub(crate) fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// Finishes the run at its last step `k_end`, every row logged, as [`HostedRun::complete`]
+    /// does.
+    pub(crate) fn complete(mut self, k_end: usize, lanes: usize) -> Run {
+        self.rows.flush(&mut self.log);
+        let substeps = match self.settings.integrator {
+            Integrator::Rk4 { substeps } => substeps as u64,
+            Integrator::Dop853 { .. } => 0,
+        };
+        let mut info = self.info;
+        info.status = RunStatus::Completed;
+        info.lanes = lanes;
+        info.control_steps = k_end as u64;
+        info.plant_steps = k_end as u64 * substeps;
+        info.evaluations = 4 * k_end as u64 * substeps + 1;
+        let mut run = Run { info, log: self.log, metrics: None, cooperative_metrics: None, certificate: None };
+        run.metrics = compute_metrics(&run, self.settings.metrics).ok();
+        run
+    }
+}
+
+/// The rows [`RowStager`] holds before it moves them into the log.
+const STAGED_ROWS: usize = 64;
+
+impl RowStager {
+    /// Sets the arrays of a row (in the order of its values) and makes room for its rows.
+    fn set_columns(&mut self, columns: Vec<(Channel, usize)>) {
+        self.width = columns.iter().map(|(_, w)| w).sum();
+        self.columns = columns;
+        self.staged.reserve_exact(STAGED_ROWS * self.width);
+    }
+
+    /// Whether a block of rows is staged (then flush).
+    fn full(&self) -> bool {
+        self.staged.len() >= STAGED_ROWS * self.width
+    }
+
+    /// Moves the staged rows into `log`'s arrays, each array's values of all of them at once.
+    fn flush(&mut self, log: &mut RunLog) {
+        let width = self.width;
+        if self.staged.is_empty() {
+            return;
+        }
+        let rows = self.staged.len() / width;
+        let mut offset = 0;
+        for &(chan, w) in &self.columns {
+            let rows_of = self.staged.chunks_exact(width);
+            if w == 1 {
+                log.put_column(chan, rows_of.map(|r| r[offset]));
+            } else {
+                log.reserve(chan, rows * w);
+                for r in rows_of {
+                    log.put(chan, &r[offset..offset + w]);
+                }
+            }
+            offset += w;
+        }
+        self.staged.clear();
+    }
 }
 
 impl HostedRun {
@@ -1258,7 +1390,7 @@ impl HostedRun {
         if engine.settings.mode != Mode::Continuous || engine.core.initial_continuous(&mut engine.x).is_err() {
             return Err(engine.run());
         }
-        Ok(HostedRun { engine })
+        Ok(HostedRun { engine, rows: RowStager::default() })
     }
 
     /// The run's progress reporter, if it has one: the lane code reports each control step into
@@ -1279,7 +1411,7 @@ impl HostedRun {
         if engine.settings.mode != Mode::Sampled || engine.core.ctrl.as_stack().is_none() || engine.progress.is_some() || engine.stream.is_some() {
             return Err(engine.run());
         }
-        Ok(HostedRun { engine })
+        Ok(HostedRun { engine, rows: RowStager::default() })
     }
 
     /// The run's controller stack, where it has one.
@@ -1319,9 +1451,15 @@ impl HostedRun {
         Engine::count_periods(&self.engine.settings)
     }
 
+    /// Number of control periods of a run with `settings`.
+    pub(crate) fn periods_of(settings: &Settings) -> usize {
+        Engine::count_periods(settings)
+    }
+
     /// Logs the row of step `k` (time `t`) from the state `x`, with the engine's own outputs at
     /// `(t, x)`; `false` when they cannot be evaluated (then resume at `k`).
     pub(crate) fn log_row(&mut self, t: f64, x: &[f64]) -> bool {
+        self.flush_rows();
         let e = &mut self.engine;
         e.x.copy_from_slice(x);
         if e.rk4.first_stage(&mut e.core, t, &e.x).is_err() {
@@ -1344,22 +1482,23 @@ impl HostedRun {
             return false;
         }
         e.x.copy_from_slice(x);
+        if self.rows.columns.is_empty() {
+            self.rows.set_columns(given_columns(e));
+        }
         let ns = e.core.ns;
         let nz = e.core.nz;
         let ch = &e.channels;
         let c = &mut e.core;
-        let log = &mut e.log;
+        let row = &mut self.rows.staged;
         let xp = &e.x[..ns];
-        log.put_value(ch.t, t);
-        log.put(ch.q, c.plant.positions(xp));
-        log.put(ch.qd, c.plant.velocities(xp));
-        put_all(log, &ch.controller, &e.controller_widths, controller_row);
-        if let Some(mc) = &ch.monitors {
+        row.push(t);
+        row.extend_from_slice(c.plant.positions(xp));
+        row.extend_from_slice(c.plant.velocities(xp));
+        row.extend_from_slice(controller_row);
+        if ch.monitors.is_some() {
             // (the stack's state z is part of x in continuous time only)
             let m = &e.x[ns + if e.settings.mode == Mode::Continuous { nz } else { 0 }..];
-            log.put_value(mc.h2_supply, m[0]);
-            log.put_value(mc.h1_supply, -m[0]);
-            log.put_value(mc.v_norm2, m[1]);
+            row.extend_from_slice(&[m[0], -m[0], m[1]]);
             c.h_mat.as_mut_slice().copy_from_slice(h);
             // v and theta^ are where the stack's log puts them (after q_ref, qd_ref, qdd_ref,
             // q_meas, qd_hat, tau, tau_cmd: 7 n values)
@@ -1369,21 +1508,75 @@ impl HostedRun {
             let theta_hat = &controller_row[8 * n..8 * n + p];
             let st = 0.5 * quadratic_form(&c.h_mat, v);
             let lam = min_eigenvalue_symmetric(&mut c.h_mat);
-            log.put_value(mc.storage, st);
-            log.put_value(mc.h_min_eig, lam);
-            if let (Some(li), Some(g), Some(stack)) = (ch.lyapunov, &c.gain_inverse, c.ctrl.as_stack()) {
+            row.extend_from_slice(&[st, lam]);
+            if let (Some(_), Some(g), Some(stack)) = (ch.lyapunov, &c.gain_inverse, c.ctrl.as_stack()) {
                 let theta = c.theta_true[c.segment].as_deref().unwrap_or(stack.theta0());
                 let w = gain_form(g, c.gain_diagonal, theta_hat, theta);
-                log.put_value(li, st + 0.5 * w);
+                row.push(st + 0.5 * w);
             }
         }
+        if self.rows.full() {
+            self.rows.flush(&mut self.engine.log);
+        }
         true
+    }
+
+    /// Moves the staged rows into the log.
+    fn flush_rows(&mut self) {
+        self.rows.flush(&mut self.engine.log);
+    }
+
+    /// A [`Sibling`] of this run (before its first row): the same loop with other numbers in
+    /// the lane code, which logs the rows of the engine's `log_row` (`t`, `q`, `q'` and the
+    /// controller's values) and finishes as the engine's `finish` does. `None` where a sibling
+    /// would log or finish differently: with the monitors (their certificate and Lyapunov
+    /// function depend on the run's gains), a progress reporter, a streamed log, a plant that
+    /// logs arrays of its own, a controller that is not a stack, or a plant whose state is not
+    /// `[q, q']`.
+    pub(crate) fn sibling(&self) -> Option<Sibling> {
+        let e = &self.engine;
+        let n = e.core.ctrl.dof();
+        let probe: Vec<f64> = (0..e.core.ns).map(|i| i as f64).collect();
+        let plain_state = e.core.ns == 2 * n && e.core.plant.positions(&probe) == &probe[..n] && e.core.plant.velocities(&probe) == &probe[n..];
+        let eligible = !e.core.monitors && e.progress.is_none() && e.stream.is_none() && e.channels.plant.is_empty() && e.core.ctrl.as_stack().is_some() && plain_state && e.log.is_empty() && self.rows.staged.is_empty();
+        eligible.then(|| {
+            let mut rows = RowStager::default();
+            rows.set_columns(given_columns(e));
+            Sibling { log: e.log.empty_like(), rows, n, controller_width: e.controller_row.len(), info: e.info.clone(), settings: e.settings.clone(), x0: e.x.clone() }
+        })
+    }
+
+    /// Takes `sibling`'s rows as this run's (this run built from the sibling's scenario, before
+    /// its first row): then [`HostedRun::resume`] goes on from them.
+    pub(crate) fn adopt(&mut self, mut sibling: Sibling) {
+        sibling.rows.flush(&mut sibling.log);
+        self.engine.log = sibling.log;
+    }
+
+    /// Finishes the run at its last step `k_end` with the state `x` there, every row logged
+    /// (the last one too, by the lane code): what [`HostedRun::resume`] at `k_end` gives when the
+    /// engine's own outputs there are the ones logged. `lanes` as for `resume`.
+    pub(crate) fn complete(mut self, k_end: usize, x: &[f64], lanes: usize) -> Run {
+        self.flush_rows();
+        let mut e = self.engine;
+        e.x.copy_from_slice(x);
+        e.info.lanes = lanes;
+        let substeps = match e.settings.integrator {
+            Integrator::Rk4 { substeps } => substeps as u64,
+            Integrator::Dop853 { .. } => 0,
+        };
+        e.control_steps = k_end as u64;
+        e.rk4.steps = k_end as u64 * substeps;
+        // (the outputs at the last step are one more evaluation, as in the engine's loop)
+        e.core.evaluations = 4 * k_end as u64 * substeps + 1;
+        e.finish(RunStatus::Completed)
     }
 
     /// Hands the run back to the engine at step `k` with the state `x` at `t_k` (every row before
     /// `k` logged): the engine runs the rest, from the outputs at `t_k` on, and finishes it.
     /// `lanes`: the width of the lane group it was stepped in (for its info).
-    pub(crate) fn resume(self, k: usize, x: &[f64], lanes: usize) -> Result<Run, SimError> {
+    pub(crate) fn resume(mut self, k: usize, x: &[f64], lanes: usize) -> Result<Run, SimError> {
+        self.flush_rows();
         let mut e = self.engine;
         e.x.copy_from_slice(x);
         e.info.lanes = lanes;

@@ -54,7 +54,7 @@ use adaptarm_control::{kco89_reference, GainMatrix, Quintic, Trajectory};
 use adaptarm_dynamics::{Lanes, Real};
 use rayon::prelude::*;
 
-use crate::closed_loop::{HostedRun, Integrator};
+use crate::closed_loop::{HostedRun, Integrator, Sibling};
 use crate::error::SimError;
 use crate::log::Run;
 use crate::progress::RunProgress;
@@ -62,6 +62,7 @@ use crate::registry::{each, gain_matrix, kco89_lambda, scaled_gain, ControllerKi
 use crate::robot::build_robot;
 use crate::runner::{build_loop, run_in_engine};
 use crate::scenario::Scenario;
+use crate::toml_reader::{GainSpec, PerJoint};
 
 /// The vector instruction set a lane group runs with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -130,6 +131,11 @@ pub struct BatchReport {
     pub lane_runs: usize,
     /// Lane groups formed.
     pub groups: usize,
+    /// Lane runs that shared their group's engine (its siblings, see
+    /// [`crate::closed_loop::Sibling`]) instead of building one each: runs whose scenarios
+    /// differ from the group's first in the gains `controller.kv`, `controller.kp`,
+    /// `controller.lambda` and `adaptation.gamma` alone, with the monitors off.
+    pub siblings: usize,
     /// The instruction set of the lane groups.
     pub isa: Isa,
 }
@@ -613,9 +619,37 @@ fn period_fma(p: &Params<f64>, sh: &Shared, t0: f64, t1: f64, x: &mut [f64; DIM]
     period(p, sh, t0, t1, x, row, refs)
 }
 
-/// A lane width's period function (the dispatch target).
+/// The outputs at `(t, x)` (reference `r`) and the derivative there: the first stage of a
+/// period ([`derivative`]), for a run's last row.
+#[inline(always)]
+fn outputs<R: Fused>(p: &Params<R>, sh: &Shared, r: &Ref, x: &[R; DIM], dx: &mut [R; DIM], chk: &mut R, row: &mut RowOut<R>) {
+    derivative(p, &Derived::of(p), sh, r, x, dx, chk, row);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn outputs_avx512(p: &Params<Lanes<8>>, sh: &Shared, r: &Ref, x: &[Lanes<8>; DIM], dx: &mut [Lanes<8>; DIM], chk: &mut Lanes<8>, row: &mut RowOut<Lanes<8>>) {
+    outputs(p, sh, r, x, dx, chk, row)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn outputs_avx2(p: &Params<Lanes<4>>, sh: &Shared, r: &Ref, x: &[Lanes<4>; DIM], dx: &mut [Lanes<4>; DIM], chk: &mut Lanes<4>, row: &mut RowOut<Lanes<4>>) {
+    outputs(p, sh, r, x, dx, chk, row)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma")]
+fn outputs_fma(p: &Params<f64>, sh: &Shared, r: &Ref, x: &[f64; DIM], dx: &mut [f64; DIM], chk: &mut f64, row: &mut RowOut<f64>) {
+    outputs(p, sh, r, x, dx, chk, row)
+}
+
+/// A lane width's kernels (the dispatch targets): a period, and the outputs at a step.
 trait LaneKernel: Fused {
     fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> Self::Mask;
+    /// [`outputs`] with the instructions of [`LaneKernel::period_fn`] (the same bits); without
+    /// them, `chk` is set to 1 in every lane (the runs go to the engine, as after a failed period).
+    fn outputs_fn(p: &Params<Self>, sh: &Shared, r: &Ref, x: &[Self; DIM], dx: &mut [Self; DIM], chk: &mut Self, row: &mut RowOut<Self>);
 }
 
 impl LaneKernel for Lanes<8> {
@@ -631,6 +665,17 @@ impl LaneKernel for Lanes<8> {
         // fails the period, so every run goes on in the engine
         <Lanes<8> as Real>::mask_from_fn(|_| false)
     }
+
+    fn outputs_fn(p: &Params<Self>, sh: &Shared, r: &Ref, x: &[Self; DIM], dx: &mut [Self; DIM], chk: &mut Self, row: &mut RowOut<Self>) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU has AVX-512F (checked just above)
+                return unsafe { outputs_avx512(p, sh, r, x, dx, chk, row) };
+            }
+        }
+        *chk = Self::splat(1.0);
+    }
 }
 
 impl LaneKernel for Lanes<4> {
@@ -644,6 +689,17 @@ impl LaneKernel for Lanes<4> {
         }
         // as for Lanes<8>
         <Lanes<4> as Real>::mask_from_fn(|_| false)
+    }
+
+    fn outputs_fn(p: &Params<Self>, sh: &Shared, r: &Ref, x: &[Self; DIM], dx: &mut [Self; DIM], chk: &mut Self, row: &mut RowOut<Self>) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+                // SAFETY: the CPU has AVX2 and FMA (checked just above)
+                return unsafe { outputs_avx2(p, sh, r, x, dx, chk, row) };
+            }
+        }
+        *chk = Self::splat(1.0);
     }
 }
 
@@ -659,13 +715,130 @@ impl LaneKernel for f64 {
         // without the instruction, f64::mul_add is the libm's exact fma: the same bits, slower
         period(p, sh, t0, t1, x, row, refs)
     }
+
+    fn outputs_fn(p: &Params<Self>, sh: &Shared, r: &Ref, x: &[Self; DIM], dx: &mut [Self; DIM], chk: &mut Self, row: &mut RowOut<Self>) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("fma") {
+                // SAFETY: the CPU has FMA (checked just above)
+                return unsafe { outputs_fma(p, sh, r, x, dx, chk, row) };
+            }
+        }
+        outputs(p, sh, r, x, dx, chk, row)
+    }
 }
 
-/// A run in a lane: its position in the batch and its engine.
-struct Member {
+/// A run in a lane: its position in the batch, its scenario, its numbers, and its engine or,
+/// for a sibling of its group's first run, none yet.
+struct Member<'a> {
     index: usize,
-    host: HostedRun,
+    scenario: &'a Scenario,
+    run: Hosted,
     numbers: Kco89Numbers,
+}
+
+/// A member's run: hosted by an engine of its own, or a [`Sibling`] of another's (each boxed:
+/// a group's slots move them around, and both are large).
+enum Hosted {
+    Engine(Box<HostedRun>),
+    Sibling(Box<Sibling>),
+}
+
+impl Member<'_> {
+    fn settings(&self) -> &crate::closed_loop::Settings {
+        match &self.run {
+            Hosted::Engine(h) => h.settings(),
+            Hosted::Sibling(s) => s.settings(),
+        }
+    }
+
+    /// The integrated state at the start.
+    fn state(&self) -> &[f64] {
+        match &self.run {
+            Hosted::Engine(h) => h.state(),
+            Hosted::Sibling(s) => s.state(),
+        }
+    }
+
+    /// The true parameters the monitors compare `theta^` with (a sibling has no monitors).
+    fn theta_true(&self) -> Option<&[f64]> {
+        match &self.run {
+            Hosted::Engine(h) => h.theta_true(),
+            Hosted::Sibling(_) => None,
+        }
+    }
+
+    fn progress(&self) -> Option<&Arc<RunProgress>> {
+        match &self.run {
+            Hosted::Engine(h) => h.progress(),
+            Hosted::Sibling(_) => None,
+        }
+    }
+
+    /// Logs the row of time `t` from the state `x`, the controller's logged values `c` and the
+    /// plant's mass matrix `h` (see [`HostedRun::log_row_given`]); `false` when the engine cannot
+    /// evaluate its own outputs there (then resume at this step).
+    fn log_row(&mut self, t: f64, x: &[f64], c: &[f64], h: &[f64]) -> bool {
+        match &mut self.run {
+            Hosted::Engine(host) => host.log_row_given(t, x, c, h) || host.log_row(t, x),
+            Hosted::Sibling(s) => {
+                s.log_row_given(t, x, c);
+                true
+            }
+        }
+    }
+
+    /// Hands the run to an engine at step `k` with the state `x` there (see
+    /// [`HostedRun::resume`]); a sibling gets an engine of its own, built from its scenario,
+    /// which adopts its rows.
+    fn resume(self, k: usize, x: &[f64], lanes: usize) -> Result<Run, SimError> {
+        match self.run {
+            Hosted::Engine(h) => (*h).resume(k, x, lanes),
+            Hosted::Sibling(s) => match host(self.scenario, None) {
+                Ok(mut h) => {
+                    h.adopt(*s);
+                    h.resume(k, x, lanes)
+                }
+                Err(result) => result,
+            },
+        }
+    }
+
+    /// Finishes the run at its last step, every row logged (see [`HostedRun::complete`]).
+    fn complete(self, k_end: usize, x: &[f64], lanes: usize) -> Run {
+        match self.run {
+            Hosted::Engine(h) => (*h).complete(k_end, x, lanes),
+            Hosted::Sibling(s) => (*s).complete(k_end, lanes),
+        }
+    }
+}
+
+/// `s` with the numbers a sibling may have of its own (`controller.kv`, `controller.kp`,
+/// `controller.lambda`, `adaptation.gamma`) set to zeros of the same shape: two scenarios with
+/// equal blanks differ in those numbers alone.
+fn blank_numbers(s: &Scenario) -> Scenario {
+    let joint = |p: &Option<PerJoint>| {
+        p.as_ref().map(|p| match p {
+            PerJoint::One(_) => PerJoint::One(0.0),
+            PerJoint::Each(v) => PerJoint::Each(vec![0.0; v.len()]),
+        })
+    };
+    let mut b = s.clone();
+    b.controller.kv = joint(&s.controller.kv);
+    b.controller.kp = joint(&s.controller.kp);
+    b.controller.lambda = joint(&s.controller.lambda);
+    b.adaptation.gamma = s.adaptation.gamma.as_ref().map(|g| match g {
+        GainSpec::Scalar(_) => GainSpec::Scalar(0.0),
+        GainSpec::Diagonal(d) => GainSpec::Diagonal(vec![0.0; d.len()]),
+        GainSpec::Full(m) => GainSpec::Full(m.iter().map(|r| vec![0.0; r.len()]).collect()),
+    });
+    b
+}
+
+/// Whether the numbers are ones every controller and law of the structure accepts (finite and
+/// positive), so that a sibling with them builds wherever its template did.
+fn accepted(n: &Kco89Numbers) -> bool {
+    n.k_v.iter().chain(&n.k_p).chain(&n.gamma).chain([&n.lambda]).all(|x| x.is_finite() && *x > 0.0)
 }
 
 /// Steps the members (at most `R::LANES`, sharing a [`GroupKey`]) in lanes to the end; each
@@ -673,8 +846,11 @@ struct Member {
 fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTable>) -> Vec<(usize, Result<Run, SimError>)> {
     let w = R::LANES;
     debug_assert!(!members.is_empty() && members.len() <= w);
-    let settings = members[0].host.settings().clone();
-    let monitors = members[0].host.monitors();
+    let settings = members[0].settings().clone();
+    let monitors = match &members[0].run {
+        Hosted::Engine(h) => h.monitors(),
+        Hosted::Sibling(_) => false,
+    };
     let dim = if monitors { DIM } else { DIM - 2 };
     let substeps = match settings.integrator {
         Integrator::Rk4 { substeps } => substeps,
@@ -697,15 +873,15 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
         for j in 0..4 {
             p.theta[j].set_lane(lane, n.theta[j]);
             p.gamma[j].set_lane(lane, n.gamma[j]);
-            p.theta_true[j].set_lane(lane, m.host.theta_true().map_or(0.0, |t| t[j]));
+            p.theta_true[j].set_lane(lane, m.theta_true().map_or(0.0, |t| t[j]));
         }
         for i in 0..2 {
             p.k_v[i].set_lane(lane, n.k_v[i]);
             p.k_p[i].set_lane(lane, n.k_p[i]);
         }
         p.lambda.set_lane(lane, n.lambda);
-        p.bound.set_lane(lane, m.host.settings().divergence_bound);
-        for (i, xi) in m.host.state().iter().enumerate() {
+        p.bound.set_lane(lane, m.settings().divergence_bound);
+        for (i, xi) in m.state().iter().enumerate() {
             x[i].set_lane(lane, *xi);
         }
     };
@@ -714,7 +890,7 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
     }
     let mut slots: Vec<Option<Member>> = members.into_iter().map(Some).collect();
     let mut out = Vec::with_capacity(slots.len());
-    let k_end = slots[0].as_ref().map_or(0, |m| m.host.periods());
+    let k_end = HostedRun::periods_of(&settings);
     let time = |k: usize| if k >= k_end { settings.duration } else { k as f64 * settings.period };
     let lane_state = |x: &[R; DIM], lane: usize| -> [f64; DIM] { std::array::from_fn(|i| x[i].lane(lane)) };
     // (every group of a batch with this time grid shares the table of a run of up to
@@ -724,7 +900,7 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
     let mut own: Option<ReferenceTable> = None;
     // the runs with a progress reporter (a single run with a progress bar): each control step
     // reported and a cancel request checked before it, as in the engine's loop
-    let watched: Vec<(usize, Arc<RunProgress>)> = slots.iter().enumerate().filter_map(|(lane, m)| Some((lane, m.as_ref()?.host.progress()?.clone()))).collect();
+    let watched: Vec<(usize, Arc<RunProgress>)> = slots.iter().enumerate().filter_map(|(lane, m)| Some((lane, m.as_ref()?.progress()?.clone()))).collect();
     for (_, pr) in &watched {
         pr.start(k_end);
     }
@@ -764,23 +940,10 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
             // nothing to log and every lane goes on: no per-lane work this period
             continue;
         }
-        let r = r_row;
         for lane in 0..slots.len() {
             let Some(m) = slots[lane].as_mut() else { continue };
             let xi = lane_state(&prev, lane);
-            let log_ok = !logged || R::mask_lane(ok, lane) && {
-                // the stack's logged values at (t_k, x_k): q_ref, qd_ref, qdd_ref, q_meas, qd_hat,
-                // tau, tau_cmd, v, theta_hat, controller_state (w), adaptation_state (theta^)
-                let (tau, v) = ([row.tau[0].lane(lane), row.tau[1].lane(lane)], [row.v[0].lane(lane), row.v[1].lane(lane)]);
-                // (written out: a loop over the parts copied each with a call to memcpy)
-                let c = [
-                    r.0[0], r.0[1], r.1[0], r.1[1], r.2[0], r.2[1], xi[0], xi[1], xi[2], xi[3], tau[0], tau[1], tau[0], tau[1], v[0], v[1], xi[6], xi[7], xi[8], xi[9], xi[4], xi[5],
-                    xi[6], xi[7], xi[8], xi[9],
-                ];
-                let m12 = row.m12.lane(lane);
-                let h = [p.theta[0].lane(lane), m12, m12, p.theta[1].lane(lane)];
-                m.host.log_row_given(t0, &xi[..dim], &c, &h) || m.host.log_row(t0, &xi[..dim])
-            };
+            let log_ok = !logged || R::mask_lane(ok, lane) && log_lane_row(m, t0, &xi[..dim], &row, &r_row, &p, lane);
             if !R::mask_lane(ok, lane) || !log_ok {
                 // the engine redoes this step alone and ends the run as it would alone
                 out.extend(hand_back(&mut slots, &mut p, &mut x, lane, k, &xi[..dim], w));
@@ -790,13 +953,54 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
             break;
         }
     }
-    for (lane, slot) in slots.into_iter().enumerate() {
-        if let Some(m) = slot {
+    // the last step: its row from the outputs at (t_end, x_end) in the lane code, as every row
+    // before it, and the run finished without the engine's loop (a lane whose outputs there
+    // fail a check, or whose run is cancelled there, goes to the engine, which does that step as
+    // alone)
+    for (lane, pr) in &watched {
+        if slots[*lane].is_some() {
+            pr.set(k_end);
+            if pr.is_cancelled() {
+                let xi = lane_state(&x, *lane);
+                out.extend(hand_back(&mut slots, &mut p, &mut x, *lane, k_end, &xi[..dim], w));
+            }
+        }
+    }
+    if slots.iter().any(Option::is_some) {
+        let t_end = time(k_end);
+        let r_end = reference(&sh, t_end);
+        let (mut dx, mut chk, mut row) = ([R::zero(); DIM], R::zero(), RowOut::zero());
+        R::outputs_fn(&p, &sh, &r_end, &x, &mut dx, &mut chk, &mut row);
+        for (lane, slot) in slots.into_iter().enumerate() {
+            let Some(mut m) = slot else { continue };
             let xi = lane_state(&x, lane);
-            out.push((m.index, m.host.resume(k_end, &xi[..dim], w)));
+            let finite = row.tau.iter().chain(&row.v).chain([&row.m12]).chain(&dx).all(|v| v.lane(lane).is_finite());
+            if chk.lane(lane) == 0.0 && finite && log_lane_row(&mut m, t_end, &xi[..dim], &row, &r_end, &p, lane) {
+                out.push((m.index, Ok(m.complete(k_end, &xi[..dim], w))));
+            } else {
+                out.push((m.index, m.resume(k_end, &xi[..dim], w)));
+            }
         }
     }
     out
+}
+
+/// Logs the row of time `t` of the run in `lane` from its state `xi` at `t` and the lane code's
+/// outputs there (`row`, the reference `r`); `false` when the engine cannot evaluate its own
+/// outputs there (then hand the run back at this step).
+#[allow(clippy::too_many_arguments)]
+fn log_lane_row<R: Real>(m: &mut Member, t: f64, xi: &[f64], row: &RowOut<R>, r: &Ref, p: &Params<R>, lane: usize) -> bool {
+    // the stack's logged values at (t_k, x_k): q_ref, qd_ref, qdd_ref, q_meas, qd_hat, tau,
+    // tau_cmd, v, theta_hat, controller_state (w), adaptation_state (theta^)
+    let (tau, v) = ([row.tau[0].lane(lane), row.tau[1].lane(lane)], [row.v[0].lane(lane), row.v[1].lane(lane)]);
+    // (written out: a loop over the parts copied each with a call to memcpy)
+    let c = [
+        r.0[0], r.0[1], r.1[0], r.1[1], r.2[0], r.2[1], xi[0], xi[1], xi[2], xi[3], tau[0], tau[1], tau[0], tau[1], v[0], v[1], xi[6], xi[7], xi[8], xi[9], xi[4], xi[5], xi[6], xi[7],
+        xi[8], xi[9],
+    ];
+    let m12 = row.m12.lane(lane);
+    let h = [p.theta[0].lane(lane), m12, m12, p.theta[1].lane(lane)];
+    m.log_row(t, xi, &c, &h)
 }
 
 /// Hands the run in `lane` back to the engine at step `k`, with its state `xi` at that step's
@@ -805,7 +1009,7 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
 /// repeats a live lane's run (numbers and state), so that it keeps computing ordinary numbers.
 fn hand_back<R: Real>(slots: &mut [Option<Member>], p: &mut Params<R>, x: &mut [R; DIM], lane: usize, k: usize, xi: &[f64], w: usize) -> Option<(usize, Result<Run, SimError>)> {
     let m = slots[lane].take()?;
-    let result = (m.index, m.host.resume(k, xi, w));
+    let result = (m.index, m.resume(k, xi, w));
     let Some(src) = (0..slots.len()).find(|&j| slots[j].is_some()) else { return Some(result) };
     for j in 0..4 {
         let (a, b, c) = (p.theta[j].lane(src), p.gamma[j].lane(src), p.theta_true[j].lane(src));
@@ -844,7 +1048,7 @@ fn host(s: &Scenario, progress: Option<Arc<RunProgress>>) -> Result<HostedRun, R
 pub(crate) fn run_alone(s: &Scenario, progress: Option<Arc<RunProgress>>) -> Option<Result<Run, SimError>> {
     let numbers = kco89_numbers(s).filter(|n| n.theta[0] > 0.0)?;
     Some(match host(s, progress) {
-        Ok(host) => run_group::<f64>(vec![Member { index: 0, host, numbers }], &OnceLock::new()).pop().map_or_else(|| run_in_engine(s), |(_, r)| r),
+        Ok(host) => run_group::<f64>(vec![Member { index: 0, scenario: s, run: Hosted::Engine(Box::new(host)), numbers }], &OnceLock::new()).pop().map_or_else(|| run_in_engine(s), |(_, r)| r),
         Err(result) => result,
     })
 }
@@ -933,6 +1137,7 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
             d.fetch_add(count, Ordering::Relaxed);
         }
     };
+    let siblings = AtomicUsize::new(0);
     let results: Vec<Vec<(usize, Result<Run, SimError>)>> = jobs
         .par_iter()
         .map(|job| {
@@ -945,12 +1150,29 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
                 Job::Group(key, list) => {
                     let table = &tables[&key.grid()];
                     let mut out = Vec::new();
-                    let mut members = Vec::with_capacity(list.len());
+                    let mut members: Vec<Member> = Vec::with_capacity(list.len());
+                    // the group's first engine, and its scenario without the numbers: a later run
+                    // whose scenario differs from it in those numbers alone is its sibling
+                    let mut template: Option<(Scenario, usize)> = None;
                     for (i, n) in list {
-                        match host(&scenarios[*i], None) {
+                        let s = &scenarios[*i];
+                        if let Some((blank, t)) = &template {
+                            let sibling = match &members[*t].run {
+                                Hosted::Engine(h) if n.theta[0] > 0.0 && accepted(n) => h.sibling().filter(|_| blank_numbers(s) == *blank),
+                                _ => None,
+                            };
+                            if let Some(sib) = sibling {
+                                members.push(Member { index: *i, scenario: s, run: Hosted::Sibling(Box::new(sib)), numbers: *n });
+                                continue;
+                            }
+                        }
+                        match host(s, None) {
                             // the lane code checks det H > 0 per step and theta1 > 0 here
-                            Ok(host) if n.theta[0] > 0.0 && members.first().is_none_or(|m: &Member| m.host.monitors() == host.monitors()) => {
-                                members.push(Member { index: *i, host, numbers: *n })
+                            Ok(host) if n.theta[0] > 0.0 && members.first().is_none_or(|m: &Member| matches!(&m.run, Hosted::Engine(h) if h.monitors() == host.monitors())) => {
+                                if template.is_none() {
+                                    template = Some((blank_numbers(s), members.len()));
+                                }
+                                members.push(Member { index: *i, scenario: s, run: Hosted::Engine(Box::new(host)), numbers: *n })
                             }
                             Ok(host) => {
                                 let x = host.state().to_vec();
@@ -959,6 +1181,7 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
                             Err(result) => out.push((*i, result)),
                         }
                     }
+                    siblings.fetch_add(members.iter().filter(|m| matches!(m.run, Hosted::Sibling(_))).count(), Ordering::Relaxed);
                     if !members.is_empty() {
                         out.extend(match isa {
                             Isa::Avx512 => run_group::<Lanes<8>>(members, table),
@@ -979,7 +1202,7 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
     for (i, r) in results.into_iter().flatten() {
         ordered[i] = Some(r);
     }
-    (ordered, BatchReport { runs: scenarios.len(), lane_runs, groups, isa })
+    (ordered, BatchReport { runs: scenarios.len(), lane_runs, groups, siblings: siblings.into_inner(), isa })
 }
 
 #[cfg(test)]

@@ -174,11 +174,16 @@ impl RunLog {
         let mut series = Vec::with_capacity(layout.len());
         for (name, width, scalar) in layout {
             let mut data: Vec<f64> = Vec::new();
-            let count = rows.checked_mul(*width).ok_or(crate::SimError::OutOfMemory { bytes: u64::MAX, what: format!("the log's '{name}'") })?;
+            let count = rows.checked_mul(*width).ok_or_else(|| crate::SimError::OutOfMemory { bytes: u64::MAX, what: format!("the log's '{name}'") })?;
             data.try_reserve_exact(count).map_err(|_| crate::SimError::OutOfMemory { bytes: (count as u64).saturating_mul(8), what: format!("the log's '{name}'") })?;
             series.push(Series { name: name.to_string(), width: *width, scalar: *scalar, data });
         }
         Ok(RunLog { series })
+    }
+
+    /// A log of the same arrays with nothing in them, each with the capacity this one's has.
+    pub fn empty_like(&self) -> Self {
+        RunLog { series: self.series.iter().map(|s| Series { name: s.name.clone(), width: s.width, scalar: s.scalar, data: Vec::with_capacity(s.data.capacity()) }).collect() }
     }
 
     /// Forgets every row, keeping the arrays and their capacity.
@@ -242,6 +247,17 @@ impl RunLog {
     #[inline(always)]
     pub fn put_value(&mut self, channel: Channel, value: f64) {
         self.series[channel.0].data.push(value);
+    }
+
+    /// Appends one value per row to the array of `channel` (a scalar or width-1 array).
+    #[inline]
+    pub fn put_column(&mut self, channel: Channel, values: impl Iterator<Item = f64>) {
+        self.series[channel.0].data.extend(values);
+    }
+
+    /// Makes room for `additional` more values in the array of `channel`.
+    pub fn reserve(&mut self, channel: Channel, additional: usize) {
+        self.series[channel.0].data.reserve(additional);
     }
 }
 

@@ -175,6 +175,65 @@ fn a_run_that_stops_early_stops_alone_and_its_lane_mates_go_on() {
     }
 }
 
+/// Run `i` of a gain sweep: the runs differ in the gains alone (monitors off, as a batch).
+fn gains_only(base: &Scenario, i: usize) -> Scenario {
+    let f = i as f64;
+    base.with_values(&[
+        ("controller.kv", list(&[40.0 + f, 60.0 - 0.5 * f])),
+        ("controller.kp", list(&[400.0 + 10.0 * f, 900.0 - 7.0 * f])),
+        ("controller.lambda", num(30.0 + 0.3 * f)),
+        ("adaptation.gamma", num(0.1 + 0.02 * f)),
+    ])
+    .unwrap()
+}
+
+#[test]
+fn a_gain_sweep_shares_one_engine_per_group_and_each_run_is_the_run_alone() {
+    let base = kco89().with_values(&[("duration", num(1.0)), ("output.monitors", toml::Value::Boolean(false)), ("output.decimation", toml::Value::Integer(3))]).unwrap();
+    let mut scenarios: Vec<Scenario> = (0..19).map(|i| gains_only(&base, i)).collect();
+    let clean = scenarios.clone();
+    // a sibling that diverges half-way: its engine is built then and goes on from its rows
+    scenarios[2] = scenarios[2].with_values(&[("adaptation.gamma", num(1000.0))]).unwrap();
+    // another initial state: it builds its own engine in the group
+    scenarios[6] = scenarios[6].with_values(&[("initial.q", list(&[0.01, 1.745]))]).unwrap();
+    let alone: Vec<_> = scenarios.iter().map(run_scenario).collect();
+    assert!(matches!(alone[2], Err(SimError::Diverged { .. })), "{:?}", alone[2].as_ref().err());
+    for isa in isas() {
+        let (runs, report) = run_batch_with(&scenarios, &BatchOptions { isa: Some(isa), ..BatchOptions::default() });
+        for (i, (r, a)) in runs.iter().zip(&alone).enumerate() {
+            assert_same_result(r.as_ref().unwrap(), a, &format!("{isa:?} run {i}"));
+            if i != 2 {
+                assert_close_to_engine(r.as_ref().unwrap(), &run_in_engine(&scenarios[i]), &format!("{isa:?} run {i} against the engine"));
+            }
+        }
+        let partial = runs[2].as_ref().unwrap().as_ref().unwrap_err().partial_run().unwrap();
+        let rows = partial.log.get("t").unwrap().rows();
+        assert!(rows > 1 && rows < 334, "{isa:?}: the stopped sibling keeps its {rows} rows");
+        // every run but the first of each group shares its engine (one group per run on the
+        // scalar path); run 6 never does (and runs 2 and 6 are not the first of a group)
+        let groups = report.groups;
+        if isa.width() > 1 {
+            assert_eq!(report.siblings, 19 - groups - 1, "{isa:?}");
+        } else {
+            assert_eq!(report.siblings, 0);
+        }
+        let (_, report) = run_batch_with(&clean, &BatchOptions { isa: Some(isa), ..BatchOptions::default() });
+        assert_eq!(report.siblings, if isa.width() > 1 { 19 - report.groups } else { 0 }, "{isa:?}");
+    }
+    // with the monitors on (their Lyapunov function and certificate depend on the gains), or
+    // another initial state, a run builds its own engine
+    let monitored: Vec<Scenario> = clean.iter().map(|s| s.with_values(&[("output.monitors", toml::Value::Boolean(true))]).unwrap()).collect();
+    let moved: Vec<Scenario> = clean.iter().enumerate().map(|(i, s)| s.with_values(&[("initial.q", list(&[0.001 * i as f64, 1.745]))]).unwrap()).collect();
+    for (what, batch) in [("monitors", &monitored), ("initial states", &moved)] {
+        let (runs, report) = run_batch_with(batch, &BatchOptions::default());
+        assert_eq!(report.siblings, 0, "{what}");
+        assert_eq!(report.lane_runs, 19, "{what}");
+        for (i, (r, s)) in runs.iter().zip(batch.iter()).enumerate() {
+            assert_same_result(r.as_ref().unwrap(), &run_scenario(s), &format!("{what}: run {i}"));
+        }
+    }
+}
+
 #[test]
 fn runs_of_another_structure_take_the_ordinary_path_in_the_same_batch() {
     let base = kco89().with_values(&[("duration", num(0.5))]).unwrap();
