@@ -21,8 +21,11 @@
 //! # The same run as alone
 //!
 //! The engine itself builds each run (its state, its log layout, its info) and computes its
-//! initial state, logs every row from the state at that row (with its own outputs at that
-//! point) and finishes the run (metrics, certificate) — see `closed_loop::HostedRun`. The lanes
+//! initial state, logs every row from the state at that row and the lane code's outputs there,
+//! and finishes the run (metrics, certificate) — see `closed_loop::HostedRun`. A group builds
+//! one engine for the runs whose scenarios differ from its first in the gains alone (monitors
+//! off): those are its siblings (`closed_loop::Sibling`), which log into a log of its layout and
+//! finish with its info, and get an engine of their own only if they are handed back. The lanes
 //! only integrate the state from one period to the next: the engine's quantities (the KCO89
 //! signals, the regressor, the torque, the closed-form arm's forward dynamics, the filter and
 //! law derivatives, the monitor rates, RK4's stages) in the kernel's own arithmetic, each
