@@ -1261,6 +1261,28 @@ struct RowStager {
     width: usize,
 }
 
+/// Appends the monitors' values of a row given by the lane code to `row`: the supplies and
+/// `||v||^2` from the monitor integrals `m`, the storage `v^T H v / 2` and the smallest eigenvalue
+/// of `H` from the mass matrix `h` (column-major; `h_mat` is scratch), and with `lyapunov`
+/// (`Gamma^-1` row-major, whether it is diagonal, the true parameters) the Lyapunov function
+/// `storage + (theta^ - theta)^T Gamma^-1 (theta^ - theta) / 2`, in the engine's `log_row`
+/// operations. `v` and `theta^` are where the stack's log puts them in `controller_row` (after
+/// q_ref, qd_ref, qdd_ref, q_meas, qd_hat, tau, tau_cmd: `7 n` values).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn monitor_values(row: &mut Vec<f64>, m: &[f64], h_mat: &mut DMatrix<f64>, h: &[f64], controller_row: &[f64], n: usize, p: usize, lyapunov: Option<(&[f64], bool, &[f64])>) {
+    row.extend_from_slice(&[m[0], -m[0], m[1]]);
+    h_mat.as_mut_slice().copy_from_slice(h);
+    let v = &controller_row[7 * n..8 * n];
+    let theta_hat = &controller_row[8 * n..8 * n + p];
+    let st = 0.5 * quadratic_form(h_mat, v);
+    let lam = min_eigenvalue_symmetric(h_mat);
+    row.extend_from_slice(&[st, lam]);
+    if let Some((g, diagonal, theta)) = lyapunov {
+        row.push(st + 0.5 * gain_form(g, diagonal, theta_hat, theta));
+    }
+}
+
 /// The arrays of a row given by the lane code ([`HostedRun::log_row_given`]), in the order of its
 /// values: the order of the engine's `log_row`.
 fn given_columns(e: &Engine) -> Vec<(Channel, usize)> {
@@ -1284,14 +1306,37 @@ fn given_columns(e: &Engine) -> Vec<(Channel, usize)> {
 pub(crate) struct Sibling {
     log: RunLog,
     rows: RowStager,
-    /// Joints, and the controller's logged values per row.
+    /// Joints, parameters, and the controller's logged values per row.
     n: usize,
+    p: usize,
     controller_width: usize,
     info: RunInfo,
     settings: Settings,
     /// The integrated state at the start: the template's, which depends on none of the
     /// numbers a sibling has of its own.
     x0: Vec<f64>,
+    monitors: Option<SiblingMonitors>,
+}
+
+/// A sibling's own gains, for its monitors: `Gamma^-1` row-major and the strict-passivity
+/// constant (what `build_loop` gives its `MonitorConfig`).
+pub(crate) struct SiblingGains {
+    pub(crate) gain_inverse: Vec<f64>,
+    pub(crate) strict: crate::passivity::StrictPassivity,
+}
+
+/// What a sibling with the monitors needs of its own: its Lyapunov function's `Gamma^-1`, its
+/// certificate's configuration, and the template's true parameters and theory gaps.
+struct SiblingMonitors {
+    gain_inverse: Option<Vec<f64>>,
+    gain_diagonal: bool,
+    config: MonitorConfig,
+    theta_true: Vec<f64>,
+    theory_gaps: Vec<String>,
+    /// Scratch for the mass matrix.
+    h_mat: DMatrix<f64>,
+    /// Where the monitor integrals start in the state.
+    offset: usize,
 }
 
 impl Sibling {
@@ -1300,14 +1345,24 @@ impl Sibling {
         &self.x0
     }
 
+    /// The true parameters the monitors compare `theta^` with (the template's), with the
+    /// monitors.
+    pub(crate) fn theta_true(&self) -> Option<&[f64]> {
+        self.monitors.as_ref().map(|m| m.theta_true.as_slice())
+    }
+
     /// Logs the row of time `t` from the state `x = [q, q', ...]` with the controller's logged
-    /// values `controller_row` (as [`HostedRun::log_row_given`] without monitors).
-    pub(crate) fn log_row_given(&mut self, t: f64, x: &[f64], controller_row: &[f64]) {
+    /// values `controller_row` and the mass matrix `h` (as [`HostedRun::log_row_given`]).
+    pub(crate) fn log_row_given(&mut self, t: f64, x: &[f64], controller_row: &[f64], h: &[f64]) {
         debug_assert_eq!(controller_row.len(), self.controller_width);
         let row = &mut self.rows.staged;
         row.push(t);
         row.extend_from_slice(&x[..2 * self.n]);
         row.extend_from_slice(controller_row);
+        if let Some(mo) = &mut self.monitors {
+            let lyapunov = mo.gain_inverse.as_deref().map(|g| (g, mo.gain_diagonal, mo.theta_true.as_slice()));
+            monitor_values(row, &x[mo.offset..], &mut mo.h_mat, h, controller_row, self.n, self.p, lyapunov);
+        }
         if self.rows.full() {
             self.rows.flush(&mut self.log);
         }
@@ -1334,6 +1389,9 @@ impl Sibling {
         info.evaluations = 4 * k_end as u64 * substeps + 1;
         let mut run = Run { info, log: self.log, metrics: None, cooperative_metrics: None, certificate: None };
         run.metrics = compute_metrics(&run, self.settings.metrics).ok();
+        if let Some(mo) = &self.monitors {
+            run.certificate = certify(&run, &mo.config, &mo.theory_gaps);
+        }
         run
     }
 }
@@ -1498,22 +1556,13 @@ impl HostedRun {
         if ch.monitors.is_some() {
             // (the stack's state z is part of x in continuous time only)
             let m = &e.x[ns + if e.settings.mode == Mode::Continuous { nz } else { 0 }..];
-            row.extend_from_slice(&[m[0], -m[0], m[1]]);
-            c.h_mat.as_mut_slice().copy_from_slice(h);
-            // v and theta^ are where the stack's log puts them (after q_ref, qd_ref, qdd_ref,
-            // q_meas, qd_hat, tau, tau_cmd: 7 n values)
             let n = c.ctrl.dof();
             let p = c.ctrl.num_parameters();
-            let v = &controller_row[7 * n..8 * n];
-            let theta_hat = &controller_row[8 * n..8 * n + p];
-            let st = 0.5 * quadratic_form(&c.h_mat, v);
-            let lam = min_eigenvalue_symmetric(&mut c.h_mat);
-            row.extend_from_slice(&[st, lam]);
-            if let (Some(_), Some(g), Some(stack)) = (ch.lyapunov, &c.gain_inverse, c.ctrl.as_stack()) {
-                let theta = c.theta_true[c.segment].as_deref().unwrap_or(stack.theta0());
-                let w = gain_form(g, c.gain_diagonal, theta_hat, theta);
-                row.push(st + 0.5 * w);
-            }
+            let lyapunov = match (ch.lyapunov, &c.gain_inverse, c.ctrl.as_stack()) {
+                (Some(_), Some(g), Some(stack)) => Some((g.as_slice(), c.gain_diagonal, c.theta_true[c.segment].as_deref().unwrap_or(stack.theta0()))),
+                _ => None,
+            };
+            monitor_values(row, m, &mut c.h_mat, h, controller_row, n, p, lyapunov);
         }
         if self.rows.full() {
             self.rows.flush(&mut self.engine.log);
@@ -1526,24 +1575,40 @@ impl HostedRun {
         self.rows.flush(&mut self.engine.log);
     }
 
-    /// A [`Sibling`] of this run (before its first row): the same loop with other numbers in
-    /// the lane code, which logs the rows of the engine's `log_row` (`t`, `q`, `q'` and the
-    /// controller's values) and finishes as the engine's `finish` does. `None` where a sibling
-    /// would log or finish differently: with the monitors (their certificate and Lyapunov
-    /// function depend on the run's gains), a progress reporter, a streamed log, a plant that
-    /// logs arrays of its own, a controller that is not a stack, or a plant whose state is not
-    /// `[q, q']`.
-    pub(crate) fn sibling(&self) -> Option<Sibling> {
+    /// A [`Sibling`] of this run (before its first row): the same loop with other gains in the
+    /// lane code, which logs the rows of the engine's `log_row` and finishes as the engine's
+    /// `finish` does. With the monitors, `gains` are the sibling's own `Gamma^-1` (row-major,
+    /// for its Lyapunov function, where this run has one) and strict-passivity constant (for its
+    /// certificate). `None` where a sibling would log or finish differently: a progress
+    /// reporter, a streamed log, a plant that logs arrays of its own or switches its parameters,
+    /// a controller that is not a stack, a plant whose state is not `[q, q']`, or a sibling
+    /// `Gamma^-1` that is not this run's shape.
+    pub(crate) fn sibling(&self, gains: SiblingGains) -> Option<Sibling> {
         let e = &self.engine;
-        let n = e.core.ctrl.dof();
-        let probe: Vec<f64> = (0..e.core.ns).map(|i| i as f64).collect();
-        let plain_state = e.core.ns == 2 * n && e.core.plant.positions(&probe) == &probe[..n] && e.core.plant.velocities(&probe) == &probe[n..];
-        let eligible = !e.core.monitors && e.progress.is_none() && e.stream.is_none() && e.channels.plant.is_empty() && e.core.ctrl.as_stack().is_some() && plain_state && e.log.is_empty() && self.rows.staged.is_empty();
-        eligible.then(|| {
-            let mut rows = RowStager::default();
-            rows.set_columns(given_columns(e));
-            Sibling { log: e.log.empty_like(), rows, n, controller_width: e.controller_row.len(), info: e.info.clone(), settings: e.settings.clone(), x0: e.x.clone() }
-        })
+        let c = &e.core;
+        let n = c.ctrl.dof();
+        let probe: Vec<f64> = (0..c.ns).map(|i| i as f64).collect();
+        let plain_state = c.ns == 2 * n && c.plant.positions(&probe) == &probe[..n] && c.plant.velocities(&probe) == &probe[n..];
+        let gains_fit = c.gain_inverse.as_ref().is_none_or(|g| g.len() == gains.gain_inverse.len());
+        let eligible = e.progress.is_none() && e.stream.is_none() && e.channels.plant.is_empty() && e.switches.is_empty() && c.ctrl.as_stack().is_some() && plain_state && gains_fit && e.log.is_empty() && self.rows.staged.is_empty();
+        if !eligible {
+            return None;
+        }
+        let monitors = c.monitors.then(|| {
+            let gain_inverse = c.gain_inverse.as_ref().map(|_| gains.gain_inverse.clone());
+            SiblingMonitors {
+                gain_diagonal: gain_inverse.as_ref().is_some_and(|g| (0..g.len()).all(|k| k / c.ctrl.num_parameters() == k % c.ctrl.num_parameters() || g[k] == 0.0)),
+                config: MonitorConfig { gain_inverse: gain_inverse.clone(), strict: gains.strict, ..e.monitors_config.clone() },
+                gain_inverse,
+                theta_true: c.theta_true[0].clone().unwrap_or_default(),
+                theory_gaps: e.theory_gaps.clone(),
+                h_mat: c.h_mat.clone(),
+                offset: c.ns + if e.settings.mode == Mode::Continuous { c.nz } else { 0 },
+            }
+        });
+        let mut rows = RowStager::default();
+        rows.set_columns(given_columns(e));
+        Some(Sibling { log: e.log.empty_like(), rows, n, p: c.ctrl.num_parameters(), controller_width: e.controller_row.len(), info: e.info.clone(), settings: e.settings.clone(), x0: e.x.clone(), monitors })
     }
 
     /// Takes `sibling`'s rows as this run's (this run built from the sibling's scenario, before

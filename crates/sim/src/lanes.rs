@@ -23,8 +23,8 @@
 //! The engine itself builds each run (its state, its log layout, its info) and computes its
 //! initial state, logs every row from the state at that row and the lane code's outputs there,
 //! and finishes the run (metrics, certificate) — see `closed_loop::HostedRun`. A group builds
-//! one engine for the runs whose scenarios differ from its first in the gains alone (monitors
-//! off): those are its siblings (`closed_loop::Sibling`), which log into a log of its layout and
+//! one engine for the runs whose scenarios differ from its first in the gains alone: those are
+//! its siblings (`closed_loop::Sibling`), which log into a log of its layout and
 //! finish with its info, and get an engine of their own only if they are handed back. The lanes
 //! only integrate the state from one period to the next: the engine's quantities (the KCO89
 //! signals, the regressor, the torque, the closed-form arm's forward dynamics, the filter and
@@ -57,7 +57,7 @@ use adaptarm_control::{kco89_reference, GainMatrix, Quintic, Trajectory};
 use adaptarm_dynamics::{Lanes, Real};
 use rayon::prelude::*;
 
-use crate::closed_loop::{HostedRun, Integrator, Sibling};
+use crate::closed_loop::{HostedRun, Integrator, Sibling, SiblingGains};
 use crate::error::SimError;
 use crate::log::Run;
 use crate::progress::RunProgress;
@@ -137,7 +137,7 @@ pub struct BatchReport {
     /// Lane runs that shared their group's engine (its siblings, see
     /// [`crate::closed_loop::Sibling`]) instead of building one each: runs whose scenarios
     /// differ from the group's first in the gains `controller.kv`, `controller.kp`,
-    /// `controller.lambda` and `adaptation.gamma` alone, with the monitors off.
+    /// `controller.lambda` and a scalar or diagonal `adaptation.gamma` alone.
     pub siblings: usize,
     /// The instruction set of the lane groups.
     pub isa: Isa,
@@ -763,11 +763,11 @@ impl Member<'_> {
         }
     }
 
-    /// The true parameters the monitors compare `theta^` with (a sibling has no monitors).
+    /// The true parameters the monitors compare `theta^` with.
     fn theta_true(&self) -> Option<&[f64]> {
         match &self.run {
             Hosted::Engine(h) => h.theta_true(),
-            Hosted::Sibling(_) => None,
+            Hosted::Sibling(s) => s.theta_true(),
         }
     }
 
@@ -785,7 +785,7 @@ impl Member<'_> {
         match &mut self.run {
             Hosted::Engine(host) => host.log_row_given(t, x, c, h) || host.log_row(t, x),
             Hosted::Sibling(s) => {
-                s.log_row_given(t, x, c);
+                s.log_row_given(t, x, c, h);
                 true
             }
         }
@@ -836,6 +836,16 @@ fn blank_numbers(s: &Scenario) -> Scenario {
         GainSpec::Full(m) => GainSpec::Full(m.iter().map(|r| vec![0.0; r.len()]).collect()),
     });
     b
+}
+
+/// A sibling's own gains for its monitors, as `build_loop` makes them: `Gamma^-1` of a scalar or
+/// diagonal `Gamma` (`1 / gamma_i` on the diagonal) and the KCO89 filter pole.
+fn sibling_gains(n: &Kco89Numbers) -> SiblingGains {
+    let mut gain_inverse = vec![0.0; 16];
+    for (i, g) in n.gamma.iter().enumerate() {
+        gain_inverse[i * 4 + i] = 1.0 / g;
+    }
+    SiblingGains { gain_inverse, strict: crate::passivity::StrictPassivity::FilterPole { lambda: n.lambda } }
 }
 
 /// Whether the numbers are ones every controller and law of the structure accepts (finite and
@@ -1161,7 +1171,9 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
                         let s = &scenarios[*i];
                         if let Some((blank, t)) = &template {
                             let sibling = match &members[*t].run {
-                                Hosted::Engine(h) if n.theta[0] > 0.0 && accepted(n) => h.sibling().filter(|_| blank_numbers(s) == *blank),
+                                Hosted::Engine(h) if n.theta[0] > 0.0 && accepted(n) && matches!(s.adaptation.gamma, Some(GainSpec::Scalar(_) | GainSpec::Diagonal(_))) => {
+                                    h.sibling(sibling_gains(n)).filter(|_| blank_numbers(s) == *blank)
+                                }
                                 _ => None,
                             };
                             if let Some(sib) = sibling {

@@ -220,17 +220,28 @@ fn a_gain_sweep_shares_one_engine_per_group_and_each_run_is_the_run_alone() {
         let (_, report) = run_batch_with(&clean, &BatchOptions { isa: Some(isa), ..BatchOptions::default() });
         assert_eq!(report.siblings, if isa.width() > 1 { 19 - report.groups } else { 0 }, "{isa:?}");
     }
-    // with the monitors on (their Lyapunov function and certificate depend on the gains), or
-    // another initial state, a run builds its own engine
+    // with the monitors on, each sibling has its own Lyapunov function (its Gamma^-1) and
+    // certificate (its filter pole): every array, the certificate and the info as alone, and
+    // each within 1e-12 of the engine
     let monitored: Vec<Scenario> = clean.iter().map(|s| s.with_values(&[("output.monitors", toml::Value::Boolean(true))]).unwrap()).collect();
-    let moved: Vec<Scenario> = clean.iter().enumerate().map(|(i, s)| s.with_values(&[("initial.q", list(&[0.001 * i as f64, 1.745]))]).unwrap()).collect();
-    for (what, batch) in [("monitors", &monitored), ("initial states", &moved)] {
-        let (runs, report) = run_batch_with(batch, &BatchOptions::default());
-        assert_eq!(report.siblings, 0, "{what}");
-        assert_eq!(report.lane_runs, 19, "{what}");
-        for (i, (r, s)) in runs.iter().zip(batch.iter()).enumerate() {
-            assert_same_result(r.as_ref().unwrap(), &run_scenario(s), &format!("{what}: run {i}"));
+    for isa in isas() {
+        let (runs, report) = run_batch_with(&monitored, &BatchOptions { isa: Some(isa), ..BatchOptions::default() });
+        assert_eq!(report.siblings, if isa.width() > 1 { 19 - report.groups } else { 0 }, "monitors {isa:?}");
+        for (i, (r, s)) in runs.iter().zip(&monitored).enumerate() {
+            let run = r.as_ref().unwrap();
+            assert_same_result(run, &run_scenario(s), &format!("monitors {isa:?}: run {i}"));
+            assert_close_to_engine(run, &run_in_engine(s), &format!("monitors {isa:?}: run {i} against the engine"));
+            let ok = run.as_ref().unwrap();
+            assert!(ok.log.get("lyapunov").is_some() && ok.certificate.is_some(), "monitors {isa:?}: run {i}");
         }
+    }
+    // another initial state: each run builds its own engine
+    let moved: Vec<Scenario> = clean.iter().enumerate().map(|(i, s)| s.with_values(&[("initial.q", list(&[0.001 * i as f64, 1.745]))]).unwrap()).collect();
+    let (runs, report) = run_batch_with(&moved, &BatchOptions::default());
+    assert_eq!(report.siblings, 0);
+    assert_eq!(report.lane_runs, 19);
+    for (i, (r, s)) in runs.iter().zip(&moved).enumerate() {
+        assert_same_result(r.as_ref().unwrap(), &run_scenario(s), &format!("initial states: run {i}"));
     }
 }
 
