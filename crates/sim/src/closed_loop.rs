@@ -1377,10 +1377,7 @@ impl Sibling {
     /// does.
     pub(crate) fn complete(mut self, k_end: usize, lanes: usize) -> Run {
         self.rows.flush(&mut self.log);
-        let substeps = match self.settings.integrator {
-            Integrator::Rk4 { substeps } => substeps as u64,
-            Integrator::Dop853 { .. } => 0,
-        };
+        let substeps = rk4_substeps(&self.settings);
         let mut info = self.info;
         info.status = RunStatus::Completed;
         info.lanes = lanes;
@@ -1621,38 +1618,41 @@ impl HostedRun {
     /// Finishes the run at its last step `k_end` with the state `x` there, every row logged
     /// (the last one too, by the lane code): what [`HostedRun::resume`] at `k_end` gives when the
     /// engine's own outputs there are the ones logged. `lanes` as for `resume`.
-    pub(crate) fn complete(mut self, k_end: usize, x: &[f64], lanes: usize) -> Run {
-        self.flush_rows();
-        let mut e = self.engine;
-        e.x.copy_from_slice(x);
-        e.info.lanes = lanes;
-        let substeps = match e.settings.integrator {
-            Integrator::Rk4 { substeps } => substeps as u64,
-            Integrator::Dop853 { .. } => 0,
-        };
-        e.control_steps = k_end as u64;
-        e.rk4.steps = k_end as u64 * substeps;
+    pub(crate) fn complete(self, k_end: usize, x: &[f64], lanes: usize) -> Run {
+        let mut e = self.into_engine_at(k_end, x, lanes);
         // (the outputs at the last step are one more evaluation, as in the engine's loop)
-        e.core.evaluations = 4 * k_end as u64 * substeps + 1;
+        e.core.evaluations += 1;
         e.finish(RunStatus::Completed)
     }
 
     /// Hands the run back to the engine at step `k` with the state `x` at `t_k` (every row before
     /// `k` logged): the engine runs the rest, from the outputs at `t_k` on, and finishes it.
     /// `lanes`: the width of the lane group it was stepped in (for its info).
-    pub(crate) fn resume(mut self, k: usize, x: &[f64], lanes: usize) -> Result<Run, SimError> {
+    pub(crate) fn resume(self, k: usize, x: &[f64], lanes: usize) -> Result<Run, SimError> {
+        self.into_engine_at(k, x, lanes).run_from(k)
+    }
+
+    /// The engine at the start of step `k` with the state `x` there, every staged row in its log
+    /// and its counters those of the engine's own loop at that step.
+    fn into_engine_at(mut self, k: usize, x: &[f64], lanes: usize) -> Engine {
         self.flush_rows();
         let mut e = self.engine;
         e.x.copy_from_slice(x);
         e.info.lanes = lanes;
-        let substeps = match e.settings.integrator {
-            Integrator::Rk4 { substeps } => substeps as u64,
-            Integrator::Dop853 { .. } => 0,
-        };
+        let substeps = rk4_substeps(&e.settings);
         e.control_steps = k as u64;
         e.rk4.steps = k as u64 * substeps;
         e.core.evaluations = 4 * k as u64 * substeps;
-        e.run_from(k)
+        e
+    }
+}
+
+/// The RK4 sub-steps per control period of a run with `settings` (0 for DOP853, whose steps the
+/// engine counts itself).
+fn rk4_substeps(settings: &Settings) -> u64 {
+    match settings.integrator {
+        Integrator::Rk4 { substeps } => substeps as u64,
+        Integrator::Dop853 { .. } => 0,
     }
 }
 
