@@ -51,7 +51,9 @@ pub(crate) fn vector(name: &str, x: &[f64], n: Option<usize>, sign: Sign) -> Res
     if x.is_empty() {
         return Err(ControlError::Shape { argument: name.to_string(), expected: "(n,) with n >= 1".into(), actual: "(0,)".into() });
     }
-    for (i, &xi) in x.iter().enumerate() {
+    // (the entry's name is formatted only for the one that fails: a gain vector of the base
+    // parameters has dozens of entries, checked for every run of a batch)
+    if let Some((i, &xi)) = x.iter().enumerate().find(|(_, xi)| !sign.holds(**xi)) {
         scalar(&format!("{name}[{i}]"), xi, sign)?;
     }
     Ok(x.to_vec())
@@ -83,5 +85,26 @@ pub(crate) fn norm(x: &[f64]) -> f64 {
 pub(crate) fn phi_transpose_times(phi: &nalgebra::DMatrix<f64>, v: &[f64], out: &mut [f64]) {
     for (j, o) in out.iter_mut().enumerate() {
         *o = dot(phi.column(j).as_slice(), v);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_vector_names_its_first_bad_entry_and_passes_a_good_one() {
+        assert_eq!(vector("gamma", &[1.0, 2.0, 3.0], Some(3), Sign::Positive).unwrap(), vec![1.0, 2.0, 3.0]);
+        match vector("gamma", &[1.0, 0.0, -1.0], None, Sign::Positive) {
+            Err(ControlError::BadOption { name, value, allowed }) => {
+                assert_eq!((name.as_str(), value.as_str(), allowed.as_str()), ("gamma[1]", "0", "a finite value > 0"));
+            }
+            other => panic!("expected the bad entry named, got {other:?}"),
+        }
+        match vector("kd", &[1.0, f64::NAN], None, Sign::NonNegative) {
+            Err(ControlError::BadOption { name, .. }) => assert_eq!(name, "kd[1]"),
+            other => panic!("expected the NaN entry named, got {other:?}"),
+        }
+        assert!(matches!(vector("kd", &[1.0], Some(2), Sign::Finite), Err(ControlError::Shape { .. })));
     }
 }

@@ -1151,6 +1151,7 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
         }
     };
     let siblings = AtomicUsize::new(0);
+    let arms = crate::lanes_slotine_li::ArmsMemo::default();
     let results: Vec<Vec<(usize, Result<Run, SimError>)>> = jobs
         .par_iter()
         .map(|job| {
@@ -1159,7 +1160,7 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
             }
             let out = match job {
                 Job::Alone(i) => vec![(*i, run_in_engine(&scenarios[*i]))],
-                Job::SlotineLi(list) => crate::lanes_slotine_li::run_slotine_li_group(scenarios, list, isa),
+                Job::SlotineLi(list) => crate::lanes_slotine_li::run_slotine_li_group(scenarios, list, isa, &arms),
                 Job::Group(key, list) => {
                     let table = &tables[&key.grid()];
                     let mut out = Vec::new();

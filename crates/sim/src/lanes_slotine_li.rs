@@ -57,6 +57,8 @@
 //! Carelli & Ortega 1989, eq. 3.2 (the structure); MuJoCo's `rollout` and Pinocchio's
 //! `abaInParallel` (many runs of one model at once).
 
+use std::sync::Mutex;
+
 use adaptarm_control::GainMatrix;
 use adaptarm_dynamics::{aba_real, base_column_map, slotine_li_real, BodyParameters, Dynamics, Lanes, Model, Real, RealWorkspace};
 use nalgebra::DMatrix;
@@ -66,8 +68,8 @@ use crate::error::SimError;
 use crate::lanes::{plain_loop, Isa};
 use crate::log::Run;
 use crate::registry::{each, gain_matrix, scaled_gain, ControllerKind, ModeKind, Parameterisation, RobotKind};
-use crate::robot::build_robot;
-use crate::runner::{build_loop, run_in_engine};
+use crate::robot::{build_robot_from, plant_arms, same_plant, BuiltRobot, PlantArms};
+use crate::runner::{build_loop, build_loop_given, run_in_engine};
 use crate::scenario::Scenario;
 
 /// The numbers of one sampled Slotine-Li run that may differ within a lane group, from its
@@ -645,23 +647,53 @@ fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, me
 }
 
 /// The engine's run of scenario `s` hosted for the sampled lanes, or its result when it cannot be
-/// (it does not build, or does not start: then it ran alone, as [`run_in_engine`] would).
-fn host(s: &Scenario) -> Result<HostedRun, Result<Run, SimError>> {
-    let cl = build_loop(s).map_err(Err)?;
+/// (it does not build, or does not start: then it ran alone, as [`run_in_engine`] would);
+/// `robot` is `build_robot(s)` where the caller has it (else it is built here).
+fn host(s: &Scenario, robot: Option<BuiltRobot>) -> Result<HostedRun, Result<Run, SimError>> {
+    let cl = match robot {
+        Some(robot) => build_loop_given(s, robot),
+        None => build_loop(s),
+    }
+    .map_err(Err)?;
     cl.validate().map_err(Err)?;
     let sim = cl.into_simulation().map_err(Err)?;
     HostedRun::new_sampled(sim)
 }
 
-/// Runs one lane group of [`slotine_li_groups`] with the instruction set `isa`; each result with
-/// its position in the batch.
-pub(crate) fn run_slotine_li_group(scenarios: &[Scenario], list: &[usize], isa: Isa) -> Vec<(usize, Result<Run, SimError>)> {
+/// The plant's arms made in a batch ([`crate::robot::plant_arms`]), each with the position of
+/// the run it was made for; shared by the batch's lane groups (which run in parallel), so a
+/// robot section is read and built once per batch. A run whose arms cannot be made gets none
+/// (its engine then builds it and reports why, as alone).
+#[derive(Default)]
+pub(crate) struct ArmsMemo(Mutex<Vec<(usize, PlantArms)>>);
+
+impl ArmsMemo {
+    /// The plant's arms of run `i`: those made for a run with the same plant
+    /// ([`crate::robot::same_plant`]), else made now (and kept).
+    fn get(&self, scenarios: &[Scenario], i: usize) -> Option<PlantArms> {
+        let s = &scenarios[i];
+        // a poisoned lock only means another group panicked while holding it; the entries are whole
+        let known = self.0.lock().unwrap_or_else(|p| p.into_inner()).iter().find(|(j, _)| same_plant(&scenarios[*j], s)).map(|(_, a)| a.clone());
+        if known.is_some() {
+            return known;
+        }
+        // made outside the lock (a URDF parse); two groups may make the same arms at once, and
+        // either copy is the same
+        let made = plant_arms(s).ok()?;
+        self.0.lock().unwrap_or_else(|p| p.into_inner()).push((i, made.clone()));
+        Some(made)
+    }
+}
+
+/// Runs one lane group of [`slotine_li_groups`] with the instruction set `isa` (the plant's arms
+/// from `arms`); each result with its position in the batch.
+pub(crate) fn run_slotine_li_group(scenarios: &[Scenario], list: &[usize], isa: Isa, arms: &ArmsMemo) -> Vec<(usize, Result<Run, SimError>)> {
     if cfg!(debug_assertions) {
         // unoptimised, the step's inlined regressor and ABAs keep every temporary in its own
         // stack slot (megabytes for 8 lanes): an unoptimised build runs the group on a thread
         // with room for them (an optimised build needs a few kilobytes)
         let spawned = std::thread::scope(|sc| {
-            std::thread::Builder::new().stack_size(512 << 20).spawn_scoped(sc, || run_group_of(scenarios, list, isa)).map(|h| h.join())
+            std::thread::Builder::new().stack_size(512 << 20).spawn_scoped(sc, || run_group_of(scenarios, list, isa, arms)).map(|h| h.join())
         });
         match spawned {
             Ok(Ok(out)) => return out,
@@ -669,18 +701,23 @@ pub(crate) fn run_slotine_li_group(scenarios: &[Scenario], list: &[usize], isa: 
             Err(_) => {}
         }
     }
-    run_group_of(scenarios, list, isa)
+    run_group_of(scenarios, list, isa, arms)
 }
 
-fn run_group_of(scenarios: &[Scenario], list: &[usize], isa: Isa) -> Vec<(usize, Result<Run, SimError>)> {
+fn run_group_of(scenarios: &[Scenario], list: &[usize], isa: Isa, arms: &ArmsMemo) -> Vec<(usize, Result<Run, SimError>)> {
     let mut out = Vec::new();
+    // each member's robot from the plant's arms of the batch's first run with its robot section
+    // (the URDF read and parsed, its joints locked once per batch, not once per run), with the
+    // member's own model
+    let robots: Vec<(usize, Option<BuiltRobot>)> = list.iter().map(|&i| (i, arms.get(scenarios, i).and_then(|a| build_robot_from(&scenarios[i], a).ok()))).collect();
     // the plant of the group (the same robot section and URDF file: the same tree and bodies)
-    let Some(plant_arm) = list.first().and_then(|&i| build_robot(&scenarios[i]).ok()).map(|r| r.plant).filter(|p| p.kinematics().is_some()) else {
+    let Some(plant_arm) = robots.first().and_then(|(_, r)| r.as_ref()).map(|r| r.plant.clone()).filter(|p| p.kinematics().is_some()) else {
         return list.iter().map(|&i| (i, run_in_engine(&scenarios[i]))).collect();
     };
     let mut members = Vec::with_capacity(list.len());
-    for &i in list {
-        match host(&scenarios[i]) {
+    for (i, robot) in robots {
+        let s = &scenarios[i];
+        match host(s, robot) {
             Ok(host) => match slotine_li_numbers(&scenarios[i], &host) {
                 Some(numbers) => members.push(Member { index: i, host, numbers }),
                 None => {

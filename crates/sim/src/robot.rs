@@ -58,6 +58,7 @@ fn fixed<const N: usize>(path: &str, v: &[f64], what: &str) -> Result<[f64; N], 
 }
 
 /// A standard-parameterisation arm of either family, so the model can be re-parameterised.
+#[derive(Clone, Debug)]
 enum Arm {
     Kco89(Kco89Arm),
     Pt01(Pt01Arm),
@@ -93,7 +94,22 @@ impl Arm {
 
 /// The plant (before and after a payload change) of a scenario, and for a URDF robot what its
 /// base parameters are computed from.
-fn plant_arms(s: &Scenario) -> Result<(Arm, Option<Arm>, Option<BaseKey>), Vec<Mistake>> {
+/// The plant's arms of a scenario, before its controller's model is made ([`build_robot_from`]):
+/// the plant, the plant after a payload change, and for a URDF robot what its base-parameter
+/// set is computed from.
+#[derive(Clone, Debug)]
+pub(crate) struct PlantArms {
+    plant: Arm,
+    after: Option<Arm>,
+    key: Option<BaseKey>,
+}
+
+/// The plant's arms of `s` (see [`PlantArms`]).
+///
+/// # Errors
+///
+/// As [`build_robot`], for the mistakes of the `[robot]` section and `plant.payload`.
+pub(crate) fn plant_arms(s: &Scenario) -> Result<PlantArms, Vec<Mistake>> {
     let r = &s.robot;
     let mut errors = Vec::new();
     let mut key = None;
@@ -158,10 +174,18 @@ fn plant_arms(s: &Scenario) -> Result<(Arm, Option<Arm>, Option<BaseKey>), Vec<M
         },
     };
     if errors.is_empty() {
-        Ok((plant, after, key))
+        Ok(PlantArms { plant, after, key })
     } else {
         Err(errors)
     }
+}
+
+/// Whether [`plant_arms`] gives `a` and `b` the same arms: it reads only the `[robot]` section
+/// (with the URDF file's path, which `base_dir` resolves) and `plant.payload`, so scenarios
+/// equal in those get equal plants (the arms built for one serve the other, as the lane groups
+/// use them: one URDF parse per group, not one per run).
+pub(crate) fn same_plant(a: &Scenario, b: &Scenario) -> bool {
+    a.robot == b.robot && a.urdf_path() == b.urdf_path() && a.plant.payload == b.plant.payload
 }
 
 /// Builds the plant, the plant after a payload change, the controller's model and the true
@@ -172,7 +196,17 @@ fn plant_arms(s: &Scenario) -> Result<(Arm, Option<Arm>, Option<BaseKey>), Vec<M
 /// The mistakes found: an unreadable or invalid URDF, unknown fixed joints, parameter lists of
 /// the wrong length, a base parameter set that cannot be computed.
 pub fn build_robot(s: &Scenario) -> Result<BuiltRobot, Vec<Mistake>> {
-    let (plant, after, key) = plant_arms(s)?;
+    build_robot_from(s, plant_arms(s)?)
+}
+
+/// [`build_robot`] of `s` from its plant's arms `arms` (`plant_arms(s)`, or those of a scenario
+/// with the same plant, [`same_plant`]): the controller's model from the `[model]` section.
+///
+/// # Errors
+///
+/// As [`build_robot`], for the mistakes of the `[model]` section.
+pub(crate) fn build_robot_from(s: &Scenario, arms: PlantArms) -> Result<BuiltRobot, Vec<Mistake>> {
+    let PlantArms { plant, after, key } = arms;
     let theta_plant = plant.parameters();
     let theta_after = after.as_ref().map(Arm::parameters);
     let model_theta: Vec<f64> = match &s.model.parameters {

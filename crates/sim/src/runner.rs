@@ -82,6 +82,24 @@ fn arm_plant(s: &Scenario, robot: &BuiltRobot) -> Result<ArmPlant, SimError> {
 /// As [`build_loop`] (except the refusal of `plant.engine`), and whatever `plant` returns.
 pub fn build_loop_with(s: &Scenario, plant: impl FnOnce(&Scenario, ArmPlant) -> Result<Box<dyn Plant>, SimError>) -> Result<ClosedLoop, SimError> {
     let robot = build_robot(s).map_err(|mistakes| SimError::Invalid { mistakes })?;
+    build_loop_of(s, robot, plant)
+}
+
+/// [`build_loop`] of `s` with its robot already built: `robot` must be what
+/// [`build_robot`]`(s)` gives (the lane groups build it once for the runs that share the robot
+/// section, `crate::robot::same_plant`), so the loop is the one `build_loop` makes.
+///
+/// # Errors
+///
+/// As [`build_loop`], but for the robot's own mistakes.
+pub(crate) fn build_loop_given(s: &Scenario, robot: BuiltRobot) -> Result<ClosedLoop, SimError> {
+    if s.plant.engine != PlantEngine::Adaptarm {
+        return build_loop(s);
+    }
+    build_loop_of(s, robot, |_, arm| Ok(Box::new(arm)))
+}
+
+fn build_loop_of(s: &Scenario, robot: BuiltRobot, plant: impl FnOnce(&Scenario, ArmPlant) -> Result<Box<dyn Plant>, SimError>) -> Result<ClosedLoop, SimError> {
     let n = robot.plant.dof();
     let arm = arm_plant(s, &robot)?;
 

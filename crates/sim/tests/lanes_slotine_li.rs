@@ -157,6 +157,27 @@ fn every_panda_run_of_a_lane_batch_agrees_with_the_run_alone_to_1e_12() {
 }
 
 #[test]
+fn a_batch_of_two_plants_gives_each_run_its_own_plant() {
+    // the batch makes each robot section's arms once and shares them between its lane groups:
+    // the runs of the second plant (other gravity, a finger locked elsewhere) must get theirs
+    let Some(urdf) = urdf() else { return };
+    let base = panda(&urdf, "base").with_values(&[("duration", num(0.02))]).unwrap();
+    let other = base.with_values(&[("robot.gravity", list(&[0.0, 1.5, -9.0])), ("robot.fixed_positions", list(&[0.01, 0.03]))]).unwrap();
+    let scenarios: Vec<Scenario> = (0..6).map(|i| varied(if i % 2 == 0 { &base } else { &other }, i)).collect();
+    let engine: Vec<_> = scenarios.iter().map(run_in_engine).collect();
+    let last = |r: &Result<Run, SimError>| r.as_ref().unwrap().log.get("q").unwrap().data.last().copied().unwrap();
+    // the two plants really differ (same numbers of run 0 on the other plant)
+    assert_ne!(last(&engine[0]).to_bits(), last(&run_in_engine(&varied(&other, 0))).to_bits());
+    for isa in isas() {
+        let (runs, report) = run_batch_with(&scenarios, &BatchOptions { isa: Some(isa), ..BatchOptions::default() });
+        assert_eq!(report.lane_runs, 6, "{isa:?}");
+        for (i, (r, e)) in runs.iter().zip(&engine).enumerate() {
+            assert_close_to_engine(r.as_ref().unwrap(), e, &format!("{isa:?} run {i}"));
+        }
+    }
+}
+
+#[test]
 fn panda_lanes_with_monitors_off_decimation_and_substeps_agree_with_the_runs_alone() {
     let Some(urdf) = urdf() else { return };
     let base = panda(&urdf, "base")
