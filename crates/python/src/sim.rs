@@ -1422,6 +1422,9 @@ const WATCHED_STEPS: f64 = 20_000.0;
 
 type Outcome = Option<std::thread::Result<Result<CoreRun, SimError>>>;
 
+/// A batch's run in the form a [`Run`] holds it, made on the batch's threads.
+type Made = Option<std::thread::Result<Result<Run, SimError>>>;
+
 /// Runs many scenarios over all cores in the Rust engine (rayon), with the GIL released; results
 /// in input order, each the same run `simulate` gives (bit for bit). Runs of one structure (the
 /// KCO89 case with different numbers: gains, estimates, true parameters, initial states) are
@@ -1470,13 +1473,13 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
     let total = list.len();
     let done = AtomicUsize::new(0);
     let cancel = AtomicBool::new(false);
-    let (tx, rx) = mpsc::channel::<Vec<Outcome>>();
+    let (tx, rx) = mpsc::channel::<Vec<Made>>();
     let mut interrupted: Option<PyErr> = None;
     let mut reported = usize::MAX;
-    let outcomes: Vec<Outcome> = py.detach(|| {
+    let outcomes: Vec<Made> = py.detach(|| {
         let rx = rx;
         std::thread::scope(|scope| {
-            let (list, plants) = (&list, &plants);
+            let (list, plants, texts) = (&list, &plants, &texts);
             let (done, cancel) = (&done, &cancel);
             scope.spawn(move || {
                 let outside = plants.iter().any(|p| p.lock().map_or(false, |p| p.is_some()));
@@ -1506,7 +1509,21 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
                         }
                     }
                 };
-                let _ = tx.send(out);
+                // each run's Python-side form (its arrays moved, its info, metrics and
+                // certificate as JSON) made here, over the batch's cores, not one after another
+                // under the GIL (for a batch of short runs that was about half its time)
+                use rayon::prelude::*;
+                let made: Vec<Made> = out
+                    .into_par_iter()
+                    .zip(texts.par_iter())
+                    .map(|(o, text)| match o {
+                        Some(Ok(Ok(run))) => Some(catch_unwind(AssertUnwindSafe(|| Ok(Run::from_core(run, Some(text.clone())))))),
+                        Some(Ok(Err(e))) => Some(Ok(Err(e))),
+                        Some(Err(p)) => Some(Err(p)),
+                        None => None,
+                    })
+                    .collect();
+                let _ = tx.send(made);
             });
             loop {
                 match rx.recv_timeout(Duration::from_millis(100)) {
@@ -1550,7 +1567,7 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
     let mut out = Vec::with_capacity(total);
     for (i, (o, text)) in outcomes.into_iter().zip(&texts).enumerate() {
         match o {
-            Some(Ok(Ok(run))) => out.push(Bound::new(py, Run::from_core(run, Some(text.clone())))?.into_any().unbind()),
+            Some(Ok(Ok(run))) => out.push(Bound::new(py, run)?.into_any().unbind()),
             Some(Ok(Err(e))) => {
                 let err = sim_err(py, e, Some(text));
                 let _ = err.value(py).setattr("index", i);
