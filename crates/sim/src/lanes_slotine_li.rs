@@ -267,7 +267,7 @@ fn check_finite<R: Real>(chk: &mut R, x: R) {
 /// One control step of every lane (see the module documentation); the lanes that passed every
 /// check of the engine's step and end finite and inside the bound.
 #[inline(always)]
-fn step<R: Real>(st: &mut State<R>, sh: &Shared, r: &Ref, times: &StepTimes) -> R::Mask {
+fn step<R: StepKernel>(st: &mut State<R>, sh: &Shared, r: &Ref, times: &StepTimes) -> R::Mask {
     let (n, p) = (sh.n, sh.p);
     st.q0.copy_from_slice(&st.q);
     st.qd0.copy_from_slice(&st.qd);
@@ -296,7 +296,7 @@ fn step<R: Real>(st: &mut State<R>, sh: &Shared, r: &Ref, times: &StepTimes) -> 
         check_finite(&mut chk, st.f2[i]);
     }
     // Phi = Y(q, q', f2, f1) (the shapes were checked when the group was made)
-    let _ = slotine_li_real(sh.model, &mut st.ws, &st.q, &st.qd, &st.f2, &st.f1, sh.columns, &mut st.y);
+    R::regressor_fn(sh.model, &mut st.ws, &st.q, &st.qd, &st.f2, &st.f1, sh.columns, &mut st.y);
     // tau = Phi theta^ - K_D f3 (kco89_torque_sum)
     for i in 0..n {
         let mut sum = -st.k_d[i] * st.s[i];
@@ -339,7 +339,7 @@ fn step<R: Real>(st: &mut State<R>, sh: &Shared, r: &Ref, times: &StepTimes) -> 
         let (h2, hr, h6, two) = (R::splat(0.5 * h), R::splat(h), R::splat(h / 6.0), R::splat(2.0));
         let State { body, ws, q, qd, tau, v, a, q_stage, .. } = st;
         v[0].copy_from_slice(qd);
-        let sing = aba_real(sh.plant, body, ws, q, qd, tau, &mut a[0]).unwrap_or_else(|_| R::mask_from_fn(|_| true));
+        let sing = R::aba_fn(sh.plant, body, ws, q, qd, tau, &mut a[0]);
         chk += R::select(sing, nan, R::zero());
         for (j, scale) in [(1usize, h2), (2, h2), (3, hr)] {
             let (done, todo) = v.split_at_mut(j);
@@ -350,7 +350,7 @@ fn step<R: Real>(st: &mut State<R>, sh: &Shared, r: &Ref, times: &StepTimes) -> 
                 check_finite(&mut chk, todo[0][i]);
             }
             let (_, acc) = a.split_at_mut(j);
-            let sing = aba_real(sh.plant, body, ws, q_stage, &todo[0], tau, &mut acc[0]).unwrap_or_else(|_| R::mask_from_fn(|_| true));
+            let sing = R::aba_fn(sh.plant, body, ws, q_stage, &todo[0], tau, &mut acc[0]);
             chk += R::select(sing, nan, R::zero());
         }
         for i in 0..n {
@@ -389,9 +389,59 @@ fn step_scalar(st: &mut State<f64>, sh: &Shared, r: &Ref, times: &StepTimes) -> 
     step(st, sh, r, times)
 }
 
-/// A lane width's step function (the dispatch target).
+/// A lane width's step function (the dispatch target), and its ABA.
 trait StepKernel: Real {
     fn step_fn(st: &mut State<Self>, sh: &Shared, r: &Ref, times: &StepTimes) -> Self::Mask;
+    /// [`aba_real`] compiled once for the kernel's instruction set and called, not inlined:
+    /// the step makes four ABAs per RK4 step, and inlined at each call the step's code outgrew
+    /// the instruction cache. The lanes whose ABA failed (or all, for a shape error: the group
+    /// was made with the model's shapes, so there is none).
+    #[allow(clippy::too_many_arguments)]
+    fn aba_fn(model: &Model, body: &BodyParameters<Self>, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], tau: &[Self], qdd: &mut [Self]) -> Self::Mask;
+    /// [`slotine_li_real`] into `y`, compiled and called as [`StepKernel::aba_fn`] (its shapes
+    /// were checked when the group was made).
+    #[allow(clippy::too_many_arguments)]
+    fn regressor_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&[usize]>, y: &mut [Self]);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn regressor_avx512(model: &Model, ws: &mut RealWorkspace<Lanes<8>>, q: &[Lanes<8>], qd: &[Lanes<8>], qd_r: &[Lanes<8>], qdd_r: &[Lanes<8>], columns: Option<&[usize]>, y: &mut [Lanes<8>]) {
+    let _ = slotine_li_real(model, ws, q, qd, qd_r, qdd_r, columns, y);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn regressor_avx2(model: &Model, ws: &mut RealWorkspace<Lanes<4>>, q: &[Lanes<4>], qd: &[Lanes<4>], qd_r: &[Lanes<4>], qdd_r: &[Lanes<4>], columns: Option<&[usize]>, y: &mut [Lanes<4>]) {
+    let _ = slotine_li_real(model, ws, q, qd, qd_r, qdd_r, columns, y);
+}
+
+#[inline(always)]
+fn aba_or_all<R: Real>(model: &Model, body: &BodyParameters<R>, ws: &mut RealWorkspace<R>, q: &[R], qd: &[R], tau: &[R], qdd: &mut [R]) -> R::Mask {
+    aba_real(model, body, ws, q, qd, tau, qdd).unwrap_or_else(|_| R::mask_from_fn(|_| true))
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[inline(never)]
+fn aba_avx512(model: &Model, body: &BodyParameters<Lanes<8>>, ws: &mut RealWorkspace<Lanes<8>>, q: &[Lanes<8>], qd: &[Lanes<8>], tau: &[Lanes<8>], qdd: &mut [Lanes<8>]) -> <Lanes<8> as Real>::Mask {
+    aba_or_all(model, body, ws, q, qd, tau, qdd)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+fn aba_avx2(model: &Model, body: &BodyParameters<Lanes<4>>, ws: &mut RealWorkspace<Lanes<4>>, q: &[Lanes<4>], qd: &[Lanes<4>], tau: &[Lanes<4>], qdd: &mut [Lanes<4>]) -> <Lanes<4> as Real>::Mask {
+    aba_or_all(model, body, ws, q, qd, tau, qdd)
+}
+
+#[inline(never)]
+fn aba_scalar(model: &Model, body: &BodyParameters<f64>, ws: &mut RealWorkspace<f64>, q: &[f64], qd: &[f64], tau: &[f64], qdd: &mut [f64]) -> bool {
+    aba_or_all(model, body, ws, q, qd, tau, qdd)
 }
 
 impl StepKernel for Lanes<8> {
@@ -404,6 +454,31 @@ impl StepKernel for Lanes<8> {
             }
         }
         step(st, sh, r, times)
+    }
+
+    #[inline(always)]
+    fn aba_fn(model: &Model, body: &BodyParameters<Self>, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], tau: &[Self], qdd: &mut [Self]) -> Self::Mask {
+        #[cfg(target_arch = "x86_64")]
+        {
+            // (one cached feature test per ABA, next to the ABA's microsecond)
+            if std::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU has AVX-512F (checked just above)
+                return unsafe { aba_avx512(model, body, ws, q, qd, tau, qdd) };
+            }
+        }
+        aba_or_all(model, body, ws, q, qd, tau, qdd)
+    }
+
+    #[inline(always)]
+    fn regressor_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&[usize]>, y: &mut [Self]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU has AVX-512F (checked just above)
+                return unsafe { regressor_avx512(model, ws, q, qd, qd_r, qdd_r, columns, y) };
+            }
+        }
+        let _ = slotine_li_real(model, ws, q, qd, qd_r, qdd_r, columns, y);
     }
 }
 
@@ -418,11 +493,45 @@ impl StepKernel for Lanes<4> {
         }
         step(st, sh, r, times)
     }
+
+    #[inline(always)]
+    fn aba_fn(model: &Model, body: &BodyParameters<Self>, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], tau: &[Self], qdd: &mut [Self]) -> Self::Mask {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2 (checked just above)
+                return unsafe { aba_avx2(model, body, ws, q, qd, tau, qdd) };
+            }
+        }
+        aba_or_all(model, body, ws, q, qd, tau, qdd)
+    }
+
+    #[inline(always)]
+    fn regressor_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&[usize]>, y: &mut [Self]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2 (checked just above)
+                return unsafe { regressor_avx2(model, ws, q, qd, qd_r, qdd_r, columns, y) };
+            }
+        }
+        let _ = slotine_li_real(model, ws, q, qd, qd_r, qdd_r, columns, y);
+    }
 }
 
 impl StepKernel for f64 {
     fn step_fn(st: &mut State<Self>, sh: &Shared, r: &Ref, times: &StepTimes) -> bool {
         step_scalar(st, sh, r, times)
+    }
+
+    #[inline(always)]
+    fn aba_fn(model: &Model, body: &BodyParameters<Self>, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], tau: &[Self], qdd: &mut [Self]) -> bool {
+        aba_scalar(model, body, ws, q, qd, tau, qdd)
+    }
+
+    #[inline(always)]
+    fn regressor_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&[usize]>, y: &mut [Self]) {
+        let _ = slotine_li_real(model, ws, q, qd, qd_r, qdd_r, columns, y);
     }
 }
 
