@@ -92,8 +92,6 @@ impl Arm {
     }
 }
 
-/// The plant (before and after a payload change) of a scenario, and for a URDF robot what its
-/// base parameters are computed from.
 /// The plant's arms of a scenario, before its controller's model is made ([`build_robot_from`]):
 /// the plant, the plant after a payload change, and for a URDF robot what its base-parameter
 /// set is computed from.
@@ -182,8 +180,8 @@ pub(crate) fn plant_arms(s: &Scenario) -> Result<PlantArms, Vec<Mistake>> {
 
 /// Whether [`plant_arms`] gives `a` and `b` the same arms: it reads only the `[robot]` section
 /// (with the URDF file's path, which `base_dir` resolves) and `plant.payload`, so scenarios
-/// equal in those get equal plants (the arms built for one serve the other, as the lane groups
-/// use them: one URDF parse per group, not one per run).
+/// equal in those get equal plants (the arms built for one serve the other, as a batch's lane
+/// groups use them: one URDF parse per batch, not one per run).
 pub(crate) fn same_plant(a: &Scenario, b: &Scenario) -> bool {
     a.robot == b.robot && a.urdf_path() == b.urdf_path() && a.plant.payload == b.plant.payload
 }

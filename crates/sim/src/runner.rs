@@ -86,8 +86,9 @@ pub fn build_loop_with(s: &Scenario, plant: impl FnOnce(&Scenario, ArmPlant) -> 
 }
 
 /// [`build_loop`] of `s` with its robot already built: `robot` must be what
-/// [`build_robot`]`(s)` gives (the lane groups build it once for the runs that share the robot
-/// section, `crate::robot::same_plant`), so the loop is the one `build_loop` makes.
+/// [`build_robot`]`(s)` gives (a batch's lane groups build it from plant arms made once for the
+/// runs that share the robot section, `crate::robot::same_plant`), so the loop is the one
+/// `build_loop` makes.
 ///
 /// # Errors
 ///
