@@ -98,6 +98,8 @@ fn regressor_avx2(model: &Model, map: &[usize], c: &mut Case<Lanes<4>>) {
 /// The state and gains of one control step of the Panda Slotine-Li sampled structure, per lane.
 struct Step<R: Real> {
     case: Case<R>,
+    /// The state every call starts from (`q`, `q'`, `theta^`).
+    start: (Vec<R>, Vec<R>, Vec<R>),
     theta: Vec<R>,
     s: Vec<R>,
     k: [Vec<R>; 4],
@@ -115,6 +117,12 @@ fn control_step<R: Real>(model: &Model, map: &[usize], st: &mut Step<R>) {
     let r = st.theta.len();
     let (lambda, kd, gamma_t, h) = (R::splat(5.0), R::splat(10.0), R::splat(1e-3 * 0.5), 1e-3);
     let c = &mut st.case;
+    // every call from the same state: the bench repeats one step, and a state left to drift
+    // leaves the vectorised `sin_cos`'s range (the libm's `sincos` was 9 % of this case's
+    // profile before), so the case would time more than one control step's arithmetic
+    c.q.copy_from_slice(&st.start.0);
+    c.qd.copy_from_slice(&st.start.1);
+    st.theta.copy_from_slice(&st.start.2);
     for i in 0..n {
         // reference at rest: q'_r = -lambda e, q''_r = -lambda e', s = q' - q'_r
         c.qd_r[i] = -lambda * (c.q[i] - R::splat(0.1));
@@ -159,9 +167,12 @@ impl<R: Real> Step<R> {
         let n = model.dof();
         let r = base.base.count();
         let z = || vec![R::zero(); n];
+        let case = Case::new(model, r);
+        let theta: Vec<R> = base.base.values.iter().map(|&x| R::splat(x * 0.8)).collect();
         Step {
-            case: Case::new(model, r),
-            theta: base.base.values.iter().map(|&x| R::splat(x * 0.8)).collect(),
+            start: (case.q.clone(), case.qd.clone(), theta.clone()),
+            case,
+            theta,
             s: z(),
             k: [z(), z(), z(), z()],
             v: [z(), z(), z(), z()],
