@@ -373,22 +373,6 @@ fn step<R: StepKernel>(st: &mut State<R>, sh: &Shared, r: &Ref, times: &StepTime
     chk.is_finite()
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-fn step_avx512(st: &mut State<Lanes<8>>, sh: &Shared, r: &Ref, times: &StepTimes) -> <Lanes<8> as Real>::Mask {
-    step(st, sh, r, times)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn step_avx2(st: &mut State<Lanes<4>>, sh: &Shared, r: &Ref, times: &StepTimes) -> <Lanes<4> as Real>::Mask {
-    step(st, sh, r, times)
-}
-
-fn step_scalar(st: &mut State<f64>, sh: &Shared, r: &Ref, times: &StepTimes) -> bool {
-    step(st, sh, r, times)
-}
-
 /// A lane width's step function (the dispatch target), and its ABA.
 trait StepKernel: Real {
     fn step_fn(st: &mut State<Self>, sh: &Shared, r: &Ref, times: &StepTimes) -> Self::Mask;
@@ -405,124 +389,97 @@ trait StepKernel: Real {
     fn regressor_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&[usize]>, y: &mut [Self]);
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-#[inline(never)]
-#[allow(clippy::too_many_arguments)]
-fn regressor_avx512(model: &Model, ws: &mut RealWorkspace<Lanes<8>>, q: &[Lanes<8>], qd: &[Lanes<8>], qd_r: &[Lanes<8>], qdd_r: &[Lanes<8>], columns: Option<&[usize]>, y: &mut [Lanes<8>]) {
-    let _ = slotine_li_real(model, ws, q, qd, qd_r, qdd_r, columns, y);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline(never)]
-#[allow(clippy::too_many_arguments)]
-fn regressor_avx2(model: &Model, ws: &mut RealWorkspace<Lanes<4>>, q: &[Lanes<4>], qd: &[Lanes<4>], qd_r: &[Lanes<4>], qdd_r: &[Lanes<4>], columns: Option<&[usize]>, y: &mut [Lanes<4>]) {
-    let _ = slotine_li_real(model, ws, q, qd, qd_r, qdd_r, columns, y);
-}
-
+/// [`aba_real`], every lane failed for a shape error.
 #[inline(always)]
 fn aba_or_all<R: Real>(model: &Model, body: &BodyParameters<R>, ws: &mut RealWorkspace<R>, q: &[R], qd: &[R], tau: &[R], qdd: &mut [R]) -> R::Mask {
     aba_real(model, body, ws, q, qd, tau, qdd).unwrap_or_else(|_| R::mask_from_fn(|_| true))
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-#[inline(never)]
-fn aba_avx512(model: &Model, body: &BodyParameters<Lanes<8>>, ws: &mut RealWorkspace<Lanes<8>>, q: &[Lanes<8>], qd: &[Lanes<8>], tau: &[Lanes<8>], qdd: &mut [Lanes<8>]) -> <Lanes<8> as Real>::Mask {
-    aba_or_all(model, body, ws, q, qd, tau, qdd)
+/// [`slotine_li_real`] into `y` (a shape error cannot happen: see [`StepKernel::regressor_fn`]).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn regressor_into<R: Real>(model: &Model, ws: &mut RealWorkspace<R>, q: &[R], qd: &[R], qd_r: &[R], qdd_r: &[R], columns: Option<&[usize]>, y: &mut [R]) {
+    let _ = slotine_li_real(model, ws, q, qd, qd_r, qdd_r, columns, y);
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline(never)]
-fn aba_avx2(model: &Model, body: &BodyParameters<Lanes<4>>, ws: &mut RealWorkspace<Lanes<4>>, q: &[Lanes<4>], qd: &[Lanes<4>], tau: &[Lanes<4>], qdd: &mut [Lanes<4>]) -> <Lanes<4> as Real>::Mask {
-    aba_or_all(model, body, ws, q, qd, tau, qdd)
+/// The kernels of one SIMD lane width `$lanes` for the instruction set `$feature`: the step, its
+/// ABA and its regressor compiled with it (the ABA and the regressor not inlined, see
+/// [`StepKernel::aba_fn`]), and the [`StepKernel`] that calls them where the CPU has it (else the
+/// same code compiled for the baseline: `run_batch_with` does not ask for a width the CPU lacks).
+macro_rules! simd_kernels {
+    ($lanes:ty, $feature:tt, $step:ident, $aba:ident, $regressor:ident) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $feature)]
+        fn $step(st: &mut State<$lanes>, sh: &Shared, r: &Ref, times: &StepTimes) -> <$lanes as Real>::Mask {
+            step(st, sh, r, times)
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $feature)]
+        #[inline(never)]
+        fn $aba(model: &Model, body: &BodyParameters<$lanes>, ws: &mut RealWorkspace<$lanes>, q: &[$lanes], qd: &[$lanes], tau: &[$lanes], qdd: &mut [$lanes]) -> <$lanes as Real>::Mask {
+            aba_or_all(model, body, ws, q, qd, tau, qdd)
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $feature)]
+        #[inline(never)]
+        #[allow(clippy::too_many_arguments)]
+        fn $regressor(model: &Model, ws: &mut RealWorkspace<$lanes>, q: &[$lanes], qd: &[$lanes], qd_r: &[$lanes], qdd_r: &[$lanes], columns: Option<&[usize]>, y: &mut [$lanes]) {
+            regressor_into(model, ws, q, qd, qd_r, qdd_r, columns, y)
+        }
+
+        impl StepKernel for $lanes {
+            fn step_fn(st: &mut State<Self>, sh: &Shared, r: &Ref, times: &StepTimes) -> Self::Mask {
+                #[cfg(target_arch = "x86_64")]
+                {
+                    if std::is_x86_feature_detected!($feature) {
+                        // SAFETY: the CPU has the instruction set (checked just above)
+                        return unsafe { $step(st, sh, r, times) };
+                    }
+                }
+                step(st, sh, r, times)
+            }
+
+            #[inline(always)]
+            fn aba_fn(model: &Model, body: &BodyParameters<Self>, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], tau: &[Self], qdd: &mut [Self]) -> Self::Mask {
+                #[cfg(target_arch = "x86_64")]
+                {
+                    // (one cached feature test per ABA, next to the ABA's microsecond)
+                    if std::is_x86_feature_detected!($feature) {
+                        // SAFETY: the CPU has the instruction set (checked just above)
+                        return unsafe { $aba(model, body, ws, q, qd, tau, qdd) };
+                    }
+                }
+                aba_or_all(model, body, ws, q, qd, tau, qdd)
+            }
+
+            #[inline(always)]
+            fn regressor_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&[usize]>, y: &mut [Self]) {
+                #[cfg(target_arch = "x86_64")]
+                {
+                    if std::is_x86_feature_detected!($feature) {
+                        // SAFETY: the CPU has the instruction set (checked just above)
+                        return unsafe { $regressor(model, ws, q, qd, qd_r, qdd_r, columns, y) };
+                    }
+                }
+                regressor_into(model, ws, q, qd, qd_r, qdd_r, columns, y)
+            }
+        }
+    };
 }
+
+simd_kernels!(Lanes<8>, "avx512f", step_avx512, aba_avx512, regressor_avx512);
+simd_kernels!(Lanes<4>, "avx2", step_avx2, aba_avx2, regressor_avx2);
 
 #[inline(never)]
 fn aba_scalar(model: &Model, body: &BodyParameters<f64>, ws: &mut RealWorkspace<f64>, q: &[f64], qd: &[f64], tau: &[f64], qdd: &mut [f64]) -> bool {
     aba_or_all(model, body, ws, q, qd, tau, qdd)
 }
 
-impl StepKernel for Lanes<8> {
-    fn step_fn(st: &mut State<Self>, sh: &Shared, r: &Ref, times: &StepTimes) -> Self::Mask {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the CPU has AVX-512F (checked just above)
-                return unsafe { step_avx512(st, sh, r, times) };
-            }
-        }
-        step(st, sh, r, times)
-    }
-
-    #[inline(always)]
-    fn aba_fn(model: &Model, body: &BodyParameters<Self>, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], tau: &[Self], qdd: &mut [Self]) -> Self::Mask {
-        #[cfg(target_arch = "x86_64")]
-        {
-            // (one cached feature test per ABA, next to the ABA's microsecond)
-            if std::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the CPU has AVX-512F (checked just above)
-                return unsafe { aba_avx512(model, body, ws, q, qd, tau, qdd) };
-            }
-        }
-        aba_or_all(model, body, ws, q, qd, tau, qdd)
-    }
-
-    #[inline(always)]
-    fn regressor_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&[usize]>, y: &mut [Self]) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the CPU has AVX-512F (checked just above)
-                return unsafe { regressor_avx512(model, ws, q, qd, qd_r, qdd_r, columns, y) };
-            }
-        }
-        let _ = slotine_li_real(model, ws, q, qd, qd_r, qdd_r, columns, y);
-    }
-}
-
-impl StepKernel for Lanes<4> {
-    fn step_fn(st: &mut State<Self>, sh: &Shared, r: &Ref, times: &StepTimes) -> Self::Mask {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU has AVX2 (checked just above)
-                return unsafe { step_avx2(st, sh, r, times) };
-            }
-        }
-        step(st, sh, r, times)
-    }
-
-    #[inline(always)]
-    fn aba_fn(model: &Model, body: &BodyParameters<Self>, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], tau: &[Self], qdd: &mut [Self]) -> Self::Mask {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU has AVX2 (checked just above)
-                return unsafe { aba_avx2(model, body, ws, q, qd, tau, qdd) };
-            }
-        }
-        aba_or_all(model, body, ws, q, qd, tau, qdd)
-    }
-
-    #[inline(always)]
-    fn regressor_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&[usize]>, y: &mut [Self]) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU has AVX2 (checked just above)
-                return unsafe { regressor_avx2(model, ws, q, qd, qd_r, qdd_r, columns, y) };
-            }
-        }
-        let _ = slotine_li_real(model, ws, q, qd, qd_r, qdd_r, columns, y);
-    }
-}
-
 impl StepKernel for f64 {
     fn step_fn(st: &mut State<Self>, sh: &Shared, r: &Ref, times: &StepTimes) -> bool {
-        step_scalar(st, sh, r, times)
+        step(st, sh, r, times)
     }
 
     #[inline(always)]
@@ -532,7 +489,7 @@ impl StepKernel for f64 {
 
     #[inline(always)]
     fn regressor_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&[usize]>, y: &mut [Self]) {
-        let _ = slotine_li_real(model, ws, q, qd, qd_r, qdd_r, columns, y);
+        regressor_into(model, ws, q, qd, qd_r, qdd_r, columns, y)
     }
 }
 
