@@ -178,27 +178,46 @@ pub const SIN_COS_VECTOR_LIMIT: f64 = 1.6e6;
 
 // pi/2 = PIO2_1 + PIO2_2 + PIO2_3 + PIO2_3T to about 150 bits: the first three have 33 significant
 // bits each (so k * PIO2_i is exact for |k| < 2^20). The values of fdlibm's `__ieee754_rem_pio2`.
-const INV_PIO2: f64 = std::f64::consts::FRAC_2_PI;
-const PIO2_1: f64 = 1.57079632673412561417e+00;
-const PIO2_2: f64 = 6.07710050630396597660e-11;
-const PIO2_3: f64 = 2.02226624871116645580e-21;
-const PIO2_3T: f64 = 8.47842766036889956997e-32;
+// Public for the fused-multiply-add variant of the lane kernels (`adaptarm-sim`'s
+// lanes/sin_cos_fused.rs), which reduces with the same parts and evaluates the same polynomials.
+/// `2/pi`.
+pub const INV_PIO2: f64 = std::f64::consts::FRAC_2_PI;
+/// The first 33 bits of `pi/2`.
+pub const PIO2_1: f64 = 1.57079632673412561417e+00;
+/// The next 33 bits of `pi/2`.
+pub const PIO2_2: f64 = 6.07710050630396597660e-11;
+/// The next 33 bits of `pi/2`.
+pub const PIO2_3: f64 = 2.02226624871116645580e-21;
+/// `pi/2 - PIO2_1 - PIO2_2 - PIO2_3`, rounded.
+pub const PIO2_3T: f64 = 8.47842766036889956997e-32;
 /// `1.5 * 2^52`: `(y + TO_INT) - TO_INT` rounds `y` to the nearest integer (ties to even) for
 /// `|y| < 2^51`, and the low bits of `y + TO_INT` are that integer in two's complement.
-const TO_INT: f64 = 6755399441055744.0;
+pub const TO_INT: f64 = 6755399441055744.0;
 // fdlibm's minimax polynomials of `__kernel_sin` and `__kernel_cos` on [-pi/4, pi/4]
-const S1: f64 = -1.66666666666666324348e-01;
-const S2: f64 = 8.33333333332248946124e-03;
-const S3: f64 = -1.98412698298579493134e-04;
-const S4: f64 = 2.75573137070700676789e-06;
-const S5: f64 = -2.50507602534068634195e-08;
-const S6: f64 = 1.58969099521155010221e-10;
-const C1: f64 = 4.16666666666666019037e-02;
-const C2: f64 = -1.38888888888741095749e-03;
-const C3: f64 = 2.48015872894767294178e-05;
-const C4: f64 = -2.75573143513906633035e-07;
-const C5: f64 = 2.08757232129817482790e-09;
-const C6: f64 = -1.13596475577881948265e-11;
+/// fdlibm's `__kernel_sin` coefficient `S1`.
+pub const S1: f64 = -1.66666666666666324348e-01;
+/// fdlibm's `__kernel_sin` coefficient `S2`.
+pub const S2: f64 = 8.33333333332248946124e-03;
+/// fdlibm's `__kernel_sin` coefficient `S3`.
+pub const S3: f64 = -1.98412698298579493134e-04;
+/// fdlibm's `__kernel_sin` coefficient `S4`.
+pub const S4: f64 = 2.75573137070700676789e-06;
+/// fdlibm's `__kernel_sin` coefficient `S5`.
+pub const S5: f64 = -2.50507602534068634195e-08;
+/// fdlibm's `__kernel_sin` coefficient `S6`.
+pub const S6: f64 = 1.58969099521155010221e-10;
+/// fdlibm's `__kernel_cos` coefficient `C1`.
+pub const C1: f64 = 4.16666666666666019037e-02;
+/// fdlibm's `__kernel_cos` coefficient `C2`.
+pub const C2: f64 = -1.38888888888741095749e-03;
+/// fdlibm's `__kernel_cos` coefficient `C3`.
+pub const C3: f64 = 2.48015872894767294178e-05;
+/// fdlibm's `__kernel_cos` coefficient `C4`.
+pub const C4: f64 = -2.75573143513906633035e-07;
+/// fdlibm's `__kernel_cos` coefficient `C5`.
+pub const C5: f64 = 2.08757232129817482790e-09;
+/// fdlibm's `__kernel_cos` coefficient `C6`.
+pub const C6: f64 = -1.13596475577881948265e-11;
 
 /// `a - b = s + e` exactly, `s` the rounded difference (Knuth's TwoSum, no branch).
 #[inline(always)]

@@ -35,8 +35,9 @@
 //! on `f64` (what [`crate::run_scenario`] runs for this structure; see the bit-identity rules of
 //! [`adaptarm_dynamics::real`]), and so is every logged array. Against the engine
 //! ([`crate::run_in_engine`]) the operations differ (the fused ones, and `sin`/`cos` of the
-//! arm's angle, which are [`adaptarm_dynamics::real::sin_cos`], vectorised, within 1 ulp of the
-//! libm's the engine calls), so the two agree to 1e-12 (relative to `max(1, |x|)`) in every
+//! arm's angle, which are lanes/sin_cos_fused.rs's: [`adaptarm_dynamics::real::sin_cos`]'s
+//! reduction and polynomials in fused multiply-adds, vectorised, within 1 ulp of the libm's the
+//! engine calls), so the two agree to 1e-12 (relative to `max(1, |x|)`) in every
 //! logged array of a run that does not diverge, not bit for bit.
 //!
 //! A run whose step could fail or stop it (a non-finite or diverging state, a non-finite input
@@ -66,6 +67,9 @@ use crate::robot::build_robot;
 use crate::runner::{build_loop, run_in_engine};
 use crate::scenario::Scenario;
 use crate::toml_reader::{GainSpec, PerJoint};
+
+mod sin_cos_fused;
+use sin_cos_fused::sin_cos_fused;
 
 /// The vector instruction set a lane group runs with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -408,6 +412,12 @@ trait Fused: Real {
     /// Only inside the lane kernel of its instruction set (see [`LaneKernel`]): for `Lanes<8>`
     /// the CPU must have AVX-512F, for `Lanes<4>` AVX2 and FMA.
     fn fma(self, a: Self, b: Self) -> Self;
+
+    /// `(sin x, cos x)` from `(sin r, cos r)` for `x = k pi/2 + r`, where the low two bits of
+    /// `y`'s representation are `k mod 4` (see lanes/sin_cos_fused.rs); bit operations and
+    /// selects, exact, so the same bits for every width. Only inside the lane kernel of its
+    /// instruction set, as [`Fused::fma`].
+    fn quadrant(y: Self, s: Self, c: Self) -> (Self, Self);
 }
 
 impl Fused for f64 {
@@ -415,6 +425,10 @@ impl Fused for f64 {
     fn fma(self, a: f64, b: f64) -> f64 {
         // one instruction where compiled with the `fma` feature, else the libm's exact fma
         f64::mul_add(self, a, b)
+    }
+    #[inline(always)]
+    fn quadrant(y: f64, s: f64, c: f64) -> (f64, f64) {
+        sin_cos_fused::quadrant_f64(y, s, c)
     }
 }
 
@@ -431,6 +445,11 @@ impl Fused for Lanes<8> {
             Lanes(std::mem::transmute::<__m512d, [f64; 8]>(_mm512_fmadd_pd(v(self), v(a), v(b))))
         }
     }
+    #[inline(always)]
+    fn quadrant(y: Self, s: Self, c: Self) -> (Self, Self) {
+        // SAFETY: as for `fma` (the kernel of Lanes<8> runs only where the CPU has AVX-512F)
+        unsafe { sin_cos_fused::quadrant_avx512(y, s, c) }
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -444,6 +463,11 @@ impl Fused for Lanes<4> {
             Lanes(std::mem::transmute::<__m256d, [f64; 4]>(_mm256_fmadd_pd(v(self), v(a), v(b))))
         }
     }
+    #[inline(always)]
+    fn quadrant(y: Self, s: Self, c: Self) -> (Self, Self) {
+        // SAFETY: as for `fma` (the kernel of Lanes<4> runs only where the CPU has AVX2)
+        unsafe { sin_cos_fused::quadrant_avx2(y, s, c) }
+    }
 }
 
 #[cfg(not(target_arch = "x86_64"))]
@@ -451,6 +475,10 @@ impl<const N: usize> Fused for Lanes<N> {
     #[inline(always)]
     fn fma(self, a: Self, b: Self) -> Self {
         Lanes(std::array::from_fn(|i| f64::mul_add(self.0[i], a.0[i], b.0[i])))
+    }
+    #[inline(always)]
+    fn quadrant(y: Self, s: Self, c: Self) -> (Self, Self) {
+        sin_cos_fused::quadrant_lanes(y, s, c)
     }
 }
 
@@ -523,7 +551,7 @@ fn derivative<R: Fused>(p: &Params<R>, g: &Derived<R>, sh: &Shared, r: &Ref, x: 
     let (e1, ed1, v1, f11, f21) = sig(1);
     let (e, ed, v, f1, f2) = ([e0, e1], [ed0, ed1], [v0, v1], [f10, f11], [f20, f21]);
     // the regressor's third and fourth columns (the first two are f1 on the diagonal)
-    let (s, c) = (q[1] - q[0]).sin_cos();
+    let (s, c) = sin_cos_fused(q[1] - q[0]);
     let u = [qd[0] * f2[0], qd[1] * f2[1]];
     let y2 = [c.fma(f1[1], -(s * u[1])), c.fma(f1[0], s * u[0])];
     let y3 = [s.fma(f1[1], c * u[1]), s.fma(f1[0], -(c * u[0]))];
@@ -576,11 +604,15 @@ fn rk4_step<R: Fused>(p: &Params<R>, g: &Derived<R>, sh: &Shared, h: f64, x: &mu
     each_state!(i => { tmp[i] = h2r.fma(k2[i], x[i]); });
     derivative(p, g, sh, r2, &tmp, &mut k3, chk, &mut scratch);
     each_state!(i => { tmp[i] = hr.fma(k3[i], x[i]); });
+    // the weights' sum of the first three stages before the fourth, `2 (k2 + k3) + k1` (the
+    // same operations as after it), so that k1, k2 and k3 end here: fewer values live across
+    // the last stage
+    let two = R::splat(2.0);
+    each_state!(i => { k1[i] = two.fma(k2[i] + k3[i], k1[i]); });
     derivative(p, g, sh, r1, &tmp, &mut k4, chk, &mut scratch);
     let h6 = R::splat(h / 6.0);
-    let two = R::splat(2.0);
     // (without monitors m stays 0: its derivative is never written)
-    each_state!(i => { x[i] = h6.fma(two.fma(k2[i] + k3[i], k1[i]) + k4[i], x[i]); });
+    each_state!(i => { x[i] = h6.fma(k1[i] + k4[i], x[i]); });
 }
 
 /// One control period from `t0` to `t1` (the engine's `advance` with RK4 sub-steps); the lanes
