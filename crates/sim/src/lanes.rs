@@ -36,8 +36,9 @@
 //! [`adaptarm_dynamics::real`]), and so is every logged array. Against the engine
 //! ([`crate::run_in_engine`]) the operations differ (the fused ones, and `sin`/`cos` of the
 //! arm's angle, which are lanes/sin_cos_fused.rs's: [`adaptarm_dynamics::real::sin_cos`]'s
-//! reduction and polynomials in fused multiply-adds, vectorised, within 1 ulp of the libm's the
-//! engine calls), so the two agree to 1e-12 (relative to `max(1, |x|)`) in every
+//! reduction and polynomials in fused multiply-adds at a step's start, vectorised, within 1 ulp
+//! of the libm's the engine calls, and the angle sum from it at the step's later stages, within
+//! 2 ulps), so the two agree to 1e-12 (relative to `max(1, |x|)`) in every
 //! logged array of a run that does not diverge, not bit for bit.
 //!
 //! A run whose step could fail or stop it (a non-finite or diverging state, a non-finite input
@@ -69,7 +70,7 @@ use crate::scenario::Scenario;
 use crate::toml_reader::{GainSpec, PerJoint};
 
 mod sin_cos_fused;
-use sin_cos_fused::sin_cos_fused;
+use sin_cos_fused::{sin_cos_fused, sin_cos_near};
 
 /// The vector instruction set a lane group runs with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -535,7 +536,7 @@ impl<R: Real> Derived<R> {
 /// Kelly, Carelli & Ortega 1989, eqs. 4.1-4.4 and 4.17 (the case of section 4.4).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn derivative<R: Fused>(p: &Params<R>, g: &Derived<R>, sh: &Shared, r: &Ref, x: &[R; DIM], dx: &mut [R; DIM], chk: &mut R, row: &mut RowOut<R>) {
+fn derivative<R: Fused>(p: &Params<R>, g: &Derived<R>, sh: &Shared, r: &Ref, x: &[R; DIM], (s, c): (R, R), dx: &mut [R; DIM], chk: &mut R, row: &mut RowOut<R>) {
     let (q_ref, qd_ref, qdd_ref) = (r.0, r.1, r.2);
     let q = [x[0], x[1]];
     let qd = [x[2], x[3]];
@@ -550,8 +551,8 @@ fn derivative<R: Fused>(p: &Params<R>, g: &Derived<R>, sh: &Shared, r: &Ref, x: 
     let (e0, ed0, v0, f10, f20) = sig(0);
     let (e1, ed1, v1, f11, f21) = sig(1);
     let (e, ed, v, f1, f2) = ([e0, e1], [ed0, ed1], [v0, v1], [f10, f11], [f20, f21]);
-    // the regressor's third and fourth columns (the first two are f1 on the diagonal)
-    let (s, c) = sin_cos_fused(q[1] - q[0]);
+    // the regressor's third and fourth columns (the first two are f1 on the diagonal), with
+    // (s, c) the sine and cosine of q_2 - q_1
     let u = [qd[0] * f2[0], qd[1] * f2[1]];
     let y2 = [c.fma(f1[1], -(s * u[1])), c.fma(f1[0], s * u[0])];
     let y3 = [s.fma(f1[1], c * u[1]), s.fma(f1[0], -(c * u[0]))];
@@ -597,19 +598,24 @@ fn rk4_step<R: Fused>(p: &Params<R>, g: &Derived<R>, sh: &Shared, h: f64, x: &mu
     let h2 = 0.5 * h;
     // the reference at t, t + h/2 (both middle stages) and t + h, from the table
     let [r0, r2, r1] = refs;
-    derivative(p, g, sh, r0, x, &mut k1, chk, row);
+    // sin and cos of the arm's angle: in full at the step's start, and at each later stage from
+    // those by the angle sum (the stages' angles differ by a few milliradians)
+    let angle = |y: &[R; DIM]| y[1] - y[0];
+    let a1 = angle(x);
+    let sc1 = sin_cos_fused(a1);
+    derivative(p, g, sh, r0, x, sc1, &mut k1, chk, row);
     let (h2r, hr) = (R::splat(h2), R::splat(h));
     each_state!(i => { tmp[i] = h2r.fma(k1[i], x[i]); });
-    derivative(p, g, sh, r2, &tmp, &mut k2, chk, &mut scratch);
+    derivative(p, g, sh, r2, &tmp, sin_cos_near(a1, sc1, angle(&tmp)), &mut k2, chk, &mut scratch);
     each_state!(i => { tmp[i] = h2r.fma(k2[i], x[i]); });
-    derivative(p, g, sh, r2, &tmp, &mut k3, chk, &mut scratch);
+    derivative(p, g, sh, r2, &tmp, sin_cos_near(a1, sc1, angle(&tmp)), &mut k3, chk, &mut scratch);
     each_state!(i => { tmp[i] = hr.fma(k3[i], x[i]); });
     // the weights' sum of the first three stages before the fourth, `2 (k2 + k3) + k1` (the
     // same operations as after it), so that k1, k2 and k3 end here: fewer values live across
     // the last stage
     let two = R::splat(2.0);
     each_state!(i => { k1[i] = two.fma(k2[i] + k3[i], k1[i]); });
-    derivative(p, g, sh, r1, &tmp, &mut k4, chk, &mut scratch);
+    derivative(p, g, sh, r1, &tmp, sin_cos_near(a1, sc1, angle(&tmp)), &mut k4, chk, &mut scratch);
     let h6 = R::splat(h / 6.0);
     // (without monitors m stays 0: its derivative is never written)
     each_state!(i => { x[i] = h6.fma(k1[i] + k4[i], x[i]); });
@@ -658,7 +664,7 @@ fn period_fma(p: &Params<f64>, sh: &Shared, t0: f64, t1: f64, x: &mut [f64; DIM]
 /// period ([`derivative`]), for a run's last row.
 #[inline(always)]
 fn outputs<R: Fused>(p: &Params<R>, sh: &Shared, r: &Ref, x: &[R; DIM], dx: &mut [R; DIM], chk: &mut R, row: &mut RowOut<R>) {
-    derivative(p, &Derived::of(p), sh, r, x, dx, chk, row);
+    derivative(p, &Derived::of(p), sh, r, x, sin_cos_fused(x[1] - x[0]), dx, chk, row);
 }
 
 #[cfg(target_arch = "x86_64")]

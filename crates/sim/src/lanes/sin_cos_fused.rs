@@ -25,6 +25,9 @@
 //! Arguments with `|x| >= SIN_COS_VECTOR_LIMIT` (and NaN, infinities) take the libm's
 //! `f64::sin_cos`, lane by lane, as the generic one's.
 //!
+//! [`sin_cos_near`] gives the later RK4 stages' `sin`, `cos` from the step's first by the angle
+//! sum (16 operations), within 2 ulps of the libm's.
+//!
 //! # References
 //!
 //! Cody & Waite 1980; fdlibm's `k_sin.c`, `k_cos.c`, `e_rem_pio2.c`; Estrin 1960 (the
@@ -86,6 +89,43 @@ pub(super) fn sin_cos_fused<R: Fused>(x: R) -> (R, R) {
         }
     }
     (s, co)
+}
+
+/// The bound on `|y - x|` below which [`sin_cos_near`] takes the angle sum: there the Taylor
+/// polynomials' first omitted terms, `d^9/9!` and `d^10/10!`, are below `2^-60` of `sin d` and
+/// of `1`.
+pub(super) const NEAR: f64 = 1.0 / 32.0;
+
+/// `(sin y, cos y)` from `(s, c) = (sin x, cos x)` for `y` near `x`, lane by lane: the angle sum
+/// with `d = y - x` where `|d| < NEAR`, else (and for NaN) [`sin_cos_fused`] of `y`. In the
+/// KCO89 kernel the later RK4 stages' angles are within a few milliradians of the step's first
+/// (`h` times the joint speeds), so the three later `sin_cos` of a step cost 16 operations and a
+/// chain of 8 instead of 52 and 22. The same bits for `f64` and in every lane (the choice is per
+/// lane); about 1 ulp from the libm's (the tests below).
+///
+/// # Math
+///
+/// ```text
+/// sin d = d + d^3 (-1/3! + d^2 (1/5! - d^2/7!)),  cos d - 1 = d^2 (-1/2! + d^2 (1/4! + d^2 (-1/6! + d^2/8!)))
+/// sin y = s + (s (cos d - 1) + c sin d),  cos y = c + (c (cos d - 1) - s sin d)
+/// ```
+///
+/// The small corrections are added last, so the rounding of `s` and `c` dominates the error.
+#[inline(always)]
+pub(super) fn sin_cos_near<R: Fused>(x: R, (s, c): (R, R), y: R) -> (R, R) {
+    let k = R::splat;
+    let d = y - x;
+    let d2 = d * d;
+    let sin_d = (d * d2).fma(d2.fma(d2.fma(k(-1.0 / 5040.0), k(1.0 / 120.0)), k(-1.0 / 6.0)), d);
+    let cos_d_1 = d2 * d2.fma(d2.fma(d2.fma(k(1.0 / 40320.0), k(-1.0 / 720.0)), k(1.0 / 24.0)), k(-0.5));
+    let sy = s + s.fma(cos_d_1, c * sin_d);
+    let cy = c + c.fma(cos_d_1, -(s * sin_d));
+    let near = d.abs().lt(k(NEAR));
+    if R::any(R::mask_not(near)) {
+        let (fs, fc) = sin_cos_fused(y);
+        return (R::select(near, sy, fs), R::select(near, cy, fc));
+    }
+    (sy, cy)
 }
 
 /// `(sin x, cos x)` from `(s, c) = (sin r, cos r)`, `x = k pi/2 + r`, where the low two bits of
@@ -235,6 +275,40 @@ mod tests {
         assert!(sin_cos_fused(f64::NAN).0.is_nan() && sin_cos_fused(f64::NAN).1.is_nan());
     }
 
+    /// The angle sum near a computed angle: within 2 ulps of the libm's `sin y`, `cos y` where
+    /// they are at least 1/8 in size, and within 2^-53 absolute (what `d`'s rounding and the
+    /// cancellation leave) where smaller; beyond `NEAR` (and for NaN) the full function's bits.
+    #[test]
+    fn sin_cos_near_is_within_two_ulps_of_libm() {
+        let mut rng = Rng(0xA9E);
+        let (mut worst_ulps, mut worst_abs) = (0u64, 0.0f64);
+        for i in 0..1_000_000 {
+            let scale = [std::f64::consts::PI, 10.0, 1e3][i % 3];
+            let x = scale * rng.unit();
+            // uniform offsets below NEAR, and log-uniform ones down to 2^-40
+            let d = if i % 2 == 0 { NEAR * rng.unit() } else { rng.unit().signum() * 2f64.powf(-5.0 - 35.0 * (0.5 * rng.unit() + 0.5)) };
+            let y = x + d;
+            let (s, c) = sin_cos_near(x, sin_cos_fused(x), y);
+            let (ls, lc) = f64::sin_cos(y);
+            for (got, want) in [(s, ls), (c, lc)] {
+                if want.abs() >= 0.125 {
+                    worst_ulps = worst_ulps.max(ulps(got, want));
+                } else {
+                    worst_abs = worst_abs.max((got - want).abs());
+                }
+            }
+        }
+        assert!(worst_ulps <= 2, "{worst_ulps} ulps");
+        assert!(worst_abs <= f64::EPSILON / 2.0, "{worst_abs:e} absolute");
+        for (x, y) in [(1.0, 1.0 + NEAR), (1.0, 1.0 - NEAR), (0.5, 2.0), (1.0, f64::INFINITY), (1.0, 1e7)] {
+            let (s, c) = sin_cos_near(x, sin_cos_fused(x), y);
+            let (fs, fc) = sin_cos_fused(y);
+            assert!(s.to_bits() == fs.to_bits() && c.to_bits() == fc.to_bits(), "{x} -> {y}");
+        }
+        let (s, c) = sin_cos_near(1.0, sin_cos_fused(1.0), f64::NAN);
+        assert!(s.is_nan() && c.is_nan());
+    }
+
     /// Each quadrant maps `(sin r, cos r)` as the angle sum says, for positive and negative `k`.
     #[test]
     fn quadrant_follows_the_angle_sum() {
@@ -260,6 +334,14 @@ mod tests {
         fn eight(x: Lanes<8>) -> (Lanes<8>, Lanes<8>) {
             sin_cos_fused(x)
         }
+        #[target_feature(enable = "avx2,fma")]
+        fn four_near(x: Lanes<4>, y: Lanes<4>) -> (Lanes<4>, Lanes<4>) {
+            sin_cos_near(x, sin_cos_fused(x), y)
+        }
+        #[target_feature(enable = "avx512f")]
+        fn eight_near(x: Lanes<8>, y: Lanes<8>) -> (Lanes<8>, Lanes<8>) {
+            sin_cos_near(x, sin_cos_fused(x), y)
+        }
         let has4 = std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma");
         let has8 = std::is_x86_feature_detected!("avx512f");
         let mut rng = Rng(11);
@@ -273,11 +355,20 @@ mod tests {
                 _ => 4.0 * rng.unit(),
             });
             let want: Vec<(f64, f64)> = xs.iter().map(|&x| sin_cos_fused(x)).collect();
+            // angles near each (most lanes within NEAR, some beyond) and the scalar angle sum
+            let ys: [f64; 8] = std::array::from_fn(|i| xs[i] + if (round + 3 * i) % 5 == 0 { 0.1 } else { NEAR * rng.unit() });
+            let want_near: Vec<(f64, f64)> = (0..8).map(|i| sin_cos_near(xs[i], sin_cos_fused(xs[i]), ys[i])).collect();
+            let four_of = |a: [f64; 8]| Lanes([a[0], a[1], a[2], a[3]]);
             if has4 {
                 // SAFETY: the CPU has AVX2 and FMA (checked above)
-                let (s, c) = unsafe { four(Lanes([xs[0], xs[1], xs[2], xs[3]])) };
+                let (s, c) = unsafe { four(four_of(xs)) };
                 for i in 0..4 {
                     assert!(same(s.0[i], want[i].0) && same(c.0[i], want[i].1), "{}", xs[i]);
+                }
+                // SAFETY: as above
+                let (s, c) = unsafe { four_near(four_of(xs), four_of(ys)) };
+                for i in 0..4 {
+                    assert!(same(s.0[i], want_near[i].0) && same(c.0[i], want_near[i].1), "{} -> {}", xs[i], ys[i]);
                 }
             }
             if has8 {
@@ -285,6 +376,11 @@ mod tests {
                 let (s, c) = unsafe { eight(Lanes(xs)) };
                 for i in 0..8 {
                     assert!(same(s.0[i], want[i].0) && same(c.0[i], want[i].1), "{}", xs[i]);
+                }
+                // SAFETY: as above
+                let (s, c) = unsafe { eight_near(Lanes(xs), Lanes(ys)) };
+                for i in 0..8 {
+                    assert!(same(s.0[i], want_near[i].0) && same(c.0[i], want_near[i].1), "{} -> {}", xs[i], ys[i]);
                 }
             }
             let (s, c) = quadrant_lanes(Lanes(xs), Lanes(xs), Lanes([0.5; 8]));
