@@ -85,7 +85,7 @@ fn main() {
         return;
     }
     // the hand-fused floor over the same gains, as the criterion bench kco89_floor_batch_10000
-    let (t, cpu) = fastest_cpu(reps, || {
+    let floor_batch = || {
         let finals = adaptarm_sim::run_many(runs, |i| {
             let (k1, k2) = gains(i);
             let g = floor::Gains { k_v: [2.0 * k1, 2.0 * k2], k_p: [k1 * k1, k2 * k2], ..floor::Gains::paper() };
@@ -93,8 +93,21 @@ fn main() {
             floor::run(&g, &mut log)[0]
         });
         std::hint::black_box(finals);
-    });
+    };
+    let (t, cpu) = fastest_cpu(reps, floor_batch);
     println!("batch of {runs} hand-fused floor runs (every row logged): {:.3} s, {:.3e} plant steps/s; {:.3} CPU s, {:.3e} plant steps per CPU second", t, steps / t, cpu, steps / cpu);
+    // the lane batch (best instruction set) and the floor's batch in turn, the fastest of each:
+    // this machine's speed moves within seconds, and the ratio of two timings taken one after
+    // the other can be off by a third
+    let best = Isa::detect();
+    let (mut t_lanes, mut t_floor) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..reps {
+        t_lanes = t_lanes.min(fastest(1, || {
+            std::hint::black_box(run_batch_with(&scenarios, &BatchOptions { isa: Some(best), ..BatchOptions::default() }));
+        }));
+        t_floor = t_floor.min(fastest(1, floor_batch));
+    }
+    println!("in turn, the fastest of {reps} each: lanes ({}) {:.3e}, floor {:.3e} plant steps/s; lanes / floor {:.2}", best.name(), steps / t_lanes, steps / t_floor, t_floor / t_lanes);
     let (t, cpu) = fastest_cpu(1, || {
         let (out, _) = run_batch_with(&scenarios, &BatchOptions { no_lanes: true, ..BatchOptions::default() });
         assert!(out.iter().all(|r| matches!(r, Some(Ok(_)))));
