@@ -21,6 +21,7 @@
 use crate::checks::{self, Sign};
 use crate::error::ControlError;
 use crate::trajectory::Trajectory;
+use adaptarm_dynamics::Real;
 
 /// A quintic rest-to-rest move from `q0` at `t0` to `q1` at `t1`.
 #[derive(Clone, Debug, PartialEq)]
@@ -70,18 +71,58 @@ impl Trajectory for Quintic {
 
     #[inline]
     fn evaluate(&self, t: f64, q_d: &mut [f64], qd_d: &mut [f64], qdd_d: &mut [f64]) {
-        let inv = self.inv_duration;
-        let tau = ((t - self.t0) * inv).clamp(0.0, 1.0);
+        self.evaluate_real(t, q_d, qd_d, qdd_d);
+    }
+}
+
+impl Quintic {
+    /// [`Trajectory::evaluate`] at `R::LANES` times at once (one per lane of `t`): the same
+    /// operations in the same order for every lane as for `f64` (whose `evaluate` is this), so
+    /// each lane gets the bits of the `f64` call at its time (see `adaptarm_dynamics::real`).
+    /// The lane engine fills its reference table with it four steps at a time.
+    #[inline(always)]
+    pub fn evaluate_real<R: Real>(&self, t: R, q_d: &mut [R], qd_d: &mut [R], qdd_d: &mut [R]) {
+        let c = R::splat;
+        let inv = c(self.inv_duration);
+        let tau = ((t - c(self.t0)) * inv).clamp(R::zero(), R::one());
         let (t2, t3) = (tau * tau, tau * tau * tau);
         // s = 10 tau^3 - 15 tau^4 + 6 tau^5 and its time derivatives
-        let s = t3 * (10.0 - 15.0 * tau + 6.0 * t2);
-        let sd = 30.0 * t2 * (1.0 - 2.0 * tau + t2) * inv;
-        let sdd = 60.0 * tau * (1.0 - 3.0 * tau + 2.0 * t2) * (inv * inv);
+        let s = t3 * (c(10.0) - c(15.0) * tau + c(6.0) * t2);
+        let sd = c(30.0) * t2 * (c(1.0) - c(2.0) * tau + t2) * inv;
+        let sdd = c(60.0) * tau * (c(1.0) - c(3.0) * tau + c(2.0) * t2) * (inv * inv);
         for i in 0..self.q0.len() {
-            let dq = self.q1[i] - self.q0[i];
-            q_d[i] = self.q0[i] + dq * s;
+            let dq = c(self.q1[i] - self.q0[i]);
+            q_d[i] = c(self.q0[i]) + dq * s;
             qd_d[i] = dq * sd;
             qdd_d[i] = dq * sdd;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use adaptarm_dynamics::Lanes;
+
+    /// Every lane of `evaluate_real` is the `f64` evaluation's bits at that lane's time: before,
+    /// inside and after the move, at its ends, and for NaN.
+    #[test]
+    fn lanes_of_times_give_the_f64_bits() {
+        let traj = Quintic::new(&[0.2, -1.0, 1.745], &[1.0, 0.5, 1.745], 0.1, 0.6).unwrap();
+        let times = [-1.0, 0.0, 0.1, 0.1 + 1e-12, 0.23, 0.35, 0.6, 7.0, f64::NAN, -0.0, 0.599_999, 0.42];
+        for chunk in times.chunks(4) {
+            let t = Lanes([chunk[0], chunk[1], chunk[2], chunk[3]]);
+            let (mut q, mut qd, mut qdd) = ([Lanes([0.0; 4]); 3], [Lanes([0.0; 4]); 3], [Lanes([0.0; 4]); 3]);
+            traj.evaluate_real(t, &mut q, &mut qd, &mut qdd);
+            for (lane, &tl) in chunk.iter().enumerate() {
+                let (mut a, mut b, mut c) = ([0.0; 3], [0.0; 3], [0.0; 3]);
+                traj.evaluate(tl, &mut a, &mut b, &mut c);
+                for i in 0..3 {
+                    for (got, want) in [(q[i].0[lane], a[i]), (qd[i].0[lane], b[i]), (qdd[i].0[lane], c[i])] {
+                        assert!(got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()), "t = {tl}, joint {i}: {got} against {want}");
+                    }
+                }
+            }
         }
     }
 }

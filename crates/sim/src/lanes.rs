@@ -365,15 +365,29 @@ impl ReferenceTable {
     /// end is evaluated again at the table's first step: the same time, so the same bits.)
     fn new(sh: &Shared, first: usize, end: usize, time: impl Fn(usize) -> f64) -> Self {
         let m = sh.substeps;
+        // the steps' starts and sizes a block at a time, then the reference at their middles and
+        // ends four steps at a time (`Quintic::evaluate_real` on lanes of times: each lane the
+        // bits of the f64 call), and each start from the last end where the times have the same
+        // bits (the blocks on the stack: a run's buffers of its own size would be fresh pages
+        // every run)
+        const BLOCK: usize = 64;
         let mut steps = Vec::with_capacity((end - first) * m);
         let mut cache = RefCache::empty();
-        for k in first..end {
-            let (t0, t1) = (time(k), time(k + 1));
-            for j in 0..m {
-                // the times of `period` and `rk4_step`
-                let (ta, hs) = substep(t0, t1, m, j);
+        let mut times = (first..end).flat_map(|k| (0..m).map(move |j| (k, j))).map(|(k, j)| substep(time(k), time(k + 1), m, j));
+        let mut grid = [(0.0, 0.0); BLOCK];
+        let mut ends = [[([0.0; 2], [0.0; 2], [0.0; 2]); 2]; BLOCK];
+        loop {
+            let mut len = 0;
+            for (g, t) in grid.iter_mut().zip(&mut times) {
+                *g = t;
+                len += 1;
+            }
+            if len == 0 {
+                break;
+            }
+            references_at(sh, &grid[..len], &mut ends[..len]);
+            for (&(ta, hs), &[r2, r1]) in grid[..len].iter().zip(&ends[..len]) {
                 let r0 = cache.at(sh, ta);
-                let (r2, r1) = (reference(sh, ta + 0.5 * hs), reference(sh, ta + hs));
                 cache = RefCache { t: ta + hs, r: r1 };
                 steps.push([r0, r2, r1]);
             }
@@ -391,6 +405,50 @@ impl ReferenceTable {
     fn period(&self, k: usize, substeps: usize) -> &[[Ref; 3]] {
         let i = k - self.first;
         &self.steps[i * substeps..(i + 1) * substeps]
+    }
+}
+
+/// `[r(ta + hs/2), r(ta + hs)]` of every step `(ta, hs)` of `grid` into `out`: four steps at a
+/// time in AVX2 where the CPU has it, else one at a time; the same operations either way, so the
+/// same bits as [`reference`] at those times.
+fn references_at(sh: &Shared, grid: &[(f64, f64)], out: &mut [[Ref; 2]]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above)
+            return unsafe { references_at_avx2(sh, grid, out) };
+        }
+    }
+    references_at_lanes::<f64>(sh, grid, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn references_at_avx2(sh: &Shared, grid: &[(f64, f64)], out: &mut [[Ref; 2]]) {
+    references_at_lanes::<Lanes<4>>(sh, grid, out)
+}
+
+/// [`references_at`] `R::LANES` steps at a time (the last ones one at a time).
+#[inline(always)]
+fn references_at_lanes<R: Real>(sh: &Shared, grid: &[(f64, f64)], out: &mut [[Ref; 2]]) {
+    let n = R::LANES;
+    let whole = grid.len() / n * n;
+    for (g, o) in grid[..whole].chunks_exact(n).zip(out[..whole].chunks_exact_mut(n)) {
+        let (mut mid, mut end) = (R::zero(), R::zero());
+        for (i, &(ta, hs)) in g.iter().enumerate() {
+            mid.set_lane(i, ta + 0.5 * hs);
+            end.set_lane(i, ta + hs);
+        }
+        for (t, which) in [(mid, 0), (end, 1)] {
+            let (mut q, mut qd, mut qdd) = ([R::zero(); 2], [R::zero(); 2], [R::zero(); 2]);
+            sh.trajectory.evaluate_real(t, &mut q, &mut qd, &mut qdd);
+            for (i, oi) in o.iter_mut().enumerate() {
+                oi[which] = ([q[0].lane(i), q[1].lane(i)], [qd[0].lane(i), qd[1].lane(i)], [qdd[0].lane(i), qdd[1].lane(i)]);
+            }
+        }
+    }
+    for (&(ta, hs), oi) in grid[whole..].iter().zip(&mut out[whole..]) {
+        *oi = [reference(sh, ta + 0.5 * hs), reference(sh, ta + hs)];
     }
 }
 
