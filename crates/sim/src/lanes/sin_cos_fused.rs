@@ -1,9 +1,10 @@
 //! `(sin x, cos x)` for the KCO89 lane kernel in fused multiply-adds: the reduction and the
 //! kernel polynomials of [`adaptarm_dynamics::real::sin_cos`] with every product-and-sum one
 //! [`Fused::fma`], the polynomials by Estrin's scheme, and the quadrant from the bits of the
-//! rounded multiple of `pi/2` instead of arithmetic on it: 52 operations where the generic one
-//! takes 96, and a dependency chain of about 22 instead of 45 (four of them in every RK4 step of
-//! the KCO89 kernel, about half its operations before). Within 1 ulp of the libm's `sin` and
+//! rounded multiple of `pi/2` instead of arithmetic on it: about 67 vector operations where the
+//! generic one takes 96, and a dependency chain of about 24 instead of 30, fewer of them
+//! multiplications (four of these in every RK4 step of the KCO89 kernel were more than half its
+//! operations before). Within 1 ulp of the libm's `sin` and
 //! `cos` (the tests below, over the same arguments as the generic one's tests), and the same
 //! bits for `f64` and in every lane: every operation is correctly rounded (the fused ones
 //! included) or exact (the bit operations), in the same order for every width.
@@ -26,7 +27,7 @@
 //! `f64::sin_cos`, lane by lane, as the generic one's.
 //!
 //! [`sin_cos_near`] gives the later RK4 stages' `sin`, `cos` from the step's first by the angle
-//! sum (16 operations), within 2 ulps of the libm's.
+//! sum (19 operations), within 2 ulps of the libm's.
 //!
 //! # References
 //!
@@ -99,8 +100,8 @@ pub(super) const NEAR: f64 = 1.0 / 32.0;
 /// `(sin y, cos y)` from `(s, c) = (sin x, cos x)` for `y` near `x`, lane by lane: the angle sum
 /// with `d = y - x` where `|d| < NEAR`, else (and for NaN) [`sin_cos_fused`] of `y`. In the
 /// KCO89 kernel the later RK4 stages' angles are within a few milliradians of the step's first
-/// (`h` times the joint speeds), so the three later `sin_cos` of a step cost 16 operations and a
-/// chain of 8 instead of 52 and 22. The same bits for `f64` and in every lane (the choice is per
+/// (`h` times the joint speeds), so the three later `sin_cos` of a step cost 19 operations and a
+/// chain of 9 instead of about 67 and 24. The same bits for `f64` and in every lane (the choice is per
 /// lane); about 1 ulp from the libm's (the tests below).
 ///
 /// # Math
