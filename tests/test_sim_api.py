@@ -405,8 +405,10 @@ def test_ctrl_c_stops_a_batch_early(kco89):
 
 
 def test_simulate_reports_the_fraction_done_of_a_long_run():
-    # 600 s of the KCO89 case at 1 kHz: long enough to be seen several times at ten reports a second
-    s = adaptarm.scenarios.load("kco89").with_values({"duration": 600.0, "output.monitors": False, "output.decimation": 100000})
+    # 3,000 s of the KCO89 case at 1 kHz: long enough to be seen several times at ten reports a
+    # second (about 0.6 s in the lane code on the AMD machine of 2026-12-17; 600 s, which this
+    # test used before, ran in under the first report's 0.1 s once the lane code's sin/cos was fused)
+    s = adaptarm.scenarios.load("kco89").with_values({"duration": 3000.0, "output.monitors": False, "output.decimation": 100000})
     seen: list[float] = []
     run = adaptarm.simulate(s, progress=seen.append)
     assert run.status == "completed"
