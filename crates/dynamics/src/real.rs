@@ -221,7 +221,7 @@ pub const C6: f64 = -1.13596475577881948265e-11;
 
 /// `a - b = s + e` exactly, `s` the rounded difference (Knuth's TwoSum, no branch).
 #[inline(always)]
-fn two_diff<R: Real>(a: R, b: R) -> (R, R) {
+pub fn two_diff<R: Real>(a: R, b: R) -> (R, R) {
     let s = a - b;
     let bv = s - a;
     (s, (a - (s - bv)) - (b + bv))
@@ -608,6 +608,7 @@ impl<const N: usize> Real for Lanes<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::base_parameters::SplitMix64;
 
     /// Every operation of a lane gives the bits of the same `f64` operation, including the
     /// selects that stand for the scalar code's branches.
@@ -637,100 +638,28 @@ mod tests {
         same(Real::abs(a), &|x, _| x.abs());
     }
 
-    /// splitmix64: reproducible random bits without a dependency.
-    struct Rng(u64);
-    impl Rng {
-        fn next(&mut self) -> u64 {
-            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^ (z >> 31)
-        }
-        /// Uniform in `[-1, 1)`.
-        fn unit(&mut self) -> f64 {
-            (self.next() >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-        }
-    }
-
-    /// The distance in units in the last place between two finite numbers (adjacent doubles
-    /// are 1 apart, across zero too).
-    fn ulps(a: f64, b: f64) -> u64 {
-        let key = |x: f64| {
-            let b = x.to_bits() as i64;
-            if b < 0 {
-                -(b & i64::MAX)
-            } else {
-                b
-            }
-        };
-        key(a).abs_diff(key(b))
-    }
-
-    /// The largest distance of [`sin_cos`] from the libm over `xs`, in ulps, and where.
-    fn worst(xs: impl Iterator<Item = f64>) -> (u64, f64, usize) {
-        let mut w = (0, 0.0, 0);
-        let mut count = 0;
-        for x in xs {
-            let (s, c) = sin_cos(x);
-            let (ls, lc) = f64::sin_cos(x);
-            let d = ulps(s, ls).max(ulps(c, lc));
-            if d > w.0 {
-                w = (d, x, 0);
-            }
-            count += 1;
-        }
-        w.2 = count;
-        w
-    }
-
     /// The vectorisable `sin_cos` is within 1 ulp of the libm's: uniform arguments over the
     /// ranges a run sees and beyond, log-uniform magnitudes from `2^-40` to the vector path's
     /// limit, the doubles nearest to multiples of `pi/2` and `pi/4` (where the reduction cancels
-    /// and the quadrant changes), and special values; beyond the limit it is the libm's.
+    /// and the quadrant changes), and special values; beyond the limit it is the libm's (the
+    /// check is adaptarm-testkit's, shared with the KCO89 kernel's fused variant).
     #[test]
     fn sin_cos_is_within_one_ulp_of_libm() {
-        let mut rng = Rng(0x5EED);
-        let n = 400_000;
-        for scale in [std::f64::consts::FRAC_PI_4, std::f64::consts::PI, 10.0, 1e3, 1e5, SIN_COS_VECTOR_LIMIT] {
-            let (d, x, count) = worst((0..n).map(|_| scale * rng.unit()));
-            assert!(d <= 1, "|x| < {scale:e}: {d} ulps at x = {x:e} (of {count})");
-        }
-        let (d, x, _) = worst((0..n).map(|_| {
-            let e = -40.0 + 60.5 * (0.5 * rng.unit() + 0.5);
-            (rng.unit().signum()) * 2f64.powf(e)
-        }));
-        assert!(d <= 1, "log-uniform: {d} ulps at x = {x:e}");
-        // near k pi/2 and k pi/4 for k up to the limit: the nearest doubles and their neighbours
-        let near = (1..=2_000_000i64).step_by(7).chain([1, 2, 3, 4, 5, 1_018_591]).flat_map(|k| {
-            let base = k as f64 * std::f64::consts::FRAC_PI_4;
-            (-3i64..=3).map(move |j| f64::from_bits((base.to_bits() as i64 + j) as u64)).flat_map(|x| [x, -x])
-        });
-        let (d, x, count) = worst(near.filter(|x| x.abs() <= SIN_COS_VECTOR_LIMIT));
-        assert!(d <= 1, "near multiples of pi/4: {d} ulps at x = {x:e} (of {count})");
-        // beyond the limit, and special values: the libm's bits
-        for x in [1.6e6 + 1.0, -2e6, 1e10, 1e300, f64::MAX, f64::INFINITY, f64::NEG_INFINITY] {
-            assert_eq!(sin_cos(x).0.to_bits(), x.sin().to_bits(), "{x:e}");
-            assert_eq!(sin_cos(x).1.to_bits(), x.cos().to_bits(), "{x:e}");
-        }
-        for x in [0.0, -0.0, 5e-324, -5e-324, 1e-300, 7.450580596923828e-9, -7.450580596923828e-9] {
-            assert_eq!(sin_cos(x).0.to_bits(), x.sin().to_bits(), "{x:e}");
-            assert_eq!(sin_cos(x).1.to_bits(), x.cos().to_bits(), "{x:e}");
-        }
-        assert!(sin_cos(f64::NAN).0.is_nan() && sin_cos(f64::NAN).1.is_nan());
+        let mut rng = SplitMix64::new(0x5EED);
+        adaptarm_testkit::sin_cos::assert_sin_cos_within_one_ulp(sin_cos, SIN_COS_VECTOR_LIMIT, || rng.uniform(-1.0, 1.0));
     }
 
     /// Every lane of `Lanes::sin_cos` is the scalar [`sin_cos`]'s bits, also when some lanes are
     /// beyond the vector path's limit or not finite.
     #[test]
     fn lane_sin_cos_is_the_scalar_bits() {
-        let mut rng = Rng(7);
+        let mut rng = SplitMix64::new(7);
         for round in 0..2000 {
             let xs: [f64; 8] = std::array::from_fn(|i| match (round + i) % 11 {
-                0 => 1e7 * rng.unit(),
+                0 => 1e7 * rng.uniform(-1.0, 1.0),
                 1 if round % 5 == 0 => f64::NAN,
                 2 if round % 7 == 0 => f64::INFINITY,
-                _ => 4.0 * rng.unit(),
+                _ => 4.0 * rng.uniform(-1.0, 1.0),
             });
             let (s, c) = Real::sin_cos(Lanes(xs));
             let (s4, c4) = Real::sin_cos(Lanes([xs[0], xs[1], xs[2], xs[3]]));

@@ -8,6 +8,10 @@
 //!   `#[global_allocator] static GLOBAL: CountingAllocator = CountingAllocator;`.
 //! * [`example_robot_data_dir`], [`panda_urdf`]: where the robots of `example-robot-data` (PyPI)
 //!   are, for the tests against real robot descriptions and the benchmarks.
+//! * [`sin_cos`]: the 1-ulp check of the vectorisable `sin_cos` implementations, and
+//!   [`ulps`](sin_cos::ulps).
+
+pub mod sin_cos;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;

@@ -35,18 +35,10 @@
 //! polynomial scheme); Muller et al., *Handbook of Floating-Point Arithmetic*, 2018 (TwoSum, and
 //! the rounding trick `1.5 2^52`).
 
-use adaptarm_dynamics::real::{C1, C2, C3, C4, C5, C6, INV_PIO2, PIO2_1, PIO2_2, PIO2_3, PIO2_3T, S1, S2, S3, S4, S5, S6, SIN_COS_VECTOR_LIMIT, TO_INT};
-use adaptarm_dynamics::{Lanes, Real};
+use adaptarm_dynamics::real::{two_diff, C1, C2, C3, C4, C5, C6, INV_PIO2, PIO2_1, PIO2_2, PIO2_3, PIO2_3T, S1, S2, S3, S4, S5, S6, SIN_COS_VECTOR_LIMIT, TO_INT};
+use adaptarm_dynamics::Lanes;
 
 use super::Fused;
-
-/// `a - b = s + e` exactly, `s` the rounded difference (Knuth's TwoSum).
-#[inline(always)]
-fn two_diff<R: Real>(a: R, b: R) -> (R, R) {
-    let s = a - b;
-    let bv = s - a;
-    (s, (a - (s - bv)) - (b + bv))
-}
 
 /// `(sin x, cos x)`, lane by lane: see the module documentation.
 #[inline(always)]
@@ -201,79 +193,22 @@ pub(super) fn quadrant_lanes<const N: usize>(y: Lanes<N>, s: Lanes<N>, c: Lanes<
 mod tests {
     use super::*;
 
-    /// A small deterministic generator (xorshift64*), uniform in `[-1, 1)`.
-    struct Rng(u64);
-    impl Rng {
-        fn unit(&mut self) -> f64 {
-            self.0 ^= self.0 >> 12;
-            self.0 ^= self.0 << 25;
-            self.0 ^= self.0 >> 27;
-            let u = self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11;
-            2.0 * (u as f64 / (1u64 << 53) as f64) - 1.0
-        }
-    }
+    use adaptarm_dynamics::base_parameters::SplitMix64;
+    use adaptarm_testkit::sin_cos::{assert_sin_cos_within_one_ulp, ulps};
 
-    /// The distance in ulps of two finite doubles (0 for `0` and `-0`).
-    fn ulps(a: f64, b: f64) -> u64 {
-        let key = |x: f64| {
-            let b = x.to_bits() as i64;
-            if b < 0 {
-                -(b & i64::MAX)
-            } else {
-                b
-            }
-        };
-        key(a).abs_diff(key(b))
-    }
-
-    /// The largest distance of the fused `sin_cos` (on `f64`) from the libm over `xs`, in ulps,
-    /// where, and of how many.
-    fn worst(xs: impl Iterator<Item = f64>) -> (u64, f64, usize) {
-        let mut w = (0, 0.0, 0);
-        for x in xs {
-            let (s, c) = sin_cos_fused(x);
-            let (ls, lc) = f64::sin_cos(x);
-            let d = ulps(s, ls).max(ulps(c, lc));
-            if d > w.0 {
-                w = (d, x, w.2);
-            }
-            w.2 += 1;
-        }
-        w
-    }
-
-    /// Within 1 ulp of the libm: uniform arguments over the ranges a run sees and beyond,
-    /// log-uniform magnitudes from `2^-40` to the limit, the doubles nearest to multiples of
-    /// `pi/4` (where the reduction cancels and the quadrant changes), and special values; at and
-    /// beyond the limit the libm's own bits.
+    /// Within 1 ulp of the libm over the generic `sin_cos`'s test sets (adaptarm-testkit's
+    /// check): uniform arguments over the ranges a run sees and beyond, log-uniform magnitudes
+    /// from `2^-40` to the limit, the doubles nearest to multiples of `pi/4` (where the reduction
+    /// cancels and the quadrant changes), and special values; at and beyond the limit the libm's
+    /// own bits.
     #[test]
     fn fused_sin_cos_is_within_one_ulp_of_libm() {
-        let mut rng = Rng(0xF05E);
-        let n = 400_000;
-        for scale in [std::f64::consts::FRAC_PI_4, std::f64::consts::PI, 10.0, 1e3, 1e5, SIN_COS_VECTOR_LIMIT] {
-            let (d, x, count) = worst((0..n).map(|_| scale * rng.unit()).filter(|x| x.abs() < SIN_COS_VECTOR_LIMIT));
-            assert!(d <= 1, "|x| < {scale:e}: {d} ulps at x = {x:e} (of {count})");
-        }
-        let (d, x, _) = worst((0..n).map(|_| {
-            let e = -40.0 + 60.5 * (0.5 * rng.unit() + 0.5);
-            rng.unit().signum() * 2f64.powf(e)
-        }));
-        assert!(d <= 1, "log-uniform: {d} ulps at x = {x:e}");
-        let near = (1..=2_000_000i64).step_by(7).chain([1, 2, 3, 4, 5, 1_018_591]).flat_map(|k| {
-            let base = k as f64 * std::f64::consts::FRAC_PI_4;
-            (-3i64..=3).map(move |j| f64::from_bits((base.to_bits() as i64 + j) as u64)).flat_map(|x| [x, -x])
-        });
-        let (d, x, count) = worst(near.filter(|x| x.abs() < SIN_COS_VECTOR_LIMIT));
-        assert!(d <= 1, "near multiples of pi/4: {d} ulps at x = {x:e} (of {count})");
-        for x in [SIN_COS_VECTOR_LIMIT, -SIN_COS_VECTOR_LIMIT, 1.6e6 + 1.0, -2e6, 1e300, f64::MAX, f64::INFINITY, f64::NEG_INFINITY] {
+        let mut rng = SplitMix64::new(0xF05E);
+        assert_sin_cos_within_one_ulp(sin_cos_fused::<f64>, SIN_COS_VECTOR_LIMIT, || rng.uniform(-1.0, 1.0));
+        for x in [SIN_COS_VECTOR_LIMIT, -SIN_COS_VECTOR_LIMIT] {
             assert_eq!(sin_cos_fused(x).0.to_bits(), x.sin().to_bits(), "{x:e}");
             assert_eq!(sin_cos_fused(x).1.to_bits(), x.cos().to_bits(), "{x:e}");
         }
-        for x in [0.0, -0.0, 5e-324, -5e-324, 1e-300, 7.450580596923828e-9, -7.450580596923828e-9] {
-            assert_eq!(sin_cos_fused(x).0.to_bits(), x.sin().to_bits(), "{x:e}");
-            assert_eq!(sin_cos_fused(x).1.to_bits(), x.cos().to_bits(), "{x:e}");
-        }
-        assert!(sin_cos_fused(f64::NAN).0.is_nan() && sin_cos_fused(f64::NAN).1.is_nan());
     }
 
     /// The angle sum near a computed angle: within 2 ulps of the libm's `sin y`, `cos y` where
@@ -281,13 +216,13 @@ mod tests {
     /// cancellation leave) where smaller; beyond `NEAR` (and for NaN) the full function's bits.
     #[test]
     fn sin_cos_near_is_within_two_ulps_of_libm() {
-        let mut rng = Rng(0xA9E);
+        let mut rng = SplitMix64::new(0xA9E);
         let (mut worst_ulps, mut worst_abs) = (0u64, 0.0f64);
         for i in 0..1_000_000 {
             let scale = [std::f64::consts::PI, 10.0, 1e3][i % 3];
-            let x = scale * rng.unit();
+            let x = scale * rng.uniform(-1.0, 1.0);
             // uniform offsets below NEAR, and log-uniform ones down to 2^-40
-            let d = if i % 2 == 0 { NEAR * rng.unit() } else { rng.unit().signum() * 2f64.powf(-5.0 - 35.0 * (0.5 * rng.unit() + 0.5)) };
+            let d = if i % 2 == 0 { NEAR * rng.uniform(-1.0, 1.0) } else { rng.uniform(-1.0, 1.0).signum() * 2f64.powf(-5.0 - 35.0 * (0.5 * rng.uniform(-1.0, 1.0) + 0.5)) };
             let y = x + d;
             let (s, c) = sin_cos_near(x, sin_cos_fused(x), y);
             let (ls, lc) = f64::sin_cos(y);
@@ -345,44 +280,42 @@ mod tests {
         }
         let has4 = std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma");
         let has8 = std::is_x86_feature_detected!("avx512f");
-        let mut rng = Rng(11);
+        let mut rng = SplitMix64::new(11);
         let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
         for round in 0..20_000 {
             let xs: [f64; 8] = std::array::from_fn(|i| match (round + i) % 11 {
-                0 => 1e7 * rng.unit(),
+                0 => 1e7 * rng.uniform(-1.0, 1.0),
                 1 if round % 5 == 0 => f64::NAN,
                 2 if round % 7 == 0 => f64::INFINITY,
-                3 => 1e3 * rng.unit(),
-                _ => 4.0 * rng.unit(),
+                3 => 1e3 * rng.uniform(-1.0, 1.0),
+                _ => 4.0 * rng.uniform(-1.0, 1.0),
             });
             let want: Vec<(f64, f64)> = xs.iter().map(|&x| sin_cos_fused(x)).collect();
             // angles near each (most lanes within NEAR, some beyond) and the scalar angle sum
-            let ys: [f64; 8] = std::array::from_fn(|i| xs[i] + if (round + 3 * i) % 5 == 0 { 0.1 } else { NEAR * rng.unit() });
+            let ys: [f64; 8] = std::array::from_fn(|i| xs[i] + if (round + 3 * i) % 5 == 0 { 0.1 } else { NEAR * rng.uniform(-1.0, 1.0) });
             let want_near: Vec<(f64, f64)> = (0..8).map(|i| sin_cos_near(xs[i], sin_cos_fused(xs[i]), ys[i])).collect();
             let four_of = |a: [f64; 8]| Lanes([a[0], a[1], a[2], a[3]]);
+            // every lane of a width's (sin, cos) against the scalar results `want`
+            let check = |(s, c): (&[f64], &[f64]), want: &[(f64, f64)]| {
+                for (i, ((s, c), w)) in s.iter().zip(c).zip(want).enumerate() {
+                    assert!(same(*s, w.0) && same(*c, w.1), "lane {i}: x = {}, y = {}", xs[i], ys[i]);
+                }
+            };
             if has4 {
                 // SAFETY: the CPU has AVX2 and FMA (checked above)
                 let (s, c) = unsafe { four(four_of(xs)) };
-                for i in 0..4 {
-                    assert!(same(s.0[i], want[i].0) && same(c.0[i], want[i].1), "{}", xs[i]);
-                }
+                check((&s.0, &c.0), &want);
                 // SAFETY: as above
                 let (s, c) = unsafe { four_near(four_of(xs), four_of(ys)) };
-                for i in 0..4 {
-                    assert!(same(s.0[i], want_near[i].0) && same(c.0[i], want_near[i].1), "{} -> {}", xs[i], ys[i]);
-                }
+                check((&s.0, &c.0), &want_near);
             }
             if has8 {
                 // SAFETY: the CPU has AVX-512F (checked above)
                 let (s, c) = unsafe { eight(Lanes(xs)) };
-                for i in 0..8 {
-                    assert!(same(s.0[i], want[i].0) && same(c.0[i], want[i].1), "{}", xs[i]);
-                }
+                check((&s.0, &c.0), &want);
                 // SAFETY: as above
                 let (s, c) = unsafe { eight_near(Lanes(xs), Lanes(ys)) };
-                for i in 0..8 {
-                    assert!(same(s.0[i], want_near[i].0) && same(c.0[i], want_near[i].1), "{} -> {}", xs[i], ys[i]);
-                }
+                check((&s.0, &c.0), &want_near);
             }
             let (s, c) = quadrant_lanes(Lanes(xs), Lanes(xs), Lanes([0.5; 8]));
             for i in 0..8 {
