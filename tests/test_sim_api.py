@@ -394,12 +394,15 @@ def test_the_gil_is_released_during_a_batch(kco89):
 def test_ctrl_c_stops_a_batch_early(kco89):
     import _thread
 
-    s = kco89.with_values({"output.decimation": 2000, "output.monitors": False})
+    # 20,000 runs of 20 s (4e8 plant steps: about 13 s in lanes on two cores, 2026-12-17), so
+    # that the interrupt at 0.3 s comes well inside the batch however fast the lanes get (the
+    # 2-s runs this test used before took 1.3 s by then)
+    s = kco89.with_values({"duration": 20.0, "output.decimation": 20000, "output.monitors": False})
     timer = threading.Timer(0.3, _thread.interrupt_main)
     timer.start()
     t0 = time.perf_counter()
     with pytest.raises(KeyboardInterrupt):
-        adaptarm.simulate_batch([s] * 20000)  # about 10 s on two cores
+        adaptarm.simulate_batch([s] * 20000)
     timer.join()
     assert time.perf_counter() - t0 < 3.0
 
@@ -441,8 +444,9 @@ def test_an_exception_in_the_progress_callback_is_raised():
 def test_ctrl_c_stops_a_long_run_and_keeps_what_it_logged():
     import _thread
 
-    # 5000 s at 1 kHz, no progress callback: long enough (5e6 steps, seconds) to be watched
-    s = adaptarm.scenarios.load("kco89").with_values({"duration": 5000.0, "output.monitors": False, "output.decimation": 1000})
+    # 50,000 s at 1 kHz, no progress callback: long enough (5e7 steps, about 14 s in the lane
+    # code on the AMD machine of 2026-12-17) that the interrupt at 0.3 s comes well inside it
+    s = adaptarm.scenarios.load("kco89").with_values({"duration": 50000.0, "output.monitors": False, "output.decimation": 1000})
     timer = threading.Timer(0.3, _thread.interrupt_main)
     timer.start()
     t0 = time.perf_counter()
@@ -453,5 +457,5 @@ def test_ctrl_c_stops_a_long_run_and_keeps_what_it_logged():
     run = info.value.run
     assert run.status == "stopped" and run.stop_reason == "cancelled"
     # every row up to the stop, on the decimated grid, and a state that is the same run's
-    assert 0 < run.t.size < 5001 and np.allclose(np.diff(run.t), 1.0)
+    assert 0 < run.t.size < 50001 and np.allclose(np.diff(run.t), 1.0)
     assert np.isfinite(run.q).all() and abs(run.q[-1, 0] - 1.0) < 1e-3
