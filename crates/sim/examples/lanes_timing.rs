@@ -38,6 +38,14 @@ fn fastest_cpu(reps: usize, mut f: impl FnMut()) -> (f64, f64) {
         .fold((f64::INFINITY, f64::NAN), |a, b| if b.0 < a.0 { b } else { a })
 }
 
+/// The process's minor page faults so far (field 10 of /proc/self/stat): memory the kernel had
+/// to hand out afresh.
+fn minor_faults() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let after = stat.rsplit(')').next().unwrap_or("");
+    after.split_whitespace().nth(7).and_then(|x| x.parse::<f64>().ok()).unwrap_or(f64::NAN)
+}
+
 fn fastest(reps: usize, f: impl FnMut()) -> f64 {
     fastest_cpu(reps, f).0
 }
@@ -119,6 +127,7 @@ fn main() {
     // within seconds, and timing one after the other would compare different speeds
     let mut log = Vec::with_capacity(2001 * floor::ROW);
     let (mut t_lane, mut t_floor) = (f64::INFINITY, f64::INFINITY);
+    let faults = minor_faults();
     for _ in 0..50 * reps {
         t_lane = t_lane.min(fastest(1, || {
             let (out, _) = run_batch_with(&one, &BatchOptions { isa: Some(Isa::Scalar), ..BatchOptions::default() });
@@ -128,8 +137,9 @@ fn main() {
             std::hint::black_box(floor::run(&floor::Gains::paper(), &mut log));
         }));
     }
+    let faults = (minor_faults() - faults) / (50 * reps) as f64;
     let t_engine = fastest(50 * reps, || {
         run_in_engine(&base).expect("completes");
     });
-    println!("one KCO89 run (2 s, 1 kHz, monitors on, every row): lane code {:.3} ms, engine {:.3} ms, floor {:.3} ms; lane code / floor {:.2}", t_lane * 1e3, t_engine * 1e3, t_floor * 1e3, t_lane / t_floor);
+    println!("one KCO89 run (2 s, 1 kHz, monitors on, every row): lane code {:.3} ms, engine {:.3} ms, floor {:.3} ms; lane code / floor {:.2}; {faults:.0} page faults per lane-code run", t_lane * 1e3, t_engine * 1e3, t_floor * 1e3, t_lane / t_floor);
 }

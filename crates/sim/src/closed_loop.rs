@@ -72,7 +72,7 @@ use crate::dop853::{Dop853, Tolerances};
 use crate::error::{SimError, StepError};
 use crate::log::{Channel, LogLayout, Run, RunBaseParameters, RunInfo, RunLog, RunStatus};
 use crate::progress::RunProgress;
-use crate::lyapunov::{min_eigenvalue_symmetric, quadratic_form};
+use crate::lyapunov::{min_eigenvalue_2x2, min_eigenvalue_symmetric, quadratic_form, quadratic_form_col_major};
 use crate::metrics::{compute_metrics, MetricsOptions};
 use crate::ode::OdeSystem;
 use crate::passivity::{certify, MonitorConfig};
@@ -1249,37 +1249,76 @@ pub(crate) struct HostedRun {
 }
 
 /// The rows given by the lane code not yet in a run's log, each row's values in the order of
-/// `columns`; [`RowStager::flush`] moves them into the log's arrays. Appending a whole row to
-/// one buffer, and to each array a block of rows at a time, costs less than a push into each of
-/// the row's twenty-odd arrays per row.
+/// `columns`; [`RowStager::flush`] moves them into the log's arrays. Writing a whole row into
+/// one block, and into each array a block of rows at a time, costs less than a push into each
+/// of the row's twenty-odd arrays per row. The block has its full size from the start and a row
+/// is written in place (no push, no length check per value).
 #[derive(Clone, Default)]
 struct RowStager {
-    staged: Vec<f64>,
+    /// [`STAGED_ROWS`] rows of `width` values, the first `rows` of them given.
+    block: Vec<f64>,
+    rows: usize,
     /// The arrays of a row in the order of its values, with their widths (empty until set).
     columns: Vec<(Channel, usize)>,
     /// The number of values in a row.
     width: usize,
 }
 
-/// Appends the monitors' values of a row given by the lane code to `row`: the supplies and
-/// `||v||^2` from the monitor integrals `m`, the storage `v^T H v / 2` and the smallest eigenvalue
-/// of `H` from the mass matrix `h` (column-major; `h_mat` is scratch), and with `lyapunov`
-/// (`Gamma^-1` row-major, whether it is diagonal, the true parameters) the Lyapunov function
+/// Writes the monitors' values of a row given by the lane code into `out` (5 values, 6 with
+/// `lyapunov`): the supplies and `||v||^2` from the monitor integrals `m`, the storage
+/// `v^T H v / 2` and the smallest eigenvalue of `H` from the mass matrix `h` (column-major;
+/// `h_mat` is scratch for n > 2), and with `lyapunov` (`Gamma^-1` row-major, whether it is
+/// diagonal, the true parameters) the Lyapunov function
 /// `storage + (theta^ - theta)^T Gamma^-1 (theta^ - theta) / 2`, in the engine's `log_row`
-/// operations. `v` and `theta^` are where the stack's log puts them in `controller_row` (after
-/// q_ref, qd_ref, qdd_ref, q_meas, qd_hat, tau, tau_cmd: `7 n` values).
+/// operations (the same bits). `v` and `theta^` are where the stack's log puts them in
+/// `controller_row` (after q_ref, qd_ref, qdd_ref, q_meas, qd_hat, tau, tau_cmd: `7 n` values).
 #[allow(clippy::too_many_arguments)]
 #[inline]
-fn monitor_values(row: &mut Vec<f64>, m: &[f64], h_mat: &mut DMatrix<f64>, h: &[f64], controller_row: &[f64], n: usize, p: usize, lyapunov: Option<(&[f64], bool, &[f64])>) {
-    row.extend_from_slice(&[m[0], -m[0], m[1]]);
-    h_mat.as_mut_slice().copy_from_slice(h);
+fn monitor_values(out: &mut [f64], m: &[f64], h_mat: &mut DMatrix<f64>, h: &[f64], controller_row: &[f64], n: usize, p: usize, lyapunov: Option<(&[f64], bool, &[f64])>) {
     let v = &controller_row[7 * n..8 * n];
     let theta_hat = &controller_row[8 * n..8 * n + p];
-    let st = 0.5 * quadratic_form(h_mat, v);
-    let lam = min_eigenvalue_symmetric(h_mat);
-    row.extend_from_slice(&[st, lam]);
+    let st = 0.5 * quadratic_form_col_major(h, v);
+    let lam = match n {
+        1 => h[0],
+        2 => min_eigenvalue_2x2(h[0], h[2], h[3]),
+        _ => {
+            h_mat.as_mut_slice().copy_from_slice(h);
+            min_eigenvalue_symmetric(h_mat)
+        }
+    };
+    out[..5].copy_from_slice(&[m[0], -m[0], m[1], st, lam]);
     if let Some((g, diagonal, theta)) = lyapunov {
-        row.push(st + 0.5 * gain_form(g, diagonal, theta_hat, theta));
+        out[5] = st + 0.5 * gain_form(g, diagonal, theta_hat, theta);
+    }
+}
+
+/// Copies `src` into the start of `dst` value by value: the short pieces of a row (two to
+/// thirty values) without a call to `memcpy` each.
+#[inline(always)]
+fn copy_short(dst: &mut [f64], src: &[f64]) {
+    let (d4, d_rest) = dst[..src.len()].as_chunks_mut::<4>();
+    let (s4, s_rest) = src.as_chunks::<4>();
+    for (d, s) in d4.iter_mut().zip(s4) {
+        *d = *s;
+    }
+    for (d, s) in d_rest.iter_mut().zip(s_rest) {
+        *d = *s;
+    }
+}
+
+/// Writes the values of a row given by the lane code into `row` (the stager's next row, in the
+/// order of [`given_columns`]): `t`, `q`, `q'`, the controller's logged values, the monitors.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn write_given_row(row: &mut [f64], t: f64, q: &[f64], qd: &[f64], controller_row: &[f64], monitors: Option<(&[f64], &mut DMatrix<f64>, &[f64], usize, usize, Option<(&[f64], bool, &[f64])>)>) {
+    row[0] = t;
+    let (nq, nv) = (q.len(), qd.len());
+    copy_short(&mut row[1..], q);
+    copy_short(&mut row[1 + nq..], qd);
+    let at = 1 + nq + nv;
+    copy_short(&mut row[at..], controller_row);
+    if let Some((m, h_mat, h, n, p, lyapunov)) = monitors {
+        monitor_values(&mut row[at + controller_row.len()..], m, h_mat, h, controller_row, n, p, lyapunov);
     }
 }
 
@@ -1355,17 +1394,10 @@ impl Sibling {
     /// values `controller_row` and the mass matrix `h` (as [`HostedRun::log_row_given`]).
     pub(crate) fn log_row_given(&mut self, t: f64, x: &[f64], controller_row: &[f64], h: &[f64]) {
         debug_assert_eq!(controller_row.len(), self.controller_width);
-        let row = &mut self.rows.staged;
-        row.push(t);
-        row.extend_from_slice(&x[..2 * self.n]);
-        row.extend_from_slice(controller_row);
-        if let Some(mo) = &mut self.monitors {
-            let lyapunov = mo.gain_inverse.as_deref().map(|g| (g, mo.gain_diagonal, mo.theta_true.as_slice()));
-            monitor_values(row, &x[mo.offset..], &mut mo.h_mat, h, controller_row, self.n, self.p, lyapunov);
-        }
-        if self.rows.full() {
-            self.rows.flush(&mut self.log);
-        }
+        let n = self.n;
+        let row = self.rows.next_row(&mut self.log);
+        let monitors = self.monitors.as_mut().map(|mo| (&x[mo.offset..], &mut mo.h_mat, h, n, self.p, mo.gain_inverse.as_deref().map(|g| (g, mo.gain_diagonal, mo.theta_true.as_slice()))));
+        write_given_row(row, t, &x[..n], &x[n..2 * n], controller_row, monitors);
     }
 
     /// The run's settings (the template's).
@@ -1397,39 +1429,71 @@ impl Sibling {
 const STAGED_ROWS: usize = 64;
 
 impl RowStager {
-    /// Sets the arrays of a row (in the order of its values) and makes room for its rows.
+    /// Sets the arrays of a row (in the order of its values) and makes its block.
     fn set_columns(&mut self, columns: Vec<(Channel, usize)>) {
         self.width = columns.iter().map(|(_, w)| w).sum();
         self.columns = columns;
-        self.staged.reserve_exact(STAGED_ROWS * self.width);
+        self.block = vec![0.0; STAGED_ROWS * self.width];
+        self.rows = 0;
     }
 
-    /// Whether a block of rows is staged (then flush).
-    fn full(&self) -> bool {
-        self.staged.len() >= STAGED_ROWS * self.width
+    /// Whether no row is staged.
+    fn is_empty(&self) -> bool {
+        self.rows == 0
+    }
+
+    /// The next row to write (every one of its `width` values), after a full block has been
+    /// moved into `log`.
+    #[inline]
+    fn next_row(&mut self, log: &mut RunLog) -> &mut [f64] {
+        if self.rows == STAGED_ROWS {
+            self.flush(log);
+        }
+        let (w, r) = (self.width, self.rows);
+        self.rows += 1;
+        &mut self.block[r * w..(r + 1) * w]
     }
 
     /// Moves the staged rows into `log`'s arrays, each array's values of all of them at once.
     fn flush(&mut self, log: &mut RunLog) {
-        let width = self.width;
-        if self.staged.is_empty() {
+        let (width, rows) = (self.width, self.rows);
+        if rows == 0 {
             return;
         }
-        let rows = self.staged.len() / width;
+        let block = &self.block[..rows * width];
         let mut offset = 0;
         for &(chan, w) in &self.columns {
-            let rows_of = self.staged.chunks_exact(width);
-            if w == 1 {
-                log.put_column(chan, rows_of.map(|r| r[offset]));
-            } else {
-                log.reserve(chan, rows * w);
-                for r in rows_of {
-                    log.put(chan, &r[offset..offset + w]);
+            let data = log.column_mut(chan);
+            let old = data.len();
+            data.resize(old + rows * w, 0.0);
+            let dst = &mut data[old..];
+            match w {
+                // (an array of no values, such as the state of a controller without one)
+                0 => {}
+                1 => gather::<1>(dst, block, width, offset),
+                2 => gather::<2>(dst, block, width, offset),
+                3 => gather::<3>(dst, block, width, offset),
+                4 => gather::<4>(dst, block, width, offset),
+                _ => {
+                    for (d, r) in dst.chunks_exact_mut(w).zip(block.chunks_exact(width)) {
+                        d.copy_from_slice(&r[offset..offset + w]);
+                    }
                 }
             }
             offset += w;
         }
-        self.staged.clear();
+        self.rows = 0;
+    }
+}
+
+/// Copies the values `offset..offset + W` of each row of `block` (rows of `width` values) into
+/// `dst`, row after row: one array's part of a block of rows.
+#[inline(always)]
+fn gather<const W: usize>(dst: &mut [f64], block: &[f64], width: usize, offset: usize) {
+    for (d, r) in dst.as_chunks_mut::<W>().0.iter_mut().zip(block.chunks_exact(width)) {
+        for (di, ri) in d.iter_mut().zip(&r[offset..offset + W]) {
+            *di = *ri;
+        }
     }
 }
 
@@ -1536,7 +1600,6 @@ impl HostedRun {
         if !e.channels.plant.is_empty() || e.core.ctrl.as_stack().is_none() || controller_row.len() != e.controller_row.len() || h.len() != e.core.h_mat.len() {
             return false;
         }
-        e.x.copy_from_slice(x);
         if self.rows.columns.is_empty() {
             self.rows.set_columns(given_columns(e));
         }
@@ -1544,26 +1607,22 @@ impl HostedRun {
         let nz = e.core.nz;
         let ch = &e.channels;
         let c = &mut e.core;
-        let row = &mut self.rows.staged;
-        let xp = &e.x[..ns];
-        row.push(t);
-        row.extend_from_slice(c.plant.positions(xp));
-        row.extend_from_slice(c.plant.velocities(xp));
-        row.extend_from_slice(controller_row);
-        if ch.monitors.is_some() {
+        let xp = &x[..ns];
+        let row = self.rows.next_row(&mut e.log);
+        let monitors = if ch.monitors.is_some() {
             // (the stack's state z is part of x in continuous time only)
-            let m = &e.x[ns + if e.settings.mode == Mode::Continuous { nz } else { 0 }..];
+            let m = &x[ns + if e.settings.mode == Mode::Continuous { nz } else { 0 }..];
             let n = c.ctrl.dof();
             let p = c.ctrl.num_parameters();
             let lyapunov = match (ch.lyapunov, &c.gain_inverse, c.ctrl.as_stack()) {
                 (Some(_), Some(g), Some(stack)) => Some((g.as_slice(), c.gain_diagonal, c.theta_true[c.segment].as_deref().unwrap_or(stack.theta0()))),
                 _ => None,
             };
-            monitor_values(row, m, &mut c.h_mat, h, controller_row, n, p, lyapunov);
-        }
-        if self.rows.full() {
-            self.rows.flush(&mut self.engine.log);
-        }
+            Some((m, &mut c.h_mat, h, n, p, lyapunov))
+        } else {
+            None
+        };
+        write_given_row(row, t, c.plant.positions(xp), c.plant.velocities(xp), controller_row, monitors);
         true
     }
 
@@ -1587,7 +1646,7 @@ impl HostedRun {
         let probe: Vec<f64> = (0..c.ns).map(|i| i as f64).collect();
         let plain_state = c.ns == 2 * n && c.plant.positions(&probe) == &probe[..n] && c.plant.velocities(&probe) == &probe[n..];
         let gains_fit = c.gain_inverse.as_ref().is_none_or(|g| g.len() == gains.gain_inverse.len());
-        let eligible = e.progress.is_none() && e.stream.is_none() && e.channels.plant.is_empty() && e.switches.is_empty() && c.ctrl.as_stack().is_some() && plain_state && gains_fit && e.log.is_empty() && self.rows.staged.is_empty();
+        let eligible = e.progress.is_none() && e.stream.is_none() && e.channels.plant.is_empty() && e.switches.is_empty() && c.ctrl.as_stack().is_some() && plain_state && gains_fit && e.log.is_empty() && self.rows.is_empty();
         if !eligible {
             return None;
         }

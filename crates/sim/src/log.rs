@@ -255,6 +255,12 @@ impl RunLog {
         self.series[channel.0].data.extend(values);
     }
 
+    /// The values of the array of `channel`, row after row (for the lane code's blocks of rows).
+    #[inline]
+    pub(crate) fn column_mut(&mut self, channel: Channel) -> &mut Vec<f64> {
+        &mut self.series[channel.0].data
+    }
+
     /// Makes room for `additional` more values in the array of `channel`.
     pub fn reserve(&mut self, channel: Channel, additional: usize) {
         self.series[channel.0].data.reserve(additional);

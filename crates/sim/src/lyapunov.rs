@@ -39,6 +39,31 @@ pub fn quadratic_form(m: &DMatrix<f64>, x: &[f64]) -> f64 {
     acc
 }
 
+/// `x^T M x` of the `n x n` matrix `m` stored column-major in a slice (`n = x.len()`), with the
+/// operations of [`quadratic_form`] (so the same bits).
+#[inline]
+pub fn quadratic_form_col_major(m: &[f64], x: &[f64]) -> f64 {
+    let n = x.len();
+    let mut acc = 0.0;
+    for (j, col_j) in m.chunks_exact(n).take(n).enumerate() {
+        let mut col = 0.0;
+        for (mij, xi) in col_j.iter().zip(x) {
+            col += mij * xi;
+        }
+        acc += col * x[j];
+    }
+    acc
+}
+
+/// The smallest eigenvalue of the symmetric 2 x 2 matrix `[[p, q], [q, r]]` in closed form
+/// (what [`min_eigenvalue_symmetric`] gives for n = 2).
+#[inline]
+pub fn min_eigenvalue_2x2(p: f64, q: f64, r: f64) -> f64 {
+    let mean = 0.5 * (p + r);
+    let half = 0.5 * (p - r);
+    mean - (half * half + q * q).sqrt()
+}
+
 /// The smallest eigenvalue of the symmetric matrix `a`, which is overwritten (cyclic Jacobi
 /// rotations until the off-diagonal part is below `1e-15` of the norm; closed form for n <= 2).
 /// Allocation-free.
@@ -55,12 +80,7 @@ pub fn min_eigenvalue_symmetric(a: &mut DMatrix<f64>) -> f64 {
     match n {
         0 => return f64::NAN,
         1 => return a[(0, 0)],
-        2 => {
-            let (p, q, r) = (a[(0, 0)], a[(0, 1)], a[(1, 1)]);
-            let mean = 0.5 * (p + r);
-            let half = 0.5 * (p - r);
-            return mean - (half * half + q * q).sqrt();
-        }
+        2 => return min_eigenvalue_2x2(a[(0, 0)], a[(0, 1)], a[(1, 1)]),
         _ => {}
     }
     let norm2: f64 = a.iter().map(|x| x * x).sum();

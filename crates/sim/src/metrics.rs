@@ -120,60 +120,89 @@ fn need<'a>(run: &'a Run, name: &str) -> Result<&'a Series, SimError> {
     run.log.get(name).ok_or_else(|| SimError::BadOption { name: "log".into(), value: format!("a log without '{name}'"), allowed: "a closed-loop run's log".into() })
 }
 
-/// RMS over rows `from..` of `x(k)` by the trapezoidal rule in `t` (the sample RMS for one row).
-fn rms(t: &[f64], from: usize, x: impl Fn(usize) -> f64) -> f64 {
-    let rows = t.len();
+/// RMS over rows `from..` of `x` by the trapezoidal rule in `t` (the sample RMS for one row;
+/// `x` has a value per row of `t`).
+fn rms(t: &[f64], from: usize, x: &[f64]) -> f64 {
+    let rows = t.len().min(x.len());
     if from >= rows {
         return f64::NAN;
     }
-    if rows - from == 1 {
-        return x(from).abs();
+    let (ts, xs) = (&t[from..rows], &x[from..rows]);
+    if xs.len() == 1 {
+        return xs[0].abs();
     }
     // the trapezoids in four independent partial sums: one running sum would wait for each
-    // addition in turn
-    let trapezoid = |k: usize| {
-        let (a, b) = (x(k), x(k + 1));
-        0.5 * (a * a + b * b) * (t[k + 1] - t[k])
+    // addition in turn (over slices, without a bound check per value)
+    let trapezoid = |j: usize| {
+        let (a, b) = (xs[j], xs[j + 1]);
+        0.5 * (a * a + b * b) * (ts[j + 1] - ts[j])
     };
+    let terms = xs.len() - 1;
     let (mut s0, mut s1, mut s2, mut s3) = (0.0, 0.0, 0.0, 0.0);
-    let mut k = from;
-    while k + 4 < rows {
-        s0 += trapezoid(k);
-        s1 += trapezoid(k + 1);
-        s2 += trapezoid(k + 2);
-        s3 += trapezoid(k + 3);
-        k += 4;
+    let whole = terms / 4 * 4;
+    for j in (0..whole).step_by(4) {
+        s0 += trapezoid(j);
+        s1 += trapezoid(j + 1);
+        s2 += trapezoid(j + 2);
+        s3 += trapezoid(j + 3);
     }
-    for j in k..rows - 1 {
+    for j in whole..terms {
         s0 += trapezoid(j);
     }
     let acc = (s0 + s1) + (s2 + s3);
-    let span = t[rows - 1] - t[from];
+    let span = ts[terms] - ts[0];
     if span > 0.0 {
         (acc / span).sqrt()
     } else {
-        x(from).abs()
+        xs[0].abs()
     }
 }
 
-fn peak(rows: usize, from: usize, x: impl Fn(usize) -> f64) -> f64 {
-    if from >= rows {
-        return f64::NAN;
-    }
+/// [`rms`] of `x(k)` for the rows `k` of `t`.
+fn rms_of(t: &[f64], from: usize, x: impl Fn(usize) -> f64) -> f64 {
+    let values: Vec<f64> = (0..t.len()).map(x).collect();
+    rms(t, from, &values)
+}
+
+/// The largest `|x_k|` over rows `from..` of `x`.
+fn peak(from: usize, x: &[f64]) -> f64 {
+    let Some(xs) = x.get(from..).filter(|xs| !xs.is_empty()) else { return f64::NAN };
     // four independent running maxima (`f64::max` skips NaN, so the order does not matter)
     let (mut m0, mut m1, mut m2, mut m3) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
-    let mut k = from;
-    while k + 4 <= rows {
-        m0 = m0.max(x(k).abs());
-        m1 = m1.max(x(k + 1).abs());
-        m2 = m2.max(x(k + 2).abs());
-        m3 = m3.max(x(k + 3).abs());
-        k += 4;
+    let (blocks, rest) = xs.as_chunks::<4>();
+    for b in blocks {
+        m0 = m0.max(b[0].abs());
+        m1 = m1.max(b[1].abs());
+        m2 = m2.max(b[2].abs());
+        m3 = m3.max(b[3].abs());
     }
-    for j in k..rows {
-        m0 = m0.max(x(j).abs());
+    for v in rest {
+        m0 = m0.max(v.abs());
     }
     m0.max(m1).max(m2.max(m3))
+}
+
+/// [`peak`] of `x(k)` over rows `from..rows`.
+fn peak_of(rows: usize, from: usize, x: impl Fn(usize) -> f64) -> f64 {
+    let values: Vec<f64> = (0..rows).map(x).collect();
+    peak(from, &values)
+}
+
+/// Column `i` of the `n`-wide array `a` minus that of `b` (or `a`'s alone), row by row into `out`
+/// (one value per row).
+fn column_into(out: &mut [f64], a: &[f64], b: Option<&[f64]>, n: usize, i: usize) {
+    match b {
+        Some(b) => {
+            for (o, (ra, rb)) in out.iter_mut().zip(a.chunks_exact(n).zip(b.chunks_exact(n))) {
+                *o = ra[i] - rb[i];
+            }
+        }
+        None => {
+            for (o, ra) in out.iter_mut().zip(a.chunks_exact(n)) {
+                *o = ra[i];
+            }
+        }
+    }
 }
 
 /// The metrics of `run` (a closed-loop run's log with `t`, `q`, `q_ref`, `qd`, `qd_ref`, `tau`,
@@ -196,24 +225,32 @@ pub fn compute_metrics(run: &Run, options: MetricsOptions) -> Result<Metrics, Si
     let n = q.width;
     let rows = t.len();
     let from = t.iter().position(|&tk| tk >= options.after).unwrap_or(rows);
-    let e = |i: usize| move |k: usize| q.data[k * n + i] - q_ref.data[k * n + i];
-    let ed = |i: usize| move |k: usize| qd.data[k * n + i] - qd_ref.data[k * n + i];
-    let vh = |i: usize| move |k: usize| qd_hat.data[k * n + i] - qd.data[k * n + i];
-    let tq = |i: usize| move |k: usize| tau.data[k * n + i];
+    // each joint's error, velocity error, torque and velocity estimation error as a column of
+    // its own (one value per row), then the sums and maxima over those columns
+    let column = |a: &Series, b: Option<&Series>| -> Vec<Vec<f64>> {
+        (0..n)
+            .map(|i| {
+                let mut c = vec![0.0; rows];
+                column_into(&mut c, &a.data, b.map(|b| b.data.as_slice()), n, i);
+                c
+            })
+            .collect()
+    };
+    let (e, ed, tq, vh) = (column(q, Some(q_ref)), column(qd, Some(qd_ref)), column(tau, None), column(qd_hat, Some(qd)));
     let mut m = Metrics {
         options,
-        rms_error: (0..n).map(|i| rms(t, 0, e(i))).collect(),
-        peak_error: (0..n).map(|i| peak(rows, 0, e(i))).collect(),
-        rms_error_after: (0..n).map(|i| rms(t, from, e(i))).collect(),
-        peak_error_after: (0..n).map(|i| peak(rows, from, e(i))).collect(),
-        rms_velocity_error: (0..n).map(|i| rms(t, 0, ed(i))).collect(),
+        rms_error: e.iter().map(|c| rms(t, 0, c)).collect(),
+        peak_error: e.iter().map(|c| peak(0, c)).collect(),
+        rms_error_after: e.iter().map(|c| rms(t, from, c)).collect(),
+        peak_error_after: e.iter().map(|c| peak(from, c)).collect(),
+        rms_velocity_error: ed.iter().map(|c| rms(t, 0, c)).collect(),
         settling_time: Vec::with_capacity(n),
         settling_band: 0.0,
         motion_size: 0.0,
-        torque_rms: (0..n).map(|i| rms(t, 0, tq(i))).collect(),
-        torque_peak: (0..n).map(|i| peak(rows, 0, tq(i))).collect(),
-        velocity_estimation_rms_after: (0..n).map(|i| rms(t, from, vh(i))).collect(),
-        velocity_estimation_peak_after: (0..n).map(|i| peak(rows, from, vh(i))).collect(),
+        torque_rms: tq.iter().map(|c| rms(t, 0, c)).collect(),
+        torque_peak: tq.iter().map(|c| peak(0, c)).collect(),
+        velocity_estimation_rms_after: vh.iter().map(|c| rms(t, from, c)).collect(),
+        velocity_estimation_peak_after: vh.iter().map(|c| peak(from, c)).collect(),
         parameter_error: None,
         parameter_error_each: None,
         parameter_error_relative: None,
@@ -225,16 +262,15 @@ pub fn compute_metrics(run: &Run, options: MetricsOptions) -> Result<Metrics, Si
     for i in 0..n {
         let (lo, hi) = (0..rows).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), k| (lo.min(q_ref.data[k * n + i]), hi.max(q_ref.data[k * n + i])));
         if rows > 0 {
-            size = size.max(hi - lo).max(e(i)(0).abs());
+            size = size.max(hi - lo).max(e[i][0].abs());
         }
     }
     let band = options.band.resolve(size);
     m.settling_band = band;
     m.motion_size = size;
-    for i in 0..n {
-        let ei = e(i);
+    for ei in &e {
         // the last row outside the band decides
-        let settled = match (0..rows).rev().find(|&k| ei(k).abs().is_nan() || ei(k).abs() > band) {
+        let settled = match ei.iter().rposition(|v| v.abs().is_nan() || v.abs() > band) {
             None => t.first().copied(),
             Some(k) if k + 1 < rows => Some(t[k + 1]),
             Some(_) => None,
@@ -404,11 +440,11 @@ pub fn compute_cooperative_metrics(run: &Run, after: f64) -> Result<CooperativeM
         internal_force_error_max_after: None,
         internal_moment_error_rms: None,
         internal_moment_error_max_after: None,
-        grasp_residual_max: peak(residual.data.len(), 0, |k| residual.data[k]),
-        torque_rms: (0..n).map(|i| rms(t, 0, tq(i))).collect(),
-        torque_peak: (0..n).map(|i| peak(rows, 0, tq(i))).collect(),
-        arm_torque_rms: arms.iter().map(|(_, r)| rms(t, 0, arm_norm(r.clone()))).collect(),
-        arm_torque_peak: arms.iter().map(|(_, r)| r.clone().map(|i| peak(rows, 0, tq(i))).fold(0.0, f64::max)).collect(),
+        grasp_residual_max: peak(0, &residual.data),
+        torque_rms: (0..n).map(|i| rms_of(t, 0, tq(i))).collect(),
+        torque_peak: (0..n).map(|i| peak_of(rows, 0, tq(i))).collect(),
+        arm_torque_rms: arms.iter().map(|(_, r)| rms_of(t, 0, arm_norm(r.clone()))).collect(),
+        arm_torque_peak: arms.iter().map(|(_, r)| r.clone().map(|i| peak_of(rows, 0, tq(i))).fold(0.0, f64::max)).collect(),
         parameter_error: None,
         parameter_error_relative: None,
         arm_parameter_error: None,
@@ -423,11 +459,11 @@ pub fn compute_cooperative_metrics(run: &Run, after: f64) -> Result<CooperativeM
         if pose_d.width == pose.width && rows > 0 {
             let errors: Vec<(f64, f64)> = (0..rows).map(|k| pose_errors(space, pose.row(k), pose_d.row(k))).collect();
             m.object_position_error_final = Some(errors[rows - 1].0);
-            m.object_position_error_rms = Some(rms(t, 0, |k| errors[k].0));
-            m.object_position_error_max_after = Some(peak(rows, from, |k| errors[k].0));
+            m.object_position_error_rms = Some(rms_of(t, 0, |k| errors[k].0));
+            m.object_position_error_max_after = Some(peak_of(rows, from, |k| errors[k].0));
             m.object_orientation_error_final = Some(errors[rows - 1].1);
-            m.object_orientation_error_rms = Some(rms(t, 0, |k| errors[k].1));
-            m.object_orientation_error_max_after = Some(peak(rows, from, |k| errors[k].1));
+            m.object_orientation_error_rms = Some(rms_of(t, 0, |k| errors[k].1));
+            m.object_orientation_error_max_after = Some(peak_of(rows, from, |k| errors[k].1));
         }
     }
     if let (Some(fi), Some(fd)) = (run.log.get("internal_wrench"), run.log.get("internal_wrench_desired")) {
@@ -440,10 +476,10 @@ pub fn compute_cooperative_metrics(run: &Run, after: f64) -> Result<CooperativeM
                     (0..fi.width).filter(|j| (j % dim < lin) == force).map(|j| (a[j] - b[j]).powi(2)).sum::<f64>().sqrt()
                 }
             };
-            m.internal_force_error_rms = Some(rms(t, 0, part(true)));
-            m.internal_force_error_max_after = Some(peak(rows, from, part(true)));
-            m.internal_moment_error_rms = Some(rms(t, 0, part(false)));
-            m.internal_moment_error_max_after = Some(peak(rows, from, part(false)));
+            m.internal_force_error_rms = Some(rms_of(t, 0, part(true)));
+            m.internal_force_error_max_after = Some(peak_of(rows, from, part(true)));
+            m.internal_moment_error_rms = Some(rms_of(t, 0, part(false)));
+            m.internal_moment_error_max_after = Some(peak_of(rows, from, part(false)));
         }
     }
     if let Some(theta_hat) = run.log.get("theta_hat") {
@@ -470,8 +506,8 @@ pub fn compute_cooperative_metrics(run: &Run, after: f64) -> Result<CooperativeM
     if run.info.controller == "none" {
         if let Some(e) = run.log.get("energy") {
             if let Some(&e0) = e.data.first() {
-                let drift = peak(e.data.len(), 0, |k| e.data[k] - e0);
-                let scale = peak(e.data.len(), 0, |k| e.data[k]);
+                let drift = peak_of(e.data.len(), 0, |k| e.data[k] - e0);
+                let scale = peak_of(e.data.len(), 0, |k| e.data[k]);
                 m.energy_drift = Some(drift);
                 m.energy_drift_relative = (scale > 0.0).then(|| drift / scale);
             }
@@ -504,13 +540,18 @@ mod tests {
                     continue;
                 }
                 let (r, p) = plain(&t, &x, from);
-                assert!((rms(&t, from, |k| x[k]) - r).abs() <= 1e-13 * r, "rms, {rows} rows from {from}");
-                assert_eq!(peak(rows, from, |k| x[k]), p, "peak, {rows} rows from {from}");
+                assert!((rms(&t, from, &x) - r).abs() <= 1e-13 * r, "rms, {rows} rows from {from}");
+                assert_eq!(peak(from, &x), p, "peak, {rows} rows from {from}");
+                // the closure forms are the slice forms of the values
+                assert_eq!(rms_of(&t, from, |k| x[k]).to_bits(), rms(&t, from, &x).to_bits());
+                assert_eq!(peak_of(rows, from, |k| x[k]), p);
             }
         }
         // a constant: exactly its value; one row: its magnitude; beyond the end: NaN
-        assert!((rms(&[0.0, 0.5, 2.0], 0, |_| -3.0) - 3.0).abs() < 1e-15);
-        assert_eq!(rms(&[0.0, 1.0], 1, |_| -2.0), 2.0);
-        assert!(rms(&[0.0, 1.0], 2, |_| 1.0).is_nan() && peak(2, 2, |_| 1.0).is_nan());
+        assert!((rms(&[0.0, 0.5, 2.0], 0, &[-3.0; 3]) - 3.0).abs() < 1e-15);
+        assert_eq!(rms(&[0.0, 1.0], 1, &[-2.0; 2]), 2.0);
+        assert!(rms(&[0.0, 1.0], 2, &[1.0; 2]).is_nan() && peak(2, &[1.0; 2]).is_nan());
+        // a NaN is skipped by the peak wherever it is
+        assert_eq!(peak(0, &[1.0, f64::NAN, -3.0, 2.0, 0.5]), 3.0);
     }
 }
