@@ -1255,9 +1255,10 @@ pub(crate) struct HostedRun {
 /// is written in place (no push, no length check per value).
 #[derive(Clone, Default)]
 struct RowStager {
-    /// [`STAGED_ROWS`] rows of `width` values, the first `rows` of them given.
+    /// `block_rows` rows of `width` values, the first `rows` of them given.
     block: Vec<f64>,
     rows: usize,
+    block_rows: usize,
     /// The arrays of a row in the order of its values, with their widths (empty until set).
     columns: Vec<(Channel, usize)>,
     /// The number of values in a row.
@@ -1429,11 +1430,14 @@ impl Sibling {
 const STAGED_ROWS: usize = 64;
 
 impl RowStager {
-    /// Sets the arrays of a row (in the order of its values) and makes its block.
-    fn set_columns(&mut self, columns: Vec<(Channel, usize)>) {
+    /// Sets the arrays of a row (in the order of its values) and makes its block, of
+    /// [`STAGED_ROWS`] rows or the `log_rows` the log has room for if fewer (a run of a batch that
+    /// keeps every 100th row logs 21: a block of 64 would be mostly memory never used).
+    fn set_columns(&mut self, columns: Vec<(Channel, usize)>, log_rows: usize) {
         self.width = columns.iter().map(|(_, w)| w).sum();
         self.columns = columns;
-        self.block = vec![0.0; STAGED_ROWS * self.width];
+        self.block_rows = log_rows.clamp(1, STAGED_ROWS);
+        self.block = vec![0.0; self.block_rows * self.width];
         self.rows = 0;
     }
 
@@ -1446,7 +1450,7 @@ impl RowStager {
     /// moved into `log`.
     #[inline]
     fn next_row(&mut self, log: &mut RunLog) -> &mut [f64] {
-        if self.rows == STAGED_ROWS {
+        if self.rows == self.block_rows {
             self.flush(log);
         }
         let (w, r) = (self.width, self.rows);
@@ -1601,7 +1605,7 @@ impl HostedRun {
             return false;
         }
         if self.rows.columns.is_empty() {
-            self.rows.set_columns(given_columns(e));
+            self.rows.set_columns(given_columns(e), e.log.rows_capacity());
         }
         let ns = e.core.ns;
         let nz = e.core.nz;
@@ -1663,7 +1667,7 @@ impl HostedRun {
             }
         });
         let mut rows = RowStager::default();
-        rows.set_columns(given_columns(e));
+        rows.set_columns(given_columns(e), e.log.rows_capacity());
         Some(Sibling { log: e.log.empty_like(), rows, n, p: c.ctrl.num_parameters(), controller_width: e.controller_row.len(), info: e.info.clone(), settings: e.settings.clone(), x0: e.x.clone(), monitors })
     }
 

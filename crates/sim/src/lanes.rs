@@ -679,10 +679,14 @@ fn rk4_step<R: Fused>(p: &Params<R>, g: &Derived<R>, sh: &Shared, h: f64, x: &mu
     each_state!(i => { x[i] = h6.fma(k1[i] + k4[i], x[i]); });
 }
 
-/// One control period from `t0` to `t1` (the engine's `advance` with RK4 sub-steps); the lanes
-/// that passed every check and end finite and inside the bound.
+/// One control period from `t0` to `t1` (the engine's `advance` with RK4 sub-steps), `prev` the
+/// state at its start; the lanes that passed every check and end finite and inside the bound.
 #[inline(always)]
-fn period<R: Fused>(p: &Params<R>, sh: &Shared, t0: f64, t1: f64, x: &mut [R; DIM], row: &mut RowOut<R>, refs: &[[Ref; 3]]) -> R::Mask {
+#[allow(clippy::too_many_arguments)]
+fn period<R: Fused>(p: &Params<R>, sh: &Shared, t0: f64, t1: f64, x: &mut [R; DIM], prev: &mut [R; DIM], row: &mut RowOut<R>, refs: &[[Ref; 3]]) -> R::Mask {
+    // (the state at the period's start for the row and a hand-back, copied here, where it is a
+    // few vector moves, and not by the caller, where it was a call to memcpy each period)
+    *prev = *x;
     let mut scratch = RowOut::zero();
     let g = Derived::of(p);
     let m = sh.substeps;
@@ -702,20 +706,23 @@ fn period<R: Fused>(p: &Params<R>, sh: &Shared, t0: f64, t1: f64, x: &mut [R; DI
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn period_avx512(p: &Params<Lanes<8>>, sh: &Shared, t0: f64, t1: f64, x: &mut [Lanes<8>; DIM], row: &mut RowOut<Lanes<8>>, refs: &[[Ref; 3]]) -> <Lanes<8> as Real>::Mask {
-    period(p, sh, t0, t1, x, row, refs)
+#[allow(clippy::too_many_arguments)]
+fn period_avx512(p: &Params<Lanes<8>>, sh: &Shared, t0: f64, t1: f64, x: &mut [Lanes<8>; DIM], prev: &mut [Lanes<8>; DIM], row: &mut RowOut<Lanes<8>>, refs: &[[Ref; 3]]) -> <Lanes<8> as Real>::Mask {
+    period(p, sh, t0, t1, x, prev, row, refs)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn period_avx2(p: &Params<Lanes<4>>, sh: &Shared, t0: f64, t1: f64, x: &mut [Lanes<4>; DIM], row: &mut RowOut<Lanes<4>>, refs: &[[Ref; 3]]) -> <Lanes<4> as Real>::Mask {
-    period(p, sh, t0, t1, x, row, refs)
+#[allow(clippy::too_many_arguments)]
+fn period_avx2(p: &Params<Lanes<4>>, sh: &Shared, t0: f64, t1: f64, x: &mut [Lanes<4>; DIM], prev: &mut [Lanes<4>; DIM], row: &mut RowOut<Lanes<4>>, refs: &[[Ref; 3]]) -> <Lanes<4> as Real>::Mask {
+    period(p, sh, t0, t1, x, prev, row, refs)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "fma")]
-fn period_fma(p: &Params<f64>, sh: &Shared, t0: f64, t1: f64, x: &mut [f64; DIM], row: &mut RowOut<f64>, refs: &[[Ref; 3]]) -> bool {
-    period(p, sh, t0, t1, x, row, refs)
+#[allow(clippy::too_many_arguments)]
+fn period_fma(p: &Params<f64>, sh: &Shared, t0: f64, t1: f64, x: &mut [f64; DIM], prev: &mut [f64; DIM], row: &mut RowOut<f64>, refs: &[[Ref; 3]]) -> bool {
+    period(p, sh, t0, t1, x, prev, row, refs)
 }
 
 /// The outputs at `(t, x)` (reference `r`) and the derivative there: the first stage of a
@@ -745,23 +752,26 @@ fn outputs_fma(p: &Params<f64>, sh: &Shared, r: &Ref, x: &[f64; DIM], dx: &mut [
 
 /// A lane width's kernels (the dispatch targets): a period, and the outputs at a step.
 trait LaneKernel: Fused {
-    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> Self::Mask;
+    #[allow(clippy::too_many_arguments)]
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], prev: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> Self::Mask;
     /// [`outputs`] with the instructions of [`LaneKernel::period_fn`] (the same bits); without
     /// them, `chk` is set to 1 in every lane (the runs go to the engine, as after a failed period).
     fn outputs_fn(p: &Params<Self>, sh: &Shared, r: &Ref, x: &[Self; DIM], dx: &mut [Self; DIM], chk: &mut Self, row: &mut RowOut<Self>);
 }
 
 impl LaneKernel for Lanes<8> {
-    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> Self::Mask {
+    #[allow(clippy::too_many_arguments)]
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], prev: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> Self::Mask {
         #[cfg(target_arch = "x86_64")]
         {
             if std::is_x86_feature_detected!("avx512f") {
                 // SAFETY: the CPU has AVX-512F (checked just above)
-                return unsafe { period_avx512(p, sh, t0, t1, x, row, refs) };
+                return unsafe { period_avx512(p, sh, t0, t1, x, prev, row, refs) };
             }
         }
         // without the instruction set (run_batch_with never asks for it then): every lane
         // fails the period, so every run goes on in the engine
+        *prev = *x;
         <Lanes<8> as Real>::mask_from_fn(|_| false)
     }
 
@@ -778,15 +788,17 @@ impl LaneKernel for Lanes<8> {
 }
 
 impl LaneKernel for Lanes<4> {
-    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> Self::Mask {
+    #[allow(clippy::too_many_arguments)]
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], prev: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> Self::Mask {
         #[cfg(target_arch = "x86_64")]
         {
             if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
                 // SAFETY: the CPU has AVX2 and FMA (checked just above)
-                return unsafe { period_avx2(p, sh, t0, t1, x, row, refs) };
+                return unsafe { period_avx2(p, sh, t0, t1, x, prev, row, refs) };
             }
         }
         // as for Lanes<8>
+        *prev = *x;
         <Lanes<4> as Real>::mask_from_fn(|_| false)
     }
 
@@ -803,16 +815,17 @@ impl LaneKernel for Lanes<4> {
 }
 
 impl LaneKernel for f64 {
-    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> bool {
+    #[allow(clippy::too_many_arguments)]
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], prev: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> bool {
         #[cfg(target_arch = "x86_64")]
         {
             if std::is_x86_feature_detected!("fma") {
                 // SAFETY: the CPU has FMA (checked just above)
-                return unsafe { period_fma(p, sh, t0, t1, x, row, refs) };
+                return unsafe { period_fma(p, sh, t0, t1, x, prev, row, refs) };
             }
         }
         // without the instruction, f64::mul_add is the libm's exact fma: the same bits, slower
-        period(p, sh, t0, t1, x, row, refs)
+        period(p, sh, t0, t1, x, prev, row, refs)
     }
 
     fn outputs_fn(p: &Params<Self>, sh: &Shared, r: &Ref, x: &[Self; DIM], dx: &mut [Self; DIM], chk: &mut Self, row: &mut RowOut<Self>) {
@@ -1013,6 +1026,8 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
     for (_, pr) in &watched {
         pr.start(k_end);
     }
+    // the state at the start of the current period, and the lane code's outputs there
+    let (mut prev, mut row) = (x, RowOut::zero());
     for k in 0..k_end {
         for (lane, pr) in &watched {
             if slots[*lane].is_none() {
@@ -1029,8 +1044,6 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
             break;
         }
         let t0 = time(k);
-        let prev = x;
-        let mut row = RowOut::zero();
         let table = match shared {
             Some(t) => t,
             None => {
@@ -1043,7 +1056,7 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
         let refs = table.period(k, substeps);
         // the reference at t_k for the row (the first step's at its start)
         let r_row = refs[0][0];
-        let ok = R::period_fn(&p, &sh, t0, time(k + 1), &mut x, &mut row, refs);
+        let ok = R::period_fn(&p, &sh, t0, time(k + 1), &mut x, &mut prev, &mut row, refs);
         let logged = k % settings.decimation == 0;
         if !logged && !R::any(R::mask_not(ok)) {
             // nothing to log and every lane goes on: no per-lane work this period

@@ -186,6 +186,11 @@ impl RunLog {
         RunLog { series: self.series.iter().map(|s| Series { name: s.name.clone(), width: s.width, scalar: s.scalar, data: Vec::with_capacity(s.data.capacity()) }).collect() }
     }
 
+    /// The rows there is room for without a reallocation (those of its first array).
+    pub fn rows_capacity(&self) -> usize {
+        self.series.first().map_or(0, |s| s.data.capacity() / s.width.max(1))
+    }
+
     /// Forgets every row, keeping the arrays and their capacity.
     pub fn clear(&mut self) {
         self.series.iter_mut().for_each(|s| s.data.clear());

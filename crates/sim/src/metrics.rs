@@ -188,20 +188,11 @@ fn peak_of(rows: usize, from: usize, x: impl Fn(usize) -> f64) -> f64 {
     peak(from, &values)
 }
 
-/// Column `i` of the `n`-wide array `a` minus that of `b` (or `a`'s alone), row by row into `out`
-/// (one value per row).
-fn column_into(out: &mut [f64], a: &[f64], b: Option<&[f64]>, n: usize, i: usize) {
+/// Column `i` of the `n`-wide array `a` minus that of `b` (or `a`'s alone), one value per row.
+fn column_of(a: &[f64], b: Option<&[f64]>, n: usize, i: usize) -> Vec<f64> {
     match b {
-        Some(b) => {
-            for (o, (ra, rb)) in out.iter_mut().zip(a.chunks_exact(n).zip(b.chunks_exact(n))) {
-                *o = ra[i] - rb[i];
-            }
-        }
-        None => {
-            for (o, ra) in out.iter_mut().zip(a.chunks_exact(n)) {
-                *o = ra[i];
-            }
-        }
+        Some(b) => a.chunks_exact(n).zip(b.chunks_exact(n)).map(|(ra, rb)| ra[i] - rb[i]).collect(),
+        None => a.chunks_exact(n).map(|ra| ra[i]).collect(),
     }
 }
 
@@ -227,15 +218,7 @@ pub fn compute_metrics(run: &Run, options: MetricsOptions) -> Result<Metrics, Si
     let from = t.iter().position(|&tk| tk >= options.after).unwrap_or(rows);
     // each joint's error, velocity error, torque and velocity estimation error as a column of
     // its own (one value per row), then the sums and maxima over those columns
-    let column = |a: &Series, b: Option<&Series>| -> Vec<Vec<f64>> {
-        (0..n)
-            .map(|i| {
-                let mut c = vec![0.0; rows];
-                column_into(&mut c, &a.data, b.map(|b| b.data.as_slice()), n, i);
-                c
-            })
-            .collect()
-    };
+    let column = |a: &Series, b: Option<&Series>| -> Vec<Vec<f64>> { (0..n).map(|i| column_of(&a.data, b.map(|b| b.data.as_slice()), n, i)).collect() };
     let (e, ed, tq, vh) = (column(q, Some(q_ref)), column(qd, Some(qd_ref)), column(tau, None), column(qd_hat, Some(qd)));
     let mut m = Metrics {
         options,
