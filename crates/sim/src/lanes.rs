@@ -679,14 +679,16 @@ fn rk4_step<R: Fused>(p: &Params<R>, g: &Derived<R>, sh: &Shared, h: f64, x: &mu
     each_state!(i => { x[i] = h6.fma(k1[i] + k4[i], x[i]); });
 }
 
-/// One control period from `t0` to `t1` (the engine's `advance` with RK4 sub-steps), `prev` the
-/// state at its start; the lanes that passed every check and end finite and inside the bound.
+/// One control period from `t0` to `t1` (the engine's `advance` with RK4 sub-steps), from the
+/// state `x_start` to `x_end` (two buffers, so that the caller keeps the state at the period's
+/// start for its row and a hand-back without copying it: a copy of the 12 vectors per period
+/// was a call to `memcpy`, 6 % of a batch); the lanes that passed every check and end finite and
+/// inside the bound.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn period<R: Fused>(p: &Params<R>, sh: &Shared, t0: f64, t1: f64, x: &mut [R; DIM], prev: &mut [R; DIM], row: &mut RowOut<R>, refs: &[[Ref; 3]]) -> R::Mask {
-    // (the state at the period's start for the row and a hand-back, copied here, where it is a
-    // few vector moves, and not by the caller, where it was a call to memcpy each period)
-    *prev = *x;
+fn period<R: Fused>(p: &Params<R>, sh: &Shared, t0: f64, t1: f64, x_start: &[R; DIM], x_end: &mut [R; DIM], row: &mut RowOut<R>, refs: &[[Ref; 3]]) -> R::Mask {
+    let mut x = *x_start;
+    let x = &mut x;
     let mut scratch = RowOut::zero();
     let g = Derived::of(p);
     let m = sh.substeps;
@@ -701,28 +703,29 @@ fn period<R: Fused>(p: &Params<R>, sh: &Shared, t0: f64, t1: f64, x: &mut [R; DI
     // caught by the first), and chk = 0 (no stage with det H < 0; NaN is not 0)
     let sum = ((x[0] + x[1]) + (x[2] + x[3])) + ((x[4] + x[5]) + (x[6] + x[7])) + ((x[8] + x[9]) + (x[10] + x[11]));
     let outside = R::mask_or(R::mask_or(x[0].abs().gt(p.bound), x[1].abs().gt(p.bound)), R::mask_or(x[2].abs().gt(p.bound), x[3].abs().gt(p.bound)));
+    each_state!(i => { x_end[i] = x[i]; });
     R::mask_and(R::mask_and(sum.is_finite(), chk.eq_mask(R::zero())), R::mask_not(outside))
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 #[allow(clippy::too_many_arguments)]
-fn period_avx512(p: &Params<Lanes<8>>, sh: &Shared, t0: f64, t1: f64, x: &mut [Lanes<8>; DIM], prev: &mut [Lanes<8>; DIM], row: &mut RowOut<Lanes<8>>, refs: &[[Ref; 3]]) -> <Lanes<8> as Real>::Mask {
-    period(p, sh, t0, t1, x, prev, row, refs)
+fn period_avx512(p: &Params<Lanes<8>>, sh: &Shared, t0: f64, t1: f64, x_start: &[Lanes<8>; DIM], x_end: &mut [Lanes<8>; DIM], row: &mut RowOut<Lanes<8>>, refs: &[[Ref; 3]]) -> <Lanes<8> as Real>::Mask {
+    period(p, sh, t0, t1, x_start, x_end, row, refs)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[allow(clippy::too_many_arguments)]
-fn period_avx2(p: &Params<Lanes<4>>, sh: &Shared, t0: f64, t1: f64, x: &mut [Lanes<4>; DIM], prev: &mut [Lanes<4>; DIM], row: &mut RowOut<Lanes<4>>, refs: &[[Ref; 3]]) -> <Lanes<4> as Real>::Mask {
-    period(p, sh, t0, t1, x, prev, row, refs)
+fn period_avx2(p: &Params<Lanes<4>>, sh: &Shared, t0: f64, t1: f64, x_start: &[Lanes<4>; DIM], x_end: &mut [Lanes<4>; DIM], row: &mut RowOut<Lanes<4>>, refs: &[[Ref; 3]]) -> <Lanes<4> as Real>::Mask {
+    period(p, sh, t0, t1, x_start, x_end, row, refs)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "fma")]
 #[allow(clippy::too_many_arguments)]
-fn period_fma(p: &Params<f64>, sh: &Shared, t0: f64, t1: f64, x: &mut [f64; DIM], prev: &mut [f64; DIM], row: &mut RowOut<f64>, refs: &[[Ref; 3]]) -> bool {
-    period(p, sh, t0, t1, x, prev, row, refs)
+fn period_fma(p: &Params<f64>, sh: &Shared, t0: f64, t1: f64, x_start: &[f64; DIM], x_end: &mut [f64; DIM], row: &mut RowOut<f64>, refs: &[[Ref; 3]]) -> bool {
+    period(p, sh, t0, t1, x_start, x_end, row, refs)
 }
 
 /// The outputs at `(t, x)` (reference `r`) and the derivative there: the first stage of a
@@ -753,7 +756,7 @@ fn outputs_fma(p: &Params<f64>, sh: &Shared, r: &Ref, x: &[f64; DIM], dx: &mut [
 /// A lane width's kernels (the dispatch targets): a period, and the outputs at a step.
 trait LaneKernel: Fused {
     #[allow(clippy::too_many_arguments)]
-    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], prev: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> Self::Mask;
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x_start: &[Self; DIM], x_end: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> Self::Mask;
     /// [`outputs`] with the instructions of [`LaneKernel::period_fn`] (the same bits); without
     /// them, `chk` is set to 1 in every lane (the runs go to the engine, as after a failed period).
     fn outputs_fn(p: &Params<Self>, sh: &Shared, r: &Ref, x: &[Self; DIM], dx: &mut [Self; DIM], chk: &mut Self, row: &mut RowOut<Self>);
@@ -761,17 +764,17 @@ trait LaneKernel: Fused {
 
 impl LaneKernel for Lanes<8> {
     #[allow(clippy::too_many_arguments)]
-    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], prev: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> Self::Mask {
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x_start: &[Self; DIM], x_end: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> Self::Mask {
         #[cfg(target_arch = "x86_64")]
         {
             if std::is_x86_feature_detected!("avx512f") {
                 // SAFETY: the CPU has AVX-512F (checked just above)
-                return unsafe { period_avx512(p, sh, t0, t1, x, prev, row, refs) };
+                return unsafe { period_avx512(p, sh, t0, t1, x_start, x_end, row, refs) };
             }
         }
         // without the instruction set (run_batch_with never asks for it then): every lane
         // fails the period, so every run goes on in the engine
-        *prev = *x;
+        *x_end = *x_start;
         <Lanes<8> as Real>::mask_from_fn(|_| false)
     }
 
@@ -789,16 +792,16 @@ impl LaneKernel for Lanes<8> {
 
 impl LaneKernel for Lanes<4> {
     #[allow(clippy::too_many_arguments)]
-    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], prev: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> Self::Mask {
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x_start: &[Self; DIM], x_end: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> Self::Mask {
         #[cfg(target_arch = "x86_64")]
         {
             if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
                 // SAFETY: the CPU has AVX2 and FMA (checked just above)
-                return unsafe { period_avx2(p, sh, t0, t1, x, prev, row, refs) };
+                return unsafe { period_avx2(p, sh, t0, t1, x_start, x_end, row, refs) };
             }
         }
         // as for Lanes<8>
-        *prev = *x;
+        *x_end = *x_start;
         <Lanes<4> as Real>::mask_from_fn(|_| false)
     }
 
@@ -816,16 +819,16 @@ impl LaneKernel for Lanes<4> {
 
 impl LaneKernel for f64 {
     #[allow(clippy::too_many_arguments)]
-    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x: &mut [Self; DIM], prev: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> bool {
+    fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x_start: &[Self; DIM], x_end: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> bool {
         #[cfg(target_arch = "x86_64")]
         {
             if std::is_x86_feature_detected!("fma") {
                 // SAFETY: the CPU has FMA (checked just above)
-                return unsafe { period_fma(p, sh, t0, t1, x, prev, row, refs) };
+                return unsafe { period_fma(p, sh, t0, t1, x_start, x_end, row, refs) };
             }
         }
         // without the instruction, f64::mul_add is the libm's exact fma: the same bits, slower
-        period(p, sh, t0, t1, x, prev, row, refs)
+        period(p, sh, t0, t1, x_start, x_end, row, refs)
     }
 
     fn outputs_fn(p: &Params<Self>, sh: &Shared, r: &Ref, x: &[Self; DIM], dx: &mut [Self; DIM], chk: &mut Self, row: &mut RowOut<Self>) {
@@ -1026,8 +1029,11 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
     for (_, pr) in &watched {
         pr.start(k_end);
     }
-    // the state at the start of the current period, and the lane code's outputs there
-    let (mut prev, mut row) = (x, RowOut::zero());
+    // the state of every lane at the current period's start (`states[cur]`) and the one the
+    // period makes (`states[1 - cur]`): the period reads one and writes the other, and they swap
+    // roles, so the state at a period's start stays for its row and a hand-back without a copy;
+    // and the lane code's outputs there
+    let (mut states, mut cur, mut row) = ([x, x], 0, RowOut::zero());
     for k in 0..k_end {
         for (lane, pr) in &watched {
             if slots[*lane].is_none() {
@@ -1036,8 +1042,8 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
             pr.set(k);
             if pr.is_cancelled() {
                 // the engine stops it at this step as it would alone
-                let xi = lane_state(&x, *lane);
-                out.extend(hand_back(&mut slots, &mut p, &mut x, *lane, k, &xi[..dim], w));
+                let xi = lane_state(&states[cur], *lane);
+                out.extend(hand_back(&mut slots, &mut p, &mut states[cur], *lane, k, &xi[..dim], w));
             }
         }
         if slots.iter().all(Option::is_none) {
@@ -1056,7 +1062,10 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
         let refs = table.period(k, substeps);
         // the reference at t_k for the row (the first step's at its start)
         let r_row = refs[0][0];
-        let ok = R::period_fn(&p, &sh, t0, time(k + 1), &mut x, &mut prev, &mut row, refs);
+        let [a, b] = &mut states;
+        let (start, end) = if cur == 0 { (&*a, b) } else { (&*b, a) };
+        let ok = R::period_fn(&p, &sh, t0, time(k + 1), start, end, &mut row, refs);
+        cur = 1 - cur;
         let logged = k % settings.decimation == 0;
         if !logged && !R::any(R::mask_not(ok)) {
             // nothing to log and every lane goes on: no per-lane work this period
@@ -1064,17 +1073,18 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
         }
         for lane in 0..slots.len() {
             let Some(m) = slots[lane].as_mut() else { continue };
-            let xi = lane_state(&prev, lane);
+            let xi = lane_state(&states[1 - cur], lane);
             let log_ok = !logged || R::mask_lane(ok, lane) && log_lane_row(m, t0, &xi[..dim], &row, &r_row, &p, lane);
             if !R::mask_lane(ok, lane) || !log_ok {
                 // the engine redoes this step alone and ends the run as it would alone
-                out.extend(hand_back(&mut slots, &mut p, &mut x, lane, k, &xi[..dim], w));
+                out.extend(hand_back(&mut slots, &mut p, &mut states[cur], lane, k, &xi[..dim], w));
             }
         }
         if slots.iter().all(Option::is_none) {
             break;
         }
     }
+    let x = &mut states[cur];
     // the last step: its row from the outputs at (t_end, x_end) in the lane code, as every row
     // before it, and the run finished without the engine's loop (a lane whose outputs there
     // fail a check, or whose run is cancelled there, goes to the engine, which does that step as
@@ -1083,8 +1093,8 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
         if slots[*lane].is_some() {
             pr.set(k_end);
             if pr.is_cancelled() {
-                let xi = lane_state(&x, *lane);
-                out.extend(hand_back(&mut slots, &mut p, &mut x, *lane, k_end, &xi[..dim], w));
+                let xi = lane_state(x, *lane);
+                out.extend(hand_back(&mut slots, &mut p, x, *lane, k_end, &xi[..dim], w));
             }
         }
     }
@@ -1092,10 +1102,10 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
         let t_end = time(k_end);
         let r_end = reference(&sh, t_end);
         let (mut dx, mut chk, mut row) = ([R::zero(); DIM], R::zero(), RowOut::zero());
-        R::outputs_fn(&p, &sh, &r_end, &x, &mut dx, &mut chk, &mut row);
+        R::outputs_fn(&p, &sh, &r_end, x, &mut dx, &mut chk, &mut row);
         for (lane, slot) in slots.into_iter().enumerate() {
             let Some(mut m) = slot else { continue };
-            let xi = lane_state(&x, lane);
+            let xi = lane_state(x, lane);
             let finite = row.tau.iter().chain(&row.v).chain([&row.m12]).chain(&dx).all(|v| v.lane(lane).is_finite());
             if chk.lane(lane) == 0.0 && finite && log_lane_row(&mut m, t_end, &xi[..dim], &row, &r_end, &p, lane) {
                 out.push((m.index, Ok(m.complete(k_end, &xi[..dim], w))));
