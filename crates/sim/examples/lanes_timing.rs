@@ -2,7 +2,9 @@
 //! 10,000-run KCO89 batch (varied gains, monitors off) in lanes and alone, and one KCO89 run
 //! (monitors on, every row logged) in the lane code beside the engine and the hand-fused floor.
 //!
-//! `cargo run --release -p adaptarm-sim --example lanes_timing [batch_runs] [repetitions]`
+//! `cargo run --release -p adaptarm-sim --example lanes_timing [batch_runs] [repetitions] [avx512f|avx2|scalar|one]`
+//! (an instruction set: only that batch; `one`: only the one run, beside the floor in turn, with
+//! no batch before it in the process)
 
 use std::path::Path;
 use std::time::Instant;
@@ -87,6 +89,7 @@ fn main() {
             std::hint::black_box(run_batch_with(&one, &opts));
         });
         println!("one KCO89 run in the lane code: {:.3} ms", t * 1e3);
+        one_run_against_floor(&base, reps);
         return;
     }
     if only.is_some() {
@@ -121,7 +124,12 @@ fn main() {
         assert!(out.iter().all(|r| matches!(r, Some(Ok(_)))));
     });
     println!("batch of {runs} KCO89 runs alone (no lanes): {:.3} s, {:.3e} plant steps/s; {:.3} CPU s, {:.3e} plant steps per CPU second", t, steps / t, cpu, steps / cpu);
-    // one run, monitors on, every row logged
+    one_run_against_floor(&base, reps);
+}
+
+/// One KCO89 run (monitors on, every row logged) in the lane code and the hand-fused floor in
+/// turn, and the engine's.
+fn one_run_against_floor(base: &Scenario, reps: usize) {
     let one = [base.clone()];
     // the lane code and the floor in turn, the fastest of each: the machine's speed changes
     // within seconds, and timing one after the other would compare different speeds
@@ -139,7 +147,7 @@ fn main() {
     }
     let faults = (minor_faults() - faults) / (50 * reps) as f64;
     let t_engine = fastest(50 * reps, || {
-        run_in_engine(&base).expect("completes");
+        run_in_engine(base).expect("completes");
     });
     println!("one KCO89 run (2 s, 1 kHz, monitors on, every row): lane code {:.3} ms, engine {:.3} ms, floor {:.3} ms; lane code / floor {:.2}; {faults:.0} page faults per lane-code run", t_lane * 1e3, t_engine * 1e3, t_floor * 1e3, t_lane / t_floor);
 }
