@@ -1307,11 +1307,14 @@ fn copy_short(dst: &mut [f64], src: &[f64]) {
     }
 }
 
+/// What [`monitor_values`] reads for a row: the monitor integrals, the scratch matrix, the mass
+/// matrix, the joints, the parameters and the Lyapunov function's gains and true parameters.
+type GivenMonitors<'a> = (&'a [f64], &'a mut DMatrix<f64>, &'a [f64], usize, usize, Option<(&'a [f64], bool, &'a [f64])>);
+
 /// Writes the values of a row given by the lane code into `row` (the stager's next row, in the
 /// order of [`given_columns`]): `t`, `q`, `q'`, the controller's logged values, the monitors.
-#[allow(clippy::too_many_arguments)]
 #[inline]
-fn write_given_row(row: &mut [f64], t: f64, q: &[f64], qd: &[f64], controller_row: &[f64], monitors: Option<(&[f64], &mut DMatrix<f64>, &[f64], usize, usize, Option<(&[f64], bool, &[f64])>)>) {
+fn write_given_row(row: &mut [f64], t: f64, q: &[f64], qd: &[f64], controller_row: &[f64], monitors: Option<GivenMonitors>) {
     row[0] = t;
     let (nq, nv) = (q.len(), qd.len());
     copy_short(&mut row[1..], q);
