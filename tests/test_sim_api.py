@@ -425,7 +425,9 @@ def test_simulate_reports_the_fraction_done_of_a_long_run():
 
 
 def test_an_exception_in_the_progress_callback_is_raised():
-    s = adaptarm.scenarios.load("kco89").with_values({"duration": 600.0, "output.monitors": False, "output.decimation": 100000})
+    # 6,000 s (about 1.5 s of work in the lane code on the AMD machine of 2026-12-17): the first
+    # report (after about 100 ms) comes well inside it; a 600-s run finished before it on CI
+    s = adaptarm.scenarios.load("kco89").with_values({"duration": 6000.0, "output.monitors": False, "output.decimation": 100000})
 
     def boom(fraction: float) -> None:
         raise RuntimeError("stop")
@@ -433,12 +435,12 @@ def test_an_exception_in_the_progress_callback_is_raised():
     t0 = time.perf_counter()
     with pytest.raises(RuntimeError, match="stop") as info:
         adaptarm.simulate(s, progress=boom)
-    # the run stopped at its first report (after about 100 ms), not after its 600 s, and what it
+    # the run stopped at its first report (after about 100 ms), not after its 6,000 s, and what it
     # had logged comes with the exception
     assert time.perf_counter() - t0 < 2.0
     run = info.value.run
     assert run.status == "stopped" and run.stop_reason == "cancelled"
-    assert 0.0 < run.stop_time < 600.0
+    assert 0.0 < run.stop_time < 6000.0
 
 
 def test_ctrl_c_stops_a_long_run_and_keeps_what_it_logged():
