@@ -72,7 +72,7 @@ use crate::dop853::{Dop853, Tolerances};
 use crate::error::{SimError, StepError};
 use crate::log::{Channel, LogLayout, Run, RunBaseParameters, RunInfo, RunLog, RunStatus};
 use crate::progress::RunProgress;
-use crate::lyapunov::{min_eigenvalue_2x2, min_eigenvalue_symmetric, quadratic_form, quadratic_form_col_major};
+use crate::lyapunov::{min_eigenvalue_symmetric, min_eigenvalue_symmetric_col_major, quadratic_form, quadratic_form_col_major};
 use crate::metrics::{compute_metrics, MetricsOptions};
 use crate::ode::OdeSystem;
 use crate::passivity::{certify, MonitorConfig};
@@ -1279,31 +1279,10 @@ fn monitor_values(out: &mut [f64], m: &[f64], h_mat: &mut DMatrix<f64>, h: &[f64
     let v = &controller_row[7 * n..8 * n];
     let theta_hat = &controller_row[8 * n..8 * n + p];
     let st = 0.5 * quadratic_form_col_major(h, v);
-    let lam = match n {
-        1 => h[0],
-        2 => min_eigenvalue_2x2(h[0], h[2], h[3]),
-        _ => {
-            h_mat.as_mut_slice().copy_from_slice(h);
-            min_eigenvalue_symmetric(h_mat)
-        }
-    };
+    let lam = min_eigenvalue_symmetric_col_major(h, h_mat);
     out[..5].copy_from_slice(&[m[0], -m[0], m[1], st, lam]);
     if let Some((g, diagonal, theta)) = lyapunov {
         out[5] = st + 0.5 * gain_form(g, diagonal, theta_hat, theta);
-    }
-}
-
-/// Copies `src` into the start of `dst` value by value: the short pieces of a row (two to
-/// thirty values) without a call to `memcpy` each.
-#[inline(always)]
-fn copy_short(dst: &mut [f64], src: &[f64]) {
-    let (d4, d_rest) = dst[..src.len()].as_chunks_mut::<4>();
-    let (s4, s_rest) = src.as_chunks::<4>();
-    for (d, s) in d4.iter_mut().zip(s4) {
-        *d = *s;
-    }
-    for (d, s) in d_rest.iter_mut().zip(s_rest) {
-        *d = *s;
     }
 }
 
@@ -1317,10 +1296,10 @@ type GivenMonitors<'a> = (&'a [f64], &'a mut DMatrix<f64>, &'a [f64], usize, usi
 fn write_given_row(row: &mut [f64], t: f64, q: &[f64], qd: &[f64], controller_row: &[f64], monitors: Option<GivenMonitors>) {
     row[0] = t;
     let (nq, nv) = (q.len(), qd.len());
-    copy_short(&mut row[1..], q);
-    copy_short(&mut row[1 + nq..], qd);
+    row[1..1 + nq].copy_from_slice(q);
+    row[1 + nq..1 + nq + nv].copy_from_slice(qd);
     let at = 1 + nq + nv;
-    copy_short(&mut row[at..], controller_row);
+    row[at..at + controller_row.len()].copy_from_slice(controller_row);
     if let Some((m, h_mat, h, n, p, lyapunov)) = monitors {
         monitor_values(&mut row[at + controller_row.len()..], m, h_mat, h, controller_row, n, p, lyapunov);
     }

@@ -58,10 +58,25 @@ pub fn quadratic_form_col_major(m: &[f64], x: &[f64]) -> f64 {
 /// The smallest eigenvalue of the symmetric 2 x 2 matrix `[[p, q], [q, r]]` in closed form
 /// (what [`min_eigenvalue_symmetric`] gives for n = 2).
 #[inline]
-pub fn min_eigenvalue_2x2(p: f64, q: f64, r: f64) -> f64 {
+fn min_eigenvalue_2x2(p: f64, q: f64, r: f64) -> f64 {
     let mean = 0.5 * (p + r);
     let half = 0.5 * (p - r);
     mean - (half * half + q * q).sqrt()
+}
+
+/// [`min_eigenvalue_symmetric`] of the symmetric matrix `h` stored column-major in a slice, the
+/// size of `scratch`: the closed forms for n <= 2 read `h` itself, a larger one is copied into
+/// `scratch` (overwritten) first. The same bits.
+#[inline]
+pub fn min_eigenvalue_symmetric_col_major(h: &[f64], scratch: &mut DMatrix<f64>) -> f64 {
+    match scratch.nrows() {
+        1 => h[0],
+        2 => min_eigenvalue_2x2(h[0], h[2], h[3]),
+        _ => {
+            scratch.as_mut_slice().copy_from_slice(h);
+            min_eigenvalue_symmetric(scratch)
+        }
+    }
 }
 
 /// The smallest eigenvalue of the symmetric matrix `a`, which is overwritten (cyclic Jacobi
