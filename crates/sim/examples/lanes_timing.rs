@@ -14,15 +14,20 @@ use adaptarm_sim::{load_scenario, run_batch_with, run_in_engine, BatchOptions, I
 #[path = "../benches/floor/kco89.rs"]
 mod floor;
 
-/// The process's CPU time (user + system, all threads) from /proc (Linux), in seconds.
-fn cpu_seconds() -> f64 {
+/// Fields `ids` of the process's /proc/self/stat line (Linux), read at once, as numbers (NaN
+/// where one cannot be read); the fields are counted from 1 (the pid) as in proc(5).
+fn stat_fields<const K: usize>(ids: [usize; K]) -> [f64; K] {
     let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let after = stat.rsplit(')').next().unwrap_or("");
-    let f: Vec<&str> = after.split_whitespace().collect();
-    // fields 14 and 15 of the line (utime, stime; the first after the name is field 3), in
-    // ticks of 1/100 s
-    let tick = |i: usize| f.get(i).and_then(|x| x.parse::<f64>().ok()).unwrap_or(f64::NAN);
-    (tick(11) + tick(12)) / 100.0
+    // (the first field after the parenthesised name is field 3)
+    let f: Vec<&str> = stat.rsplit(')').next().unwrap_or("").split_whitespace().collect();
+    ids.map(|i| f.get(i.wrapping_sub(3)).and_then(|x| x.parse::<f64>().ok()).unwrap_or(f64::NAN))
+}
+
+/// The process's CPU time (user + system, all threads) from /proc, in seconds: fields 14 and 15
+/// (utime, stime), in ticks of 1/100 s.
+fn cpu_seconds() -> f64 {
+    let [user, system] = stat_fields([14, 15]);
+    (user + system) / 100.0
 }
 
 /// The fastest wall time of `reps` calls, and the CPU time of that call.
@@ -43,9 +48,7 @@ fn fastest_cpu(reps: usize, mut f: impl FnMut()) -> (f64, f64) {
 /// The process's minor page faults so far (field 10 of /proc/self/stat): memory the kernel had
 /// to hand out afresh.
 fn minor_faults() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let after = stat.rsplit(')').next().unwrap_or("");
-    after.split_whitespace().nth(7).and_then(|x| x.parse::<f64>().ok()).unwrap_or(f64::NAN)
+    stat_fields([10])[0]
 }
 
 fn fastest(reps: usize, f: impl FnMut()) -> f64 {
