@@ -356,6 +356,23 @@ def test_batch_progress_reaches_the_total(kco89):
     assert [d for d, _ in calls] == sorted(d for d, _ in calls)
 
 
+def test_an_exception_from_the_final_batch_report_carries_every_run(kco89):
+    bad = kco89.with_values({"adaptation.gamma": 1000.0})
+
+    def boom(done: int, total: int) -> None:
+        if done == total:
+            raise RuntimeError("at the end")
+
+    with pytest.raises(RuntimeError, match="at the end") as info:
+        adaptarm.simulate_batch([kco89, bad, kco89], progress=boom)
+    runs = info.value.runs
+    expected = adaptarm.simulate_batch([kco89, bad, kco89], errors="return")
+    assert len(runs) == 3 and isinstance(runs[0], adaptarm.Run) and isinstance(runs[2], adaptarm.Run)
+    assert isinstance(runs[1], adaptarm.SimulationError) and runs[1].kind == "diverged" and runs[1].index == 1
+    for got, want in [(runs[0], expected[0]), (runs[2], expected[2]), (runs[1].run, expected[1].run)]:
+        assert got.q.tobytes() == want.q.tobytes() and got.theta_hat.tobytes() == want.theta_hat.tobytes()
+
+
 def test_batch_errors_raise_or_return(kco89):
     good, bad = kco89, kco89.with_values({"adaptation.gamma": 1000.0})
     with pytest.raises(adaptarm.SimulationError) as info:
@@ -401,10 +418,23 @@ def test_ctrl_c_stops_a_batch_early(kco89):
     timer = threading.Timer(0.3, _thread.interrupt_main)
     timer.start()
     t0 = time.perf_counter()
-    with pytest.raises(KeyboardInterrupt):
+    with pytest.raises(KeyboardInterrupt) as info:
         adaptarm.simulate_batch([s] * 20000)
     timer.join()
     assert time.perf_counter() - t0 < 3.0
+    # what was done comes with the exception: completed runs, runs cut short as "cancelled" (with
+    # their partial logs) and None for runs never started, in input order
+    runs = info.value.runs
+    assert len(runs) == 20000
+    completed = [r for r in runs if isinstance(r, adaptarm.Run)]
+    stopped = [r for r in runs if isinstance(r, adaptarm.SimulationError)]
+    assert completed or stopped, "something had run by the interrupt"
+    assert all(r.status == "completed" for r in completed)
+    assert all(r.kind == "cancelled" and r.run.stop_reason == "cancelled" for r in stopped)
+    assert sum(r is None for r in runs) > 0
+    if completed:
+        alone = adaptarm.simulate(s)
+        assert completed[0].q.tobytes() == alone.q.tobytes()
 
 
 def test_simulate_reports_the_fraction_done_of_a_long_run():
@@ -441,6 +471,19 @@ def test_an_exception_in_the_progress_callback_is_raised():
     run = info.value.run
     assert run.status == "stopped" and run.stop_reason == "cancelled"
     assert 0.0 < run.stop_time < 6000.0
+
+
+def test_an_exception_from_the_final_report_carries_the_completed_run(kco89):
+    def boom(fraction: float) -> None:
+        if fraction == 1.0:
+            raise RuntimeError("at the end")
+
+    with pytest.raises(RuntimeError, match="at the end") as info:
+        adaptarm.simulate(kco89, progress=boom)
+    run = info.value.run
+    assert run.status == "completed"
+    plain = adaptarm.simulate(kco89)
+    assert run.q.tobytes() == plain.q.tobytes() and run.theta_hat.tobytes() == plain.theta_hat.tobytes()
 
 
 def test_ctrl_c_stops_a_long_run_and_keeps_what_it_logged():

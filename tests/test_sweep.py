@@ -327,20 +327,22 @@ def test_an_interrupted_sweep_keeps_its_chunks_and_resumes_with_the_missing_runs
     with pytest.raises(KeyboardInterrupt) as info:
         adaptarm.sweep(short, grid=grid, folder=out, chunk=4, progress=stop_after_the_first_chunk, plots=False)
     chunks = sorted((out / "chunks").glob("chunk-*.parquet"))
-    assert len(chunks) == 1 and seen[-1][1] == 12 and 4 < seen[-1][0] <= 8  # stopped within the second chunk
+    assert seen[-1][1] == 12 and 4 < seen[-1][0] <= 8  # stopped within the second chunk
     partial = info.value.table
-    assert list(partial["run"]) == [0, 1, 2, 3]
+    # the first chunk, and (in a file of their own) those of the second chunk's runs that had
+    # finished when the callback raised: at least one, since it raised at a report of done > 4
+    kept = list(partial["run"])
+    assert kept[:4] == [0, 1, 2, 3] and 4 < len(kept) <= 8 and set(kept[4:]) <= {4, 5, 6, 7} and len(chunks) == 2
     pd.testing.assert_frame_equal(pd.read_parquet(out / "results.parquet"), partial)
     stamp = {c: (c.stat().st_mtime_ns, c.read_bytes()) for c in chunks}
-    # the same call again runs only the eight missing runs
+    # the same call again runs only the missing runs
     seen.clear()
     outcome = sweeps.Outcome()
     table = adaptarm.sweep(short, grid=grid, folder=out, chunk=4, progress=lambda d, t: seen.append((d, t)), outcome=outcome, plots=False)
-    assert (outcome.resumed, outcome.ran, outcome.total) == (4, 8, 12)
-    assert seen[0][0] > 4 and seen[-1] == (12, 12)
+    assert (outcome.resumed, outcome.ran, outcome.total) == (len(kept), 12 - len(kept), 12)
+    assert seen[0][0] >= len(kept) and seen[-1] == (12, 12)
     assert {c: (c.stat().st_mtime_ns, c.read_bytes()) for c in chunks} == stamp  # untouched
-    assert len(list((out / "chunks").glob("chunk-*.parquet"))) == 3
-    assert f"4 found in the folder, 8 run now" in outcome.report
+    assert f"{len(kept)} found in the folder, {12 - len(kept)} run now" in outcome.report
     # and the result is the sweep run in one go
     whole = adaptarm.sweep(short, grid=grid, progress=False, plots=False)
     pd.testing.assert_frame_equal(table, whole)

@@ -931,7 +931,16 @@ class LocalBackend:
         while i < len(jobs):
             part = jobs[i : i + size]
             t0 = time.monotonic()
-            results = simulate_many([j.scenario for j in part], progress=lambda done, total: in_flight(done))
+            try:
+                results = simulate_many([j.scenario for j in part], progress=lambda done, total: in_flight(done))
+            except KeyboardInterrupt as e:
+                # the chunk's runs that finished before Ctrl-C are kept too (`simulate_batch`
+                # attaches them as ``runs``); runs cancelled mid-way or never started are left
+                # for the next call
+                kept = [(j, r) for j, r in zip(part, getattr(e, "runs", None) or []) if _finished(r)]
+                if kept:
+                    sink([j.id for j, _ in kept], [run_row(r) for _, r in kept])
+                raise
             seconds = time.monotonic() - t0
             if self.chunk is None and not per_run_bytes:
                 first = results[0].run if isinstance(results[0], SimulationError) else results[0]
@@ -945,6 +954,12 @@ class LocalBackend:
                 by_memory = self.memory_bytes / per_run_bytes
                 size = int(min(1000, by_memory, max(cores, by_time)))
                 size = max(1, size - size % cores if size > cores else size)
+
+
+def _finished(result: Run | SimulationError | None) -> bool:
+    """Whether an interrupted batch's entry is a run's result (completed, or stopped by the run
+    itself), not a run cut short by the interruption or never started."""
+    return isinstance(result, Run) or (isinstance(result, SimulationError) and result.kind != "cancelled")
 
 
 class RayBackend:

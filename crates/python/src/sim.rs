@@ -1303,7 +1303,8 @@ pub fn builtin_scenarios() -> Vec<String> {
 ///     has completed.
 ///
 /// Ctrl-C, or an exception raised by ``progress``, stops the run at its next control step and is
-/// raised with ``err.run``, the run logged up to then. This holds for every run with a
+/// raised with ``err.run``, the run logged up to then (an exception from the final ``1.0``
+/// report carries the completed run). This holds for every run with a
 /// ``progress`` callback, every run of more than 20,000 control steps (shorter ones take a few
 /// milliseconds to a few tenths of a second and are not worth a watcher thread) and every run
 /// with ``plant.engine = "mujoco"`` (MuJoCo's plant is built here, as an
@@ -1394,15 +1395,30 @@ pub fn simulate(py: Python<'_>, scenario: &Bound<'_, PyAny>, progress: Option<Py
             })
         });
         if let Some(e) = failed {
-            if let Ok(Err(SimError::Cancelled { run, .. })) = out {
-                if let Ok(r) = Bound::new(py, Run::from_core(*run, Some(text))) {
-                    let _ = e.value(py).setattr("run", r);
-                }
+            // the run as it ended: cut short by the cancel, or, when it ended before the cancel
+            // reached it, completed or stopped on its own
+            let run: Option<Bound<'_, PyAny>> = match out {
+                Ok(Ok(run)) => Bound::new(py, Run::from_core(run, Some(text))).ok().map(Bound::into_any),
+                Ok(Err(err)) => sim_err(py, err, Some(&text)).value(py).getattr("run").ok(),
+                Err(_) => None,
+            };
+            if let Some(r) = run {
+                let _ = e.value(py).setattr("run", r);
             }
             return Err(e);
         }
-        if let (Some(cb), Ok(Ok(_))) = (&progress, &out) {
-            cb.call1(py, (1.0,))?;
+        if let Some(cb) = &progress {
+            if matches!(out, Ok(Ok(_))) {
+                if let Err(e) = cb.call1(py, (1.0,)) {
+                    // the run is complete: it goes with the exception instead of being lost
+                    if let Ok(Ok(run)) = out {
+                        if let Ok(r) = Bound::new(py, Run::from_core(run, Some(text))) {
+                            let _ = e.value(py).setattr("run", r);
+                        }
+                    }
+                    return Err(e);
+                }
+            }
         }
         out
     } else {
@@ -1449,7 +1465,11 @@ type Made = Option<std::thread::Result<Result<Run, SimError>>>;
 /// ------
 /// SimulationError, ScenarioError
 /// KeyboardInterrupt
-///     On Ctrl-C: runs not yet started are skipped.
+///     On Ctrl-C: runs not yet started are skipped, runs under way stop. The exception's ``runs``
+///     holds what was done, in input order as for ``errors="return"``: a `Run` for each completed
+///     run, a `SimulationError` (kind ``"cancelled"``, with the partial run) for each stopped one,
+///     and ``None`` for each never started. An exception raised by ``progress`` carries the same
+///     ``runs``.
 ///
 /// Examples
 /// --------
@@ -1554,6 +1574,9 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
         })
     });
     if let Some(e) = interrupted {
+        // Ctrl-C or a raising callback: every run that finished (or stopped) goes with the
+        // exception, so nothing already computed is lost
+        let _ = e.value(py).setattr("runs", as_returned(py, outcomes, &texts));
         return Err(e);
     }
     if outcomes.len() != total {
@@ -1561,7 +1584,10 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
     }
     if let Some(cb) = &progress {
         if reported != total {
-            cb.call1(py, (total, total))?;
+            if let Err(e) = cb.call1(py, (total, total)) {
+                let _ = e.value(py).setattr("runs", as_returned(py, outcomes, &texts));
+                return Err(e);
+            }
         }
     }
     let mut out = Vec::with_capacity(total);
@@ -1581,6 +1607,28 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
         }
     }
     Ok(out)
+}
+
+/// A batch's outcomes as `simulate_batch(errors="return")` lists them, for the exception that
+/// stopped the batch: a `Run` for each completed run, its `SimulationError` (with `index` and the
+/// partial run) for each that stopped (a run cancelled mid-way stops as "cancelled"), and `None`
+/// for each that never started.
+fn as_returned(py: Python<'_>, outcomes: Vec<Made>, texts: &[String]) -> Vec<Option<Py<PyAny>>> {
+    outcomes
+        .into_iter()
+        .zip(texts)
+        .enumerate()
+        .map(|(i, (o, text))| match o {
+            Some(Ok(Ok(run))) => Bound::new(py, run).ok().map(|r| r.into_any().unbind()),
+            Some(Ok(Err(e))) => {
+                let err = sim_err(py, e, Some(text));
+                let _ = err.value(py).setattr("index", i);
+                Some(err.value(py).clone().into_any().unbind())
+            }
+            Some(Err(p)) => Some(internal_error("simulate_batch", p).value(py).clone().into_any().unbind()),
+            None => None,
+        })
+        .collect()
 }
 
 /// Reads a run saved by `Run.save` (or `adaptarm run`).
