@@ -111,8 +111,8 @@ mod tests {
         let traj = Quintic::new(&[0.2, -1.0, 1.745], &[1.0, 0.5, 1.745], 0.1, 0.6).unwrap();
         let times = [-1.0, 0.0, 0.1, 0.1 + 1e-12, 0.23, 0.35, 0.6, 7.0, f64::NAN, -0.0, 0.599_999, 0.42];
         for chunk in times.chunks(4) {
-            let t = Lanes([chunk[0], chunk[1], chunk[2], chunk[3]]);
-            let (mut q, mut qd, mut qdd) = ([Lanes([0.0; 4]); 3], [Lanes([0.0; 4]); 3], [Lanes([0.0; 4]); 3]);
+            let t = Lanes::new([chunk[0], chunk[1], chunk[2], chunk[3]]);
+            let (mut q, mut qd, mut qdd) = ([Lanes::new([0.0; 4]); 3], [Lanes::new([0.0; 4]); 3], [Lanes::new([0.0; 4]); 3]);
             traj.evaluate_real(t, &mut q, &mut qd, &mut qdd);
             for (lane, &tl) in chunk.iter().enumerate() {
                 let (mut a, mut b, mut c) = ([0.0; 3], [0.0; 3], [0.0; 3]);

@@ -51,7 +51,7 @@ pub use error::DynamicsError;
 pub use frames::{Frame, FrameKind, Reference};
 pub use model::{ExtraParameters, InertiaCheck, Joint, JointKind, Model};
 pub use workspace::Workspace;
-pub use real::{LaneMask, Lanes, Real};
+pub use real::{LaneMask, LaneWidth, Lanes, Real, Width};
 pub use aba_real::aba_real;
 pub use regressor_real::{base_column_map, project_real, slotine_li_real};
 pub use spatial_real::{BodyParameters, RealWorkspace};

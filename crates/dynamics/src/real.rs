@@ -400,33 +400,83 @@ impl Real for f64 {
 }
 
 /// `N` independent `f64` computations in lock-step, one per lane (see the module documentation).
-/// Aligned to 64 bytes, so `Lanes<8>` is one AVX-512 register and `Lanes<4>` one AVX register.
+/// Aligned to its own size ([`LaneWidth`]), so `Lanes<8>` is one AVX-512 register and `Lanes<4>`
+/// one AVX register, and an array of `Lanes<4>` has no padding between its elements (it had,
+/// when every width was aligned to 64 bytes: half of each cache line of a `Lanes<4>` array was
+/// padding, and the Panda batch ran 10-15 % slower for it).
 #[derive(Clone, Copy, PartialEq)]
-#[repr(C, align(64))]
-pub struct Lanes<const N: usize>(pub [f64; N]);
+#[repr(C)]
+pub struct Lanes<const N: usize>(pub [f64; N], [<Width<N> as LaneWidth>::Align; 0])
+where
+    Width<N>: LaneWidth;
+
+/// The lane count `N` as a type, for [`LaneWidth`].
+pub struct Width<const N: usize>;
+
+/// The lane counts [`Lanes`] comes in (1, 2, 4 and 8), each with the alignment of its size.
+pub trait LaneWidth {
+    /// A zero-sized field's type whose alignment is `8 N` bytes.
+    type Align: Copy + PartialEq + Send + Sync + 'static;
+}
+
+macro_rules! lane_width {
+    ($($n:literal => $name:ident, $align:literal;)*) => {
+        $(
+            #[doc = concat!("Alignment ", stringify!($align), " bytes (", stringify!($n), " lanes).")]
+            #[derive(Clone, Copy, PartialEq)]
+            #[repr(align($align))]
+            pub struct $name;
+            impl LaneWidth for Width<$n> {
+                type Align = $name;
+            }
+        )*
+    };
+}
+
+lane_width! {
+    1 => Align8, 8;
+    2 => Align16, 16;
+    4 => Align32, 32;
+    8 => Align64, 64;
+}
 
 /// A per-lane truth value of [`Lanes`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct LaneMask<const N: usize>(pub [bool; N]);
 
-impl<const N: usize> Debug for Lanes<N> {
+impl<const N: usize> Debug for Lanes<N>
+where
+    Width<N>: LaneWidth,
+{
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_list().entries(self.0.iter()).finish()
     }
 }
 
-impl<const N: usize> Default for Lanes<N> {
+impl<const N: usize> Default for Lanes<N>
+where
+    Width<N>: LaneWidth,
+{
     #[inline(always)]
     fn default() -> Self {
-        Lanes([0.0; N])
+        Lanes::new([0.0; N])
     }
 }
 
-impl<const N: usize> Lanes<N> {
+impl<const N: usize> Lanes<N>
+where
+    Width<N>: LaneWidth,
+{
+    /// Lanes from their values.
+    #[inline(always)]
+    pub const fn new(values: [f64; N]) -> Self {
+        Lanes(values, [])
+    }
+
     /// Lanes from a function of the lane index.
     #[inline(always)]
     pub fn from_fn(f: impl FnMut(usize) -> f64) -> Self {
-        Lanes(std::array::from_fn(f))
+        Lanes::new(std::array::from_fn(f))
     }
 
     #[inline(always)]
@@ -435,7 +485,7 @@ impl<const N: usize> Lanes<N> {
         for i in 0..N {
             out[i] = f(self.0[i]);
         }
-        Lanes(out)
+        Lanes::new(out)
     }
 
     #[inline(always)]
@@ -444,7 +494,7 @@ impl<const N: usize> Lanes<N> {
         for i in 0..N {
             out[i] = f(self.0[i], o.0[i]);
         }
-        Lanes(out)
+        Lanes::new(out)
     }
 
     #[inline(always)]
@@ -459,14 +509,20 @@ impl<const N: usize> Lanes<N> {
 
 macro_rules! lane_op {
     ($trait:ident, $method:ident, $assign_trait:ident, $assign_method:ident, $op:tt) => {
-        impl<const N: usize> $trait for Lanes<N> {
+        impl<const N: usize> $trait for Lanes<N>
+        where
+            Width<N>: LaneWidth,
+        {
             type Output = Self;
             #[inline(always)]
             fn $method(self, o: Self) -> Self {
                 self.zip(o, |a, b| a $op b)
             }
         }
-        impl<const N: usize> $assign_trait for Lanes<N> {
+        impl<const N: usize> $assign_trait for Lanes<N>
+        where
+            Width<N>: LaneWidth,
+        {
             #[inline(always)]
             fn $assign_method(&mut self, o: Self) {
                 for i in 0..N {
@@ -482,7 +538,10 @@ lane_op!(Sub, sub, SubAssign, sub_assign, -);
 lane_op!(Mul, mul, MulAssign, mul_assign, *);
 lane_op!(Div, div, DivAssign, div_assign, /);
 
-impl<const N: usize> Neg for Lanes<N> {
+impl<const N: usize> Neg for Lanes<N>
+where
+    Width<N>: LaneWidth,
+{
     type Output = Self;
     #[inline(always)]
     fn neg(self) -> Self {
@@ -490,10 +549,13 @@ impl<const N: usize> Neg for Lanes<N> {
     }
 }
 
-impl<const N: usize> num_traits::Zero for Lanes<N> {
+impl<const N: usize> num_traits::Zero for Lanes<N>
+where
+    Width<N>: LaneWidth,
+{
     #[inline(always)]
     fn zero() -> Self {
-        Lanes([0.0; N])
+        Lanes::new([0.0; N])
     }
     /// Whether every lane is zero (nalgebra asks this of constant factors only).
     #[inline(always)]
@@ -502,20 +564,26 @@ impl<const N: usize> num_traits::Zero for Lanes<N> {
     }
 }
 
-impl<const N: usize> num_traits::One for Lanes<N> {
+impl<const N: usize> num_traits::One for Lanes<N>
+where
+    Width<N>: LaneWidth,
+{
     #[inline(always)]
     fn one() -> Self {
-        Lanes([1.0; N])
+        Lanes::new([1.0; N])
     }
 }
 
-impl<const N: usize> Real for Lanes<N> {
+impl<const N: usize> Real for Lanes<N>
+where
+    Width<N>: LaneWidth,
+{
     type Mask = LaneMask<N>;
     const LANES: usize = N;
 
     #[inline(always)]
     fn splat(x: f64) -> Self {
-        Lanes([x; N])
+        Lanes::new([x; N])
     }
     #[inline(always)]
     fn lane(self, i: usize) -> f64 {
@@ -529,7 +597,8 @@ impl<const N: usize> Real for Lanes<N> {
     fn sin_cos(self) -> (Self, Self) {
         // every lane through the branch-free reduction and kernels (one vector loop), then the
         // libm for the lanes outside its range (none in a run that stays finite)
-        let (Lanes(mut s), Lanes(mut c)) = sin_cos_reduced(self);
+        let (s, c) = sin_cos_reduced(self);
+        let (mut s, mut c) = (s.0, c.0);
         let mut far = false;
         for i in 0..N {
             far |= !(self.0[i].abs() <= SIN_COS_VECTOR_LIMIT);
@@ -541,7 +610,7 @@ impl<const N: usize> Real for Lanes<N> {
                 }
             }
         }
-        (Lanes(s), Lanes(c))
+        (Lanes::new(s), Lanes::new(c))
     }
     #[inline(always)]
     fn tanh(self) -> Self {
@@ -581,7 +650,7 @@ impl<const N: usize> Real for Lanes<N> {
         for i in 0..N {
             out[i] = if m.0[i] { a.0[i] } else { b.0[i] };
         }
-        Lanes(out)
+        Lanes::new(out)
     }
     #[inline(always)]
     fn mask_and(m: LaneMask<N>, n: LaneMask<N>) -> LaneMask<N> {
@@ -610,13 +679,28 @@ mod tests {
     use super::*;
     use crate::base_parameters::SplitMix64;
 
+    /// Each width is aligned to its own size and padded to nothing, so an array of `Lanes<4>` is
+    /// a packed array of AVX registers and one of `Lanes<8>` of AVX-512 registers.
+    #[test]
+    fn lanes_are_aligned_to_their_size() {
+        use std::mem::{align_of, size_of};
+        assert_eq!((size_of::<Lanes<1>>(), align_of::<Lanes<1>>()), (8, 8));
+        assert_eq!((size_of::<Lanes<2>>(), align_of::<Lanes<2>>()), (16, 16));
+        assert_eq!((size_of::<Lanes<4>>(), align_of::<Lanes<4>>()), (32, 32));
+        assert_eq!((size_of::<Lanes<8>>(), align_of::<Lanes<8>>()), (64, 64));
+        assert_eq!(size_of::<[Lanes<4>; 3]>(), 96);
+        let v = vec![Lanes::<8>::splat(1.0); 5];
+        assert!(v.iter().all(|x| (x as *const Lanes<8>) as usize % 64 == 0));
+        assert_eq!(Lanes::new([1.0, 2.0, 3.0, 4.0]).0, [1.0, 2.0, 3.0, 4.0]);
+    }
+
     /// Every operation of a lane gives the bits of the same `f64` operation, including the
     /// selects that stand for the scalar code's branches.
     #[test]
     fn lanes_compute_the_scalar_bits() {
         let xs = [0.3, -1.7, 0.0, -0.0, 1e300, f64::NAN, 7.25, -2.5];
         let ys = [2.1, 0.4, -0.0, 3.0, 1e-300, 1.0, f64::INFINITY, -2.5];
-        let (a, b) = (Lanes(xs), Lanes(ys));
+        let (a, b) = (Lanes::new(xs), Lanes::new(ys));
         let same = |l: Lanes<8>, f: &dyn Fn(f64, f64) -> f64| {
             for i in 0..8 {
                 let want = f(xs[i], ys[i]);
@@ -661,8 +745,8 @@ mod tests {
                 2 if round % 7 == 0 => f64::INFINITY,
                 _ => 4.0 * rng.uniform(-1.0, 1.0),
             });
-            let (s, c) = Real::sin_cos(Lanes(xs));
-            let (s4, c4) = Real::sin_cos(Lanes([xs[0], xs[1], xs[2], xs[3]]));
+            let (s, c) = Real::sin_cos(Lanes::new(xs));
+            let (s4, c4) = Real::sin_cos(Lanes::new([xs[0], xs[1], xs[2], xs[3]]));
             for i in 0..8 {
                 let (ws, wc) = sin_cos(xs[i]);
                 assert!(s.0[i].to_bits() == ws.to_bits() || (ws.is_nan() && s.0[i].is_nan()), "{}", xs[i]);

@@ -113,7 +113,10 @@ fn aba_real_on_f64_is_aba_to_1e_12() {
 
 /// Lane `k` of `aba_real` on `Lanes<W>` is the `f64` instance of `aba_real` on arm `k` (its own
 /// inertias and friction) at state `k`, bit for bit.
-fn lanes_aba_is_f64_aba<const W: usize>() {
+fn lanes_aba_is_f64_aba<const W: usize>()
+where
+    adaptarm_dynamics::Width<W>: adaptarm_dynamics::LaneWidth,
+{
     for (name, model) in &models() {
         let n = model.dof();
         let theta = model.parameters();

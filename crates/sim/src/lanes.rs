@@ -501,7 +501,7 @@ impl Fused for Lanes<8> {
         // Lanes<8> to period_avx512 only then, and never calls the kernel otherwise)
         unsafe {
             let v = |l: Self| std::mem::transmute::<[f64; 8], __m512d>(l.0);
-            Lanes(std::mem::transmute::<__m512d, [f64; 8]>(_mm512_fmadd_pd(v(self), v(a), v(b))))
+            Lanes::new(std::mem::transmute::<__m512d, [f64; 8]>(_mm512_fmadd_pd(v(self), v(a), v(b))))
         }
     }
     #[inline(always)]
@@ -519,7 +519,7 @@ impl Fused for Lanes<4> {
         // SAFETY: as for Lanes<8>, with AVX2 and FMA (period_avx2 only)
         unsafe {
             let v = |l: Self| std::mem::transmute::<[f64; 4], __m256d>(l.0);
-            Lanes(std::mem::transmute::<__m256d, [f64; 4]>(_mm256_fmadd_pd(v(self), v(a), v(b))))
+            Lanes::new(std::mem::transmute::<__m256d, [f64; 4]>(_mm256_fmadd_pd(v(self), v(a), v(b))))
         }
     }
     #[inline(always)]
@@ -530,10 +530,13 @@ impl Fused for Lanes<4> {
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-impl<const N: usize> Fused for Lanes<N> {
+impl<const N: usize> Fused for Lanes<N>
+where
+    adaptarm_dynamics::Width<N>: adaptarm_dynamics::LaneWidth,
+{
     #[inline(always)]
     fn fma(self, a: Self, b: Self) -> Self {
-        Lanes(std::array::from_fn(|i| f64::mul_add(self.0[i], a.0[i], b.0[i])))
+        Lanes::new(std::array::from_fn(|i| f64::mul_add(self.0[i], a.0[i], b.0[i])))
     }
     #[inline(always)]
     fn quadrant(y: Self, s: Self, c: Self) -> (Self, Self) {
@@ -1359,13 +1362,13 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
     fn fma8() -> Lanes<8> {
-        Fused::fma(Lanes(XS), Lanes(YS), Lanes(ZS))
+        Fused::fma(Lanes::new(XS), Lanes::new(YS), Lanes::new(ZS))
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     fn fma4() -> Lanes<4> {
-        let four = |a: [f64; 8]| Lanes([a[0], a[1], a[2], a[3]]);
+        let four = |a: [f64; 8]| Lanes::new([a[0], a[1], a[2], a[3]]);
         Fused::fma(four(XS), four(YS), four(ZS))
     }
 

@@ -36,7 +36,7 @@
 //! the rounding trick `1.5 2^52`).
 
 use adaptarm_dynamics::real::{two_diff, C1, C2, C3, C4, C5, C6, INV_PIO2, PIO2_1, PIO2_2, PIO2_3, PIO2_3T, S1, S2, S3, S4, S5, S6, SIN_COS_VECTOR_LIMIT, TO_INT};
-use adaptarm_dynamics::Lanes;
+use adaptarm_dynamics::{LaneWidth, Lanes, Width};
 
 use super::Fused;
 
@@ -150,7 +150,7 @@ pub(super) unsafe fn quadrant_avx2(y: Lanes<4>, s: Lanes<4>, c: Lanes<4>) -> (La
     let b = _mm256_castpd_si256(_mm256_blendv_pd(vc, vs, swap));
     let sign_a = _mm256_slli_epi64::<62>(_mm256_and_si256(n, two));
     let sign_b = _mm256_slli_epi64::<62>(_mm256_and_si256(_mm256_add_epi64(n, one), two));
-    let out = |x: __m256i| Lanes(std::mem::transmute::<__m256d, [f64; 4]>(_mm256_castsi256_pd(x)));
+    let out = |x: __m256i| Lanes::new(std::mem::transmute::<__m256d, [f64; 4]>(_mm256_castsi256_pd(x)));
     (out(_mm256_xor_si256(a, sign_a)), out(_mm256_xor_si256(b, sign_b)))
 }
 
@@ -174,14 +174,17 @@ pub(super) unsafe fn quadrant_avx512(y: Lanes<8>, s: Lanes<8>, c: Lanes<8>) -> (
     let b = _mm512_castpd_si512(_mm512_mask_blend_pd(swap, vc, vs));
     let sign_a = _mm512_slli_epi64::<62>(_mm512_and_si512(n, two));
     let sign_b = _mm512_slli_epi64::<62>(_mm512_and_si512(_mm512_add_epi64(n, one), two));
-    let out = |x: __m512i| Lanes(std::mem::transmute::<__m512d, [f64; 8]>(_mm512_castsi512_pd(x)));
+    let out = |x: __m512i| Lanes::new(std::mem::transmute::<__m512d, [f64; 8]>(_mm512_castsi512_pd(x)));
     (out(_mm512_xor_si512(a, sign_a)), out(_mm512_xor_si512(b, sign_b)))
 }
 
 /// [`quadrant_f64`] lane by lane (targets without the x86 kernels).
 #[allow(dead_code)]
 #[inline(always)]
-pub(super) fn quadrant_lanes<const N: usize>(y: Lanes<N>, s: Lanes<N>, c: Lanes<N>) -> (Lanes<N>, Lanes<N>) {
+pub(super) fn quadrant_lanes<const N: usize>(y: Lanes<N>, s: Lanes<N>, c: Lanes<N>) -> (Lanes<N>, Lanes<N>)
+where
+    Width<N>: LaneWidth,
+{
     let (mut a, mut b) = (s, c);
     for i in 0..N {
         (a.0[i], b.0[i]) = quadrant_f64(y.0[i], s.0[i], c.0[i]);
@@ -294,7 +297,7 @@ mod tests {
             // angles near each (most lanes within NEAR, some beyond) and the scalar angle sum
             let ys: [f64; 8] = std::array::from_fn(|i| xs[i] + if (round + 3 * i) % 5 == 0 { 0.1 } else { NEAR * rng.uniform(-1.0, 1.0) });
             let want_near: Vec<(f64, f64)> = (0..8).map(|i| sin_cos_near(xs[i], sin_cos_fused(xs[i]), ys[i])).collect();
-            let four_of = |a: [f64; 8]| Lanes([a[0], a[1], a[2], a[3]]);
+            let four_of = |a: [f64; 8]| Lanes::new([a[0], a[1], a[2], a[3]]);
             // every lane of a width's (sin, cos) against the scalar results `want`
             let check = |(s, c): (&[f64], &[f64]), want: &[(f64, f64)]| {
                 for (i, ((s, c), w)) in s.iter().zip(c).zip(want).enumerate() {
@@ -311,13 +314,13 @@ mod tests {
             }
             if has8 {
                 // SAFETY: the CPU has AVX-512F (checked above)
-                let (s, c) = unsafe { eight(Lanes(xs)) };
+                let (s, c) = unsafe { eight(Lanes::new(xs)) };
                 check((&s.0, &c.0), &want);
                 // SAFETY: as above
-                let (s, c) = unsafe { eight_near(Lanes(xs), Lanes(ys)) };
+                let (s, c) = unsafe { eight_near(Lanes::new(xs), Lanes::new(ys)) };
                 check((&s.0, &c.0), &want_near);
             }
-            let (s, c) = quadrant_lanes(Lanes(xs), Lanes(xs), Lanes([0.5; 8]));
+            let (s, c) = quadrant_lanes(Lanes::new(xs), Lanes::new(xs), Lanes::new([0.5; 8]));
             for i in 0..8 {
                 let (ws, wc) = quadrant_f64(xs[i], xs[i], 0.5);
                 assert!(same(s.0[i], ws) && same(c.0[i], wc));
