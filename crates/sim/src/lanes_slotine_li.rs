@@ -272,15 +272,20 @@ fn step<R: StepKernel>(st: &mut State<R>, sh: &Shared, r: &Ref, times: &StepTime
     st.q0.copy_from_slice(&st.q);
     st.qd0.copy_from_slice(&st.qd);
     st.m0 = st.m;
-    st.theta0.copy_from_slice(&st.theta);
-    st.dtheta0.copy_from_slice(&st.dtheta);
-    st.tau0.copy_from_slice(&st.tau);
+    // the estimates, their rates and the torque before the step by swapping buffers, not copying
+    // them (p of each: 43 for the Panda, a memmove of 5 % of its batch): the step writes every
+    // element of the new `dtheta` and `tau`, and the new `theta` from the old one below
+    std::mem::swap(&mut st.theta0, &mut st.theta);
+    std::mem::swap(&mut st.dtheta0, &mut st.dtheta);
+    std::mem::swap(&mut st.tau0, &mut st.tau);
     let mut chk = R::zero();
     // the stack's sample: z_k = z_{k-1} + (t_k - t_{k-1}) z'_{k-1}
-    if !times.first {
+    if times.first {
+        st.theta.copy_from_slice(&st.theta0);
+    } else {
         let dt = R::splat(times.dt);
         for j in 0..p {
-            st.theta[j] += dt * st.dtheta[j];
+            st.theta[j] = st.theta0[j] + dt * st.dtheta0[j];
         }
     }
     // Slotine-Li signals (sliding_signals)
