@@ -504,3 +504,24 @@ def test_ctrl_c_stops_a_long_run_and_keeps_what_it_logged():
     # every row up to the stop, on the decimated grid, and a state that is the same run's
     assert 0 < run.t.size < 50001 and np.allclose(np.diff(run.t), 1.0)
     assert np.isfinite(run.q).all() and abs(run.q[-1, 0] - 1.0) < 1e-3
+
+
+def _forked_run(_: int) -> list[float]:
+    r = adaptarm.simulate(adaptarm.scenarios.load("kco89"))
+    watched = adaptarm.simulate(adaptarm.scenarios.load("kco89"), progress=lambda f: None)
+    assert watched.q.tobytes() == r.q.tobytes()
+    return r.q[-1].tolist()
+
+
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")
+def test_forked_processes_run_the_same_runs_after_a_batch(kco89):
+    # the module allocates through mimalloc (crates/python/src/lib.rs): a process forked after a
+    # batch (whose threads allocated) still runs, on its own thread and on a watched one, and
+    # gives the same bits
+    import multiprocessing
+
+    runs = adaptarm.simulate_batch([kco89] * 8)
+    with multiprocessing.get_context("fork").Pool(2) as pool:
+        out = pool.map(_forked_run, range(4))
+    assert all(o == runs[0].q[-1].tolist() for o in out)
+    assert adaptarm.simulate_batch([kco89] * 8)[0].q.tobytes() == runs[0].q.tobytes()

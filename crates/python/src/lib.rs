@@ -31,6 +31,17 @@ pub mod sim;
 
 use robot::Robot;
 
+/// The module's Rust allocations (runs' logs, reference tables, lane groups' buffers, the arrays
+/// handed to numpy, which free through it too) go to mimalloc, not glibc's malloc. glibc gives a
+/// freed run's memory (about 1 MB for a 2-s KCO89 run) back to the system and each thread's arena
+/// grows again by `mprotect`, so every run started in fresh pages: in a batch of 2,000 short
+/// Panda runs, page faults and `mprotect` were 16 % of the profile, and one KCO89 run took 172
+/// page faults. mimalloc keeps its pages per thread. The local-dynamic TLS model is the one for a
+/// library loaded with `dlopen`, as Python loads this module. Python's own allocations are not
+/// affected.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// The 2-link arm of Kelly, Carelli & Ortega 1989, section 4.4, in absolute joint angles, moving in
 /// a horizontal plane: 4 parameters `theta = (0.15, 0.04, 0.03, 0.025)`, no gravity.
 ///

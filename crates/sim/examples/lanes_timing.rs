@@ -4,12 +4,17 @@
 //!
 //! `cargo run --release -p adaptarm-sim --example lanes_timing [batch_runs] [repetitions] [avx512f|avx2|scalar|one]`
 //! (an instruction set: only that batch; `one`: only the one run, beside the floor in turn, with
-//! no batch before it in the process)
+//! no batch before it in the process). With `--features mimalloc` it allocates through mimalloc,
+//! as the Python module does (crates/python/src/lib.rs); without, through glibc's malloc.
 
 use std::path::Path;
 use std::time::Instant;
 
 use adaptarm_sim::{load_scenario, run_batch_with, run_in_engine, BatchOptions, Isa, Scenario};
+
+#[cfg(feature = "mimalloc")]
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 #[path = "../benches/floor/kco89.rs"]
 mod floor;
@@ -73,7 +78,8 @@ fn main() {
         })
         .collect();
     let steps = runs as f64 * 2000.0;
-    println!("cores: {}, best ISA: {:?}", std::thread::available_parallelism().map_or(1, |n| n.get()), Isa::detect());
+    let allocator = if cfg!(feature = "mimalloc") { "mimalloc" } else { "the system's malloc" };
+    println!("cores: {}, best ISA: {:?}, allocator: {allocator}", std::thread::available_parallelism().map_or(1, |n| n.get()), Isa::detect());
     let only = std::env::args().nth(3);
     for isa in [Isa::Avx512, Isa::Avx2, Isa::Scalar].into_iter().filter(|i| i.available() && only.as_deref().is_none_or(|o| o == i.name())) {
         let mut siblings = 0;
