@@ -88,7 +88,13 @@ def test_every_entry_point_gives_the_same_set(name, urdf_files, tmp_path):
     np.testing.assert_allclose(run.theta_hat[0], rb.values, rtol=1e-12, atol=1e-14)
     # and it survives saving
     run.save(tmp_path / "run.npz")
-    same_set(adaptarm.load_run(tmp_path / "run.npz").base_parameters, b0, f"{name}: loaded run")
+    loaded = adaptarm.load_run(tmp_path / "run.npz")
+    same_set(loaded.base_parameters, b0, f"{name}: loaded run")
+    # info carries the set too (made into JSON only when asked for), the same as saved and loaded
+    info = run.info
+    assert info["base_parameters"]["independent"] == list(b0.independent), name
+    np.testing.assert_array_equal(np.array(info["base_parameters"]["map"]), b0.map, err_msg=name)
+    assert loaded.info == info, f"{name}: info saved whole"
 
 
 def test_the_ur5_run_reads_with_the_default_base_set(robot_files):

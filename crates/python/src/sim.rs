@@ -20,7 +20,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Duration;
 
 use adaptarm_dynamics::DynamicsError as CoreError;
@@ -792,14 +792,22 @@ impl Scenario {
 #[pyclass(module = "adaptarm", frozen)]
 pub struct Run {
     series: Vec<Series>,
+    /// The run's info, metrics and certificate as JSON, `info.base_parameters` aside when
+    /// `base_parameters` holds it.
     meta: Json,
+    /// A run's base-parameter set (for the Panda a 43 x 70 map), made into JSON only when asked
+    /// for (`info`, `base_parameters`, saving): as JSON it is about 100 KB of values per run, and
+    /// making it for every run of a batch of short Panda runs took a quarter of the batch.
+    base_parameters: Option<adaptarm_sim::log::RunBaseParameters>,
+    base_parameters_json: OnceLock<Json>,
     scenario_toml: Option<String>,
     cache: Mutex<HashMap<String, Py<PyAny>>>,
 }
 
 impl Run {
-    pub(crate) fn from_core(run: CoreRun, scenario_toml: Option<String>) -> Self {
+    pub(crate) fn from_core(mut run: CoreRun, scenario_toml: Option<String>) -> Self {
         let to = |x: serde_json::Result<Json>| x.unwrap_or(Json::Null);
+        let base_parameters = run.info.base_parameters.take();
         let meta = serde_json::json!({
             "format": "adaptarm-run",
             "version": 1,
@@ -811,7 +819,32 @@ impl Run {
             },
             "certificate": to(serde_json::to_value(&run.certificate)),
         });
-        Run { series: run.log.series, meta, scenario_toml, cache: Mutex::new(HashMap::new()) }
+        Run { series: run.log.series, meta, base_parameters, base_parameters_json: OnceLock::new(), scenario_toml, cache: Mutex::new(HashMap::new()) }
+    }
+
+    /// A run read from a file: its metadata as saved.
+    fn from_saved(series: Vec<Series>, meta: Json, scenario_toml: Option<String>) -> Self {
+        Run { series, meta, base_parameters: None, base_parameters_json: OnceLock::new(), scenario_toml, cache: Mutex::new(HashMap::new()) }
+    }
+
+    /// `info.base_parameters` as JSON (made on the first call).
+    fn base_parameters_json(&self) -> &Json {
+        match &self.base_parameters {
+            Some(b) => self.base_parameters_json.get_or_init(|| serde_json::to_value(b).unwrap_or(Json::Null)),
+            None => self.meta.get("info").and_then(|i| i.get("base_parameters")).unwrap_or(&Json::Null),
+        }
+    }
+
+    /// The whole metadata, `info.base_parameters` included: what is saved.
+    fn full_meta(&self) -> std::borrow::Cow<'_, Json> {
+        if self.base_parameters.is_none() {
+            return std::borrow::Cow::Borrowed(&self.meta);
+        }
+        let mut meta = self.meta.clone();
+        if let Some(info) = meta.get_mut("info").and_then(|i| i.as_object_mut()) {
+            info.insert("base_parameters".into(), self.base_parameters_json().clone());
+        }
+        std::borrow::Cow::Owned(meta)
     }
 
     /// The shape of one row of array `s` (`info["array_shapes"]`: a cooperative run's wrenches,
@@ -861,6 +894,9 @@ impl Run {
     }
 
     fn info_field(&self, key: &str) -> &Json {
+        if key == "base_parameters" {
+            return self.base_parameters_json();
+        }
         self.meta.get("info").and_then(|i| i.get(key)).unwrap_or(&Json::Null)
     }
 
@@ -870,7 +906,7 @@ impl Run {
 
     fn npz_bytes(&self) -> PyResult<Vec<u8>> {
         let mut entries: Vec<(String, Vec<u8>)> = self.series.iter().map(|s| (format!("{}.npy", s.name), npy_f64(&self.shape_of(s), &s.data))).collect();
-        entries.push(("metadata.npy".into(), npy_bytes(self.meta.to_string().as_bytes())));
+        entries.push(("metadata.npy".into(), npy_bytes(self.full_meta().to_string().as_bytes())));
         if let Some(text) = &self.scenario_toml {
             entries.push(("scenario.npy".into(), npy_bytes(text.as_bytes())));
         }
@@ -1089,7 +1125,7 @@ impl Run {
     /// substeps, integrator, controller, adaptation, velocity source, seed, status, step counts.
     #[getter]
     fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        json_to_py(py, self.meta.get("info").unwrap_or(&Json::Null))
+        json_to_py(py, self.full_meta().get("info").unwrap_or(&Json::Null))
     }
 
     /// ``"completed"``, or ``"stopped"`` for a run that stopped early (see `stop_reason`).
@@ -1692,7 +1728,7 @@ pub fn load_run(py: Python<'_>, path: PathBuf) -> PyResult<Run> {
             }
         }
     }
-    Ok(Run { series, meta, scenario_toml: scenario, cache: Mutex::new(HashMap::new()) })
+    Ok(Run::from_saved(series, meta, scenario))
 }
 
 /// Adds the simulator's classes, functions and exceptions to the module.
