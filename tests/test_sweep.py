@@ -340,8 +340,9 @@ def test_an_interrupted_sweep_keeps_its_chunks_and_resumes_with_the_missing_runs
     outcome = sweeps.Outcome()
     table = adaptarm.sweep(short, grid=grid, folder=out, chunk=4, progress=lambda d, t: seen.append((d, t)), outcome=outcome, plots=False)
     assert (outcome.resumed, outcome.ran, outcome.total) == (len(kept), 12 - len(kept), 12)
-    assert seen[0][0] >= len(kept) and seen[-1] == (12, 12)
+    assert seen[0][0] > len(kept) and seen[-1] == (12, 12)
     assert {c: (c.stat().st_mtime_ns, c.read_bytes()) for c in chunks} == stamp  # untouched
+    assert len(list((out / "chunks").glob("chunk-*.parquet"))) == 2 + -(-(12 - len(kept)) // 4)  # the missing runs in chunks of 4
     assert f"{len(kept)} found in the folder, {12 - len(kept)} run now" in outcome.report
     # and the result is the sweep run in one go
     whole = adaptarm.sweep(short, grid=grid, progress=False, plots=False)

@@ -1430,9 +1430,17 @@ pub fn simulate(py: Python<'_>, scenario: &Bound<'_, PyAny>, progress: Option<Py
                 }
             })
         });
+        if failed.is_none() && matches!(out, Ok(Ok(_))) {
+            if let Some(cb) = &progress {
+                // the final report: an exception from it goes out with the completed run
+                if let Err(e) = cb.call1(py, (1.0,)) {
+                    failed = Some(e);
+                }
+            }
+        }
         if let Some(e) = failed {
             // the run as it ended: cut short by the cancel, or, when it ended before the cancel
-            // reached it, completed or stopped on its own
+            // reached it (or before the final report raised), completed or stopped on its own
             let run: Option<Bound<'_, PyAny>> = match out {
                 Ok(Ok(run)) => Bound::new(py, Run::from_core(run, Some(text))).ok().map(Bound::into_any),
                 Ok(Err(err)) => sim_err(py, err, Some(&text)).value(py).getattr("run").ok(),
@@ -1442,19 +1450,6 @@ pub fn simulate(py: Python<'_>, scenario: &Bound<'_, PyAny>, progress: Option<Py
                 let _ = e.value(py).setattr("run", r);
             }
             return Err(e);
-        }
-        if let Some(cb) = &progress {
-            if matches!(out, Ok(Ok(_))) {
-                if let Err(e) = cb.call1(py, (1.0,)) {
-                    // the run is complete: it goes with the exception instead of being lost
-                    if let Ok(Ok(run)) = out {
-                        if let Ok(r) = Bound::new(py, Run::from_core(run, Some(text))) {
-                            let _ = e.value(py).setattr("run", r);
-                        }
-                    }
-                    return Err(e);
-                }
-            }
         }
         out
     } else {
@@ -1609,6 +1604,14 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
             }
         })
     });
+    if interrupted.is_none() && outcomes.len() == total && reported != total {
+        if let Some(cb) = &progress {
+            // the final report: an exception from it goes out with every run, as below
+            if let Err(e) = cb.call1(py, (total, total)) {
+                interrupted = Some(e);
+            }
+        }
+    }
     if let Some(e) = interrupted {
         // Ctrl-C or a raising callback: every run that finished (or stopped) goes with the
         // exception, so nothing already computed is lost
@@ -1618,31 +1621,31 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
     if outcomes.len() != total {
         return Err(AdaptarmError::new_err("internal error in simulate_batch: the batch thread ended without results"));
     }
-    if let Some(cb) = &progress {
-        if reported != total {
-            if let Err(e) = cb.call1(py, (total, total)) {
-                let _ = e.value(py).setattr("runs", as_returned(py, outcomes, &texts));
-                return Err(e);
-            }
-        }
-    }
     let mut out = Vec::with_capacity(total);
     for (i, (o, text)) in outcomes.into_iter().zip(&texts).enumerate() {
-        match o {
-            Some(Ok(Ok(run))) => out.push(Bound::new(py, run)?.into_any().unbind()),
-            Some(Ok(Err(e))) => {
-                let err = sim_err(py, e, Some(text));
-                let _ = err.value(py).setattr("index", i);
-                if errors == "raise" {
-                    return Err(err);
-                }
-                out.push(err.value(py).clone().into_any().unbind());
-            }
-            Some(Err(p)) => return Err(internal_error("simulate_batch", p)),
+        match outcome_object(py, i, o, text)? {
+            Some((err, true)) if errors == "raise" => return Err(PyErr::from_value(err.into_bound(py))),
+            Some((obj, _)) => out.push(obj),
             None => return Err(AdaptarmError::new_err("internal error in simulate_batch: a run was skipped")),
         }
     }
     Ok(out)
+}
+
+/// Run `i` of a batch as `simulate_batch` hands it out: its `Run`, or its `SimulationError` (with
+/// `index` and the partial run; `true` beside it), or `None` for a run never started; a panic (or
+/// a failed conversion) as the error.
+fn outcome_object(py: Python<'_>, i: usize, o: Made, text: &str) -> PyResult<Option<(Py<PyAny>, bool)>> {
+    match o {
+        Some(Ok(Ok(run))) => Ok(Some((Bound::new(py, run)?.into_any().unbind(), false))),
+        Some(Ok(Err(e))) => {
+            let err = sim_err(py, e, Some(text));
+            let _ = err.value(py).setattr("index", i);
+            Ok(Some((err.value(py).clone().into_any().unbind(), true)))
+        }
+        Some(Err(p)) => Err(internal_error("simulate_batch", p)),
+        None => Ok(None),
+    }
 }
 
 /// A batch's outcomes as `simulate_batch(errors="return")` lists them, for the exception that
@@ -1654,15 +1657,10 @@ fn as_returned(py: Python<'_>, outcomes: Vec<Made>, texts: &[String]) -> Vec<Opt
         .into_iter()
         .zip(texts)
         .enumerate()
-        .map(|(i, (o, text))| match o {
-            Some(Ok(Ok(run))) => Bound::new(py, run).ok().map(|r| r.into_any().unbind()),
-            Some(Ok(Err(e))) => {
-                let err = sim_err(py, e, Some(text));
-                let _ = err.value(py).setattr("index", i);
-                Some(err.value(py).clone().into_any().unbind())
-            }
-            Some(Err(p)) => Some(internal_error("simulate_batch", p).value(py).clone().into_any().unbind()),
-            None => None,
+        .map(|(i, (o, text))| match outcome_object(py, i, o, text) {
+            Ok(x) => x.map(|(obj, _)| obj),
+            // a panicked run: its error in its place
+            Err(e) => Some(e.value(py).clone().into_any().unbind()),
         })
         .collect()
 }
