@@ -761,6 +761,32 @@ impl Scenario {
 // ---------------------------------------------------------------------------------------------
 // Run
 
+/// A run's info, metrics and certificate as the engine made them (see [`Run`]'s `parts`).
+struct MetaParts {
+    info: adaptarm_sim::log::RunInfo,
+    metrics: Option<adaptarm_sim::metrics::Metrics>,
+    cooperative_metrics: Option<adaptarm_sim::metrics::CooperativeMetrics>,
+    certificate: Option<adaptarm_sim::passivity::Certificate>,
+}
+
+impl MetaParts {
+    /// The metadata as saved with a run (`metadata.npy`).
+    fn to_json(&self) -> Json {
+        let to = |x: serde_json::Result<Json>| x.unwrap_or(Json::Null);
+        serde_json::json!({
+            "format": "adaptarm-run",
+            "version": 1,
+            "info": to(serde_json::to_value(&self.info)),
+            // a cooperative run has its own metrics in the place of the single-arm ones
+            "metrics": match &self.cooperative_metrics {
+                Some(m) => to(serde_json::to_value(m)),
+                None => to(serde_json::to_value(&self.metrics)),
+            },
+            "certificate": to(serde_json::to_value(&self.certificate)),
+        })
+    }
+}
+
 /// A closed-loop run: named arrays with time along the first axis, facts, metrics and the
 /// passivity/Lyapunov certificate.
 ///
@@ -793,8 +819,13 @@ impl Scenario {
 pub struct Run {
     series: Vec<Series>,
     /// The run's info, metrics and certificate as JSON, `info.base_parameters` aside when
-    /// `base_parameters` holds it.
-    meta: Json,
+    /// `base_parameters` holds it: made from `parts` on first use, or as read from a file.
+    meta: OnceLock<Json>,
+    /// The run's info, metrics and certificate as the engine made them, until `meta` is made
+    /// from them: turning them into JSON trees for every run of a batch (each run a few hundred
+    /// allocations, and fresh memory for each) took about a tenth of a 10,000-run KCO89 batch
+    /// seen from Python, for runs of which a sweep reads a few numbers.
+    parts: Option<Box<MetaParts>>,
     /// A run's base-parameter set (for the Panda a 43 x 70 map), made into JSON only when asked
     /// for (`info`, `base_parameters`, saving): as JSON it is about 100 KB of values per run, and
     /// making it for every run of a batch of short Panda runs took a quarter of the batch.
@@ -806,41 +837,36 @@ pub struct Run {
 
 impl Run {
     pub(crate) fn from_core(mut run: CoreRun, scenario_toml: Option<String>) -> Self {
-        let to = |x: serde_json::Result<Json>| x.unwrap_or(Json::Null);
         let base_parameters = run.info.base_parameters.take();
-        let meta = serde_json::json!({
-            "format": "adaptarm-run",
-            "version": 1,
-            "info": to(serde_json::to_value(&run.info)),
-            // a cooperative run has its own metrics in the place of the single-arm ones
-            "metrics": match &run.cooperative_metrics {
-                Some(m) => to(serde_json::to_value(m)),
-                None => to(serde_json::to_value(&run.metrics)),
-            },
-            "certificate": to(serde_json::to_value(&run.certificate)),
-        });
-        Run { series: run.log.series, meta, base_parameters, base_parameters_json: OnceLock::new(), scenario_toml, cache: Mutex::new(HashMap::new()) }
+        let parts = MetaParts { info: run.info, metrics: run.metrics, cooperative_metrics: run.cooperative_metrics, certificate: run.certificate };
+        Run { series: run.log.series, meta: OnceLock::new(), parts: Some(Box::new(parts)), base_parameters, base_parameters_json: OnceLock::new(), scenario_toml, cache: Mutex::new(HashMap::new()) }
     }
 
     /// A run read from a file: its metadata as saved.
     fn from_saved(series: Vec<Series>, meta: Json, scenario_toml: Option<String>) -> Self {
-        Run { series, meta, base_parameters: None, base_parameters_json: OnceLock::new(), scenario_toml, cache: Mutex::new(HashMap::new()) }
+        Run { series, meta: OnceLock::from(meta), parts: None, base_parameters: None, base_parameters_json: OnceLock::new(), scenario_toml, cache: Mutex::new(HashMap::new()) }
+    }
+
+    /// The run's metadata without `info.base_parameters` where `base_parameters` holds it
+    /// (made on the first call).
+    fn meta(&self) -> &Json {
+        self.meta.get_or_init(|| self.parts.as_deref().map_or(Json::Null, MetaParts::to_json))
     }
 
     /// `info.base_parameters` as JSON (made on the first call).
     fn base_parameters_json(&self) -> &Json {
         match &self.base_parameters {
             Some(b) => self.base_parameters_json.get_or_init(|| serde_json::to_value(b).unwrap_or(Json::Null)),
-            None => self.meta.get("info").and_then(|i| i.get("base_parameters")).unwrap_or(&Json::Null),
+            None => self.meta().get("info").and_then(|i| i.get("base_parameters")).unwrap_or(&Json::Null),
         }
     }
 
     /// The whole metadata, `info.base_parameters` included: what is saved.
     fn full_meta(&self) -> std::borrow::Cow<'_, Json> {
         if self.base_parameters.is_none() {
-            return std::borrow::Cow::Borrowed(&self.meta);
+            return std::borrow::Cow::Borrowed(self.meta());
         }
-        let mut meta = self.meta.clone();
+        let mut meta = self.meta().clone();
         if let Some(info) = meta.get_mut("info").and_then(|i| i.as_object_mut()) {
             info.insert("base_parameters".into(), self.base_parameters_json().clone());
         }
@@ -897,7 +923,7 @@ impl Run {
         if key == "base_parameters" {
             return self.base_parameters_json();
         }
-        self.meta.get("info").and_then(|i| i.get(key)).unwrap_or(&Json::Null)
+        self.meta().get("info").and_then(|i| i.get(key)).unwrap_or(&Json::Null)
     }
 
     fn names(&self) -> Vec<String> {
@@ -1103,7 +1129,7 @@ impl Run {
     /// zero-torque run (``controller.kind = "none"``).
     #[getter]
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        json_to_py(py, self.meta.get("metrics").unwrap_or(&Json::Null))
+        json_to_py(py, self.meta().get("metrics").unwrap_or(&Json::Null))
     }
 
     /// The passivity and Lyapunov certificate, or None without monitors: ``beta1``, ``beta2``,
@@ -1118,7 +1144,7 @@ impl Run {
     /// ``assumptions_not_met``.
     #[getter]
     fn certificate<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        json_to_py(py, self.meta.get("certificate").unwrap_or(&Json::Null))
+        json_to_py(py, self.meta().get("certificate").unwrap_or(&Json::Null))
     }
 
     /// Facts about the run: name, joint and parameter names, true parameters, mode, period,
