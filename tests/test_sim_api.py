@@ -296,15 +296,24 @@ def test_the_same_seed_gives_the_same_run_bit_for_bit(kco89):
     assert np.abs(a.q_meas - a.q).max() > 1e-5
 
 
-def test_batch_runs_in_input_order_and_equal_single_runs(kco89):
+def test_batch_runs_in_input_order_and_equal_single_runs(kco89, tmp_path):
     gammas = [0.05, 0.1, 0.2, 0.4]
     scenarios = kco89.sweep("adaptation.gamma", gammas)
     runs = adaptarm.simulate_batch(scenarios)
     assert len(runs) == len(gammas)
-    for s, r in zip(scenarios, runs):
+    for i, (s, r) in enumerate(zip(scenarios, runs)):
         single = adaptarm.simulate(s)
         assert r.theta_hat.tobytes() == single.theta_hat.tobytes()
-        assert adaptarm.Scenario.from_toml(r.scenario_toml) == adaptarm.Scenario.from_toml(s.to_toml())
+        # a batch run's metadata and scenario text are made when asked for: the same as the
+        # run alone's, and saved and read back as they are
+        assert r.scenario_toml == single.scenario_toml == s.to_toml()
+        assert r.metrics == single.metrics and r.certificate == single.certificate
+        info, alone = dict(r.info), dict(single.info)
+        assert info.pop("lanes") >= 1 and alone.pop("lanes") == 1
+        assert info == alone
+        r.save(tmp_path / f"{i}.npz")
+        back = adaptarm.load_run(tmp_path / f"{i}.npz")
+        assert back.scenario_toml == r.scenario_toml and back.info == r.info and back.metrics == r.metrics
     assert len({r.theta_hat.tobytes() for r in runs}) == len(gammas)
     assert adaptarm.simulate_batch([]) == []
 

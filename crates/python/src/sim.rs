@@ -831,7 +831,11 @@ pub struct Run {
     /// making it for every run of a batch of short Panda runs took a quarter of the batch.
     base_parameters: Option<adaptarm_sim::log::RunBaseParameters>,
     base_parameters_json: OnceLock<Json>,
-    scenario_toml: Option<String>,
+    /// The scenario's TOML text: given, or made from `scenario` on first use (a batch's runs
+    /// keep their scenario and make the text only when it is asked for or saved: for 10,000 short
+    /// runs the texts were about a twentieth of the batch); `Err` holds a failure to make it.
+    scenario_toml: OnceLock<Result<Option<String>, String>>,
+    scenario: Option<Box<CoreScenario>>,
     cache: Mutex<HashMap<String, Py<PyAny>>>,
 }
 
@@ -839,12 +843,50 @@ impl Run {
     pub(crate) fn from_core(mut run: CoreRun, scenario_toml: Option<String>) -> Self {
         let base_parameters = run.info.base_parameters.take();
         let parts = MetaParts { info: run.info, metrics: run.metrics, cooperative_metrics: run.cooperative_metrics, certificate: run.certificate };
-        Run { series: run.log.series, meta: OnceLock::new(), parts: Some(Box::new(parts)), base_parameters, base_parameters_json: OnceLock::new(), scenario_toml, cache: Mutex::new(HashMap::new()) }
+        Run {
+            series: run.log.series,
+            meta: OnceLock::new(),
+            parts: Some(Box::new(parts)),
+            base_parameters,
+            base_parameters_json: OnceLock::new(),
+            scenario_toml: OnceLock::from(Ok(scenario_toml)),
+            scenario: None,
+            cache: Mutex::new(HashMap::new()),
+        }
+    }
+
+    /// [`Run::from_core`] keeping the run's scenario, its TOML text made only when asked for.
+    pub(crate) fn from_core_keeping(run: CoreRun, scenario: CoreScenario) -> Self {
+        let mut r = Run::from_core(run, None);
+        r.scenario_toml = OnceLock::new();
+        r.scenario = Some(Box::new(scenario));
+        r
+    }
+
+    /// The scenario's TOML text (made on the first call for a run that keeps its scenario).
+    fn scenario_text(&self) -> PyResult<Option<&str>> {
+        let text = self.scenario_toml.get_or_init(|| match &self.scenario {
+            Some(s) => catch_unwind(AssertUnwindSafe(|| Some(s.to_toml_string()))).map_err(|p| internal_error("Run.scenario_toml", p).to_string()),
+            None => Ok(None),
+        });
+        match text {
+            Ok(t) => Ok(t.as_deref()),
+            Err(e) => Err(AdaptarmError::new_err(e.clone())),
+        }
     }
 
     /// A run read from a file: its metadata as saved.
     fn from_saved(series: Vec<Series>, meta: Json, scenario_toml: Option<String>) -> Self {
-        Run { series, meta: OnceLock::from(meta), parts: None, base_parameters: None, base_parameters_json: OnceLock::new(), scenario_toml, cache: Mutex::new(HashMap::new()) }
+        Run {
+            series,
+            meta: OnceLock::from(meta),
+            parts: None,
+            base_parameters: None,
+            base_parameters_json: OnceLock::new(),
+            scenario_toml: OnceLock::from(Ok(scenario_toml)),
+            scenario: None,
+            cache: Mutex::new(HashMap::new()),
+        }
     }
 
     /// The run's metadata without `info.base_parameters` where `base_parameters` holds it
@@ -933,7 +975,7 @@ impl Run {
     fn npz_bytes(&self) -> PyResult<Vec<u8>> {
         let mut entries: Vec<(String, Vec<u8>)> = self.series.iter().map(|s| (format!("{}.npy", s.name), npy_f64(&self.shape_of(s), &s.data))).collect();
         entries.push(("metadata.npy".into(), npy_bytes(self.full_meta().to_string().as_bytes())));
-        if let Some(text) = &self.scenario_toml {
+        if let Some(text) = self.scenario_text()? {
             entries.push(("scenario.npy".into(), npy_bytes(text.as_bytes())));
         }
         zip_stored(&entries).map_err(|e| PyValueError::new_err(e.to_string()))
@@ -1222,8 +1264,8 @@ impl Run {
 
     /// The scenario the run came from, as TOML text (None if unknown).
     #[getter]
-    fn scenario_toml(&self) -> Option<String> {
-        self.scenario_toml.clone()
+    fn scenario_toml(&self) -> PyResult<Option<String>> {
+        Ok(self.scenario_text()?.map(str::to_string))
     }
 
     /// Saves the run as NumPy ``.npz`` (one ``.npy`` per array, ``metadata`` with info, metrics and
@@ -1540,11 +1582,10 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
     if errors != "raise" && errors != "return" {
         return Err(to_py_err(py, CoreError::BadOption { name: "errors".into(), value: format!("{errors:?}"), allowed: "\"raise\" or \"return\"".into() }));
     }
-    let mut list: Vec<CoreScenario> = Vec::new();
+    let mut list: Vec<CoreScenario> = Vec::with_capacity(scenarios.len().unwrap_or(0));
     for item in scenarios.try_iter()? {
         list.push(Scenario::from_any(py, &item?)?);
     }
-    let texts: Vec<String> = list.iter().map(|s| guarded("simulate_batch", || s.to_toml_string())).collect::<PyResult<_>>()?;
     // MuJoCo plants are made here, with the GIL held; each run takes its own
     let plants: Vec<Mutex<Option<mujoco_plant::MujocoHandles>>> = list.iter().map(|s| mujoco_plant::prepare(py, s).map(Mutex::new)).collect::<PyResult<_>>()?;
     let total = list.len();
@@ -1556,7 +1597,7 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
     let outcomes: Vec<Made> = py.detach(|| {
         let rx = rx;
         std::thread::scope(|scope| {
-            let (list, plants, texts) = (&list, &plants, &texts);
+            let (list, plants) = (&list, &plants);
             let (done, cancel) = (&done, &cancel);
             scope.spawn(move || {
                 let outside = plants.iter().any(|p| p.lock().map_or(false, |p| p.is_some()));
@@ -1586,15 +1627,15 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
                         }
                     }
                 };
-                // each run's Python-side form (its arrays moved, its info, metrics and
-                // certificate as JSON) made here, over the batch's cores, not one after another
-                // under the GIL (for a batch of short runs that was about half its time)
+                // each run's Python-side form (its arrays moved, its scenario kept) made here,
+                // over the batch's cores, not one after another under the GIL (for a batch of
+                // short runs that was about half its time)
                 use rayon::prelude::*;
                 let made: Vec<Made> = out
                     .into_par_iter()
-                    .zip(texts.par_iter())
-                    .map(|(o, text)| match o {
-                        Some(Ok(Ok(run))) => Some(catch_unwind(AssertUnwindSafe(|| Ok(Run::from_core(run, Some(text.clone())))))),
+                    .zip(list.par_iter())
+                    .map(|(o, s)| match o {
+                        Some(Ok(Ok(run))) => Some(catch_unwind(AssertUnwindSafe(|| Ok(Run::from_core_keeping(run, s.clone()))))),
                         Some(Ok(Err(e))) => Some(Ok(Err(e))),
                         Some(Err(p)) => Some(Err(p)),
                         None => None,
@@ -1641,15 +1682,15 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
     if let Some(e) = interrupted {
         // Ctrl-C or a raising callback: every run that finished (or stopped) goes with the
         // exception, so nothing already computed is lost
-        let _ = e.value(py).setattr("runs", as_returned(py, outcomes, &texts));
+        let _ = e.value(py).setattr("runs", as_returned(py, outcomes, &list));
         return Err(e);
     }
     if outcomes.len() != total {
         return Err(AdaptarmError::new_err("internal error in simulate_batch: the batch thread ended without results"));
     }
     let mut out = Vec::with_capacity(total);
-    for (i, (o, text)) in outcomes.into_iter().zip(&texts).enumerate() {
-        match outcome_object(py, i, o, text)? {
+    for (i, (o, s)) in outcomes.into_iter().zip(&list).enumerate() {
+        match outcome_object(py, i, o, s)? {
             Some((err, true)) if errors == "raise" => return Err(PyErr::from_value(err.into_bound(py))),
             Some((obj, _)) => out.push(obj),
             None => return Err(AdaptarmError::new_err("internal error in simulate_batch: a run was skipped")),
@@ -1661,11 +1702,12 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
 /// Run `i` of a batch as `simulate_batch` hands it out: its `Run`, or its `SimulationError` (with
 /// `index` and the partial run; `true` beside it), or `None` for a run never started; a panic (or
 /// a failed conversion) as the error.
-fn outcome_object(py: Python<'_>, i: usize, o: Made, text: &str) -> PyResult<Option<(Py<PyAny>, bool)>> {
+fn outcome_object(py: Python<'_>, i: usize, o: Made, scenario: &CoreScenario) -> PyResult<Option<(Py<PyAny>, bool)>> {
     match o {
         Some(Ok(Ok(run))) => Ok(Some((Bound::new(py, run)?.into_any().unbind(), false))),
         Some(Ok(Err(e))) => {
-            let err = sim_err(py, e, Some(text));
+            let text = guarded("simulate_batch", || scenario.to_toml_string())?;
+            let err = sim_err(py, e, Some(&text));
             let _ = err.value(py).setattr("index", i);
             Ok(Some((err.value(py).clone().into_any().unbind(), true)))
         }
@@ -1678,12 +1720,12 @@ fn outcome_object(py: Python<'_>, i: usize, o: Made, text: &str) -> PyResult<Opt
 /// stopped the batch: a `Run` for each completed run, its `SimulationError` (with `index` and the
 /// partial run) for each that stopped (a run cancelled mid-way stops as "cancelled"), and `None`
 /// for each that never started.
-fn as_returned(py: Python<'_>, outcomes: Vec<Made>, texts: &[String]) -> Vec<Option<Py<PyAny>>> {
+fn as_returned(py: Python<'_>, outcomes: Vec<Made>, scenarios: &[CoreScenario]) -> Vec<Option<Py<PyAny>>> {
     outcomes
         .into_iter()
-        .zip(texts)
+        .zip(scenarios)
         .enumerate()
-        .map(|(i, (o, text))| match outcome_object(py, i, o, text) {
+        .map(|(i, (o, s))| match outcome_object(py, i, o, s) {
             Ok(x) => x.map(|(obj, _)| obj),
             // a panicked run: its error in its place
             Err(e) => Some(e.value(py).clone().into_any().unbind()),
