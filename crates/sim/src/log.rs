@@ -27,6 +27,9 @@
 //! The monitor arrays exist when the true parameters are known in the controller's
 //! parameterisation (and `lyapunov` when the adaptation gain is known).
 
+use std::cell::RefCell;
+use std::sync::Arc;
+
 use adaptarm_dynamics::base_parameters::BaseParameters;
 use serde::Serialize;
 
@@ -288,22 +291,59 @@ pub enum RunStatus {
 
 /// The base-parameter set of a run's controller model, as [`BaseParameters`] (the map row by
 /// row): how its parameters (`theta_hat`, `theta_true`) are made from the arm's standard ones.
+///
+/// The columns, map and names are the arm's, the same for every run of one robot, and shared
+/// between the runs made on one thread (`Arc`s, see [`RunBaseParameters::from`]); `values` is
+/// the run's own.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct RunBaseParameters {
     /// Indices of the standard parameters kept as base columns, ascending.
-    pub independent: Vec<usize>,
+    pub independent: Arc<Vec<usize>>,
     /// The `r x p` map, `r` rows of `p`: `theta_b = map theta`.
-    pub map: Vec<Vec<f64>>,
+    pub map: Arc<Vec<Vec<f64>>>,
     /// The controller model's base parameters, `map theta_model` (the default `theta_hat(0)`).
     pub values: Vec<f64>,
     /// Each base parameter as a combination of standard parameter names.
-    pub names: Vec<String>,
+    pub names: Arc<Vec<String>>,
+}
+
+/// The columns, map (row by row) and names of a base-parameter set.
+type SharedSet = (Arc<Vec<usize>>, Arc<Vec<Vec<f64>>>, Arc<Vec<String>>);
+
+thread_local! {
+    /// The last base-parameter set made into a [`RunBaseParameters`] on this thread: a batch's
+    /// runs of one robot share it instead of each making its own (for the Panda 43 rows of 70
+    /// values and 43 names a run: in a batch of 2,000 short Panda runs from Python, making
+    /// them and the fresh memory they took were about a fifteenth of the batch).
+    static LAST_SET: RefCell<Option<SharedSet>> = const { RefCell::new(None) };
+}
+
+/// Whether `set` holds exactly (bit for bit) `b`'s columns, map and names.
+fn same_set(set: &SharedSet, b: &BaseParameters) -> bool {
+    let (independent, map, names) = set;
+    **independent == b.independent
+        && **names == b.names
+        && map.len() == b.map.nrows()
+        && map.iter().enumerate().all(|(i, row)| row.len() == b.map.ncols() && row.iter().enumerate().all(|(j, x)| x.to_bits() == b.map[(i, j)].to_bits()))
 }
 
 impl From<&BaseParameters> for RunBaseParameters {
+    /// The run's copy of `b`: its columns, map and names those of the last set made on this
+    /// thread where they are the same (bit for bit), else made and kept for the next run.
     fn from(b: &BaseParameters) -> Self {
-        let map = (0..b.map.nrows()).map(|i| b.map.row(i).iter().copied().collect()).collect();
-        RunBaseParameters { independent: b.independent.clone(), map, values: b.values.clone(), names: b.names.clone() }
+        let (independent, map, names) = LAST_SET.with(|last| {
+            let mut last = last.borrow_mut();
+            match last.as_ref() {
+                Some(set) if same_set(set, b) => set.clone(),
+                _ => {
+                    let rows = (0..b.map.nrows()).map(|i| b.map.row(i).iter().copied().collect()).collect();
+                    let set: SharedSet = (Arc::new(b.independent.clone()), Arc::new(rows), Arc::new(b.names.clone()));
+                    *last = Some(set.clone());
+                    set
+                }
+            }
+        });
+        RunBaseParameters { independent, map, values: b.values.clone(), names }
     }
 }
 
@@ -397,4 +437,35 @@ pub struct Run {
     pub cooperative_metrics: Option<crate::metrics::CooperativeMetrics>,
     /// The passivity and Lyapunov certificate, when computed.
     pub certificate: Option<crate::passivity::Certificate>,
+}
+
+#[cfg(test)]
+mod run_base_parameters_tests {
+    use super::*;
+    use nalgebra::DMatrix;
+
+    fn set(x: f64, values: [f64; 2]) -> BaseParameters {
+        BaseParameters { independent: vec![0, 2], map: DMatrix::from_row_slice(2, 3, &[1.0, 0.0, x, 0.0, 0.0, 1.0]), values: values.to_vec(), names: vec!["a + x c".into(), "c".into()] }
+    }
+
+    #[test]
+    fn runs_of_one_set_share_its_map_and_names_and_keep_their_own_values() {
+        let first = RunBaseParameters::from(&set(0.5, [1.0, 2.0]));
+        let second = RunBaseParameters::from(&set(0.5, [3.0, 4.0]));
+        assert!(Arc::ptr_eq(&first.map, &second.map) && Arc::ptr_eq(&first.names, &second.names) && Arc::ptr_eq(&first.independent, &second.independent));
+        assert_eq!((first.values.as_slice(), second.values.as_slice()), ([1.0, 2.0].as_slice(), [3.0, 4.0].as_slice()));
+        assert_eq!(*second.map, vec![vec![1.0, 0.0, 0.5], vec![0.0, 0.0, 1.0]]);
+        // another map is its own set, a zero of the other sign too (bit for bit)
+        let other = RunBaseParameters::from(&set(-0.5, [1.0, 2.0]));
+        assert!(!Arc::ptr_eq(&first.map, &other.map));
+        assert_eq!(other.map[0][2], -0.5);
+        let zero = RunBaseParameters::from(&set(0.0, [1.0, 2.0]));
+        let minus_zero = RunBaseParameters::from(&set(-0.0, [1.0, 2.0]));
+        assert!(zero.map[0][2].is_sign_positive() && minus_zero.map[0][2].is_sign_negative());
+        // as JSON, a shared set is written out in full
+        let json = serde_json::to_value(&second).unwrap();
+        assert_eq!(json["map"][0][2], 0.5);
+        assert_eq!(json["names"][1], "c");
+        assert_eq!(json["values"][0], 3.0);
+    }
 }

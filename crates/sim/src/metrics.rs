@@ -272,7 +272,7 @@ pub fn compute_metrics(run: &Run, options: MetricsOptions) -> Result<Metrics, Si
                 Some(base) if base.map.iter().all(|row| row.len() == theta.len()) => {
                     // B (theta^ - theta) and B theta, one base row at a time
                     let (mut err2, mut scale2) = (0.0, 0.0);
-                    for row in &base.map {
+                    for row in base.map.iter() {
                         let (mut e, mut b) = (0.0, 0.0);
                         for ((w, a), x) in row.iter().zip(last.iter()).zip(theta) {
                             e += w * (a - x);

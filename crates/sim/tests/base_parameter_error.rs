@@ -60,8 +60,8 @@ fn a_standard_parameter_run_reports_its_error_in_the_identifiable_combinations()
     // the set is the arm's, computed here on its own from the file
     let arm = model_from_urdf_file(&urdf).unwrap();
     let b = base_parameters(&arm, DEFAULT_TOL).unwrap();
-    assert_eq!(ident.independent, b.independent);
-    assert_eq!(ident.names, b.names);
+    assert_eq!(*ident.independent, b.independent);
+    assert_eq!(*ident.names, b.names);
     // |B (theta^ - theta)| by hand
     let theta = run.info.theta_true_final.as_ref().unwrap();
     let last = run.log.get("theta_hat").unwrap().last().unwrap();
