@@ -84,13 +84,13 @@ fn regressor_avx512(model: &Model, map: &[usize], c: &mut Case<Lanes<8>>) {
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 fn aba_avx2(model: &Model, c: &mut Case<Lanes<4>>) -> <Lanes<4> as Real>::Mask {
     aba_case(model, c)
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 fn regressor_avx2(model: &Model, map: &[usize], c: &mut Case<Lanes<4>>) {
     regressor_case(model, map, c)
 }
@@ -188,7 +188,7 @@ fn step_avx512(model: &Model, map: &[usize], st: &mut Step<Lanes<8>>) {
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 fn step_avx2(model: &Model, map: &[usize], st: &mut Step<Lanes<4>>) {
     control_step(model, map, st)
 }

@@ -109,6 +109,12 @@ pub trait Real:
     /// `|x|`.
     fn abs(self) -> Self;
 
+    /// `self * a + b`: for `f64` the product rounded, then the sum (the bits of the algorithms
+    /// on `f64`: aba.rs, regressor.rs); in [`Lanes`] fused, rounded once (one instruction where
+    /// the kernel is compiled with FMA), so a lane is within an ulp or so of the `f64` instance
+    /// per operation, not its bits.
+    fn mul_add(self, a: Self, b: Self) -> Self;
+
     /// `self < o`, lane by lane (false with a NaN).
     fn lt(self, o: Self) -> Self::Mask;
 
@@ -388,6 +394,10 @@ impl Real for f64 {
         f64::max(self, o)
     }
     #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        self * a + b
+    }
+    #[inline(always)]
     fn sign(self) -> Self {
         if self > 0.0 {
             1.0
@@ -635,6 +645,14 @@ where
     #[inline(always)]
     fn eq_mask(self, o: Self) -> LaneMask<N> {
         self.cmp(o, |a, b| a == b)
+    }
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        let mut out = [0.0; N];
+        for i in 0..N {
+            out[i] = self.0[i].mul_add(a.0[i], b.0[i]);
+        }
+        Lanes::new(out)
     }
     #[inline(always)]
     fn is_finite(self) -> LaneMask<N> {

@@ -61,14 +61,15 @@ impl<R: Real> V3<R> {
     /// `self . o = (a_0 b_0 + a_1 b_1) + a_2 b_2`.
     #[inline(always)]
     pub fn dot(&self, o: &V3<R>) -> R {
-        self.0[0] * o.0[0] + self.0[1] * o.0[1] + self.0[2] * o.0[2]
+        // (a0 b0 + a1 b1) + a2 b2, fused in lanes (Real::mul_add)
+        self.0[2].mul_add(o.0[2], self.0[1].mul_add(o.0[1], self.0[0] * o.0[0]))
     }
 
     /// `self x o` (nalgebra's `cross`).
     #[inline(always)]
     pub fn cross(&self, o: &V3<R>) -> V3<R> {
         let (a, b) = (&self.0, &o.0);
-        V3([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+        V3([a[1].mul_add(b[2], -(a[2] * b[1])), a[2].mul_add(b[0], -(a[0] * b[2])), a[0].mul_add(b[1], -(a[1] * b[0]))])
     }
 
     /// `self * k`, entry by entry.
@@ -162,13 +163,13 @@ impl<R: Real> M3<R> {
     /// `M v`: `(M_i0 v_0 + M_i1 v_1) + M_i2 v_2`.
     #[inline(always)]
     pub fn mul_v(&self, v: &V3<R>) -> V3<R> {
-        v3(|i| self.0[i][0] * v.0[0] + self.0[i][1] * v.0[1] + self.0[i][2] * v.0[2])
+        v3(|i| self.0[i][2].mul_add(v.0[2], self.0[i][1].mul_add(v.0[1], self.0[i][0] * v.0[0])))
     }
 
     /// `M^T v`: `(M_0i v_0 + M_1i v_1) + M_2i v_2`.
     #[inline(always)]
     pub fn tr_mul(&self, v: &V3<R>) -> V3<R> {
-        v3(|i| self.0[0][i] * v.0[0] + self.0[1][i] * v.0[1] + self.0[2][i] * v.0[2])
+        v3(|i| self.0[2][i].mul_add(v.0[2], self.0[1][i].mul_add(v.0[1], self.0[0][i] * v.0[0])))
     }
 
     /// `A B`: `(A_i0 B_0j + A_i1 B_1j) + A_i2 B_2j`.
@@ -176,7 +177,7 @@ impl<R: Real> M3<R> {
     pub fn mul_m(&self, b: &M3<R>) -> M3<R> {
         let a = &self.0;
         let b = &b.0;
-        m3(|i, j| a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j])
+        m3(|i, j| a[i][2].mul_add(b[2][j], a[i][1].mul_add(b[1][j], a[i][0] * b[0][j])))
     }
 
     /// `M^T`.
@@ -189,6 +190,13 @@ impl<R: Real> M3<R> {
     #[inline(always)]
     pub fn sub_m(&self, b: &M3<R>) -> M3<R> {
         m3(|i, j| self.0[i][j] - b.0[i][j])
+    }
+
+    /// `A - u v^T`: `A_ij - u_i v_j`, fused in lanes (as `-u_i v_j + A_ij`: the same bits as
+    /// `A.sub_m(&u.outer(v))` on `f64`).
+    #[inline(always)]
+    pub fn sub_outer_m(&self, u: &V3<R>, v: &V3<R>) -> M3<R> {
+        m3(|i, j| (-u.0[i]).mul_add(v.0[j], self.0[i][j]))
     }
 
     /// `A += B`.
@@ -429,7 +437,7 @@ impl<R: Real> SpatialInertia<R> {
         let mut i_a = M3::<R>::zeros();
         for a in 0..3 {
             for b in a..3 {
-                let v = e.0[0][a] * ie.0[0][b] + e.0[1][a] * ie.0[1][b] + e.0[2][a] * ie.0[2][b];
+                let v = e.0[2][a].mul_add(ie.0[2][b], e.0[1][a].mul_add(ie.0[1][b], e.0[0][a] * ie.0[0][b]));
                 i_a.0[a][b] = v;
                 i_a.0[b][a] = v;
             }
@@ -488,9 +496,9 @@ impl<R: Real> ArticulatedInertia<R> {
     pub fn sub_outer(&self, u: &Force<R>, k: R) -> ArticulatedInertia<R> {
         let ku = u.scale(k);
         ArticulatedInertia {
-            ang: self.ang.sub_m(&u.ang.outer(&ku.ang)),
-            coupling: self.coupling.sub_m(&u.ang.outer(&ku.lin)),
-            lin: self.lin.sub_m(&u.lin.outer(&ku.lin)),
+            ang: self.ang.sub_outer_m(&u.ang, &ku.ang),
+            coupling: self.coupling.sub_outer_m(&u.ang, &ku.lin),
+            lin: self.lin.sub_outer_m(&u.lin, &ku.lin),
         }
     }
 }

@@ -5,7 +5,8 @@
 //! the same order, but `Real::sin_cos` is real.rs's vectorisable `sin_cos`, within 1 ulp of the
 //! libm the `f64` algorithms call; with no joint angle in play, the projection, bit for bit), and
 //! every lane of `Lanes<8>` and `Lanes<4>` against the `f64` instance on that lane's own state and
-//! body numbers, bit for bit. On the Panda (fingers locked, and with
+//! body numbers to 1e-12 (the lanes fuse the spatial algebra's multiply-adds, `Real::mul_add`;
+//! the projection, with none, bit for bit). On the Panda (fingers locked, and with
 //! them), UR5 and Baxter of example-robot-data where installed, a hand-written branched URDF and
 //! random trees, each with and without rotor inertia and friction.
 
@@ -112,7 +113,8 @@ fn aba_real_on_f64_is_aba_to_1e_12() {
 }
 
 /// Lane `k` of `aba_real` on `Lanes<W>` is the `f64` instance of `aba_real` on arm `k` (its own
-/// inertias and friction) at state `k`, bit for bit.
+/// inertias and friction) at state `k`, to 1e-12 (the lanes fuse the spatial algebra's
+/// multiply-adds, `Real::mul_add`; the `f64` instance rounds each product).
 fn lanes_aba_is_f64_aba<const W: usize>()
 where
     adaptarm_dynamics::Width<W>: adaptarm_dynamics::LaneWidth,
@@ -140,7 +142,7 @@ where
             for (k, arm) in arms.iter().enumerate() {
                 aba_real(arm, &BodyParameters::<f64>::splat(arm), &mut ws, &states[k][0], &states[k][1], &states[k][2], &mut want).unwrap();
                 let got: Vec<f64> = qdd.iter().map(|x| x.lane(k)).collect();
-                assert_same(&format!("{name}, lane {k} of {W}"), "qdd", &got, &want);
+                assert_close(&format!("{name}, lane {k} of {W}"), "qdd", &got, &want);
             }
         }
     }
@@ -180,7 +182,7 @@ fn a_singular_lane_is_reported_and_alone() {
     let singular = aba_real(&model, &params, &mut rws, &splat(&q), &splat(&qd), &splat(&tau), &mut qdd).unwrap();
     assert_eq!(singular.0, [false, false, true, false]);
     for k in [0, 1, 3] {
-        assert_same("lane-mate", "qdd", &qdd.iter().map(|x| x.lane(k)).collect::<Vec<_>>(), &want);
+        assert_close("lane-mate", "qdd", &qdd.iter().map(|x| x.lane(k)).collect::<Vec<_>>(), &want);
     }
     // the f64 instance says the same of the empty arm alone
     let mut rws1 = RealWorkspace::<f64>::new(&model);
@@ -238,8 +240,8 @@ fn slotine_li_real_on_f64_is_the_regressor_to_1e_12() {
     }
 }
 
-/// Lane `k` of the regressor (full and base form) and of the projection on `Lanes<8>` is the
-/// `f64` instance at lane `k`'s numbers, bit for bit.
+/// Lane `k` of the regressor (full and base form) on `Lanes<8>` is the `f64` instance at lane
+/// `k`'s numbers to 1e-12 (fused multiply-adds, as for the ABA), the projection bit for bit.
 #[test]
 fn slotine_li_real_in_lanes_is_f64_of_each_lane() {
     const W: usize = 8;
@@ -271,8 +273,8 @@ fn slotine_li_real_in_lanes_is_f64_of_each_lane() {
                 project_real(&arm.base, &thetas[k], &mut want_t).unwrap();
                 let lane = |v: &[Lanes<W>]| v.iter().map(|x| x.lane(k)).collect::<Vec<_>>();
                 let tag = format!("{name}, lane {k}");
-                assert_same(&tag, "Y", &lane(&y), &want);
-                assert_same(&tag, "Y_b", &lane(&y_b), &want_b);
+                assert_close(&tag, "Y", &lane(&y), &want);
+                assert_close(&tag, "Y_b", &lane(&y_b), &want_b);
                 assert_same(&tag, "theta_b", &lane(&theta_b), &want_t);
             }
         }

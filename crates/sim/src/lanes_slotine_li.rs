@@ -34,11 +34,17 @@
 //! (q, q') over [t_k, t_{k+1}]: RK4 substeps of the ABA (aba_real.rs) with tau_k held
 //! ```
 //!
-//! The regressor and the ABA over [`adaptarm_dynamics::Real`] give the `f64` engine's bits; the
-//! one function that differs is `sin`/`cos` of the joint angles ([`adaptarm_dynamics::real::sin_cos`],
-//! within 1 ulp of the libm's), so a lane run agrees with [`crate::run_in_engine`]'s run to
-//! 1e-12 (relative to `max(1, |x|)`) in every logged array, not bit for bit (crates/sim/tests/
-//! lanes_slotine_li.rs).
+//! The regressor and the ABA over [`adaptarm_dynamics::Real`] take the `f64` engine's operations
+//! in its order but for two things: `sin`/`cos` of the joint angles
+//! ([`adaptarm_dynamics::real::sin_cos`], within 1 ulp of the libm's), and the multiply-adds of
+//! the spatial algebra, the torque sum and the law's `Phi^T s`, fused in lanes
+//! (`Real::mul_add`: one rounding instead of two; the AVX2 kernels are compiled with FMA; about
+//! 15 % less time in the ABA, 6 % in the regressor, 3-4 % in a whole Panda batch, measured side
+//! by side in the twelfth session). So a lane run agrees with [`crate::run_in_engine`]'s run to
+//! 1e-12 (relative to `max(1, |x|)`) in every logged array, not bit for bit
+//! (crates/sim/tests/lanes_slotine_li.rs). A run that blows up (an RK4 step it cannot integrate)
+//! stops as alone, at the same step with the same rows; once its angles pass 1e12 rad their
+//! sines are functions of their last bits, and from there the two explosions differ in value.
 //!
 //! A run whose step could fail or stop it (a non-finite input of the controller's regressor or of
 //! the ABA, a singular inertia, a non-finite or diverging state or estimate) is handed back to the
@@ -306,7 +312,8 @@ fn step<R: StepKernel>(st: &mut State<R>, sh: &Shared, r: &Ref, times: &StepTime
     for i in 0..n {
         let mut sum = -st.k_d[i] * st.s[i];
         for j in 0..p {
-            sum += st.y[j * n + i] * st.theta[j];
+            // (fused in lanes, as the spatial algebra: Real::mul_add)
+            sum = st.y[j * n + i].mul_add(st.theta[j], sum);
         }
         st.tau[i] = sum;
         check_finite(&mut chk, sum);
@@ -316,7 +323,7 @@ fn step<R: StepKernel>(st: &mut State<R>, sh: &Shared, r: &Ref, times: &StepTime
     for j in 0..p {
         let mut dot = sum0;
         for i in 0..n {
-            dot += st.y[j * n + i] * st.s[i];
+            dot = st.y[j * n + i].mul_add(st.s[i], dot);
         }
         st.dtheta[j] = -st.gamma[j] * dot;
     }
@@ -412,7 +419,7 @@ fn regressor_into<R: Real>(model: &Model, ws: &mut RealWorkspace<R>, q: &[R], qd
 /// [`StepKernel::aba_fn`]), and the [`StepKernel`] that calls them where the CPU has it (else the
 /// same code compiled for the baseline: `run_batch_with` does not ask for a width the CPU lacks).
 macro_rules! simd_kernels {
-    ($lanes:ty, $feature:tt, $step:ident, $aba:ident, $regressor:ident) => {
+    ($lanes:ty, $feature:tt, $detected:expr, $step:ident, $aba:ident, $regressor:ident) => {
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = $feature)]
         fn $step(st: &mut State<$lanes>, sh: &Shared, r: &Ref, times: &StepTimes) -> <$lanes as Real>::Mask {
@@ -438,7 +445,7 @@ macro_rules! simd_kernels {
             fn step_fn(st: &mut State<Self>, sh: &Shared, r: &Ref, times: &StepTimes) -> Self::Mask {
                 #[cfg(target_arch = "x86_64")]
                 {
-                    if std::is_x86_feature_detected!($feature) {
+                    if $detected {
                         // SAFETY: the CPU has the instruction set (checked just above)
                         return unsafe { $step(st, sh, r, times) };
                     }
@@ -451,7 +458,7 @@ macro_rules! simd_kernels {
                 #[cfg(target_arch = "x86_64")]
                 {
                     // (one cached feature test per ABA, next to the ABA's microsecond)
-                    if std::is_x86_feature_detected!($feature) {
+                    if $detected {
                         // SAFETY: the CPU has the instruction set (checked just above)
                         return unsafe { $aba(model, body, ws, q, qd, tau, qdd) };
                     }
@@ -463,7 +470,7 @@ macro_rules! simd_kernels {
             fn regressor_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&[usize]>, y: &mut [Self]) {
                 #[cfg(target_arch = "x86_64")]
                 {
-                    if std::is_x86_feature_detected!($feature) {
+                    if $detected {
                         // SAFETY: the CPU has the instruction set (checked just above)
                         return unsafe { $regressor(model, ws, q, qd, qd_r, qdd_r, columns, y) };
                     }
@@ -474,8 +481,9 @@ macro_rules! simd_kernels {
     };
 }
 
-simd_kernels!(Lanes<8>, "avx512f", step_avx512, aba_avx512, regressor_avx512);
-simd_kernels!(Lanes<4>, "avx2", step_avx2, aba_avx2, regressor_avx2);
+simd_kernels!(Lanes<8>, "avx512f", std::is_x86_feature_detected!("avx512f"), step_avx512, aba_avx512, regressor_avx512);
+// with FMA: the spatial algebra's multiply-adds are fused in lanes (`Real::mul_add`)
+simd_kernels!(Lanes<4>, "avx2,fma", std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma"), step_avx2, aba_avx2, regressor_avx2);
 
 #[inline(never)]
 fn aba_scalar(model: &Model, body: &BodyParameters<f64>, ws: &mut RealWorkspace<f64>, q: &[f64], qd: &[f64], tau: &[f64], qdd: &mut [f64]) -> bool {

@@ -106,8 +106,13 @@ fn assert_explosion_as_in_engine(lane: &Result<Run, SimError>, engine: &Result<R
     let (q, qd) = (rb.log.get("q").unwrap(), rb.log.get("qd").unwrap());
     let calm = (0..q.rows()).take_while(|&k| q.row(k).iter().chain(qd.row(k)).all(|x| x.abs() < 10.0)).count();
     assert!(calm >= 1, "{what}: {calm} calm rows");
+    // past 1e12 rad an angle's last bit is 1e-4 rad or more, and its sine is a function of that
+    // bit: the lanes' fused multiply-adds round differently from the engine's separate products,
+    // so from that row on the two explosions differ in value (not in their stop or rows)
+    let meaningful = (0..q.rows()).take_while(|&k| q.row(k).iter().all(|x| x.abs() < 1e12)).count();
+    assert!(meaningful > calm, "{what}: {meaningful} rows with meaningful angles, {calm} calm");
     for (sa, sb) in ra.log.series.iter().zip(&rb.log.series) {
-        for k in 0..q.rows() {
+        for k in 0..meaningful {
             let tol = if k < calm { 1e-12 } else { 1e-6 };
             for (x, y) in sa.row(k).iter().zip(sb.row(k)) {
                 assert!((x - y).abs() <= tol * y.abs().max(1.0) || x.to_bits() == y.to_bits(), "{what}: {}[row {k}] is {x:e} in lanes, {y:e} in the engine", sa.name);
