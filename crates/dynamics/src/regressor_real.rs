@@ -22,8 +22,9 @@
 //! instance of [`slotine_li_real`] gives the bits of `Dynamics::regressor` of a `Model` (and with
 //! [`base_column_map`] those of a `BaseParameterArm` over it); [`project_real`] adds the products
 //! in the order of nalgebra's `DMatrix * DVector` (column by column), the bits of
-//! `BaseParameters::project`. Each lane of a [`crate::Lanes`] instance gives the bits of the `f64`
-//! instance. crates/dynamics/tests/real_algorithms.rs checks all three.
+//! `BaseParameters::project`. Each lane of a [`crate::Lanes`] instance gives the `f64` instance's
+//! regressor to within a rounding per multiply-add (fused in lanes, [`crate::Real::mul_add`]) and
+//! its projection bit for bit. crates/dynamics/tests/real_algorithms.rs checks all three.
 //!
 //! # References
 //!
@@ -161,6 +162,44 @@ pub fn slotine_li_real<R: Real>(
         check_len("columns", map, p)?;
     }
     check_len("y", y, n * width(p, columns))?;
+    y.fill(R::zero());
+    slotine_li_real_into(model, ws, q, qd, qd_r, qdd_r, columns, y);
+    Ok(())
+}
+
+/// [`slotine_li_real`] writing only the entries of `y` that can be nonzero (body `i`'s columns in
+/// the rows of its ancestors, and the per-joint columns' diagonals), the others left as they are:
+/// for a `y` that is zero there (made zero, or written before by this function or
+/// [`slotine_li_real`] for the same `model` and `columns`, which write the same entries every
+/// call) the result of [`slotine_li_real`], without zeroing all of `y` each call (for the Panda
+/// in base form 301 numbers, about 1.3 % of a batch of lane runs).
+///
+/// # Errors
+///
+/// As [`slotine_li_real`].
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn slotine_li_real_over<R: Real>(
+    model: &Model,
+    ws: &mut RealWorkspace<R>,
+    q: &[R],
+    qd: &[R],
+    qd_r: &[R],
+    qdd_r: &[R],
+    columns: Option<&[usize]>,
+    y: &mut [R],
+) -> Result<(), DynamicsError> {
+    let n = model.dof();
+    let p = model.num_parameters();
+    check_len("q", q, n)?;
+    check_len("qd", qd, n)?;
+    check_len("qd_r", qd_r, n)?;
+    check_len("qdd_r", qdd_r, n)?;
+    check_len("workspace", &ws.x_world, n)?;
+    if let Some(map) = columns {
+        check_len("columns", map, p)?;
+    }
+    check_len("y", y, n * width(p, columns))?;
     slotine_li_real_into(model, ws, q, qd, qd_r, qdd_r, columns, y);
     Ok(())
 }
@@ -213,8 +252,8 @@ pub(crate) fn slotine_li_real_into<R: Real>(
     for (j, joint) in model.joints.iter().enumerate() {
         ws.proj[j] = ws.x_world[j].inv_apply_motion(&motion_subspace(joint));
     }
-    y.fill(R::zero());
-    // y[j, 10 i + c] = P_j . A_i[c] for every ancestor j of every body i
+    // y[j, 10 i + c] = P_j . A_i[c] for every ancestor j of every body i (the other entries
+    // are zero: made so by the callers)
     for i in 0..n {
         let block = &ws.blocks[i];
         for &j in model.ancestors_of(i) {

@@ -66,7 +66,7 @@
 use std::sync::Mutex;
 
 use adaptarm_control::GainMatrix;
-use adaptarm_dynamics::{aba_real, base_column_map, slotine_li_real, BodyParameters, Dynamics, Lanes, Model, Real, RealWorkspace};
+use adaptarm_dynamics::{aba_real, base_column_map, slotine_li_real_over, BodyParameters, Dynamics, Lanes, Model, Real, RealWorkspace};
 use nalgebra::DMatrix;
 
 use crate::closed_loop::{HostedRun, Integrator};
@@ -395,7 +395,7 @@ trait StepKernel: Real {
     /// is none).
     #[allow(clippy::too_many_arguments)]
     fn aba_fn(model: &Model, body: &BodyParameters<Self>, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], tau: &[Self], qdd: &mut [Self]) -> Self::Mask;
-    /// [`slotine_li_real`] into `y`, compiled and called as [`StepKernel::aba_fn`] (its shapes
+    /// [`slotine_li_real_over`] into `y`, compiled and called as [`StepKernel::aba_fn`] (its shapes
     /// were checked when the group was made).
     #[allow(clippy::too_many_arguments)]
     fn regressor_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&[usize]>, y: &mut [Self]);
@@ -407,11 +407,13 @@ fn aba_or_all<R: Real>(model: &Model, body: &BodyParameters<R>, ws: &mut RealWor
     aba_real(model, body, ws, q, qd, tau, qdd).unwrap_or_else(|_| R::mask_from_fn(|_| true))
 }
 
-/// [`slotine_li_real`] into `y` (a shape error cannot happen: see [`StepKernel::regressor_fn`]).
+/// [`slotine_li_real_over`] into `y` (a shape error cannot happen: see [`StepKernel::regressor_fn`]).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn regressor_into<R: Real>(model: &Model, ws: &mut RealWorkspace<R>, q: &[R], qd: &[R], qd_r: &[R], qdd_r: &[R], columns: Option<&[usize]>, y: &mut [R]) {
-    let _ = slotine_li_real(model, ws, q, qd, qd_r, qdd_r, columns, y);
+    // `y` is the group's `State::y`, made zero and written only here, always at the same entries:
+    // its structural zeros stay zero, so it is not zeroed again each step
+    let _ = slotine_li_real_over(model, ws, q, qd, qd_r, qdd_r, columns, y);
 }
 
 /// The kernels of one SIMD lane width `$lanes` for the instruction set `$feature`: the step, its
