@@ -213,10 +213,10 @@ fn bench(c: &mut Criterion) {
     g.bench_function("real_f64", |b| b.iter(|| black_box(aba_case(&model, black_box(&mut one)))));
     #[cfg(target_arch = "x86_64")]
     {
-        if std::is_x86_feature_detected!("avx2") {
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
             let mut c4 = Case::<Lanes<4>>::new(&model, r);
             g.throughput(Throughput::Elements(4));
-            // SAFETY: the CPU has AVX2 (checked above)
+            // SAFETY: the CPU has AVX2 and FMA (checked above)
             g.bench_function("lanes4_avx2", |b| b.iter(|| black_box(unsafe { aba_avx2(&model, black_box(&mut c4)) })));
         }
         if std::is_x86_feature_detected!("avx512f") {
@@ -239,10 +239,10 @@ fn bench(c: &mut Criterion) {
     g.bench_function("real_f64", |b| b.iter(|| regressor_case(&model, &map, black_box(&mut one))));
     #[cfg(target_arch = "x86_64")]
     {
-        if std::is_x86_feature_detected!("avx2") {
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
             let mut c4 = Case::<Lanes<4>>::new(&model, r);
             g.throughput(Throughput::Elements(4));
-            // SAFETY: the CPU has AVX2 (checked above)
+            // SAFETY: the CPU has AVX2 and FMA (checked above)
             g.bench_function("lanes4_avx2", |b| b.iter(|| unsafe { regressor_avx2(&model, &map, black_box(&mut c4)) }));
         }
         if std::is_x86_feature_detected!("avx512f") {
@@ -261,10 +261,10 @@ fn bench(c: &mut Criterion) {
     g.bench_function("real_f64", |b| b.iter(|| control_step(&model, &map, black_box(&mut s1))));
     #[cfg(target_arch = "x86_64")]
     {
-        if std::is_x86_feature_detected!("avx2") {
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
             let mut s4 = Step::<Lanes<4>>::new(&model, &arm);
             g.throughput(Throughput::Elements(4));
-            // SAFETY: the CPU has AVX2 (checked above)
+            // SAFETY: the CPU has AVX2 and FMA (checked above)
             g.bench_function("lanes4_avx2", |b| b.iter(|| unsafe { step_avx2(&model, &map, black_box(&mut s4)) }));
         }
         if std::is_x86_feature_detected!("avx512f") {

@@ -19,15 +19,17 @@
 //!
 //! The operations and their order are those of aba.rs, so [`aba_real`] on `f64` gives the bits of
 //! `Dynamics::forward_dynamics` of a `Model` (crates/dynamics/tests/real_algorithms.rs checks it on
-//! the Panda, UR5, Baxter and random trees), and each lane of a [`crate::Lanes`] instance the bits
-//! of the `f64` instance for that lane's inputs. The one difference is the singular case: aba.rs
+//! the Panda, UR5, Baxter and random trees), and each lane of a [`crate::Lanes`] instance that
+//! instance for that lane's inputs to within a rounding per multiply-add (the spatial algebra's
+//! are fused in lanes, [`crate::Real::mul_add`]; to 1e-12 in the tests). The one difference is the singular case: aba.rs
 //! returns at the first `D_i <= 0` (from the leaves), the lanes cannot, so [`aba_real`] finishes
 //! every lane and returns a mask of the lanes that had one (their `q''` is then no result).
 //!
 //! # References
 //!
 //! Featherstone 2008, *Rigid Body Dynamics Algorithms*, ch. 7.3, table 7.1; Pinocchio's
-//! `abaWorldConvention`; IEEE 754-2019, section 5.4 (why the lanes give the scalar bits).
+//! `abaWorldConvention`; IEEE 754-2019, sections 5.4 and 5.4.1 (correctly rounded operations,
+//! and the fused multiply-add).
 
 use crate::error::DynamicsError;
 use crate::model::{AxisKind, Joint, JointKind, Model};
@@ -43,7 +45,7 @@ fn world_subspace<R: Real>(joint: &Joint, x_world: &Transform<R>) -> Motion<R> {
         AxisKind::X => x_world.rot.row(0),
         AxisKind::Y => x_world.rot.row(1),
         AxisKind::Z => x_world.rot.row(2),
-        AxisKind::General => x_world.rot.tr_mul(&splat3::<R>(&joint.axis)),
+        AxisKind::General => x_world.rot.tr_mul_inlined(&splat3::<R>(&joint.axis)),
     };
     match joint.kind {
         JointKind::Revolute => Motion::new(axis, x_world.trans.cross(&axis)),

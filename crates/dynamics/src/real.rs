@@ -16,7 +16,12 @@
 //! from the same inputs, provided the operations are the same and in the same order (the generic
 //! code fixes both) and none is contracted into a fused multiply-add (Rust never contracts). A
 //! fused multiply-add written as one (the KCO89 lane kernel's, `adaptarm-sim`'s lanes.rs) is
-//! correctly rounded too, so it also gives the same bits for `f64` and in lanes. Functions the hardware does not provide correctly rounded are either
+//! correctly rounded too, so it also gives the same bits for `f64` and in lanes. The exception is
+//! [`Real::mul_add`]: on `f64` it rounds the product and then the sum (the bits of this crate's
+//! `f64` algorithms), in [`Lanes`] it is fused (one rounding), so code that uses it (the spatial
+//! algebra of spatial_real.rs, hence the ABA and the regressor over [`Real`]) gives in a lane
+//! what the `f64` instance gives to within a rounding per multiply-add, not its bits.
+//! Functions the hardware does not provide correctly rounded are either
 //! taken lane by lane from the scalar libm (`tanh`), so they give the libm's bits, or computed by
 //! this module in the basic operations above with the same code for `f64` and for lanes
 //! (`sin_cos`), so that a lane gives the bits of the `f64` instance.
@@ -35,7 +40,8 @@
 //! nearest to multiples of `pi/4` up to the limit, where the reduction cancels and the quadrant
 //! changes), the libm's own bits beyond it and for non-finite arguments (those lanes take the
 //! scalar libm after the vector path), and the libm's bits for `0`, `-0`, subnormals and other
-//! `|x| < 2^-27`. So a code written over [`Real`] gives the same bits on `f64` and in lanes, and
+//! `|x| < 2^-27`. So a code written over [`Real`] without `mul_add` gives the same bits on `f64`
+//! and in lanes, and
 //! differs from the same code with the libm's `sin`/`cos` by what one ulp of an angle's sine
 //! grows to (the KCO89 loop: below 1e-12 relative in every logged array, see `adaptarm-sim`'s
 //! lane tests). `tanh` is still the libm's, lane by lane.
@@ -43,8 +49,10 @@
 //! # Vectorisation
 //!
 //! [`Lanes<N>`] is a plain array of `N` lanes whose operations are loops over the lanes; inlined
-//! into a function compiled with `#[target_feature(enable = "avx512f")]` (or `"avx2"`), LLVM turns
-//! each into one vector instruction. Run-time CPU dispatch (the caller's business, see
+//! into a function compiled with `#[target_feature(enable = "avx512f")]` (or `"avx2,fma"`), LLVM
+//! turns each into one vector instruction (`mul_add` into one FMA; compiled without FMA it is a
+//! call of the software `fma` per lane, correct and slow, so the code that uses it in lanes must
+//! not sit in a closure LLVM may leave out of line, outside the kernel's features). Run-time CPU dispatch (the caller's business, see
 //! `adaptarm-sim`'s lane engine) picks the width, so a portable build uses AVX-512 where the CPU
 //! has it.
 //!
@@ -110,8 +118,9 @@ pub trait Real:
     fn abs(self) -> Self;
 
     /// `self * a + b`: for `f64` the product rounded, then the sum (the bits of the algorithms
-    /// on `f64`: aba.rs, regressor.rs); in [`Lanes`] fused, rounded once (one instruction where
-    /// the kernel is compiled with FMA), so a lane is within an ulp or so of the `f64` instance
+    /// on `f64`: aba.rs, regressor.rs; unlike the inherent `f64::mul_add`, which is fused); in
+    /// [`Lanes`] fused, rounded once (one instruction inside a kernel compiled with FMA, a
+    /// software `fma` per lane outside one), so a lane is within a rounding of the `f64` instance
     /// per operation, not its bits.
     fn mul_add(self, a: Self, b: Self) -> Self;
 

@@ -4,8 +4,10 @@
 //!
 //! A model's constants (joint placements, axes, gravity) stay `f64` and are splatted into every
 //! lane where they meet a variable, so the `f64` instance of each function computes the bits of
-//! its spatial.rs / model.rs counterpart, and each lane of a [`crate::Lanes`] instance the bits
-//! of the `f64` instance (the rules of [`crate::real`]). [`V3`] and [`M3`] (this crate's own
+//! its spatial.rs / model.rs counterpart, and each lane of a [`crate::Lanes`] instance the `f64`
+//! instance's result to within a rounding per multiply-add: the products' sums go through
+//! [`crate::Real::mul_add`], rounded twice on `f64` and fused in lanes (the rules of
+//! [`crate::real`]). [`V3`] and [`M3`] (this crate's own
 //! small vector and matrix, so that they inline into a `#[target_feature]` kernel) sum their
 //! products in the order nalgebra's `Vector3<f64>` and `Matrix3<f64>` do.
 //!
@@ -172,12 +174,21 @@ impl<R: Real> M3<R> {
         v3(|i| self.0[2][i].mul_add(v.0[2], self.0[1][i].mul_add(v.0[1], self.0[0][i] * v.0[0])))
     }
 
+    /// [`M3::tr_mul`] with its closure passed as `#[inline(always)]` (see [`v3`]): for the ABA's
+    /// calls (`Transform::compose`, `SpatialInertia::transform_to_parent`), where LLVM left the
+    /// plain one's closure out of line, with software `fma` calls. The regressor's many calls
+    /// keep [`M3::tr_mul`]: forced inline there, it ran 1.4x slower (twelfth session).
+    #[inline(always)]
+    pub fn tr_mul_inlined(&self, v: &V3<R>) -> V3<R> {
+        v3(#[inline(always)] |i| self.0[2][i].mul_add(v.0[2], self.0[1][i].mul_add(v.0[1], self.0[0][i] * v.0[0])))
+    }
+
     /// `A B`: `(A_i0 B_0j + A_i1 B_1j) + A_i2 B_2j`.
     #[inline(always)]
     pub fn mul_m(&self, b: &M3<R>) -> M3<R> {
         let a = &self.0;
         let b = &b.0;
-        m3(|i, j| a[i][2].mul_add(b[2][j], a[i][1].mul_add(b[1][j], a[i][0] * b[0][j])))
+        m3(#[inline(always)] |i, j| a[i][2].mul_add(b[2][j], a[i][1].mul_add(b[1][j], a[i][0] * b[0][j])))
     }
 
     /// `M^T`.
@@ -196,7 +207,7 @@ impl<R: Real> M3<R> {
     /// `A.sub_m(&u.outer(v))` on `f64`).
     #[inline(always)]
     pub fn sub_outer_m(&self, u: &V3<R>, v: &V3<R>) -> M3<R> {
-        m3(|i, j| (-u.0[i]).mul_add(v.0[j], self.0[i][j]))
+        m3(#[inline(always)] |i, j| (-u.0[i]).mul_add(v.0[j], self.0[i][j]))
     }
 
     /// `A += B`.
@@ -211,13 +222,18 @@ impl<R: Real> M3<R> {
 }
 
 /// `V3(f(0), f(1), f(2))`, written out (the standard library's array constructor from a
-/// function is not always inlined into a `#[target_feature]` kernel).
+/// function is not always inlined into a `#[target_feature]` kernel). A closure that holds a
+/// `Real::mul_add` is passed as `#[inline(always)]`: left out of line, LLVM compiles it without
+/// the kernel's `#[target_feature]`, and its fused multiply-adds became calls of the software
+/// `fma`, one per lane (found in the twelfth session's review of the disassembly). (Written as
+/// separate `#[inline(always)]` functions instead, the regressor in lanes ran 1.4x slower.)
 #[inline(always)]
 fn v3<R: Real>(f: impl Fn(usize) -> R) -> V3<R> {
     V3([f(0), f(1), f(2)])
 }
 
-/// `M3` with entries `f(i, j)`, written out as [`v3`].
+/// `M3` with entries `f(i, j)`, written out as [`v3`] (a closure with a `Real::mul_add` passed as
+/// `#[inline(always)]`, as there).
 #[inline(always)]
 fn m3<R: Real>(f: impl Fn(usize, usize) -> R) -> M3<R> {
     M3([[f(0, 0), f(0, 1), f(0, 2)], [f(1, 0), f(1, 1), f(1, 2)], [f(2, 0), f(2, 1), f(2, 2)]])
@@ -376,7 +392,7 @@ impl<R: Real> Transform<R> {
     /// `self * other`: with `self = ^C X_B`, `other = ^B X_A`, gives `^C X_A`.
     #[inline(always)]
     pub fn compose(&self, other: &Transform<R>) -> Transform<R> {
-        Transform { rot: self.rot.mul_m(&other.rot), trans: other.trans + other.rot.tr_mul(&self.trans) }
+        Transform { rot: self.rot.mul_m(&other.rot), trans: other.trans + other.rot.tr_mul_inlined(&self.trans) }
     }
 }
 
@@ -431,7 +447,7 @@ impl<R: Real> SpatialInertia<R> {
     pub fn transform_to_parent(&self, x: &Transform<R>) -> SpatialInertia<R> {
         let e = &x.rot;
         let r = &x.trans;
-        let h_rot = e.tr_mul(&self.h);
+        let h_rot = e.tr_mul_inlined(&self.h);
         // E^T I_o E, symmetric: the lower triangle from the upper
         let ie = self.i_o.mul_m(e);
         let mut i_a = M3::<R>::zeros();

@@ -1706,8 +1706,10 @@ fn outcome_object(py: Python<'_>, i: usize, o: Made, scenario: &CoreScenario) ->
     match o {
         Some(Ok(Ok(run))) => Ok(Some((Bound::new(py, run)?.into_any().unbind(), false))),
         Some(Ok(Err(e))) => {
-            let text = guarded("simulate_batch", || scenario.to_toml_string())?;
-            let err = sim_err(py, e, Some(&text));
+            // (a scenario that cannot be written as TOML, which cannot happen for a validated
+            // one, leaves the error without its text rather than the batch without its results)
+            let text = guarded("simulate_batch", || scenario.to_toml_string()).ok();
+            let err = sim_err(py, e, text.as_deref());
             let _ = err.value(py).setattr("index", i);
             Ok(Some((err.value(py).clone().into_any().unbind(), true)))
         }

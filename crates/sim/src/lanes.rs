@@ -77,7 +77,7 @@ use sin_cos_fused::{sin_cos_fused, sin_cos_near};
 pub enum Isa {
     /// 8 lanes of AVX-512F.
     Avx512,
-    /// 4 lanes of AVX2.
+    /// 4 lanes of AVX2 (with FMA).
     Avx2,
     /// 1 lane: the lane code on plain `f64` (any CPU).
     Scalar,
@@ -91,7 +91,8 @@ impl Isa {
             if std::is_x86_feature_detected!("avx512f") {
                 return Isa::Avx512;
             }
-            if std::is_x86_feature_detected!("avx2") {
+            // (the AVX2 kernels use FMA too: every CPU with AVX2 has it, a VM may hide it)
+            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
                 return Isa::Avx2;
             }
         }
@@ -105,7 +106,7 @@ impl Isa {
             #[cfg(target_arch = "x86_64")]
             Isa::Avx512 => std::is_x86_feature_detected!("avx512f"),
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => std::is_x86_feature_detected!("avx2"),
+            Isa::Avx2 => std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma"),
             #[cfg(not(target_arch = "x86_64"))]
             _ => false,
         }
