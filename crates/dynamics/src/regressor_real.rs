@@ -151,17 +151,7 @@ pub fn slotine_li_real<R: Real>(
     columns: Option<&[usize]>,
     y: &mut [R],
 ) -> Result<(), DynamicsError> {
-    let n = model.dof();
-    let p = model.num_parameters();
-    check_len("q", q, n)?;
-    check_len("qd", qd, n)?;
-    check_len("qd_r", qd_r, n)?;
-    check_len("qdd_r", qdd_r, n)?;
-    check_len("workspace", &ws.x_world, n)?;
-    if let Some(map) = columns {
-        check_len("columns", map, p)?;
-    }
-    check_len("y", y, n * width(p, columns))?;
+    check_shapes(model, ws, q, qd, qd_r, qdd_r, columns, y)?;
     y.fill(R::zero());
     slotine_li_real_into(model, ws, q, qd, qd_r, qdd_r, columns, y);
     Ok(())
@@ -189,6 +179,24 @@ pub fn slotine_li_real_over<R: Real>(
     columns: Option<&[usize]>,
     y: &mut [R],
 ) -> Result<(), DynamicsError> {
+    check_shapes(model, ws, q, qd, qd_r, qdd_r, columns, y)?;
+    slotine_li_real_into(model, ws, q, qd, qd_r, qdd_r, columns, y);
+    Ok(())
+}
+
+/// The shape checks of [`slotine_li_real`] (see its errors).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn check_shapes<R: Real>(
+    model: &Model,
+    ws: &RealWorkspace<R>,
+    q: &[R],
+    qd: &[R],
+    qd_r: &[R],
+    qdd_r: &[R],
+    columns: Option<&[usize]>,
+    y: &[R],
+) -> Result<(), DynamicsError> {
     let n = model.dof();
     let p = model.num_parameters();
     check_len("q", q, n)?;
@@ -200,7 +208,6 @@ pub fn slotine_li_real_over<R: Real>(
         check_len("columns", map, p)?;
     }
     check_len("y", y, n * width(p, columns))?;
-    slotine_li_real_into(model, ws, q, qd, qd_r, qdd_r, columns, y);
     Ok(())
 }
 
