@@ -88,24 +88,25 @@ impl Isa {
     pub fn detect() -> Isa {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::is_x86_feature_detected!("avx512f") {
+            if Isa::Avx512.available() {
                 return Isa::Avx512;
             }
-            // (the AVX2 kernels use FMA too: every CPU with AVX2 has it, a VM may hide it)
-            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            if Isa::Avx2.available() {
                 return Isa::Avx2;
             }
         }
         Isa::Scalar
     }
 
-    /// Whether this CPU can run it.
+    /// Whether this CPU can run it (a cached test: the kernels ask once per call).
+    #[inline]
     pub fn available(self) -> bool {
         match self {
             Isa::Scalar => true,
             #[cfg(target_arch = "x86_64")]
             Isa::Avx512 => std::is_x86_feature_detected!("avx512f"),
             #[cfg(target_arch = "x86_64")]
+            // (the AVX2 kernels use FMA too: every CPU with AVX2 has it, a VM may hide it)
             Isa::Avx2 => std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma"),
             #[cfg(not(target_arch = "x86_64"))]
             _ => false,
@@ -771,7 +772,7 @@ impl LaneKernel for Lanes<8> {
     fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x_start: &[Self; DIM], x_end: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> Self::Mask {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::is_x86_feature_detected!("avx512f") {
+            if Isa::Avx512.available() {
                 // SAFETY: the CPU has AVX-512F (checked just above)
                 return unsafe { period_avx512(p, sh, t0, t1, x_start, x_end, row, refs) };
             }
@@ -785,7 +786,7 @@ impl LaneKernel for Lanes<8> {
     fn outputs_fn(p: &Params<Self>, sh: &Shared, r: &Ref, x: &[Self; DIM], dx: &mut [Self; DIM], chk: &mut Self, row: &mut RowOut<Self>) {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::is_x86_feature_detected!("avx512f") {
+            if Isa::Avx512.available() {
                 // SAFETY: the CPU has AVX-512F (checked just above)
                 return unsafe { outputs_avx512(p, sh, r, x, dx, chk, row) };
             }
@@ -799,7 +800,7 @@ impl LaneKernel for Lanes<4> {
     fn period_fn(p: &Params<Self>, sh: &Shared, t0: f64, t1: f64, x_start: &[Self; DIM], x_end: &mut [Self; DIM], row: &mut RowOut<Self>, refs: &[[Ref; 3]]) -> Self::Mask {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            if Isa::Avx2.available() {
                 // SAFETY: the CPU has AVX2 and FMA (checked just above)
                 return unsafe { period_avx2(p, sh, t0, t1, x_start, x_end, row, refs) };
             }
@@ -812,7 +813,7 @@ impl LaneKernel for Lanes<4> {
     fn outputs_fn(p: &Params<Self>, sh: &Shared, r: &Ref, x: &[Self; DIM], dx: &mut [Self; DIM], chk: &mut Self, row: &mut RowOut<Self>) {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            if Isa::Avx2.available() {
                 // SAFETY: the CPU has AVX2 and FMA (checked just above)
                 return unsafe { outputs_avx2(p, sh, r, x, dx, chk, row) };
             }

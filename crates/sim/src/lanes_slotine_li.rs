@@ -483,9 +483,9 @@ macro_rules! simd_kernels {
     };
 }
 
-simd_kernels!(Lanes<8>, "avx512f", std::is_x86_feature_detected!("avx512f"), step_avx512, aba_avx512, regressor_avx512);
+simd_kernels!(Lanes<8>, "avx512f", Isa::Avx512.available(), step_avx512, aba_avx512, regressor_avx512);
 // with FMA: the spatial algebra's multiply-adds are fused in lanes (`Real::mul_add`)
-simd_kernels!(Lanes<4>, "avx2,fma", std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma"), step_avx2, aba_avx2, regressor_avx2);
+simd_kernels!(Lanes<4>, "avx2,fma", Isa::Avx2.available(), step_avx2, aba_avx2, regressor_avx2);
 
 #[inline(never)]
 fn aba_scalar(model: &Model, body: &BodyParameters<f64>, ws: &mut RealWorkspace<f64>, q: &[f64], qd: &[f64], tau: &[f64], qdd: &mut [f64]) -> bool {
