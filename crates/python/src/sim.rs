@@ -66,12 +66,17 @@ const BUILTIN_SCENARIOS: [(&str, &str); 3] = [
 
 /// An `AdaptarmError` for a panic caught in the core (a bug; it never crosses the boundary).
 pub(crate) fn internal_error(what: &str, payload: Box<dyn std::any::Any + Send>) -> PyErr {
+    AdaptarmError::new_err(internal_error_text(what, payload))
+}
+
+/// The message of [`internal_error`].
+fn internal_error_text(what: &str, payload: Box<dyn std::any::Any + Send>) -> String {
     let text = payload
         .downcast_ref::<&str>()
         .map(|s| s.to_string())
         .or_else(|| payload.downcast_ref::<String>().cloned())
         .unwrap_or_else(|| "unknown panic".into());
-    AdaptarmError::new_err(format!("internal error in {what} (please report it): {text}"))
+    format!("internal error in {what} (please report it): {text}")
 }
 
 fn mistakes_list<'py>(py: Python<'py>, mistakes: &[CoreMistake]) -> PyResult<Bound<'py, PyList>> {
@@ -866,7 +871,8 @@ impl Run {
     /// The scenario's TOML text (made on the first call for a run that keeps its scenario).
     fn scenario_text(&self) -> PyResult<Option<&str>> {
         let text = self.scenario_toml.get_or_init(|| match &self.scenario {
-            Some(s) => catch_unwind(AssertUnwindSafe(|| Some(s.to_toml_string()))).map_err(|p| internal_error("Run.scenario_toml", p).to_string()),
+            // (the message kept, not the PyErr: its text would carry the type's name twice)
+            Some(s) => catch_unwind(AssertUnwindSafe(|| Some(s.to_toml_string()))).map_err(|p| internal_error_text("Run.scenario_toml", p)),
             None => Ok(None),
         });
         match text {
