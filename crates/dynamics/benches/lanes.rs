@@ -10,7 +10,7 @@ use std::hint::black_box;
 use std::sync::Arc;
 
 use adaptarm_dynamics::base_parameters::BaseParameterArm;
-use adaptarm_dynamics::{aba_real, base_column_map, slotine_li_real, BodyParameters, Dynamics, Lanes, Model, Real, RealWorkspace};
+use adaptarm_dynamics::{aba_real, base_column_map, slotine_li_products_real, slotine_li_real, BodyParameters, Dynamics, Lanes, Model, Real, RealWorkspace};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use nalgebra::DMatrix;
 
@@ -42,6 +42,8 @@ struct Case<R: Real> {
     qd_r: Vec<R>,
     qdd_r: Vec<R>,
     y_b: Vec<R>,
+    theta: Vec<R>,
+    y_t_s: Vec<R>,
 }
 
 impl<R: Real> Case<R> {
@@ -57,6 +59,8 @@ impl<R: Real> Case<R> {
             qd_r: state(n, 0.2, -0.1),
             qdd_r: state(n, 0.7, -0.15),
             y_b: vec![R::zero(); n * r],
+            theta: state(r, 0.5, 0.01),
+            y_t_s: vec![R::zero(); r],
         }
     }
 }
@@ -69,6 +73,48 @@ fn aba_case<R: Real>(model: &Model, c: &mut Case<R>) -> R::Mask {
 #[inline(always)]
 fn regressor_case<R: Real>(model: &Model, map: &[usize], c: &mut Case<R>) {
     slotine_li_real(model, &mut c.ws, &c.q, &c.qd, &c.qd_r, &c.qdd_r, Some(map), &mut c.y_b).unwrap()
+}
+
+/// `Y_b theta` and `Y_b^T s` in `O(n)` (regressor_products_real.rs), with `tau` for `theta`'s
+/// first entries and `qdd` for the products' outputs (the numbers do not matter for the cost).
+#[inline(always)]
+fn products_case<R: Real>(model: &Model, map: &[usize], c: &mut Case<R>) {
+    let r = c.theta.len();
+    slotine_li_products_real(model, &mut c.ws, &c.q, &c.qd, &c.qd_r, &c.qdd_r, Some(map), &c.theta, &c.tau, &mut c.qdd, &mut c.y_t_s[..r]).unwrap()
+}
+
+/// The same two products from the formed `Y_b` (the regressor, then the two matrix-vector
+/// products as the lane step took them before the products).
+#[inline(always)]
+fn regressor_products_case<R: Real>(model: &Model, map: &[usize], c: &mut Case<R>) {
+    slotine_li_real(model, &mut c.ws, &c.q, &c.qd, &c.qd_r, &c.qdd_r, Some(map), &mut c.y_b).unwrap();
+    let (n, r) = (c.q.len(), c.theta.len());
+    for i in 0..n {
+        let mut sum = R::zero();
+        for j in 0..r {
+            sum = c.y_b[j * n + i].mul_add(c.theta[j], sum);
+        }
+        c.qdd[i] = sum;
+    }
+    for j in 0..r {
+        let mut dot = R::zero();
+        for i in 0..n {
+            dot = c.y_b[j * n + i].mul_add(c.tau[i], dot);
+        }
+        c.y_t_s[j] = dot;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn products_avx2(model: &Model, map: &[usize], c: &mut Case<Lanes<4>>) {
+    products_case(model, map, c)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn regressor_products_avx2(model: &Model, map: &[usize], c: &mut Case<Lanes<4>>) {
+    regressor_products_case(model, map, c)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -250,6 +296,24 @@ fn bench(c: &mut Criterion) {
             g.throughput(Throughput::Elements(8));
             // SAFETY: the CPU has AVX-512F (checked above)
             g.bench_function("lanes8_avx512", |b| b.iter(|| unsafe { regressor_avx512(&model, &map, black_box(&mut c8)) }));
+        }
+    }
+    g.finish();
+
+    // Y_b theta and Y_b^T s: in O(n) (regressor_products_real.rs) against the formed Y_b
+    let mut g = c.benchmark_group("lanes_panda_base_regressor_products");
+    g.throughput(Throughput::Elements(1));
+    g.bench_function("products_real_f64", |b| b.iter(|| products_case(&model, &map, black_box(&mut one))));
+    g.bench_function("regressor_then_products_real_f64", |b| b.iter(|| regressor_products_case(&model, &map, black_box(&mut one))));
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            let mut c4 = Case::<Lanes<4>>::new(&model, r);
+            g.throughput(Throughput::Elements(4));
+            // SAFETY: the CPU has AVX2 and FMA (checked above)
+            g.bench_function("products_lanes4_avx2", |b| b.iter(|| unsafe { products_avx2(&model, &map, black_box(&mut c4)) }));
+            // SAFETY: as above
+            g.bench_function("regressor_then_products_lanes4_avx2", |b| b.iter(|| unsafe { regressor_products_avx2(&model, &map, black_box(&mut c4)) }));
         }
     }
     g.finish();

@@ -45,6 +45,7 @@ pub mod identification;
 pub mod spatial_real;
 pub mod aba_real;
 pub mod regressor_real;
+pub mod regressor_products_real;
 
 pub use dynamics::Dynamics;
 pub use error::DynamicsError;
@@ -54,5 +55,6 @@ pub use workspace::Workspace;
 pub use real::{LaneMask, LaneWidth, Lanes, Real, Width};
 pub use aba_real::aba_real;
 pub use regressor_real::{base_column_map, project_real, slotine_li_real, slotine_li_real_over};
+pub use regressor_products_real::slotine_li_products_real;
 pub use spatial_real::{BodyParameters, RealWorkspace};
 pub use closed_form::{Kco89Arm, Pt01Arm};

@@ -57,7 +57,7 @@ impl<R: Real> Block<R> {
 /// The Slotine-Li block `I a + (v x* I w + w x* I v) / 2` in body coordinates, column by column
 /// (regressor.rs's `slotine_li_block`, which gives the closed forms).
 #[inline(always)]
-fn slotine_li_block<R: Real>(a: &Motion<R>, v: &Motion<R>, w: &Motion<R>, out: &mut Block<R>) {
+pub(crate) fn slotine_li_block<R: Real>(a: &Motion<R>, v: &Motion<R>, w: &Motion<R>, out: &mut Block<R>) {
     let half = R::splat(0.5);
     let z = R::zero();
     let f_m = a.lin + (v.ang.cross(&w.lin) + w.ang.cross(&v.lin)).scale(half);
@@ -94,6 +94,7 @@ macro_rules! each_of {
         $({ let $c: usize = $k; $body })*
     }};
 }
+pub(crate) use each_of;
 
 /// `A^0 = (^i X_0)^T A` in place: `n^0 = E^T n + r x E^T f`, `f^0 = E^T f`.
 #[inline(always)]
@@ -111,7 +112,7 @@ fn block_to_world<R: Real>(x: &Transform<R>, b: &mut Block<R>) {
 /// The number of columns a regressor written through `columns` has: `p` without a map, else one
 /// more than the largest mapped column.
 #[inline(always)]
-fn width(p: usize, columns: Option<&[usize]>) -> usize {
+pub(crate) fn width(p: usize, columns: Option<&[usize]>) -> usize {
     match columns {
         None => p,
         Some(map) => map.iter().filter(|&&k| k != SKIP).map(|&k| k + 1).max().unwrap_or(0),

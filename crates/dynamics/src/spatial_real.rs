@@ -80,6 +80,18 @@ impl<R: Real> V3<R> {
         V3([self.0[0] * k, self.0[1] * k, self.0[2] * k])
     }
 
+    /// `self * k + acc`, entry by entry (fused in lanes, [`Real::mul_add`]).
+    #[inline(always)]
+    pub fn mul_add_scalar(&self, k: R, acc: &V3<R>) -> V3<R> {
+        V3([self.0[0].mul_add(k, acc.0[0]), self.0[1].mul_add(k, acc.0[1]), self.0[2].mul_add(k, acc.0[2])])
+    }
+
+    /// `acc + self . o`, as `((acc + a_0 b_0) + a_1 b_1) + a_2 b_2` (fused in lanes).
+    #[inline(always)]
+    pub fn dot_add(&self, o: &V3<R>, acc: R) -> R {
+        self.0[2].mul_add(o.0[2], self.0[1].mul_add(o.0[1], self.0[0].mul_add(o.0[0], acc)))
+    }
+
     /// `u v^T` (`u_i v_j`).
     #[inline(always)]
     pub fn outer(&self, v: &V3<R>) -> M3<R> {
@@ -166,6 +178,15 @@ impl<R: Real> M3<R> {
     #[inline(always)]
     pub fn mul_v(&self, v: &V3<R>) -> V3<R> {
         v3(|i| self.0[i][2].mul_add(v.0[2], self.0[i][1].mul_add(v.0[1], self.0[i][0] * v.0[0])))
+    }
+
+    /// [`M3::mul_v`] with its closure passed as `#[inline(always)]` (as [`M3::tr_mul_inlined`]):
+    /// for the regressor products' motion transforms, where LLVM left the plain one's closure
+    /// out of line, with software `fma` calls (thirteenth session: the products ran 1.6x slower
+    /// than the regressor they replace until this).
+    #[inline(always)]
+    pub fn mul_v_inlined(&self, v: &V3<R>) -> V3<R> {
+        v3(#[inline(always)] |i| self.0[i][2].mul_add(v.0[2], self.0[i][1].mul_add(v.0[1], self.0[i][0] * v.0[0])))
     }
 
     /// `M^T v`: `(M_0i v_0 + M_1i v_1) + M_2i v_2`.
@@ -389,6 +410,20 @@ impl<R: Real> Transform<R> {
         Motion { ang, lin: self.rot.tr_mul(&m.lin) + self.trans.cross(&ang) }
     }
 
+    /// [`Transform::apply_motion`] by [`M3::mul_v_inlined`] (the same operations).
+    #[inline(always)]
+    pub fn apply_motion_inlined(&self, m: &Motion<R>) -> Motion<R> {
+        Motion { ang: self.rot.mul_v_inlined(&m.ang), lin: self.rot.mul_v_inlined(&(m.lin - self.trans.cross(&m.ang))) }
+    }
+
+    /// `X^T f = (E^T n + r x E^T f, E^T f)`: a force in B coordinates in A coordinates (by
+    /// [`M3::tr_mul_inlined`]).
+    #[inline(always)]
+    pub fn tr_apply_force(&self, f: &Force<R>) -> Force<R> {
+        let lin = self.rot.tr_mul_inlined(&f.lin);
+        Force { ang: self.rot.tr_mul_inlined(&f.ang) + self.trans.cross(&lin), lin }
+    }
+
     /// `self * other`: with `self = ^C X_B`, `other = ^B X_A`, gives `^C X_A`.
     #[inline(always)]
     pub fn compose(&self, other: &Transform<R>) -> Transform<R> {
@@ -592,6 +627,22 @@ pub fn add_subspace<R: Real>(joint: &Joint, m: &mut Motion<R>, x: R) {
     }
 }
 
+/// `S . f` for the joint's motion subspace `S` (body coordinates), written out for coordinate
+/// axes as [`add_subspace`].
+#[inline(always)]
+pub fn subspace_dot<R: Real>(joint: &Joint, f: &Force<R>) -> R {
+    let part = match joint.kind {
+        JointKind::Revolute => &f.ang,
+        JointKind::Prismatic => &f.lin,
+    };
+    match joint.axis_kind {
+        AxisKind::X => part[0],
+        AxisKind::Y => part[1],
+        AxisKind::Z => part[2],
+        AxisKind::General => splat3::<R>(&joint.axis).dot(part),
+    }
+}
+
 /// `v x (S x)` written out for coordinate axes (model.rs's `Joint::cross_subspace`).
 #[inline(always)]
 pub fn cross_subspace<R: Real>(joint: &Joint, v: &Motion<R>, x: R) -> Motion<R> {
@@ -684,6 +735,10 @@ pub struct RealWorkspace<R: Real> {
     pub(crate) d_inv: Vec<R>,
     pub(crate) proj: Vec<Motion<R>>,
     pub(crate) blocks: Vec<Block<R>>,
+    /// The standard parameters and the regressor's `Y^T s` per standard column
+    /// (regressor_products_real.rs).
+    pub(crate) pi: Vec<R>,
+    pub(crate) grad: Vec<R>,
 }
 
 impl<R: Real> RealWorkspace<R> {
@@ -702,6 +757,8 @@ impl<R: Real> RealWorkspace<R> {
             d_inv: vec![R::zero(); n],
             proj: vec![Motion::zero(); n],
             blocks: vec![Block::zero(); n],
+            pi: vec![R::zero(); model.num_parameters()],
+            grad: vec![R::zero(); model.num_parameters()],
         }
     }
 

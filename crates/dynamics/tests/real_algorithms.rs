@@ -17,7 +17,7 @@ use std::sync::Arc;
 use adaptarm_dynamics::base_parameters::{BaseParameterArm, SplitMix64};
 use adaptarm_dynamics::urdf::{model_from_urdf_file, model_from_urdf_str};
 use adaptarm_dynamics::{
-    aba_real, base_column_map, project_real, slotine_li_real, slotine_li_real_over, BodyParameters, Dynamics, DynamicsError, Lanes, Model, Real, RealWorkspace,
+    aba_real, base_column_map, project_real, slotine_li_products_real, slotine_li_real, slotine_li_real_over, BodyParameters, Dynamics, DynamicsError, Lanes, Model, Real, RealWorkspace,
 };
 use common::{random_tree, random_vec};
 use nalgebra::DMatrix;
@@ -326,4 +326,88 @@ fn slotine_li_real_over_a_written_y_is_slotine_li_real() {
             }
         }
     }
+}
+
+/// `Y theta` and `Y^T s` of `y` (column-major, `n` rows), each entry with the sum of the sizes of
+/// its terms (the scale its rounding is relative to).
+fn products(y: &[f64], n: usize, theta: &[f64], s: &[f64]) -> [(Vec<f64>, Vec<f64>); 2] {
+    let r = theta.len();
+    let y_theta = (0..n).map(|j| (0..r).map(|k| y[k * n + j] * theta[k]).sum()).collect();
+    let y_theta_size = (0..n).map(|j| (0..r).map(|k| (y[k * n + j] * theta[k]).abs()).sum()).collect();
+    let y_t_s = (0..r).map(|k| (0..n).map(|j| y[k * n + j] * s[j]).sum()).collect();
+    let y_t_s_size = (0..r).map(|k| (0..n).map(|j| (y[k * n + j] * s[j]).abs()).sum()).collect();
+    [(y_theta, y_theta_size), (y_t_s, y_t_s_size)]
+}
+
+/// Every value to 1e-12 relative to `max(1, size)`, `size` the sum of the sizes of its terms.
+fn assert_close_to_sum(name: &str, what: &str, got: &[f64], (want, size): &(Vec<f64>, Vec<f64>)) {
+    assert_eq!(got.len(), want.len(), "{name}: {what} length");
+    for (k, ((g, w), z)) in got.iter().zip(want).zip(size).enumerate() {
+        assert!((g - w).abs() <= 1e-12 * z.max(1.0), "{name}: {what}[{k}] = {g:e}, from Y {w:e} (differ by {:e}, terms of size {z:e})", g - w);
+    }
+}
+
+/// `slotine_li_products_real` is `Y theta` and `Y^T s` of `slotine_li_real`'s `Y` (full and base
+/// form) to 1e-12 relative to the size of the terms, on `f64` and in each lane of `Lanes<4>`, on
+/// every tree of [`models`] (branched trees, prismatic and general axes, rotor inertia and
+/// friction columns).
+#[test]
+fn slotine_li_products_real_are_y_theta_and_y_transpose_s() {
+    const W: usize = 4;
+    for (name, model) in &models() {
+        let n = model.dof();
+        let p = model.num_parameters();
+        let arm = BaseParameterArm::new(Arc::new(model.clone())).unwrap();
+        let r = arm.base.count();
+        let map = base_column_map(&arm.base);
+        let mut rws = RealWorkspace::<f64>::new(model);
+        let mut lws = RealWorkspace::<Lanes<W>>::new(model);
+        let mut rng = SplitMix64::new(29);
+        for round in 0..4 {
+            for (columns, width, form) in [(None, p, "full"), (Some(&map[..]), r, "base")] {
+                let states: Vec<Vec<Vec<f64>>> = (0..W).map(|_| [3.0, 2.0, 2.0, 5.0, 1.0].iter().map(|&a| random_vec(&mut rng, n, a)).collect()).collect();
+                let thetas: Vec<Vec<f64>> = (0..W).map(|_| random_vec(&mut rng, width, 1.0)).collect();
+                let lanes = |v: usize| -> Vec<Lanes<W>> { (0..n).map(|i| Lanes::from_fn(|k| states[k][v][i])).collect() };
+                let theta: Vec<Lanes<W>> = (0..width).map(|j| Lanes::from_fn(|k| thetas[k][j])).collect();
+                let (mut yt, mut yts) = (vec![Lanes::<W>::splat(0.0); n], vec![Lanes::<W>::splat(9.0); width]);
+                slotine_li_products_real(model, &mut lws, &lanes(0), &lanes(1), &lanes(2), &lanes(3), columns, &theta, &lanes(4), &mut yt, &mut yts).unwrap();
+                for k in 0..W {
+                    let st = &states[k];
+                    let mut y = vec![0.0; n * width];
+                    slotine_li_real(model, &mut rws, &st[0], &st[1], &st[2], &st[3], columns, &mut y).unwrap();
+                    let [want_t, want_s] = products(&y, n, &thetas[k], &st[4]);
+                    let (mut yt1, mut yts1) = (vec![0.0; n], vec![9.0; width]);
+                    slotine_li_products_real(model, &mut rws, &st[0], &st[1], &st[2], &st[3], columns, &thetas[k], &st[4], &mut yt1, &mut yts1).unwrap();
+                    let tag = format!("{name}, {form} form, round {round}");
+                    assert_close_to_sum(&tag, "Y theta (f64)", &yt1, &want_t);
+                    assert_close_to_sum(&tag, "Y^T s (f64)", &yts1, &want_s);
+                    let lane = |v: &[Lanes<W>]| v.iter().map(|x| x.lane(k)).collect::<Vec<_>>();
+                    assert_close_to_sum(&format!("{tag}, lane {k}"), "Y theta", &lane(&yt), &want_t);
+                    assert_close_to_sum(&format!("{tag}, lane {k}"), "Y^T s", &lane(&yts), &want_s);
+                }
+            }
+        }
+    }
+}
+
+/// The products refuse wrong lengths and a column map that is not ascending (two standard
+/// columns into one, or out of order), naming what was wrong, and write nothing.
+#[test]
+fn slotine_li_products_real_refuse_wrong_shapes_and_maps() {
+    let model = random_tree(3, 77);
+    let (n, p) = (model.dof(), model.num_parameters());
+    let mut ws = RealWorkspace::<f64>::new(&model);
+    let x = vec![0.1; n];
+    let theta = vec![1.0; p];
+    let (mut yt, mut yts) = (vec![5.0; n], vec![5.0; p]);
+    let err = slotine_li_products_real(&model, &mut ws, &x, &x, &x, &x, None, &theta[..p - 1], &x, &mut yt, &mut yts).unwrap_err();
+    assert!(matches!(&err, DynamicsError::Shape { argument, .. } if argument == "theta"), "{err}");
+    let err = slotine_li_products_real(&model, &mut ws, &x, &x[..n - 1], &x, &x, None, &theta, &x, &mut yt, &mut yts).unwrap_err();
+    assert!(matches!(&err, DynamicsError::Shape { argument, .. } if argument == "qd"), "{err}");
+    let mut twice: Vec<usize> = (0..p).collect();
+    twice[3] = 2;
+    let err = slotine_li_products_real(&model, &mut ws, &x, &x, &x, &x, Some(&twice), &theta, &x, &mut yt, &mut yts).unwrap_err();
+    assert!(matches!(&err, DynamicsError::Shape { argument, .. } if argument == "columns"), "{err}");
+    assert!(err.to_string().contains("ascending"), "{err}");
+    assert!(yt.iter().chain(&yts).all(|&v| v == 5.0), "nothing written");
 }

@@ -23,28 +23,32 @@
 //! The engine builds each run, logs every row from the lanes' state and outputs
 //! (`HostedRun::log_row_given`, with the plant's mass matrix computed per logged row by the
 //! plant's own `f64` code) and finishes it. The lanes replicate one control step of
-//! `Engine::run_from` in sampled mode with the engine's operations in its order:
+//! `Engine::run_from` in sampled mode:
 //!
 //! ```text
 //! theta^_k = theta^_{k-1} + (t_k - t_{k-1}) theta^'_{k-1}          (not at k = 0)
 //! e = q - q_d, e' = q' - q'_d, q''_r = q''_d - Lambda e', q'_r = q'_d - Lambda e, s = q' - q'_r
-//! Phi = Y(q, q', q'_r, q''_r)  (regressor_real.rs, base columns where the model is in base form)
-//! tau_k = -K_D s + sum_j Phi_j theta^_j;   theta^'_k = -Gamma (Phi^T s)
+//! Phi theta^ and Phi^T s, Phi = Y(q, q', q'_r, q''_r), in O(n) without forming Phi
+//!     (regressor_products_real.rs; base columns where the model is in base form)
+//! tau_k = Phi theta^ - K_D s;   theta^'_k = -Gamma (Phi^T s)
 //! m += (t_{k+1} - t_k) (s^T Phi (theta^ - theta), s^T s)            (monitors)
 //! (q, q') over [t_k, t_{k+1}]: RK4 substeps of the ABA (aba_real.rs) with tau_k held
 //! ```
 //!
-//! The regressor and the ABA over [`adaptarm_dynamics::Real`] take the `f64` engine's operations
-//! in its order but for two things: `sin`/`cos` of the joint angles
-//! ([`adaptarm_dynamics::real::sin_cos`], within 1 ulp of the libm's), and the multiply-adds of
-//! the spatial algebra, the torque sum and the law's `Phi^T s`, fused in lanes
+//! The engine forms `Phi` and takes the two products from it (the controller and the law are
+//! separate blocks, KCO89's structure); the lanes take them straight from the tree, the same
+//! sums in another order (2.2x less time than the regressor and its products on `f64`, 1.25x in
+//! four AVX2 lanes, measured in the thirteenth session: crates/dynamics/benches/lanes.rs,
+//! `lanes_panda_base_regressor_products`). The ABA takes the engine's operations in its order
+//! but for two things: `sin`/`cos` of the joint angles ([`adaptarm_dynamics::real::sin_cos`],
+//! within 1 ulp of the libm's), and the multiply-adds of the spatial algebra, fused in lanes
 //! (`Real::mul_add`: one rounding instead of two; the AVX2 kernels are compiled with FMA; about
-//! 15 % less time in the ABA, 6 % in the regressor, 3-4 % in a whole Panda batch, measured side
-//! by side in the twelfth session). So a lane run agrees with [`crate::run_in_engine`]'s run to
-//! 1e-12 (relative to `max(1, |x|)`) in every logged array, not bit for bit
-//! (crates/sim/tests/lanes_slotine_li.rs). A run that blows up (an RK4 step it cannot integrate)
-//! stops as alone, at the same step with the same rows; once its angles pass 1e12 rad their
-//! sines are functions of their last bits, and from there the two explosions differ in value.
+//! 15 % less time in the ABA, measured side by side in the twelfth session). So a lane run
+//! agrees with [`crate::run_in_engine`]'s run to 1e-12 (relative to `max(1, |x|)`) in every
+//! logged array, not bit for bit (crates/sim/tests/lanes_slotine_li.rs). A run that blows up (an
+//! RK4 step it cannot integrate) stops as alone, at the same step with the same rows; once its
+//! angles pass 1e12 rad their sines are functions of their last bits, and from there the two
+//! explosions differ in value.
 //!
 //! A run whose step could fail or stop it (a non-finite input of the controller's regressor or of
 //! the ABA, a singular inertia, a non-finite or diverging state or estimate) is handed back to the
@@ -66,7 +70,7 @@
 use std::sync::Mutex;
 
 use adaptarm_control::GainMatrix;
-use adaptarm_dynamics::{aba_real, base_column_map, slotine_li_real_over, BodyParameters, Dynamics, Lanes, Model, Real, RealWorkspace};
+use adaptarm_dynamics::{aba_real, base_column_map, slotine_li_products_real, BodyParameters, Dynamics, Lanes, Model, Real, RealWorkspace};
 use nalgebra::DMatrix;
 
 use crate::closed_loop::{HostedRun, Integrator};
@@ -185,7 +189,9 @@ struct StepTimes<'a> {
 /// scratch.
 struct State<R: Real> {
     body: BodyParameters<R>,
+    /// The plant's scratch (the ABA) and the controller model's (the regressor products).
     ws: RealWorkspace<R>,
+    model_ws: RealWorkspace<R>,
     lambda: Vec<R>,
     k_d: Vec<R>,
     gamma: Vec<R>,
@@ -208,7 +214,9 @@ struct State<R: Real> {
     f1: Vec<R>,
     f2: Vec<R>,
     s: Vec<R>,
-    y: Vec<R>,
+    // Y theta^ and Y^T s (the regressor products, without Y)
+    y_theta: Vec<R>,
+    y_t_s: Vec<R>,
     // RK4 stages: velocities v_j and accelerations a_j, the stage position
     v: [Vec<R>; 4],
     a: [Vec<R>; 4],
@@ -222,6 +230,7 @@ impl<R: Real> State<R> {
         State {
             body: BodyParameters::splat(sh.plant),
             ws: RealWorkspace::new(sh.plant),
+            model_ws: RealWorkspace::new(sh.model),
             lambda: z(n),
             k_d: z(n),
             gamma: z(p),
@@ -242,7 +251,8 @@ impl<R: Real> State<R> {
             f1: z(n),
             f2: z(n),
             s: z(n),
-            y: z(n * p),
+            y_theta: z(n),
+            y_t_s: z(p),
             v: [z(n), z(n), z(n), z(n)],
             a: [z(n), z(n), z(n), z(n)],
             q_stage: z(n),
@@ -306,38 +316,29 @@ fn step<R: StepKernel>(st: &mut State<R>, sh: &Shared, r: &Ref, times: &StepTime
         check_finite(&mut chk, st.f1[i]);
         check_finite(&mut chk, st.f2[i]);
     }
-    // Phi = Y(q, q', f2, f1) (the shapes were checked when the group was made)
-    R::regressor_fn(sh.model, &mut st.ws, &st.q, &st.qd, &st.f2, &st.f1, sh.columns, &mut st.y);
+    // Phi theta^ and Phi^T s with Phi = Y(q, q', f2, f1), without forming Phi
+    // (regressor_products_real.rs; the shapes were checked when the group was made)
+    let refused = R::products_fn(sh.model, &mut st.model_ws, &st.q, &st.qd, &st.f2, &st.f1, sh.columns, &st.theta, &st.s, &mut st.y_theta, &mut st.y_t_s);
+    if refused {
+        chk = R::splat(f64::NAN);
+    }
     // tau = Phi theta^ - K_D f3 (kco89_torque_sum)
     for i in 0..n {
-        let mut sum = -st.k_d[i] * st.s[i];
-        for j in 0..p {
-            // (fused in lanes, as the spatial algebra: Real::mul_add)
-            sum = st.y[j * n + i].mul_add(st.theta[j], sum);
-        }
-        st.tau[i] = sum;
-        check_finite(&mut chk, sum);
+        let tau = (-st.k_d[i]).mul_add(st.s[i], st.y_theta[i]);
+        st.tau[i] = tau;
+        check_finite(&mut chk, tau);
     }
     // the gradient law: theta^' = -Gamma Phi^T v
-    let sum0 = R::splat(sh.sum_start);
     for j in 0..p {
-        let mut dot = sum0;
-        for i in 0..n {
-            dot = st.y[j * n + i].mul_add(st.s[i], dot);
-        }
-        st.dtheta[j] = -st.gamma[j] * dot;
+        st.dtheta[j] = -st.gamma[j] * st.y_t_s[j];
     }
     if sh.monitors {
         // [v^T Phi theta~, ||v||^2] (Core::monitor_rates), then forward Euler over the period
         let mut supply = R::zero();
         for j in 0..p {
-            let mut col_v = R::zero();
-            for i in 0..n {
-                col_v += st.y[j * n + i] * st.s[i];
-            }
-            supply += (st.theta[j] - st.theta_true[j]) * col_v;
+            supply += (st.theta[j] - st.theta_true[j]) * st.y_t_s[j];
         }
-        let mut vv = sum0;
+        let mut vv = R::splat(sh.sum_start);
         for i in 0..n {
             vv += st.s[i] * st.s[i];
         }
@@ -395,10 +396,10 @@ trait StepKernel: Real {
     /// is none).
     #[allow(clippy::too_many_arguments)]
     fn aba_fn(model: &Model, body: &BodyParameters<Self>, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], tau: &[Self], qdd: &mut [Self]) -> Self::Mask;
-    /// [`slotine_li_real_over`] into `y`, compiled and called as [`StepKernel::aba_fn`] (its shapes
-    /// were checked when the group was made).
+    /// [`slotine_li_products_real`] (`Y theta` into `y_theta`, `Y^T s` into `y_t_s`), compiled and
+    /// called as [`StepKernel::aba_fn`] (its shapes were checked when the group was made).
     #[allow(clippy::too_many_arguments)]
-    fn regressor_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&[usize]>, y: &mut [Self]);
+    fn products_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&[usize]>, theta: &[Self], s: &[Self], y_theta: &mut [Self], y_t_s: &mut [Self]) -> bool;
 }
 
 /// [`aba_real`], every lane failed for a shape error.
@@ -407,21 +408,21 @@ fn aba_or_all<R: Real>(model: &Model, body: &BodyParameters<R>, ws: &mut RealWor
     aba_real(model, body, ws, q, qd, tau, qdd).unwrap_or_else(|_| R::mask_from_fn(|_| true))
 }
 
-/// [`slotine_li_real_over`] into `y` (a shape error cannot happen: see [`StepKernel::regressor_fn`]).
+/// [`slotine_li_products_real`]; whether it refused the shapes (the group was made with the
+/// model's shapes, so it does not: if it did, every lane's step fails and goes back to the
+/// engine, never a step on stale products).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn regressor_into<R: Real>(model: &Model, ws: &mut RealWorkspace<R>, q: &[R], qd: &[R], qd_r: &[R], qdd_r: &[R], columns: Option<&[usize]>, y: &mut [R]) {
-    // `y` is the group's `State::y`, made zero and written only here, always at the same entries:
-    // its structural zeros stay zero, so it is not zeroed again each step
-    let _ = slotine_li_real_over(model, ws, q, qd, qd_r, qdd_r, columns, y);
+fn products_into<R: Real>(model: &Model, ws: &mut RealWorkspace<R>, q: &[R], qd: &[R], qd_r: &[R], qdd_r: &[R], columns: Option<&[usize]>, theta: &[R], s: &[R], y_theta: &mut [R], y_t_s: &mut [R]) -> bool {
+    slotine_li_products_real(model, ws, q, qd, qd_r, qdd_r, columns, theta, s, y_theta, y_t_s).is_err()
 }
 
 /// The kernels of one SIMD lane width `$lanes` for the instruction set `$feature`: the step, its
-/// ABA and its regressor compiled with it (the ABA and the regressor not inlined, see
+/// ABA and its regressor products compiled with it (the ABA and the products not inlined, see
 /// [`StepKernel::aba_fn`]), and the [`StepKernel`] that calls them where the CPU has it (else the
 /// same code compiled for the baseline: `run_batch_with` does not ask for a width the CPU lacks).
 macro_rules! simd_kernels {
-    ($lanes:ty, $feature:tt, $detected:expr, $step:ident, $aba:ident, $regressor:ident) => {
+    ($lanes:ty, $feature:tt, $detected:expr, $step:ident, $aba:ident, $products:ident) => {
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = $feature)]
         fn $step(st: &mut State<$lanes>, sh: &Shared, r: &Ref, times: &StepTimes) -> <$lanes as Real>::Mask {
@@ -439,8 +440,8 @@ macro_rules! simd_kernels {
         #[target_feature(enable = $feature)]
         #[inline(never)]
         #[allow(clippy::too_many_arguments)]
-        fn $regressor(model: &Model, ws: &mut RealWorkspace<$lanes>, q: &[$lanes], qd: &[$lanes], qd_r: &[$lanes], qdd_r: &[$lanes], columns: Option<&[usize]>, y: &mut [$lanes]) {
-            regressor_into(model, ws, q, qd, qd_r, qdd_r, columns, y)
+        fn $products(model: &Model, ws: &mut RealWorkspace<$lanes>, q: &[$lanes], qd: &[$lanes], qd_r: &[$lanes], qdd_r: &[$lanes], columns: Option<&[usize]>, theta: &[$lanes], s: &[$lanes], y_theta: &mut [$lanes], y_t_s: &mut [$lanes]) -> bool {
+            products_into(model, ws, q, qd, qd_r, qdd_r, columns, theta, s, y_theta, y_t_s)
         }
 
         impl StepKernel for $lanes {
@@ -469,23 +470,23 @@ macro_rules! simd_kernels {
             }
 
             #[inline(always)]
-            fn regressor_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&[usize]>, y: &mut [Self]) {
+            fn products_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&[usize]>, theta: &[Self], s: &[Self], y_theta: &mut [Self], y_t_s: &mut [Self]) -> bool {
                 #[cfg(target_arch = "x86_64")]
                 {
                     if $detected {
                         // SAFETY: the CPU has the instruction set (checked just above)
-                        return unsafe { $regressor(model, ws, q, qd, qd_r, qdd_r, columns, y) };
+                        return unsafe { $products(model, ws, q, qd, qd_r, qdd_r, columns, theta, s, y_theta, y_t_s) };
                     }
                 }
-                regressor_into(model, ws, q, qd, qd_r, qdd_r, columns, y)
+                products_into(model, ws, q, qd, qd_r, qdd_r, columns, theta, s, y_theta, y_t_s)
             }
         }
     };
 }
 
-simd_kernels!(Lanes<8>, "avx512f", Isa::Avx512.available(), step_avx512, aba_avx512, regressor_avx512);
+simd_kernels!(Lanes<8>, "avx512f", Isa::Avx512.available(), step_avx512, aba_avx512, products_avx512);
 // with FMA: the spatial algebra's multiply-adds are fused in lanes (`Real::mul_add`)
-simd_kernels!(Lanes<4>, "avx2,fma", Isa::Avx2.available(), step_avx2, aba_avx2, regressor_avx2);
+simd_kernels!(Lanes<4>, "avx2,fma", Isa::Avx2.available(), step_avx2, aba_avx2, products_avx2);
 
 #[inline(never)]
 fn aba_scalar(model: &Model, body: &BodyParameters<f64>, ws: &mut RealWorkspace<f64>, q: &[f64], qd: &[f64], tau: &[f64], qdd: &mut [f64]) -> bool {
@@ -503,8 +504,8 @@ impl StepKernel for f64 {
     }
 
     #[inline(always)]
-    fn regressor_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&[usize]>, y: &mut [Self]) {
-        regressor_into(model, ws, q, qd, qd_r, qdd_r, columns, y)
+    fn products_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&[usize]>, theta: &[Self], s: &[Self], y_theta: &mut [Self], y_t_s: &mut [Self]) -> bool {
+        products_into(model, ws, q, qd, qd_r, qdd_r, columns, theta, s, y_theta, y_t_s)
     }
 }
 
