@@ -12,6 +12,7 @@ _F64Array = npt.NDArray[np.float64]
 
 __all__ = [
     "__version__",
+    "allocator_options",
     "Robot",
     "BaseParameters",
     "Identification",
@@ -180,6 +181,7 @@ class Identification:
     @property
     def names(self) -> list[str]: ...
 
+def allocator_options() -> dict[str, int]: ...
 def kco89_arm() -> Robot: ...
 def pt01_arm() -> Robot: ...
 

@@ -28,6 +28,7 @@ pub mod errors;
 pub mod mujoco_plant;
 pub mod robot;
 pub mod sim;
+mod allocator;
 
 use robot::Robot;
 
@@ -65,9 +66,23 @@ fn pt01_arm() -> Robot {
 }
 
 /// Rigid-body dynamics and regressors of robot arms for adaptive control (compiled core).
+/// mimalloc's options as the module runs with them, by name (mimalloc's names: ``purge_delay``
+/// in milliseconds, set to 10,000 at import unless ``MIMALLOC_PURGE_DELAY`` is in the
+/// environment; see the README's "Speed").
+///
+/// Returns
+/// -------
+/// dict[str, int]
+#[pyfunction]
+fn allocator_options() -> std::collections::BTreeMap<String, i64> {
+    allocator::options().into_iter().map(|(k, v)| (k, v as i64)).collect()
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    allocator::tune();
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_function(wrap_pyfunction!(allocator_options, m)?)?;
     m.add_class::<Robot>()?;
     m.add_class::<base::BaseParameters>()?;
     m.add_class::<base::Identification>()?;
