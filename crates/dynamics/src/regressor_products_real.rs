@@ -142,9 +142,7 @@ pub(crate) fn slotine_li_products_real_into<R: Real>(
     let a_root = gravity_motion::<R>(model);
     let half = R::splat(0.5);
     let mut block = Block::<R>::zero();
-    // root to leaves: v_i, w_i, a_i (the regressor's), W_i = X_i W_p + S_i s_i (kept in `proj`),
-    // f_i = A_i pi_i (kept in `f`), (Y^T s)_{10 i + c} = W_i . A_i[c] for every standard column
-    // (kept in `grad`)
+    // root to leaves: v_i, w_i, a_i (the regressor's) and W_i = X_i W_p + S_i s_i (kept in `proj`)
     for (i, joint) in model.joints.iter().enumerate() {
         let x = joint_transform(joint, q[i]);
         ws.x_up[i] = x;
@@ -161,6 +159,12 @@ pub(crate) fn slotine_li_products_real_into<R: Real>(
         ws.w[i] = w;
         ws.a[i] = a;
         ws.proj[i] = big_w;
+    }
+    // body by body (no recursion: a separate pass, so the kinematics' chain and these
+    // independent products do not compete for registers): f_i = A_i pi_i (kept in `f`) and
+    // (Y^T s)_{10 i + c} = W_i . A_i[c] for every standard column (kept in `grad`)
+    for i in 0..n {
+        let (v, w, a, big_w) = (ws.v[i], ws.w[i], ws.a[i], ws.proj[i]);
         slotine_li_block(&a, &v, &w, &mut block);
         let pi = &ws.pi[10 * i..10 * i + 10];
         let grad = &mut ws.grad[10 * i..10 * i + 10];
