@@ -751,7 +751,9 @@ impl Engine {
         // the KCO89 monitors need the stack's Phi, theta^ and v, and the true parameters
         let monitors = monitors_config.enabled && ctrl.as_stack().is_some() && thetas.iter().all(|t| t.is_some());
         let dim = ns + if settings.mode == Mode::Continuous { nz } else { 0 } + if monitors { 2 } else { 0 };
-        let gain_inverse = monitors_config.gain_inverse.clone().filter(|g| g.len() == p * p);
+        // Gamma^-1 only for the monitors' Lyapunov function (without them, not copied and not
+        // scanned per run: p^2 numbers, 1,849 for the Panda in base parameters)
+        let gain_inverse = if monitors { monitors_config.gain_inverse.clone().filter(|g| g.len() == p * p) } else { None };
 
         // the initial plant state: q(0) = q_d(0), q'(0) = q'_d(0) unless given
         let (mut q_d, mut qd_d, mut qdd_d) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);

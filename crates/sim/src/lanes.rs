@@ -1194,8 +1194,8 @@ pub(crate) fn run_alone(s: &Scenario, progress: Option<Arc<RunProgress>>) -> Opt
 enum Job {
     /// A KCO89 lane group and its time grid.
     Group(GroupKey, Vec<(usize, Kco89Numbers)>),
-    /// A sampled Slotine-Li lane group ([`crate::lanes_slotine_li`]).
-    SlotineLi(Vec<usize>),
+    /// Sampled Slotine-Li lane groups of one key, stepped in turn ([`crate::lanes_slotine_li`]).
+    SlotineLi(Vec<Vec<usize>>),
     Alone(usize),
 }
 
@@ -1249,10 +1249,11 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
         }
     }
     let slotine_li_runs = slotine_li.len();
-    for group in crate::lanes_slotine_li::slotine_li_groups(slotine_li, w) {
-        jobs.push(Job::SlotineLi(group));
+    let mut slotine_li_groups = 0;
+    for groups in crate::lanes_slotine_li::slotine_li_groups(slotine_li, w, rayon::current_num_threads()) {
+        slotine_li_groups += groups.len();
+        jobs.push(Job::SlotineLi(groups));
     }
-    let slotine_li_groups = jobs.iter().filter(|j| matches!(j, Job::SlotineLi(_))).count();
     keyed.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.cmp(&b.1)));
     let lane_runs = keyed.len() + slotine_li_runs;
     let mut groups = slotine_li_groups;
@@ -1284,7 +1285,7 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
             }
             let out = match job {
                 Job::Alone(i) => vec![(*i, run_in_engine(&scenarios[*i]))],
-                Job::SlotineLi(list) => crate::lanes_slotine_li::run_slotine_li_group(scenarios, list, isa, &arms),
+                Job::SlotineLi(groups) => crate::lanes_slotine_li::run_slotine_li_groups(scenarios, groups, isa, &arms),
                 Job::Group(key, list) => {
                     let table = &tables[&key.grid()];
                     let mut out = Vec::new();

@@ -136,23 +136,43 @@ fn slotine_li_numbers(s: &Scenario, host: &HostedRun) -> Option<SlotineLiNumbers
 }
 
 /// Splits the keyed runs (any order) into lane groups of at most `w` runs sharing a key, each in
-/// input order.
-pub(crate) fn slotine_li_groups(mut keyed: Vec<(String, usize)>, w: usize) -> Vec<Vec<usize>> {
+/// input order, and the groups into jobs of up to [`JOB_GROUPS`] groups of one key (one job
+/// reuses its lane buffers from group to group: making them was about 2.5 % of a batch of short
+/// Panda runs), fewer where the key has fewer than eight jobs per thread of `threads`.
+pub(crate) fn slotine_li_groups(mut keyed: Vec<(String, usize)>, w: usize, threads: usize) -> Vec<Vec<Vec<usize>>> {
     keyed.sort();
-    let mut groups: Vec<Vec<usize>> = Vec::new();
+    // the groups of each key, in order
+    let mut by_key: Vec<Vec<Vec<usize>>> = Vec::new();
     let mut last: Option<String> = None;
     for (key, i) in keyed {
-        let fresh = last.as_ref() != Some(&key) || groups.last().is_none_or(|g| g.len() >= w);
-        if fresh {
-            groups.push(Vec::new());
+        if last.as_ref() != Some(&key) {
+            by_key.push(Vec::new());
         }
-        if let Some(g) = groups.last_mut() {
-            g.push(i);
+        if let Some(groups) = by_key.last_mut() {
+            if groups.last().is_none_or(|g| g.len() >= w) {
+                groups.push(Vec::new());
+            }
+            if let Some(g) = groups.last_mut() {
+                g.push(i);
+            }
         }
         last = Some(key);
     }
-    groups
+    // a job steps up to JOB_GROUPS groups of one key in turn in one set of lane buffers, while
+    // leaving each thread eight jobs or more of the key to balance the cores
+    let mut jobs = Vec::new();
+    for groups in by_key {
+        let per_job = (groups.len() / (8 * threads.max(1))).clamp(1, JOB_GROUPS);
+        let mut groups = groups.into_iter().peekable();
+        while groups.peek().is_some() {
+            jobs.push(groups.by_ref().take(per_job).collect());
+        }
+    }
+    jobs
 }
+
+/// The most lane groups one job steps in turn (see [`slotine_li_groups`]).
+const JOB_GROUPS: usize = 8;
 
 /// What a lane group shares: the arms (kinematics and the plant's bodies), the column map, the
 /// sizes and the settings.
@@ -221,13 +241,35 @@ struct State<R: Real> {
     v: [Vec<R>; 4],
     a: [Vec<R>; 4],
     q_stage: Vec<R>,
+    /// What the buffers were sized for (see [`State::sizes_of`]).
+    sizes: [usize; 4],
 }
 
 impl<R: Real> State<R> {
+    /// The sizes the buffers of a group's state depend on: the plant's and the model's joints,
+    /// the model's standard parameters, the controller's parameters.
+    fn sizes_of(sh: &Shared) -> [usize; 4] {
+        [sh.plant.dof(), sh.model.dof(), sh.model.num_parameters(), sh.p]
+    }
+
+    /// The buffers of `kept` (a group's before, on this thread) where they have the sizes `sh`
+    /// needs, with the plant's bodies of `sh`, else new ones. Every other number of the state is
+    /// set by the group's `load` or by the step before it is read.
+    fn reuse(kept: Option<Self>, sh: &Shared) -> Self {
+        match kept {
+            Some(mut st) if st.sizes == Self::sizes_of(sh) => {
+                st.body = BodyParameters::splat(sh.plant);
+                st
+            }
+            _ => Self::new(sh),
+        }
+    }
+
     fn new(sh: &Shared) -> Self {
         let (n, p) = (sh.n, sh.p);
         let z = |k: usize| vec![R::zero(); k];
         State {
+            sizes: Self::sizes_of(sh),
             body: BodyParameters::splat(sh.plant),
             ws: RealWorkspace::new(sh.plant),
             model_ws: RealWorkspace::new(sh.model),
@@ -557,7 +599,7 @@ fn hand_back(s: &Scenario, mut host: HostedRun, k: usize, x: &[f64], state: Opti
 
 /// Steps the members (at most `R::LANES`, of one group) in lanes to the end; each result with
 /// its position in the batch.
-fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, members: Vec<Member>) -> Vec<(usize, Result<Run, SimError>)> {
+fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, members: Vec<Member>, kept: &mut Option<State<R>>) -> Vec<(usize, Result<Run, SimError>)> {
     let w = R::LANES;
     debug_assert!(!members.is_empty() && members.len() <= w);
     let alone = |members: Vec<Member>| members.into_iter().map(|m| (m.index, run_in_engine(&scenarios[m.index]))).collect::<Vec<_>>();
@@ -580,7 +622,7 @@ fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, me
         Integrator::Dop853 { .. } => 1,
     };
     let dim = 2 * n + if sh.monitors { 2 } else { 0 };
-    let mut st = State::<R>::new(&sh);
+    let mut st = State::<R>::reuse(kept.take(), &sh);
     // lane i from member i; lanes past the members repeat member 0 (their results are dropped)
     let load = |st: &mut State<R>, lane: usize, m: &Member| {
         let nb = &m.numbers;
@@ -626,6 +668,7 @@ fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, me
         }
     }
     if fitting.is_empty() {
+        *kept = Some(st);
         return out;
     }
     for lane in 0..w {
@@ -726,6 +769,7 @@ fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, me
             out.push((m.index, hand_back(&scenarios[m.index], m.host, k_end, &x, Some(&saved), w)));
         }
     }
+    *kept = Some(st);
     out
 }
 
@@ -768,15 +812,16 @@ impl ArmsMemo {
     }
 }
 
-/// Runs one lane group of [`slotine_li_groups`] with the instruction set `isa` (the plant's arms
-/// from `arms`); each result with its position in the batch.
-pub(crate) fn run_slotine_li_group(scenarios: &[Scenario], list: &[usize], isa: Isa, arms: &ArmsMemo) -> Vec<(usize, Result<Run, SimError>)> {
+/// Runs the lane groups of one job of [`slotine_li_groups`] in turn with the instruction set
+/// `isa` (the plant's arms from `arms`, one set of lane buffers for all of them); each result
+/// with its position in the batch.
+pub(crate) fn run_slotine_li_groups(scenarios: &[Scenario], groups: &[Vec<usize>], isa: Isa, arms: &ArmsMemo) -> Vec<(usize, Result<Run, SimError>)> {
     if cfg!(debug_assertions) {
-        // unoptimised, the step's inlined regressor and ABAs keep every temporary in its own
-        // stack slot (megabytes for 8 lanes): an unoptimised build runs the group on a thread
+        // unoptimised, the step's inlined products and ABAs keep every temporary in its own
+        // stack slot (megabytes for 8 lanes): an unoptimised build runs the groups on a thread
         // with room for them (an optimised build needs a few kilobytes)
         let spawned = std::thread::scope(|sc| {
-            std::thread::Builder::new().stack_size(512 << 20).spawn_scoped(sc, || run_group_of(scenarios, list, isa, arms)).map(|h| h.join())
+            std::thread::Builder::new().stack_size(512 << 20).spawn_scoped(sc, || run_groups_of(scenarios, groups, isa, arms)).map(|h| h.join())
         });
         match spawned {
             Ok(Ok(out)) => return out,
@@ -784,10 +829,27 @@ pub(crate) fn run_slotine_li_group(scenarios: &[Scenario], list: &[usize], isa: 
             Err(_) => {}
         }
     }
-    run_group_of(scenarios, list, isa, arms)
+    run_groups_of(scenarios, groups, isa, arms)
 }
 
-fn run_group_of(scenarios: &[Scenario], list: &[usize], isa: Isa, arms: &ArmsMemo) -> Vec<(usize, Result<Run, SimError>)> {
+/// The lane buffers a job keeps from group to group, one per lane width.
+#[derive(Default)]
+struct Kept {
+    avx512: Option<State<Lanes<8>>>,
+    avx2: Option<State<Lanes<4>>>,
+    scalar: Option<State<f64>>,
+}
+
+fn run_groups_of(scenarios: &[Scenario], groups: &[Vec<usize>], isa: Isa, arms: &ArmsMemo) -> Vec<(usize, Result<Run, SimError>)> {
+    let mut kept = Kept::default();
+    let mut out = Vec::new();
+    for list in groups {
+        out.extend(run_group_of(scenarios, list, isa, arms, &mut kept));
+    }
+    out
+}
+
+fn run_group_of(scenarios: &[Scenario], list: &[usize], isa: Isa, arms: &ArmsMemo, kept: &mut Kept) -> Vec<(usize, Result<Run, SimError>)> {
     let mut out = Vec::new();
     // each member's robot from the plant's arms of the batch's first run with its robot section
     // (the URDF read and parsed, its joints locked once per batch, not once per run), with the
@@ -814,10 +876,51 @@ fn run_group_of(scenarios: &[Scenario], list: &[usize], isa: Isa, arms: &ArmsMem
     if !members.is_empty() {
         let plant = plant_arm.as_ref();
         out.extend(match isa {
-            Isa::Avx512 => run_group::<Lanes<8>>(scenarios, plant, members),
-            Isa::Avx2 => run_group::<Lanes<4>>(scenarios, plant, members),
-            Isa::Scalar => members.into_iter().flat_map(|m| run_group::<f64>(scenarios, plant, vec![m])).collect(),
+            Isa::Avx512 => run_group::<Lanes<8>>(scenarios, plant, members, &mut kept.avx512),
+            Isa::Avx2 => run_group::<Lanes<4>>(scenarios, plant, members, &mut kept.avx2),
+            Isa::Scalar => members.into_iter().flat_map(|m| run_group::<f64>(scenarios, plant, vec![m], &mut kept.scalar)).collect(),
         });
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every run in exactly one group of at most `w` runs of one key, in input order within it;
+    /// each job up to [`JOB_GROUPS`] groups of one key, and at least eight jobs per thread where
+    /// a key has the groups for them.
+    #[test]
+    fn groups_and_jobs_keep_keys_apart_and_every_run_once() {
+        // key "a": the even runs below 14 and every run from 14 on (300); key "b": the odd runs
+        // below 14 (7); given in reverse order
+        let keyed: Vec<(String, usize)> = (0..307).rev().map(|i| (if i % 2 == 0 || i >= 14 { "a" } else { "b" }.to_string(), i)).collect();
+        let key_of = |i: usize| if i % 2 == 0 || i >= 14 { "a" } else { "b" };
+        for (w, threads) in [(4, 1), (4, 2), (8, 2), (1, 1)] {
+            let jobs = slotine_li_groups(keyed.clone(), w, threads);
+            let mut seen = vec![0; 307];
+            for job in &jobs {
+                assert!(!job.is_empty() && job.len() <= JOB_GROUPS, "w {w}: {} groups in a job", job.len());
+                let key = key_of(job[0][0]);
+                for g in job {
+                    assert!(!g.is_empty() && g.len() <= w, "w {w}: a group of {}", g.len());
+                    assert!(g.windows(2).all(|p| p[0] < p[1]), "w {w}: input order in a group");
+                    for &i in g {
+                        assert_eq!(key_of(i), key, "w {w}: one key per job");
+                        seen[i] += 1;
+                    }
+                }
+            }
+            assert!(seen.iter().all(|&c| c == 1), "w {w}: every run once");
+            let a_jobs = jobs.iter().filter(|j| key_of(j[0][0]) == "a").count();
+            let a_groups: usize = jobs.iter().filter(|j| key_of(j[0][0]) == "a").map(Vec::len).sum();
+            // key "a" has 7 runs below 14 and 293 from 14 on: 300 in all
+            assert_eq!(a_groups, 300usize.div_ceil(w));
+            assert!(a_jobs >= (8 * threads).min(a_groups), "w {w}, {threads} threads: {a_jobs} jobs for {a_groups} groups");
+            if a_groups >= 16 * threads {
+                assert!(jobs.iter().any(|j| j.len() > 1), "w {w}: jobs of several groups");
+            }
+        }
+    }
 }

@@ -161,6 +161,30 @@ fn every_panda_run_of_a_lane_batch_agrees_with_the_run_alone_to_1e_12() {
     }
 }
 
+/// A job steps several lane groups in turn in one set of lane buffers (on one thread, a key
+/// with 16 groups or more has jobs of two groups or more): every run of such a batch agrees with
+/// the run alone to 1e-12, as in a job of one group; nothing of a group is left in the buffers
+/// for the next (the runs of each group start from their own numbers and states).
+#[test]
+fn groups_stepped_in_turn_in_one_set_of_buffers_agree_with_the_runs_alone() {
+    let Some(urdf) = urdf() else { return };
+    let mut base = panda(&urdf, "base");
+    base.duration = 0.01;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    for isa in isas() {
+        // 18 groups (or more): two groups per job on one thread; the numbers of the first 11
+        // runs of `varied` (later ones blow up at these gains, see the explosion test below)
+        let runs = 18 * isa.width() + 1;
+        let scenarios: Vec<Scenario> = (0..runs).map(|i| varied(&base, i % 11)).collect();
+        let (batch, report) = pool.install(|| run_batch_with(&scenarios, &BatchOptions { isa: Some(isa), ..BatchOptions::default() }));
+        assert_eq!(report.lane_runs, runs, "{isa:?}");
+        assert_eq!(report.groups, runs.div_ceil(isa.width()), "{isa:?}");
+        for (i, (r, s)) in batch.iter().zip(&scenarios).enumerate() {
+            assert_close_to_engine(r.as_ref().unwrap(), &run_in_engine(s), &format!("{isa:?} run {i}"));
+        }
+    }
+}
+
 #[test]
 fn a_batch_of_two_plants_gives_each_run_its_own_plant() {
     // the batch makes each robot section's arms once and shares them between its lane groups:
@@ -264,4 +288,5 @@ fn other_structures_take_the_ordinary_path_beside_the_panda_lanes() {
     assert_eq!(report.lane_runs, 0);
     assert!(runs.iter().all(|r| r.as_ref().unwrap().as_ref().unwrap().info.lanes == 1));
 }
+
 
