@@ -599,7 +599,7 @@ fn hand_back(s: &Scenario, mut host: HostedRun, k: usize, x: &[f64], state: Opti
 
 /// Steps the members (at most `R::LANES`, of one group) in lanes to the end; each result with
 /// its position in the batch.
-fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, members: Vec<Member>, kept: &mut Option<State<R>>) -> Vec<(usize, Result<Run, SimError>)> {
+fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, members: Vec<Member>, kept: &mut Option<State<R>>, table: &mut RefTable) -> Vec<(usize, Result<Run, SimError>)> {
     let w = R::LANES;
     debug_assert!(!members.is_empty() && members.len() <= w);
     let alone = |members: Vec<Member>| members.into_iter().map(|m| (m.index, run_in_engine(&scenarios[m.index]))).collect::<Vec<_>>();
@@ -677,6 +677,17 @@ fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, me
     let mut slots: Vec<Option<Member>> = fitting.into_iter().map(Some).collect();
     let time = |k: usize| if k >= k_end { settings.duration } else { k as f64 * settings.period };
     let mut r = Ref { q: vec![0.0; n], qd: vec![0.0; n], qdd: vec![0.0; n] };
+    // the reference at every t_k, shared with the job's other groups (the same trajectory and
+    // time grid: the group key has them), evaluated by the first
+    let grid = (k_end, n, settings.period.to_bits(), settings.duration.to_bits());
+    if table.grid != Some(grid) {
+        table.rows.clear();
+        for k in 0..k_end {
+            trajectory.evaluate(time(k), &mut r.q, &mut r.qd, &mut r.qdd);
+            table.rows.extend(r.q.iter().chain(&r.qd).chain(&r.qdd));
+        }
+        table.grid = Some(grid);
+    }
     let mut subs = vec![0.0; substeps];
     let mut row = vec![0.0; 8 * n + 2 * p];
     let mut x = vec![0.0; dim];
@@ -686,7 +697,10 @@ fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, me
     let mut alive = slots.len();
     for k in 0..k_end {
         let (t0, t1) = (time(k), time(k + 1));
-        trajectory.evaluate(t0, &mut r.q, &mut r.qd, &mut r.qdd);
+        let reference = &table.rows[3 * n * k..3 * n * (k + 1)];
+        r.q.copy_from_slice(&reference[..n]);
+        r.qd.copy_from_slice(&reference[n..2 * n]);
+        r.qdd.copy_from_slice(&reference[2 * n..]);
         let h = (t1 - t0) / substeps as f64;
         for (j, sub) in subs.iter_mut().enumerate() {
             let ta = t0 + j as f64 * h;
@@ -832,12 +846,22 @@ pub(crate) fn run_slotine_li_groups(scenarios: &[Scenario], groups: &[Vec<usize>
     run_groups_of(scenarios, groups, isa, arms)
 }
 
-/// The lane buffers a job keeps from group to group, one per lane width.
+/// The lane buffers a job keeps from group to group, one per lane width, and its reference.
 #[derive(Default)]
 struct Kept {
     avx512: Option<State<Lanes<8>>>,
     avx2: Option<State<Lanes<4>>>,
     scalar: Option<State<f64>>,
+    table: RefTable,
+}
+
+/// The reference `(q_d, q'_d, q''_d)` at each control step `t_k` of a job's time grid, one row
+/// per step (about 1.5 % of a batch of short Panda runs when each group evaluated it).
+#[derive(Default)]
+struct RefTable {
+    /// The grid the rows are for: steps, joints, period and duration (bits).
+    grid: Option<(usize, usize, u64, u64)>,
+    rows: Vec<f64>,
 }
 
 fn run_groups_of(scenarios: &[Scenario], groups: &[Vec<usize>], isa: Isa, arms: &ArmsMemo) -> Vec<(usize, Result<Run, SimError>)> {
@@ -876,9 +900,9 @@ fn run_group_of(scenarios: &[Scenario], list: &[usize], isa: Isa, arms: &ArmsMem
     if !members.is_empty() {
         let plant = plant_arm.as_ref();
         out.extend(match isa {
-            Isa::Avx512 => run_group::<Lanes<8>>(scenarios, plant, members, &mut kept.avx512),
-            Isa::Avx2 => run_group::<Lanes<4>>(scenarios, plant, members, &mut kept.avx2),
-            Isa::Scalar => members.into_iter().flat_map(|m| run_group::<f64>(scenarios, plant, vec![m], &mut kept.scalar)).collect(),
+            Isa::Avx512 => run_group::<Lanes<8>>(scenarios, plant, members, &mut kept.avx512, &mut kept.table),
+            Isa::Avx2 => run_group::<Lanes<4>>(scenarios, plant, members, &mut kept.avx2, &mut kept.table),
+            Isa::Scalar => members.into_iter().flat_map(|m| run_group::<f64>(scenarios, plant, vec![m], &mut kept.scalar, &mut kept.table)).collect(),
         });
     }
     out

@@ -62,7 +62,8 @@ fn fixed<const N: usize>(path: &str, v: &[f64], what: &str) -> Result<[f64; N], 
 enum Arm {
     Kco89(Kco89Arm),
     Pt01(Pt01Arm),
-    Tree(Model),
+    /// (shared: a batch's runs of one robot section clone the pointer, not the tree)
+    Tree(Arc<Model>),
 }
 
 impl Arm {
@@ -70,7 +71,7 @@ impl Arm {
         match self {
             Arm::Kco89(a) => Arc::new(a),
             Arm::Pt01(a) => Arc::new(a),
-            Arm::Tree(m) => Arc::new(m),
+            Arm::Tree(m) => m,
         }
     }
 
@@ -87,7 +88,7 @@ impl Arm {
         Ok(match self {
             Arm::Kco89(_) => Arm::Kco89(Kco89Arm::new(fixed("model.parameters", theta, "theta1..theta4")?)),
             Arm::Pt01(a) => Arm::Pt01(Pt01Arm::new(fixed("model.parameters", theta, "p1..p3")?, a.link_lengths)),
-            Arm::Tree(m) => Arm::Tree(m.with_parameters(theta).map_err(|e| mistake("model.parameters", format!("{} numbers", theta.len()), e.to_string()))?),
+            Arm::Tree(m) => Arm::Tree(Arc::new(m.with_parameters(theta).map_err(|e| mistake("model.parameters", format!("{} numbers", theta.len()), e.to_string()))?)),
         })
     }
 }
@@ -144,8 +145,8 @@ pub(crate) fn plant_arms(s: &Scenario) -> Result<PlantArms, Vec<Mistake>> {
                             m.gravity = Vector3::new(g[0], g[1], g[2]);
                         }
                     }
-                    key = Some(BaseKey { urdf: text, inertia_check: check, locked, gravity: [m.gravity.x, m.gravity.y, m.gravity.z] });
-                    Some(Arm::Tree(m))
+                    key = Some(BaseKey { urdf: text.into(), inertia_check: check, locked, gravity: [m.gravity.x, m.gravity.y, m.gravity.z] });
+                    Some(Arm::Tree(Arc::new(m)))
                 }
             }
         }
@@ -159,11 +160,11 @@ pub(crate) fn plant_arms(s: &Scenario) -> Result<PlantArms, Vec<Mistake>> {
             Arm::Tree(m) => pl.mass.map(|mass| {
                 let com = pl.com.as_ref().filter(|c| c.len() == 3).map_or(Vector3::zeros(), |c| Vector3::new(c[0], c[1], c[2]));
                 let i_c = pl.inertia.as_ref().filter(|i| i.len() == 6).map_or(Matrix3::zeros(), |i| Matrix3::new(i[0], i[1], i[3], i[1], i[2], i[4], i[3], i[4], i[5]));
-                let mut m2 = m.clone();
+                let mut m2 = Model::clone(m);
                 if let Some(last) = m2.joints.last_mut() {
                     last.inertia += SpatialInertia::from_com(mass, com, i_c);
                 }
-                Arm::Tree(m2)
+                Arm::Tree(Arc::new(m2))
             }),
             other => pl.parameters.as_ref().and_then(|p| other.with_parameters(p).map_err(|mut m| {
                 m.path = "plant.payload.parameters".into();

@@ -17,7 +17,7 @@
 
 use std::collections::VecDeque;
 use std::path::Path;
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 use adaptarm_dynamics::base_parameters::{base_parameters, BaseParameters, DEFAULT_TOL};
 use adaptarm_dynamics::urdf::{model_from_urdf_text, read_urdf_file};
@@ -29,8 +29,8 @@ pub const CAPACITY: usize = 8;
 /// What a base-parameter set of a URDF robot is computed from.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BaseKey {
-    /// The URDF's text.
-    pub urdf: String,
+    /// The URDF's text (shared by the clones of a batch's plant arms).
+    pub urdf: Arc<str>,
     /// How its inertias were checked.
     pub inertia_check: InertiaCheck,
     /// The locked joints and their positions.
