@@ -65,7 +65,6 @@ fn pt01_arm() -> Robot {
     Robot::new("pt01_arm", Arc::new(Pt01Arm::paper()))
 }
 
-/// Rigid-body dynamics and regressors of robot arms for adaptive control (compiled core).
 /// mimalloc's options as the module runs with them, by name (mimalloc's names: ``purge_delay``
 /// in milliseconds, set to 10,000 at import unless ``MIMALLOC_PURGE_DELAY`` is in the
 /// environment; see the README's "Speed").
@@ -78,6 +77,7 @@ fn allocator_options() -> std::collections::BTreeMap<String, i64> {
     allocator::options().into_iter().map(|(k, v)| (k, v as i64)).collect()
 }
 
+/// Rigid-body dynamics and regressors of robot arms for adaptive control (compiled core).
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     allocator::tune();
