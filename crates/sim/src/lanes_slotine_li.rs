@@ -37,7 +37,7 @@
 //!
 //! The engine forms `Phi` and takes the two products from it (the controller and the law are
 //! separate blocks, KCO89's structure); the lanes take them straight from the tree, the same
-//! sums in another order (2.2x less time than the regressor and its products on `f64`, 1.25x in
+//! sums in another order (2.2x less time than the regressor and its products on `f64`, 1.4-1.5x in
 //! four AVX2 lanes, measured in the thirteenth session: crates/dynamics/benches/lanes.rs,
 //! `lanes_panda_base_regressor_products`). The ABA takes the engine's operations in its order
 //! but for two things: `sin`/`cos` of the joint angles ([`adaptarm_dynamics::real::sin_cos`],
