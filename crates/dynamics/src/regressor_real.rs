@@ -152,52 +152,6 @@ pub fn slotine_li_real<R: Real>(
     columns: Option<&[usize]>,
     y: &mut [R],
 ) -> Result<(), DynamicsError> {
-    check_shapes(model, ws, q, qd, qd_r, qdd_r, columns, y)?;
-    y.fill(R::zero());
-    slotine_li_real_into(model, ws, q, qd, qd_r, qdd_r, columns, y);
-    Ok(())
-}
-
-/// [`slotine_li_real`] writing only the entries of `y` that can be nonzero (body `i`'s columns in
-/// the rows of its ancestors, and the per-joint columns' diagonals), the others left as they are:
-/// for a `y` that is zero there (made zero, or written before by this function or
-/// [`slotine_li_real`] for the same `model` and `columns`, which write the same entries every
-/// call) the result of [`slotine_li_real`], without zeroing all of `y` each call (for the Panda
-/// in base form 301 numbers, about 1.3 % of a batch of lane runs).
-///
-/// # Errors
-///
-/// As [`slotine_li_real`].
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-pub fn slotine_li_real_over<R: Real>(
-    model: &Model,
-    ws: &mut RealWorkspace<R>,
-    q: &[R],
-    qd: &[R],
-    qd_r: &[R],
-    qdd_r: &[R],
-    columns: Option<&[usize]>,
-    y: &mut [R],
-) -> Result<(), DynamicsError> {
-    check_shapes(model, ws, q, qd, qd_r, qdd_r, columns, y)?;
-    slotine_li_real_into(model, ws, q, qd, qd_r, qdd_r, columns, y);
-    Ok(())
-}
-
-/// The shape checks of [`slotine_li_real`] (see its errors).
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn check_shapes<R: Real>(
-    model: &Model,
-    ws: &RealWorkspace<R>,
-    q: &[R],
-    qd: &[R],
-    qd_r: &[R],
-    qdd_r: &[R],
-    columns: Option<&[usize]>,
-    y: &[R],
-) -> Result<(), DynamicsError> {
     let n = model.dof();
     let p = model.num_parameters();
     check_len("q", q, n)?;
@@ -209,6 +163,7 @@ fn check_shapes<R: Real>(
         check_len("columns", map, p)?;
     }
     check_len("y", y, n * width(p, columns))?;
+    slotine_li_real_into(model, ws, q, qd, qd_r, qdd_r, columns, y);
     Ok(())
 }
 
@@ -260,8 +215,8 @@ pub(crate) fn slotine_li_real_into<R: Real>(
     for (j, joint) in model.joints.iter().enumerate() {
         ws.proj[j] = ws.x_world[j].inv_apply_motion(&motion_subspace(joint));
     }
-    // y[j, 10 i + c] = P_j . A_i[c] for every ancestor j of every body i (the other entries
-    // are zero: made so by the callers)
+    y.fill(R::zero());
+    // y[j, 10 i + c] = P_j . A_i[c] for every ancestor j of every body i
     for i in 0..n {
         let block = &ws.blocks[i];
         for &j in model.ancestors_of(i) {

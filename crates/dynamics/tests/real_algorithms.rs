@@ -17,7 +17,7 @@ use std::sync::Arc;
 use adaptarm_dynamics::base_parameters::{BaseParameterArm, SplitMix64};
 use adaptarm_dynamics::urdf::{model_from_urdf_file, model_from_urdf_str};
 use adaptarm_dynamics::{
-    aba_real, base_column_map, project_real, slotine_li_products_real, slotine_li_real, slotine_li_real_over, BodyParameters, Dynamics, DynamicsError, Lanes, Model, Real, RealWorkspace,
+    aba_real, base_column_map, project_real, slotine_li_products_real, slotine_li_real, BodyParameters, Dynamics, DynamicsError, Lanes, Model, Real, RealWorkspace,
 };
 use common::{random_tree, random_vec};
 use nalgebra::DMatrix;
@@ -276,53 +276,6 @@ fn slotine_li_real_in_lanes_is_f64_of_each_lane() {
                 assert_close(&tag, "Y", &lane(&y), &want);
                 assert_close(&tag, "Y_b", &lane(&y_b), &want_b);
                 assert_same(&tag, "theta_b", &lane(&theta_b), &want_t);
-            }
-        }
-    }
-}
-
-/// `slotine_li_real_over` into a `y` it (or `slotine_li_real`) wrote before for the same model and
-/// columns is `slotine_li_real`, bit for bit (it writes the same entries every call and leaves
-/// the structural zeros as they are), in lanes and on `f64`, full and base form; on a `y` with
-/// numbers in those places it leaves them.
-#[test]
-fn slotine_li_real_over_a_written_y_is_slotine_li_real() {
-    const W: usize = 4;
-    for (name, model) in &models() {
-        let n = model.dof();
-        let p = model.num_parameters();
-        let arm = BaseParameterArm::new(Arc::new(model.clone())).unwrap();
-        let map = base_column_map(&arm.base);
-        let r = arm.base.count();
-        let mut rws = RealWorkspace::<Lanes<W>>::new(model);
-        let mut rws1 = RealWorkspace::<f64>::new(model);
-        let mut rng = SplitMix64::new(17);
-        for (columns, width) in [(None, p), (Some(&map[..]), r)] {
-            let (mut over, mut fresh) = (vec![Lanes::<W>::splat(0.0); n * width], vec![Lanes::<W>::splat(0.0); n * width]);
-            let (mut over1, mut fresh1) = (vec![0.0; n * width], vec![0.0; n * width]);
-            for round in 0..3 {
-                let v: Vec<Vec<Lanes<W>>> = [3.0, 2.0, 2.0, 5.0].iter().map(|&a| (0..n).map(|_| Lanes::from_fn(|_| random_vec(&mut rng, 1, a)[0])).collect()).collect();
-                slotine_li_real_over(model, &mut rws, &v[0], &v[1], &v[2], &v[3], columns, &mut over).unwrap();
-                slotine_li_real(model, &mut rws, &v[0], &v[1], &v[2], &v[3], columns, &mut fresh).unwrap();
-                let bits = |y: &[Lanes<W>]| y.iter().flat_map(|x| (0..W).map(move |k| x.lane(k).to_bits())).collect::<Vec<_>>();
-                assert_eq!(bits(&over), bits(&fresh), "{name}, round {round}, {} form, lanes", if columns.is_some() { "base" } else { "full" });
-                let s: Vec<Vec<f64>> = v.iter().map(|x| x.iter().map(|l| l.lane(round % W)).collect()).collect();
-                slotine_li_real_over(model, &mut rws1, &s[0], &s[1], &s[2], &s[3], columns, &mut over1).unwrap();
-                slotine_li_real(model, &mut rws1, &s[0], &s[1], &s[2], &s[3], columns, &mut fresh1).unwrap();
-                assert_eq!(over1.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), fresh1.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), "{name}, round {round}, f64");
-            }
-            // the first body's mass column in the last joint's row is a structural zero (that
-            // joint is not the first body's ancestor): a number put there stays, the rest is the
-            // regressor at the new state
-            if columns.is_none() && n > 1 {
-                let mut marked = fresh1.clone();
-                marked[n - 1] = 7.0;
-                let s = [vec![0.1; n], vec![0.2; n], vec![0.3; n], vec![0.4; n]];
-                slotine_li_real(model, &mut rws1, &s[0], &s[1], &s[2], &s[3], columns, &mut fresh1).unwrap();
-                slotine_li_real_over(model, &mut rws1, &s[0], &s[1], &s[2], &s[3], columns, &mut marked).unwrap();
-                assert_eq!(fresh1[n - 1], 0.0, "{name}: a structural zero");
-                let changed: Vec<usize> = (0..marked.len()).filter(|&k| marked[k].to_bits() != fresh1[k].to_bits()).collect();
-                assert_eq!(changed, vec![n - 1], "{name}: only the marked entry differs");
             }
         }
     }
