@@ -32,36 +32,35 @@ unsafe extern "C" fn collect(msg: *const c_char, arg: *mut c_void) {
     text.push_str(&unsafe { CStr::from_ptr(msg) }.to_string_lossy());
 }
 
-/// mimalloc's options in its order (`mi_option_t` is the position), each as `(name, value)`, as
-/// mimalloc prints them (`option 'name': value`).
-pub(crate) fn options() -> Vec<(String, c_long)> {
+/// mimalloc's options in its order (an option's `mi_option_t` is its position here), each as
+/// `(name, value)` as mimalloc prints them (`option 'name': value`); a value that does not read
+/// as a number is `None`, so that the positions stay those of the options.
+pub(crate) fn options() -> Vec<(String, Option<c_long>)> {
     let mut text = String::new();
     // SAFETY: `collect` only appends to `text`, which outlives the call
     unsafe { mi_options_print_out(Some(collect), &mut text as *mut String as *mut c_void) };
     text.lines()
         .filter_map(|line| {
-            let rest = line.strip_prefix("option '")?;
-            let (name, value) = rest.split_once("': ")?;
-            let value = value.split_whitespace().next()?.parse().ok()?;
-            Some((name.to_string(), value))
+            let (name, value) = line.strip_prefix("option '")?.split_once("': ")?;
+            Some((name.to_string(), value.split_whitespace().next().and_then(|v| v.parse().ok())))
         })
         .collect()
 }
 
 /// Sets mimalloc's purge delay to [`PURGE_DELAY_MS`] unless the environment sets it; the option
 /// is found by its name in mimalloc's own listing (not by a number that could change between
-/// versions). Returns whether it was set.
-pub(crate) fn tune() -> bool {
+/// versions). Where the listing has no `purge_delay`, mimalloc's default stays, and
+/// `_core.allocator_options()` shows it (the tests check it is 10,000).
+pub(crate) fn tune() {
     if std::env::var_os("MIMALLOC_PURGE_DELAY").is_some() || std::env::var_os("MIMALLOC_RESET_DELAY").is_some() {
-        return false;
+        return;
     }
     let Some(index) = options().iter().position(|(name, _)| name == "purge_delay") else {
-        return false;
+        return;
     };
     let Ok(option) = libmimalloc_sys::mi_option_t::try_from(index) else {
-        return false;
+        return;
     };
     // SAFETY: `option` is mimalloc's index of `purge_delay` (from its own listing)
     unsafe { libmimalloc_sys::mi_option_set(option, PURGE_DELAY_MS) };
-    true
 }

@@ -67,14 +67,15 @@ fn pt01_arm() -> Robot {
 
 /// mimalloc's options as the module runs with them, by name (mimalloc's names: ``purge_delay``
 /// in milliseconds, set to 10,000 at import unless ``MIMALLOC_PURGE_DELAY`` is in the
-/// environment; see the README's "Speed").
+/// environment; see the README's "Speed"). An option whose value mimalloc does not print as a
+/// number is not in it.
 ///
 /// Returns
 /// -------
 /// dict[str, int]
 #[pyfunction]
 fn allocator_options() -> std::collections::BTreeMap<String, i64> {
-    allocator::options().into_iter().map(|(k, v)| (k, v as i64)).collect()
+    allocator::options().into_iter().filter_map(|(k, v)| Some((k, v? as i64))).collect()
 }
 
 /// Rigid-body dynamics and regressors of robot arms for adaptive control (compiled core).
