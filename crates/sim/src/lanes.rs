@@ -1250,7 +1250,7 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
     }
     let slotine_li_runs = slotine_li.len();
     let mut slotine_li_groups = 0;
-    for groups in crate::lanes_slotine_li::slotine_li_groups(slotine_li, w, rayon::current_num_threads()) {
+    for groups in crate::lanes_slotine_li::slotine_li_jobs(slotine_li, w, rayon::current_num_threads()) {
         slotine_li_groups += groups.len();
         jobs.push(Job::SlotineLi(groups));
     }
@@ -1285,7 +1285,7 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
             }
             let out = match job {
                 Job::Alone(i) => vec![(*i, run_in_engine(&scenarios[*i]))],
-                Job::SlotineLi(groups) => crate::lanes_slotine_li::run_slotine_li_groups(scenarios, groups, isa, &arms),
+                Job::SlotineLi(groups) => crate::lanes_slotine_li::run_slotine_li_job(scenarios, groups, isa, &arms),
                 Job::Group(key, list) => {
                     let table = &tables[&key.grid()];
                     let mut out = Vec::new();

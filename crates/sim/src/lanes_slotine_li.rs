@@ -139,7 +139,7 @@ fn slotine_li_numbers(s: &Scenario, host: &HostedRun) -> Option<SlotineLiNumbers
 /// input order, and the groups into jobs of up to [`JOB_GROUPS`] groups of one key (one job
 /// reuses its lane buffers from group to group: making them was about 2.5 % of a batch of short
 /// Panda runs), fewer where the key has fewer than eight jobs per thread of `threads`.
-pub(crate) fn slotine_li_groups(mut keyed: Vec<(String, usize)>, w: usize, threads: usize) -> Vec<Vec<Vec<usize>>> {
+pub(crate) fn slotine_li_jobs(mut keyed: Vec<(String, usize)>, w: usize, threads: usize) -> Vec<Vec<Vec<usize>>> {
     keyed.sort();
     // the groups of each key, in order
     let mut by_key: Vec<Vec<Vec<usize>>> = Vec::new();
@@ -171,7 +171,7 @@ pub(crate) fn slotine_li_groups(mut keyed: Vec<(String, usize)>, w: usize, threa
     jobs
 }
 
-/// The most lane groups one job steps in turn (see [`slotine_li_groups`]).
+/// The most lane groups one job steps in turn (see [`slotine_li_jobs`]).
 const JOB_GROUPS: usize = 8;
 
 /// What a lane group shares: the arms (kinematics and the plant's bodies), the column map, the
@@ -826,10 +826,10 @@ impl ArmsMemo {
     }
 }
 
-/// Runs the lane groups of one job of [`slotine_li_groups`] in turn with the instruction set
+/// Runs the lane groups of one job of [`slotine_li_jobs`] in turn with the instruction set
 /// `isa` (the plant's arms from `arms`, one set of lane buffers for all of them); each result
 /// with its position in the batch.
-pub(crate) fn run_slotine_li_groups(scenarios: &[Scenario], groups: &[Vec<usize>], isa: Isa, arms: &ArmsMemo) -> Vec<(usize, Result<Run, SimError>)> {
+pub(crate) fn run_slotine_li_job(scenarios: &[Scenario], groups: &[Vec<usize>], isa: Isa, arms: &ArmsMemo) -> Vec<(usize, Result<Run, SimError>)> {
     if cfg!(debug_assertions) {
         // unoptimised, the step's inlined products and ABAs keep every temporary in its own
         // stack slot (megabytes for 8 lanes): an unoptimised build runs the groups on a thread
@@ -922,7 +922,7 @@ mod tests {
         let keyed: Vec<(String, usize)> = (0..307).rev().map(|i| (if i % 2 == 0 || i >= 14 { "a" } else { "b" }.to_string(), i)).collect();
         let key_of = |i: usize| if i % 2 == 0 || i >= 14 { "a" } else { "b" };
         for (w, threads) in [(4, 1), (4, 2), (8, 2), (1, 1)] {
-            let jobs = slotine_li_groups(keyed.clone(), w, threads);
+            let jobs = slotine_li_jobs(keyed.clone(), w, threads);
             let mut seen = vec![0; 307];
             for job in &jobs {
                 assert!(!job.is_empty() && job.len() <= JOB_GROUPS, "w {w}: {} groups in a job", job.len());
