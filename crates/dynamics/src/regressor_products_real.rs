@@ -47,7 +47,7 @@ use crate::error::DynamicsError;
 use crate::model::Model;
 use crate::real::Real;
 use crate::regressor::SKIP;
-use crate::regressor_real::{each_of, slotine_li_block, width, Block};
+use crate::regressor_real::{check_inputs, each_of, slotine_li_block, width, Block};
 use crate::spatial_real::{add_subspace, check_len, cross_subspace, gravity_motion, joint_transform, subspace_dot, Force, Motion, RealWorkspace, V3};
 
 /// `Y theta` into `y_theta` (`n` numbers) and `Y^T s` into `y_t_s` (one per column) for the
@@ -82,16 +82,11 @@ pub fn slotine_li_products_real<R: Real>(
 ) -> Result<(), DynamicsError> {
     let n = model.dof();
     let p = model.num_parameters();
-    check_len("q", q, n)?;
-    check_len("qd", qd, n)?;
-    check_len("qd_r", qd_r, n)?;
-    check_len("qdd_r", qdd_r, n)?;
+    check_inputs(model, ws, q, qd, qd_r, qdd_r, columns)?;
     check_len("s", s, n)?;
     check_len("y_theta", y_theta, n)?;
-    check_len("workspace", &ws.x_world, n)?;
     check_len("workspace parameters", &ws.pi, p)?;
     if let Some(map) = columns {
-        check_len("columns", map, p)?;
         let mut last = None;
         for &k in map.iter().filter(|&&k| k != SKIP) {
             if last.is_some_and(|l| k <= l) {

@@ -152,18 +152,26 @@ pub fn slotine_li_real<R: Real>(
     columns: Option<&[usize]>,
     y: &mut [R],
 ) -> Result<(), DynamicsError> {
+    check_inputs(model, ws, q, qd, qd_r, qdd_r, columns)?;
+    check_len("y", y, model.dof() * width(model.num_parameters(), columns))?;
+    slotine_li_real_into(model, ws, q, qd, qd_r, qdd_r, columns, y);
+    Ok(())
+}
+
+/// The checks of the inputs a Slotine-Li regressor is made of (this function's and
+/// regressor_products_real.rs's): the four joint vectors `model.dof()` long, the workspace made
+/// for as many bodies, `columns` one entry per standard parameter.
+#[inline(always)]
+pub(crate) fn check_inputs<R: Real>(model: &Model, ws: &RealWorkspace<R>, q: &[R], qd: &[R], qd_r: &[R], qdd_r: &[R], columns: Option<&[usize]>) -> Result<(), DynamicsError> {
     let n = model.dof();
-    let p = model.num_parameters();
     check_len("q", q, n)?;
     check_len("qd", qd, n)?;
     check_len("qd_r", qd_r, n)?;
     check_len("qdd_r", qdd_r, n)?;
     check_len("workspace", &ws.x_world, n)?;
     if let Some(map) = columns {
-        check_len("columns", map, p)?;
+        check_len("columns", map, model.num_parameters())?;
     }
-    check_len("y", y, n * width(p, columns))?;
-    slotine_li_real_into(model, ws, q, qd, qd_r, qdd_r, columns, y);
     Ok(())
 }
 
