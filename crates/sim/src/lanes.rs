@@ -1199,6 +1199,24 @@ enum Job {
     Alone(usize),
 }
 
+/// The order a batch's threads take its jobs in: largest first, so that the last jobs to start
+/// are the smallest and a core finishing early waits little for the others. Runs alone come
+/// first (their cost is not known before they run); lane jobs follow by runs times control
+/// steps, descending, ties in the order made.
+fn job_order(jobs: &[Job], scenarios: &[Scenario]) -> Vec<usize> {
+    let steps = |i: usize| scenarios[i].duration / scenarios[i].sampling.period;
+    let cost = |job: &Job| -> f64 {
+        match job {
+            Job::Alone(_) => f64::INFINITY,
+            Job::Group(_, list) => list.iter().map(|(i, _)| steps(*i)).sum(),
+            Job::SlotineLi(groups) => groups.iter().flatten().map(|&i| steps(i)).sum(),
+        }
+    };
+    let mut order: Vec<(f64, usize)> = jobs.iter().enumerate().map(|(j, job)| (cost(job), j)).collect();
+    order.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    order.into_iter().map(|(_, j)| j).collect()
+}
+
 /// Runs every scenario, in lanes where runs share a structure (see the module documentation)
 /// and alone otherwise, over all cores; results in input order, each the same as
 /// [`crate::run_scenario`] gives (bit for bit in every logged array; within 1e-12 of
@@ -1214,7 +1232,7 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
     // thread, this pass was a serial part of a batch of short runs)
     enum Class {
         Kco89(GroupKey, Kco89Numbers),
-        SlotineLi(String),
+        SlotineLi(Vec<u8>),
         Alone,
     }
     let classes: Vec<Class> = scenarios
@@ -1275,68 +1293,78 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
             d.fetch_add(count, Ordering::Relaxed);
         }
     };
+    // the jobs largest first, taken from one queue by every thread in turn
+    let order = job_order(&jobs, scenarios);
+    let next = AtomicUsize::new(0);
     let siblings = AtomicUsize::new(0);
     let arms = crate::lanes_slotine_li::ArmsMemo::default();
-    let results: Vec<Vec<(usize, Result<Run, SimError>)>> = jobs
-        .par_iter()
-        .map(|job| {
-            if cancelled() {
-                return Vec::new();
-            }
-            let out = match job {
-                Job::Alone(i) => vec![(*i, run_in_engine(&scenarios[*i]))],
-                Job::SlotineLi(groups) => crate::lanes_slotine_li::run_slotine_li_job(scenarios, groups, isa, &arms),
-                Job::Group(key, list) => {
-                    let table = &tables[&key.grid()];
-                    let mut out = Vec::new();
-                    let mut members: Vec<Member> = Vec::with_capacity(list.len());
-                    // the group's first engine, and its scenario without the numbers: a later run
-                    // whose scenario differs from it in those numbers alone is its sibling
-                    let mut template: Option<(Scenario, usize)> = None;
-                    for (i, n) in list {
-                        let s = &scenarios[*i];
-                        if let Some((blank, t)) = &template {
-                            let sibling = match &members[*t].run {
-                                Hosted::Engine(h) if n.theta[0] > 0.0 && accepted(n) && matches!(s.adaptation.gamma, Some(GainSpec::Scalar(_) | GainSpec::Diagonal(_))) => {
-                                    h.sibling(sibling_gains(n)).filter(|_| blank_numbers(s) == *blank)
-                                }
-                                _ => None,
-                            };
-                            if let Some(sib) = sibling {
-                                members.push(Member { index: *i, scenario: s, run: Hosted::Sibling(Box::new(sib)), numbers: *n });
-                                continue;
+    let run_job = |job: &Job| -> Vec<(usize, Result<Run, SimError>)> {
+        let out = match job {
+            Job::Alone(i) => vec![(*i, run_in_engine(&scenarios[*i]))],
+            Job::SlotineLi(groups) => crate::lanes_slotine_li::run_slotine_li_job(scenarios, groups, isa, &arms),
+            Job::Group(key, list) => {
+                let table = &tables[&key.grid()];
+                let mut out = Vec::new();
+                let mut members: Vec<Member> = Vec::with_capacity(list.len());
+                // the group's first engine, and its scenario without the numbers: a later run
+                // whose scenario differs from it in those numbers alone is its sibling
+                let mut template: Option<(Scenario, usize)> = None;
+                for (i, n) in list {
+                    let s = &scenarios[*i];
+                    if let Some((blank, t)) = &template {
+                        let sibling = match &members[*t].run {
+                            Hosted::Engine(h) if n.theta[0] > 0.0 && accepted(n) && matches!(s.adaptation.gamma, Some(GainSpec::Scalar(_) | GainSpec::Diagonal(_))) => {
+                                h.sibling(sibling_gains(n)).filter(|_| blank_numbers(s) == *blank)
                             }
-                        }
-                        match host(s, None) {
-                            // the lane code checks det H > 0 per step and theta1 > 0 here
-                            Ok(host) if n.theta[0] > 0.0 && members.first().is_none_or(|m: &Member| matches!(&m.run, Hosted::Engine(h) if h.monitors() == host.monitors())) => {
-                                if template.is_none() {
-                                    template = Some((blank_numbers(s), members.len()));
-                                }
-                                members.push(Member { index: *i, scenario: s, run: Hosted::Engine(Box::new(host)), numbers: *n })
-                            }
-                            Ok(host) => {
-                                let x = host.state().to_vec();
-                                out.push((*i, host.resume(0, &x, 1)));
-                            }
-                            Err(result) => out.push((*i, result)),
+                            _ => None,
+                        };
+                        if let Some(sib) = sibling {
+                            members.push(Member { index: *i, scenario: s, run: Hosted::Sibling(Box::new(sib)), numbers: *n });
+                            continue;
                         }
                     }
-                    siblings.fetch_add(members.iter().filter(|m| matches!(m.run, Hosted::Sibling(_))).count(), Ordering::Relaxed);
-                    if !members.is_empty() {
-                        out.extend(match isa {
-                            Isa::Avx512 => run_group::<Lanes<8>>(members, table),
-                            Isa::Avx2 => run_group::<Lanes<4>>(members, table),
-                            Isa::Scalar => {
-                                members.into_iter().flat_map(|m| run_group::<f64>(vec![m], table)).collect()
+                    match host(s, None) {
+                        // the lane code checks det H > 0 per step and theta1 > 0 here
+                        Ok(host) if n.theta[0] > 0.0 && members.first().is_none_or(|m: &Member| matches!(&m.run, Hosted::Engine(h) if h.monitors() == host.monitors())) => {
+                            if template.is_none() {
+                                template = Some((blank_numbers(s), members.len()));
                             }
-                        });
+                            members.push(Member { index: *i, scenario: s, run: Hosted::Engine(Box::new(host)), numbers: *n })
+                        }
+                        Ok(host) => {
+                            let x = host.state().to_vec();
+                            out.push((*i, host.resume(0, &x, 1)));
+                        }
+                        Err(result) => out.push((*i, result)),
                     }
-                    out
                 }
-            };
-            finished(out.len());
-            out
+                siblings.fetch_add(members.iter().filter(|m| matches!(m.run, Hosted::Sibling(_))).count(), Ordering::Relaxed);
+                if !members.is_empty() {
+                    out.extend(match isa {
+                        Isa::Avx512 => run_group::<Lanes<8>>(members, table),
+                        Isa::Avx2 => run_group::<Lanes<4>>(members, table),
+                        Isa::Scalar => {
+                            members.into_iter().flat_map(|m| run_group::<f64>(vec![m], table)).collect()
+                        }
+                    });
+                }
+                out
+            }
+        };
+        finished(out.len());
+        out
+    };
+    let results: Vec<Vec<(usize, Result<Run, SimError>)>> = (0..rayon::current_num_threads().max(1))
+        .into_par_iter()
+        .map(|_| {
+            let mut mine = Vec::new();
+            while let Some(&j) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
+                if cancelled() {
+                    break;
+                }
+                mine.extend(run_job(&jobs[j]));
+            }
+            mine
         })
         .collect();
     let mut ordered: Vec<Option<Result<Run, SimError>>> = (0..scenarios.len()).map(|_| None).collect();
@@ -1391,6 +1419,31 @@ mod tests {
                 fused_bits(&unsafe { fma4() }.0);
             }
         }
+    }
+
+    /// Runs alone first, then lane jobs by runs times control steps, largest first, ties in
+    /// the order made.
+    #[test]
+    fn jobs_are_taken_largest_first() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/kco89.toml");
+        let base = crate::load_scenario(std::path::Path::new(path)).expect("the KCO89 scenario");
+        let with = |duration: f64| {
+            let mut s = base.clone();
+            s.duration = duration;
+            s
+        };
+        // scenarios 0-3 of 1 s, 4 of 2 s, 5 of 0.5 s
+        let scenarios: Vec<Scenario> = [1.0, 1.0, 1.0, 1.0, 2.0, 0.5].into_iter().map(with).collect();
+        let n = kco89_numbers(&scenarios[0]).expect("KCO89 numbers");
+        let key = GroupKey { duration: 1f64.to_bits(), period: base.sampling.period.to_bits(), substeps: 1, decimation: 1, monitors: false };
+        let jobs = vec![
+            Job::SlotineLi(vec![vec![5]]),         // 0.5 s of runs
+            Job::Group(key, vec![(0, n), (1, n)]), // 2 s
+            Job::SlotineLi(vec![vec![2, 3], vec![4]]), // 4 s
+            Job::Alone(5),
+            Job::SlotineLi(vec![vec![4]]), // 2 s, after the group made before it
+        ];
+        assert_eq!(job_order(&jobs, &scenarios), vec![3, 2, 1, 4, 0]);
     }
 
     #[test]

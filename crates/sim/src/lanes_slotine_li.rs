@@ -93,8 +93,9 @@ struct SlotineLiNumbers {
 }
 
 /// The group key of `s` when it is a run of the lane structure (see the module documentation),
-/// else `None`. Cheap: nothing is built (the arms are built once per run when it is hosted).
-pub(crate) fn slotine_li_key(s: &Scenario) -> Option<String> {
+/// else `None`. Cheap: nothing is built (the arms are built once per run when it is hosted), and
+/// the key is the shared fields' bits ([`crate::exact_key`]), not their text.
+pub(crate) fn slotine_li_key(s: &Scenario) -> Option<Vec<u8>> {
     let ok = s.robot.kind == RobotKind::Urdf
         && matches!(s.model.parameterisation, Parameterisation::Standard | Parameterisation::Base)
         && s.controller.kind == ControllerKind::SlotineLi
@@ -105,19 +106,19 @@ pub(crate) fn slotine_li_key(s: &Scenario) -> Option<String> {
     if !ok {
         return None;
     }
-    Some(format!(
-        "{:?}|{:?}|{:?}|{:?}|{:?}|{:016x}|{:016x}|{}|{}|{}",
-        s.urdf_path(),
-        s.robot,
-        s.model.parameterisation,
-        s.base_dir,
-        s.trajectory,
-        s.duration.to_bits(),
-        s.sampling.period.to_bits(),
-        s.sampling.substeps.unwrap_or(1),
-        s.output.decimation,
-        s.output.monitors
-    ))
+    let path = |p: &std::path::Path| p.as_os_str().as_encoded_bytes().to_vec();
+    let shared = (
+        s.urdf_path().as_deref().map(path),
+        &s.robot,
+        &s.model.parameterisation,
+        path(&s.base_dir),
+        &s.trajectory,
+        (s.duration, s.sampling.period, s.sampling.substeps.unwrap_or(1), s.output.decimation, s.output.monitors),
+    );
+    let mut key = Vec::with_capacity(512);
+    // a field whose Serialize fails (none of the derived ones can) keeps the run alone
+    crate::exact_key::write_key(&shared, &mut key).ok()?;
+    Some(key)
 }
 
 /// The numbers of the hosted run of `s` (gains as the registry builds them, `Gamma` scaled when
@@ -138,12 +139,15 @@ fn slotine_li_numbers(s: &Scenario, host: &HostedRun) -> Option<SlotineLiNumbers
 /// Splits the keyed runs (any order) into lane groups of at most `w` runs sharing a key, each in
 /// input order, and the groups into jobs of up to [`JOB_GROUPS`] groups of one key (one job
 /// reuses its lane buffers from group to group: making them was about 2.5 % of a batch of short
-/// Panda runs), fewer where the key has fewer than eight jobs per thread of `threads`.
-pub(crate) fn slotine_li_jobs(mut keyed: Vec<(String, usize)>, w: usize, threads: usize) -> Vec<Vec<Vec<usize>>> {
+/// Panda runs). A key's jobs shrink towards its last groups (guided sizes: a job takes at most a
+/// `4 threads`-th of the groups still left), so that when the batch takes jobs largest first
+/// ([`crate::lanes`]) a core finishing early waits at most one group for the others; the last
+/// `4 threads` groups of a key or more (all of them, for a key with fewer) are jobs of one group.
+pub(crate) fn slotine_li_jobs<K: Ord>(mut keyed: Vec<(K, usize)>, w: usize, threads: usize) -> Vec<Vec<Vec<usize>>> {
     keyed.sort();
     // the groups of each key, in order
     let mut by_key: Vec<Vec<Vec<usize>>> = Vec::new();
-    let mut last: Option<String> = None;
+    let mut last: Option<K> = None;
     for (key, i) in keyed {
         if last.as_ref() != Some(&key) {
             by_key.push(Vec::new());
@@ -158,14 +162,15 @@ pub(crate) fn slotine_li_jobs(mut keyed: Vec<(String, usize)>, w: usize, threads
         }
         last = Some(key);
     }
-    // a job steps up to JOB_GROUPS groups of one key in turn in one set of lane buffers, while
-    // leaving each thread eight jobs or more of the key to balance the cores
+    let share = 4 * threads.max(1);
     let mut jobs = Vec::new();
     for groups in by_key {
-        let per_job = (groups.len() / (8 * threads.max(1))).clamp(1, JOB_GROUPS);
-        let mut groups = groups.into_iter().peekable();
-        while groups.peek().is_some() {
-            jobs.push(groups.by_ref().take(per_job).collect());
+        let mut left = groups.len();
+        let mut groups = groups.into_iter();
+        while left > 0 {
+            let size = (left / share).clamp(1, JOB_GROUPS);
+            jobs.push(groups.by_ref().take(size).collect());
+            left -= size;
         }
     }
     jobs
@@ -912,9 +917,40 @@ fn run_group_of(scenarios: &[Scenario], list: &[usize], isa: Isa, arms: &ArmsMem
 mod tests {
     use super::*;
 
+    /// A sampled Slotine-Li scenario on the package's demo arm.
+    fn keyed(offset: f64, lambda: f64) -> Scenario {
+        let text = format!(
+            "duration = 0.01\n[robot]\nkind = \"urdf\"\nurdf = \"demo_arm.urdf\"\n[model]\nparameterisation = \"base\"\n\
+             [controller]\nkind = \"slotine_li\"\nlambda = {lambda:?}\nkd = 5\n[adaptation]\nkind = \"gradient\"\ngamma = 0.5\n\
+             [trajectory]\nkind = \"sinusoid\"\noffset = {offset:?}\namplitude = 0.3\nfrequency = 0.5\n[sampling]\nmode = \"sampled\"\nperiod = 0.001\n"
+        );
+        Scenario::from_toml_str(&text, std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../python/adaptarm/data"))).expect("a valid scenario")
+    }
+
+    /// Runs share a key when only their own numbers differ, and not when anything the group
+    /// shares does, to the bit (0 and -0 too).
+    #[test]
+    fn the_group_key_holds_what_a_group_shares_to_the_bit() {
+        let key = |s: &Scenario| slotine_li_key(s).expect("the lane structure");
+        let base = keyed(0.25, 10.0);
+        assert_eq!(key(&base), key(&keyed(0.25, 10.0)));
+        assert_eq!(key(&base), key(&keyed(0.25, 12.0)), "the gains are each run's own");
+        assert_ne!(key(&base), key(&keyed(0.25f64.next_up(), 10.0)), "the trajectory is shared");
+        assert_ne!(key(&keyed(0.0, 10.0)), key(&keyed(-0.0, 10.0)), "the trajectory's bits are shared");
+        let mut moved = base.clone();
+        moved.base_dir = moved.base_dir.join("elsewhere");
+        assert_ne!(key(&base), key(&moved), "the URDF's path is shared");
+        let mut longer = base.clone();
+        longer.duration = 0.02;
+        assert_ne!(key(&base), key(&longer), "the time grid is shared");
+        let mut computed = base.clone();
+        computed.sampling.mode = ModeKind::Continuous;
+        assert!(slotine_li_key(&computed).is_none(), "a continuous run is not of the lane structure");
+    }
+
     /// Every run in exactly one group of at most `w` runs of one key, in input order within it;
-    /// each job up to [`JOB_GROUPS`] groups of one key, and at least eight jobs per thread where
-    /// a key has the groups for them.
+    /// each job up to [`JOB_GROUPS`] groups of one key, the sizes of a key's jobs never growing,
+    /// and its last `4 threads` groups jobs of one group.
     #[test]
     fn groups_and_jobs_keep_keys_apart_and_every_run_once() {
         // key "a": the even runs below 14 and every run from 14 on (300); key "b": the odd runs
@@ -942,6 +978,10 @@ mod tests {
             // key "a" has 7 runs below 14 and 293 from 14 on: 300 in all
             assert_eq!(a_groups, 300usize.div_ceil(w));
             assert!(a_jobs >= (8 * threads).min(a_groups), "w {w}, {threads} threads: {a_jobs} jobs for {a_groups} groups");
+            let a_sizes: Vec<usize> = jobs.iter().filter(|j| key_of(j[0][0]) == "a").map(Vec::len).collect();
+            assert!(a_sizes.windows(2).all(|p| p[0] >= p[1]), "w {w}: sizes {a_sizes:?} grow");
+            let singles = a_sizes.iter().rev().take_while(|&&n| n == 1).count();
+            assert!(singles >= (4 * threads).min(a_groups), "w {w}, {threads} threads: the last {singles} jobs of one group, of {a_sizes:?}");
             if a_groups >= 16 * threads {
                 assert!(jobs.iter().any(|j| j.len() > 1), "w {w}: jobs of several groups");
             }

@@ -46,6 +46,7 @@ pub mod robot;
 pub mod robot_cache;
 pub mod runner;
 pub mod lanes;
+pub mod exact_key;
 mod lanes_slotine_li;
 pub mod npz;
 
