@@ -35,16 +35,20 @@ use crate::regressor::SKIP;
 use crate::workspace::Workspace;
 
 /// A minimal parameter set of an arm.
+///
+/// The columns, the map and the names are behind `Arc`s: they depend on the arm's kinematics
+/// alone, so every run of one robot shares one copy of them (the Panda's map is 43 x 70), and
+/// whether two runs share it is a pointer comparison; only `values` is each arm's own.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BaseParameters {
     /// Indices of the standard parameters kept as base columns, ascending.
-    pub independent: Vec<usize>,
+    pub independent: Arc<Vec<usize>>,
     /// The `r x p` map with `theta_b = map * theta`.
-    pub map: DMatrix<f64>,
+    pub map: Arc<DMatrix<f64>>,
     /// `map * theta` for the arm's true parameters.
     pub values: Vec<f64>,
     /// Each base parameter as a readable linear combination of standard ones.
-    pub names: Vec<String>,
+    pub names: Arc<Vec<String>>,
 }
 
 impl BaseParameters {
@@ -80,7 +84,7 @@ impl BaseParameters {
     /// [`DynamicsError::Shape`] for a wrong length.
     pub fn project(&self, theta: &[f64]) -> Result<Vec<f64>, DynamicsError> {
         crate::error::check_vector("theta", theta, self.map.ncols())?;
-        Ok((&self.map * nalgebra::DVector::from_column_slice(theta)).as_slice().to_vec())
+        Ok((&*self.map * nalgebra::DVector::from_column_slice(theta)).as_slice().to_vec())
     }
 }
 
@@ -243,7 +247,7 @@ pub fn base_parameters(arm: &dyn Dynamics, tol: f64) -> Result<BaseParameters, D
     let theta = arm.parameters();
     let values = (&map * nalgebra::DVector::from_column_slice(&theta)).as_slice().to_vec();
     let names = base_names(&map, &arm.parameter_names());
-    Ok(BaseParameters { independent, map, values, names })
+    Ok(BaseParameters { independent: Arc::new(independent), map: Arc::new(map), values, names: Arc::new(names) })
 }
 
 /// Each row of `map` as a readable combination of the standard parameters' names, its
@@ -390,7 +394,7 @@ impl Dynamics for BaseParameterArm {
         self.base.values.clone()
     }
     fn parameter_names(&self) -> Vec<String> {
-        self.base.names.clone()
+        self.base.names.to_vec()
     }
     fn effort_limits(&self) -> Option<Vec<f64>> {
         self.inner.effort_limits()

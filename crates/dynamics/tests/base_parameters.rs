@@ -85,7 +85,7 @@ fn the_set_and_map_do_not_depend_on_the_sampled_states() {
         for (seed, samples, qmax) in [(11, 3 * p / arm.dof() + 20, 3.0), (12, 2 * p / arm.dof() + 5, 1.0), (13, 40 + p, 6.0)] {
             let w = stacked(arm.as_ref(), samples, seed, qmax);
             let (independent, map) = independent_columns(&w, DEFAULT_TOL);
-            assert_eq!(independent, bp.independent, "{name}, states from seed {seed}");
+            assert_eq!(independent, *bp.independent, "{name}, states from seed {seed}");
             let scale = bp.map.abs().max().max(1.0);
             assert!(max_abs_diff(&map, &bp.map) < 1e-8 * scale, "{name}, seed {seed}: map differs by {:e}", max_abs_diff(&map, &bp.map));
         }
@@ -106,7 +106,7 @@ fn the_set_and_map_do_not_depend_on_the_parameter_values_or_the_columns_scales()
             ws.column_mut(j).scale_mut(*sj);
         }
         let (independent, map) = independent_columns(&ws, DEFAULT_TOL);
-        assert_eq!(independent, bp.independent, "{name}: scaled columns");
+        assert_eq!(independent, *bp.independent, "{name}: scaled columns");
         for (i, &k) in independent.iter().enumerate() {
             for j in 0..w.ncols() {
                 let expected = bp.map[(i, j)] * s[j] / s[k];
@@ -131,7 +131,7 @@ fn a_distal_mass_is_regrouped_into_the_proximal_parameters() {
     // textbook set {Izz1 + m2 l1^2, mcx2, mcy2, Izz2}
     let arm = planar_2r(Vector3::new(0.4, 0.1, 0.0));
     let bp = base_parameters(&arm, DEFAULT_TOL).unwrap();
-    assert_eq!(bp.names, ["link1.Izz + link2.m", "link2.mcx", "link2.mcy", "link2.Izz"]);
+    assert_eq!(*bp.names, ["link1.Izz + link2.m", "link2.mcx", "link2.mcy", "link2.Izz"]);
     // every dependent column is a combination of kept columns before it only
     for (i, &k) in bp.independent.iter().enumerate() {
         for j in 0..k {

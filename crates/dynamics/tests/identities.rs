@@ -224,7 +224,7 @@ fn base_parameter_counts_match_the_papers() {
     let kco = planar_2r(Vector3::new(0.4, 0.1, 0.0));
     assert_eq!(base_parameters(&kco, 1e-8).unwrap().count(), 4);
     let names = base_parameters(&kco, 1e-8).unwrap().names;
-    assert_eq!(names, ["link1.Izz + link2.m", "link2.mcx", "link2.mcy", "link2.Izz"]);
+    assert_eq!(*names, ["link1.Izz + link2.m", "link2.mcx", "link2.mcy", "link2.Izz"]);
     // the closed-form arms are minimal already: 4 and 3
     assert_eq!(base_parameters(&Kco89Arm::paper(), 1e-8).unwrap().count(), 4);
     assert_eq!(base_parameters(&Pt01Arm::paper(), 1e-8).unwrap().count(), 3);

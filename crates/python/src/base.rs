@@ -1,5 +1,6 @@
 //! `adaptarm.BaseParameters`: a minimal identifiable parameter set of one arm.
 
+use std::sync::Arc;
 use adaptarm_dynamics::base_parameters::BaseParameters as CoreBase;
 use adaptarm_dynamics::identification::Identification as CoreIdentification;
 use nalgebra::DMatrix;
@@ -48,12 +49,12 @@ pub struct BaseParameters {
 impl BaseParameters {
     /// Wraps the core result for an arm with `num_parameters` standard parameters.
     pub fn new(bp: CoreBase, num_parameters: usize) -> Self {
-        BaseParameters { independent: bp.independent, map: bp.map, values: bp.values, names: bp.names, num_parameters }
+        BaseParameters { independent: Arc::unwrap_or_clone(bp.independent), map: Arc::unwrap_or_clone(bp.map), values: bp.values, names: Arc::unwrap_or_clone(bp.names), num_parameters }
     }
 
     /// The core set back (for the core's algorithms).
     fn core(&self) -> CoreBase {
-        CoreBase { independent: self.independent.clone(), map: self.map.clone(), values: self.values.clone(), names: self.names.clone() }
+        CoreBase { independent: Arc::new(self.independent.clone()), map: Arc::new(self.map.clone()), values: self.values.clone(), names: Arc::new(self.names.clone()) }
     }
 
     fn check_robot(&self, py: Python<'_>, robot: &Robot) -> PyResult<()> {

@@ -1259,7 +1259,7 @@ impl Run {
         let map = nalgebra::DMatrix::from_fn(rows.len(), p, |i, j| rows[i][j]);
         let values = b.get("values")?.as_array()?.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect();
         let names = strings(b.get("names")?);
-        Some(crate::base::BaseParameters::new(adaptarm_dynamics::base_parameters::BaseParameters { independent, map, values, names }, p))
+        Some(crate::base::BaseParameters::new(adaptarm_dynamics::base_parameters::BaseParameters { independent: Arc::new(independent), map: Arc::new(map), values, names: Arc::new(names) }, p))
     }
 
     /// True parameters at the start in the controller's parameterisation, or None.
@@ -1602,15 +1602,30 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
     let mut reported = usize::MAX;
     let outcomes: Vec<Made> = py.detach(|| {
         let rx = rx;
-        std::thread::scope(|scope| {
+        // the batch as a task of rayon's pool, this thread polling for Ctrl-C and progress until
+        // it ends: a worker takes the task and shares the batch's work with the others (a thread
+        // of its own per batch sat waiting, and each new one started with fresh memory)
+        rayon::in_place_scope(|scope| {
             let (list, plants) = (&list, &plants);
             let (done, cancel) = (&done, &cancel);
-            scope.spawn(move || {
+            scope.spawn(move |_| {
+                // each run's Python-side form (its arrays moved, its scenario kept) made here,
+                // over the batch's cores, not one after another under the GIL (for a batch of
+                // short runs that was about half its time)
+                use rayon::prelude::*;
+                let make = |o: Outcome, s: &CoreScenario| -> Made {
+                    match o {
+                        Some(Ok(Ok(run))) => Some(catch_unwind(AssertUnwindSafe(|| Ok(Run::from_core_keeping(run, s.clone()))))),
+                        Some(Ok(Err(e))) => Some(Ok(Err(e))),
+                        Some(Err(p)) => Some(Err(p)),
+                        None => None,
+                    }
+                };
                 let outside = plants.iter().any(|p| p.lock().map_or(false, |p| p.is_some()));
-                let out: Vec<Outcome> = if outside {
+                let made: Vec<Made> = if outside {
                     // a batch with a MuJoCo plant: every run on its own (an outside plant steps
                     // itself, so it cannot share lanes)
-                    run_many(total, |i| {
+                    let out: Vec<Outcome> = run_many(total, |i| {
                         if cancel.load(Ordering::Relaxed) {
                             return None;
                         }
@@ -1618,14 +1633,16 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
                         let r = catch_unwind(AssertUnwindSafe(|| mujoco_plant::run(&list[i], plant, None)));
                         done.fetch_add(1, Ordering::Relaxed);
                         Some(r)
-                    })
+                    });
+                    out.into_par_iter().zip(list.par_iter()).map(|(o, s)| make(o, s)).collect()
                 } else {
-                    // runs of one structure share SIMD lanes (RunInfo.lanes says which did)
+                    // runs of one structure share SIMD lanes (RunInfo.lanes says which did); each
+                    // result made into its Python-side form straight from the batch's list
                     let opts = BatchOptions { done: Some(done), cancel: Some(cancel), ..BatchOptions::default() };
                     match catch_unwind(AssertUnwindSafe(|| run_batch_with(list, &opts))) {
-                        Ok((runs, _)) => runs.into_iter().map(|r| r.map(Ok)).collect(),
+                        Ok((runs, _)) => runs.into_par_iter().zip(list.par_iter()).map(|(r, s)| make(r.map(Ok), s)).collect(),
                         Err(p) => {
-                            let mut v: Vec<Outcome> = (0..total).map(|_| None).collect();
+                            let mut v: Vec<Made> = (0..total).map(|_| None).collect();
                             if let Some(first) = v.first_mut() {
                                 *first = Some(Err(p));
                             }
@@ -1633,20 +1650,6 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
                         }
                     }
                 };
-                // each run's Python-side form (its arrays moved, its scenario kept) made here,
-                // over the batch's cores, not one after another under the GIL (for a batch of
-                // short runs that was about half its time)
-                use rayon::prelude::*;
-                let made: Vec<Made> = out
-                    .into_par_iter()
-                    .zip(list.par_iter())
-                    .map(|(o, s)| match o {
-                        Some(Ok(Ok(run))) => Some(catch_unwind(AssertUnwindSafe(|| Ok(Run::from_core_keeping(run, s.clone()))))),
-                        Some(Ok(Err(e))) => Some(Ok(Err(e))),
-                        Some(Err(p)) => Some(Err(p)),
-                        None => None,
-                    })
-                    .collect();
                 let _ = tx.send(made);
             });
             loop {

@@ -1354,7 +1354,9 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
         finished(out.len());
         out
     };
-    let results: Vec<Vec<(usize, Result<Run, SimError>)>> = (0..rayon::current_num_threads().max(1))
+    // each thread keeps its jobs' results as they come (one list of runs per job: gathering them
+    // into one growing list per thread reallocated megabytes of fresh memory a batch)
+    let results: Vec<Vec<Vec<(usize, Result<Run, SimError>)>>> = (0..rayon::current_num_threads().max(1))
         .into_par_iter()
         .map(|_| {
             let mut mine = Vec::new();
@@ -1362,13 +1364,13 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
                 if cancelled() {
                     break;
                 }
-                mine.extend(run_job(&jobs[j]));
+                mine.push(run_job(&jobs[j]));
             }
             mine
         })
         .collect();
     let mut ordered: Vec<Option<Result<Run, SimError>>> = (0..scenarios.len()).map(|_| None).collect();
-    for (i, r) in results.into_iter().flatten() {
+    for (i, r) in results.into_iter().flatten().flatten() {
         ordered[i] = Some(r);
     }
     (ordered, BatchReport { runs: scenarios.len(), lane_runs, groups, siblings: siblings.into_inner(), isa })

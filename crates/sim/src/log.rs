@@ -307,8 +307,14 @@ pub struct RunBaseParameters {
     pub names: Arc<Vec<String>>,
 }
 
-/// The columns, map (row by row) and names of a base-parameter set.
-type SharedSet = (Arc<Vec<usize>>, Arc<Vec<Vec<f64>>>, Arc<Vec<String>>);
+/// A base-parameter set as made into a [`RunBaseParameters`]: the set's own columns, map and
+/// names (the `Arc`s it came with) and the map row by row.
+struct SharedSet {
+    independent: Arc<Vec<usize>>,
+    map: Arc<nalgebra::DMatrix<f64>>,
+    names: Arc<Vec<String>>,
+    rows: Arc<Vec<Vec<f64>>>,
+}
 
 thread_local! {
     /// The last base-parameter set made into a [`RunBaseParameters`] on this thread: a batch's
@@ -318,13 +324,16 @@ thread_local! {
     static LAST_SET: RefCell<Option<SharedSet>> = const { RefCell::new(None) };
 }
 
-/// Whether `set` holds exactly (bit for bit) `b`'s columns, map and names.
+/// Whether `set` is `b`'s columns, map and names: the same `Arc`s (runs of one robot), or the
+/// same contents, the map bit for bit.
 fn same_set(set: &SharedSet, b: &BaseParameters) -> bool {
-    let (independent, map, names) = set;
-    **independent == b.independent
-        && **names == b.names
-        && map.len() == b.map.nrows()
-        && map.iter().enumerate().all(|(i, row)| row.len() == b.map.ncols() && row.iter().enumerate().all(|(j, x)| x.to_bits() == b.map[(i, j)].to_bits()))
+    if Arc::ptr_eq(&set.map, &b.map) && Arc::ptr_eq(&set.independent, &b.independent) && Arc::ptr_eq(&set.names, &b.names) {
+        return true;
+    }
+    *set.independent == *b.independent
+        && *set.names == *b.names
+        && set.map.shape() == b.map.shape()
+        && set.map.iter().zip(b.map.iter()).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 impl From<&BaseParameters> for RunBaseParameters {
@@ -334,12 +343,11 @@ impl From<&BaseParameters> for RunBaseParameters {
         let (independent, map, names) = LAST_SET.with(|last| {
             let mut last = last.borrow_mut();
             match last.as_ref() {
-                Some(set) if same_set(set, b) => set.clone(),
+                Some(set) if same_set(set, b) => (set.independent.clone(), set.rows.clone(), set.names.clone()),
                 _ => {
-                    let rows = (0..b.map.nrows()).map(|i| b.map.row(i).iter().copied().collect()).collect();
-                    let set: SharedSet = (Arc::new(b.independent.clone()), Arc::new(rows), Arc::new(b.names.clone()));
-                    *last = Some(set.clone());
-                    set
+                    let rows: Arc<Vec<Vec<f64>>> = Arc::new((0..b.map.nrows()).map(|i| b.map.row(i).iter().copied().collect()).collect());
+                    *last = Some(SharedSet { independent: b.independent.clone(), map: b.map.clone(), names: b.names.clone(), rows: rows.clone() });
+                    (b.independent.clone(), rows, b.names.clone())
                 }
             }
         });
@@ -445,7 +453,7 @@ mod run_base_parameters_tests {
     use nalgebra::DMatrix;
 
     fn set(x: f64, values: [f64; 2]) -> BaseParameters {
-        BaseParameters { independent: vec![0, 2], map: DMatrix::from_row_slice(2, 3, &[1.0, 0.0, x, 0.0, 0.0, 1.0]), values: values.to_vec(), names: vec!["a + x c".into(), "c".into()] }
+        BaseParameters { independent: Arc::new(vec![0, 2]), map: Arc::new(DMatrix::from_row_slice(2, 3, &[1.0, 0.0, x, 0.0, 0.0, 1.0])), values: values.to_vec(), names: Arc::new(vec!["a + x c".into(), "c".into()]) }
     }
 
     #[test]

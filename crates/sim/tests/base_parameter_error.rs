@@ -60,14 +60,14 @@ fn a_standard_parameter_run_reports_its_error_in_the_identifiable_combinations()
     // the set is the arm's, computed here on its own from the file
     let arm = model_from_urdf_file(&urdf).unwrap();
     let b = base_parameters(&arm, DEFAULT_TOL).unwrap();
-    assert_eq!(*ident.independent, b.independent);
-    assert_eq!(*ident.names, b.names);
+    assert_eq!(*ident.independent, *b.independent);
+    assert_eq!(*ident.names, *b.names);
     // |B (theta^ - theta)| by hand
     let theta = run.info.theta_true_final.as_ref().unwrap();
     let last = run.log.get("theta_hat").unwrap().last().unwrap();
     let diff: Vec<f64> = last.iter().zip(theta).map(|(a, t)| a - t).collect();
-    let bd = &b.map * nalgebra::DVector::from_column_slice(&diff);
-    let bt = &b.map * nalgebra::DVector::from_column_slice(theta);
+    let bd = &*b.map * nalgebra::DVector::from_column_slice(&diff);
+    let bt = &*b.map * nalgebra::DVector::from_column_slice(theta);
     let base = m.parameter_error_base.unwrap();
     assert!((base - bd.norm()).abs() <= 1e-12 * bd.norm(), "{base} against {}", bd.norm());
     assert!((m.parameter_error_base_relative.unwrap() - bd.norm() / bt.norm()).abs() <= 1e-12);
@@ -77,9 +77,9 @@ fn a_standard_parameter_run_reports_its_error_in_the_identifiable_combinations()
     // every state and the torques do not see it) moves the standard error, not the base one
     let ones: Vec<f64> = (0..theta.len()).map(|j| if b.independent.contains(&j) { 0.0 } else { 1.0 }).collect();
     let ones = nalgebra::DVector::from_column_slice(&ones);
-    let gram = &b.map * b.map.transpose();
-    let n = &ones - b.map.transpose() * gram.cholesky().unwrap().solve(&(&b.map * &ones));
-    assert!((&b.map * &n).norm() <= 1e-9 * n.norm() && n.norm() > 1.0);
+    let gram = &*b.map * b.map.transpose();
+    let n = &ones - b.map.transpose() * gram.cholesky().unwrap().solve(&(&*b.map * &ones));
+    assert!((&*b.map * &n).norm() <= 1e-9 * n.norm() && n.norm() > 1.0);
     let start = run.log.get("theta_hat").unwrap().row(0).to_vec();
     let moved: Vec<toml::Value> = start.iter().zip(n.iter()).map(|(a, x)| toml::Value::from(a + x)).collect();
     let s2 = ur5(&urdf, "standard").with_value("initial.theta_hat", toml::Value::Array(moved)).unwrap();
