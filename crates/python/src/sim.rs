@@ -27,7 +27,7 @@ use adaptarm_dynamics::DynamicsError as CoreError;
 use adaptarm_sim::registry::Kind;
 use adaptarm_sim::log::Series;
 use adaptarm_sim::npz::{npy_bytes, npy_f64, read_npz, zip_stored};
-use adaptarm_sim::{run_batch_with, run_many, BatchOptions, Mistake as CoreMistake, Run as CoreRun, RunProgress, Scenario as CoreScenario, SimError};
+use adaptarm_sim::{run_batch_map, run_many, BatchOptions, Mistake as CoreMistake, Run as CoreRun, RunProgress, Scenario as CoreScenario, SimError};
 use numpy::ndarray::{Array2, ArrayD, IxDyn};
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::create_exception;
@@ -1637,10 +1637,10 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
                     out.into_par_iter().zip(list.par_iter()).map(|(o, s)| make(o, s)).collect()
                 } else {
                     // runs of one structure share SIMD lanes (RunInfo.lanes says which did); each
-                    // result made into its Python-side form straight from the batch's list
+                    // result made into its Python-side form by the thread that ran it
                     let opts = BatchOptions { done: Some(done), cancel: Some(cancel), ..BatchOptions::default() };
-                    match catch_unwind(AssertUnwindSafe(|| run_batch_with(list, &opts))) {
-                        Ok((runs, _)) => runs.into_par_iter().zip(list.par_iter()).map(|(r, s)| make(r.map(Ok), s)).collect(),
+                    match catch_unwind(AssertUnwindSafe(|| run_batch_map(list, &opts, |i, r| make(Some(Ok(r)), &list[i])))) {
+                        Ok((made, _)) => made.into_iter().map(Option::flatten).collect(),
                         Err(p) => {
                             let mut v: Vec<Made> = (0..total).map(|_| None).collect();
                             if let Some(first) = v.first_mut() {

@@ -1222,6 +1222,15 @@ fn job_order(jobs: &[Job], scenarios: &[Scenario]) -> Vec<usize> {
 /// [`crate::run_scenario`] gives (bit for bit in every logged array; within 1e-12 of
 /// [`crate::run_in_engine`]'s, see the module documentation), and a report of what shared lanes. A result is `None` only for a run skipped after [`BatchOptions::cancel`] was set.
 pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Option<Result<Run, SimError>>>, BatchReport) {
+    run_batch_map(scenarios, opts, |_, r| r)
+}
+
+/// [`run_batch_with`], each result passed through `f` (with its position in the batch) on the
+/// thread that made it, as soon as its job ends: what a caller makes of each run (Python's
+/// `simulate_batch`, its runs' Python-side form) is made over the batch's cores, and only the
+/// made values are put in input order (a batch's `Run`s, about 1.8 KB each, were moved into
+/// order on one thread while the other cores waited).
+pub fn run_batch_map<T: Send>(scenarios: &[Scenario], opts: &BatchOptions, f: impl Fn(usize, Result<Run, SimError>) -> T + Sync) -> (Vec<Option<T>>, BatchReport) {
     let isa = match opts.isa {
         Some(i) if i.available() => i,
         Some(_) => Isa::Scalar,
@@ -1356,7 +1365,7 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
     };
     // each thread keeps its jobs' results as they come (one list of runs per job: gathering them
     // into one growing list per thread reallocated megabytes of fresh memory a batch)
-    let results: Vec<Vec<Vec<(usize, Result<Run, SimError>)>>> = (0..rayon::current_num_threads().max(1))
+    let results: Vec<Vec<Vec<(usize, T)>>> = (0..rayon::current_num_threads().max(1))
         .into_par_iter()
         .map(|_| {
             let mut mine = Vec::new();
@@ -1364,12 +1373,12 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
                 if cancelled() {
                     break;
                 }
-                mine.push(run_job(&jobs[j]));
+                mine.push(run_job(&jobs[j]).into_iter().map(|(i, r)| (i, f(i, r))).collect::<Vec<_>>());
             }
             mine
         })
         .collect();
-    let mut ordered: Vec<Option<Result<Run, SimError>>> = (0..scenarios.len()).map(|_| None).collect();
+    let mut ordered: Vec<Option<T>> = (0..scenarios.len()).map(|_| None).collect();
     for (i, r) in results.into_iter().flatten().flatten() {
         ordered[i] = Some(r);
     }

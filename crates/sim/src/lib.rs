@@ -65,7 +65,7 @@ pub use cooperative_lyapunov::{CooperativeLyapunov, CooperativeLyapunovParts, La
 pub use adaptarm_control::{ControllerStack, LoopController, StackParts, TorqueLimits, VelocitySource};
 pub use progress::RunProgress;
 pub use rk4::Rk4;
-pub use lanes::{run_batch_with, BatchOptions, BatchReport, Isa};
+pub use lanes::{run_batch_map, run_batch_with, BatchOptions, BatchReport, Isa};
 pub use runner::{build_loop, build_loop_with, build_stack, build_stack_for, run_batch, stack_parts, run_many, run_in_engine, run_scenario, run_scenario_and_save, run_scenario_with_progress, sweep};
 pub use registry::{cooperative_registry, registry, Kind, KindCategory, KindEntry};
 pub use scenario::{load_scenario, Scenario, StackSpec};

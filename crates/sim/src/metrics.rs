@@ -188,11 +188,12 @@ fn peak_of(rows: usize, from: usize, x: impl Fn(usize) -> f64) -> f64 {
     peak(from, &values)
 }
 
-/// Column `i` of the `n`-wide array `a` minus that of `b` (or `a`'s alone), one value per row.
-fn column_of(a: &[f64], b: Option<&[f64]>, n: usize, i: usize) -> Vec<f64> {
+/// Column `i` of the `n`-wide array `a` minus that of `b` (or `a`'s alone), one value per row,
+/// into `out` (one entry per row).
+fn fill_column(out: &mut [f64], a: &[f64], b: Option<&[f64]>, n: usize, i: usize) {
     match b {
-        Some(b) => a.chunks_exact(n).zip(b.chunks_exact(n)).map(|(ra, rb)| ra[i] - rb[i]).collect(),
-        None => a.chunks_exact(n).map(|ra| ra[i]).collect(),
+        Some(b) => out.iter_mut().zip(a.chunks_exact(n).zip(b.chunks_exact(n))).for_each(|(o, (ra, rb))| *o = ra[i] - rb[i]),
+        None => out.iter_mut().zip(a.chunks_exact(n)).for_each(|(o, ra)| *o = ra[i]),
     }
 }
 
@@ -217,23 +218,41 @@ pub fn compute_metrics(run: &Run, options: MetricsOptions) -> Result<Metrics, Si
     let rows = t.len();
     let from = t.iter().position(|&tk| tk >= options.after).unwrap_or(rows);
     // each joint's error, velocity error, torque and velocity estimation error as a column of
-    // its own (one value per row), then the sums and maxima over those columns
-    let column = |a: &Series, b: Option<&Series>| -> Vec<Vec<f64>> { (0..n).map(|i| column_of(&a.data, b.map(|b| b.data.as_slice()), n, i)).collect() };
-    let (e, ed, tq, vh) = (column(q, Some(q_ref)), column(qd, Some(qd_ref)), column(tau, None), column(qd_hat, Some(qd)));
+    // its own (one value per row), then the sums and maxima over those columns; the 4 n
+    // columns in one buffer (a run's metrics were some thirty small lists, most of the time it
+    // took for a short run)
+    let blocks = [(q, Some(q_ref)), (qd, Some(qd_ref)), (tau, None), (qd_hat, Some(qd))];
+    // a column has the rows both its arrays have
+    let len = |a: &Series, b: Option<&Series>| (a.data.len() / n.max(1)).min(b.map_or(usize::MAX, |b| b.data.len() / n.max(1)));
+    let lens = blocks.map(|(a, b)| len(a, b));
+    let stride = lens.iter().copied().max().unwrap_or(0);
+    let mut buffer = vec![0.0; 4 * n * stride];
+    for (block, (a, b)) in blocks.into_iter().enumerate() {
+        for i in 0..n {
+            let start = (block * n + i) * stride;
+            fill_column(&mut buffer[start..start + lens[block]], &a.data, b.map(|b| b.data.as_slice()), n, i);
+        }
+    }
+    let col = |block: usize, i: usize| {
+        let start = (block * n + i) * stride;
+        &buffer[start..start + lens[block]]
+    };
+    let each = |block: usize, f: &dyn Fn(&[f64]) -> f64| -> Vec<f64> { (0..n).map(|i| f(col(block, i))).collect() };
+    let (e, ed, tq, vh) = (0, 1, 2, 3);
     let mut m = Metrics {
         options,
-        rms_error: e.iter().map(|c| rms(t, 0, c)).collect(),
-        peak_error: e.iter().map(|c| peak(0, c)).collect(),
-        rms_error_after: e.iter().map(|c| rms(t, from, c)).collect(),
-        peak_error_after: e.iter().map(|c| peak(from, c)).collect(),
-        rms_velocity_error: ed.iter().map(|c| rms(t, 0, c)).collect(),
+        rms_error: each(e, &|c| rms(t, 0, c)),
+        peak_error: each(e, &|c| peak(0, c)),
+        rms_error_after: each(e, &|c| rms(t, from, c)),
+        peak_error_after: each(e, &|c| peak(from, c)),
+        rms_velocity_error: each(ed, &|c| rms(t, 0, c)),
         settling_time: Vec::with_capacity(n),
         settling_band: 0.0,
         motion_size: 0.0,
-        torque_rms: tq.iter().map(|c| rms(t, 0, c)).collect(),
-        torque_peak: tq.iter().map(|c| peak(0, c)).collect(),
-        velocity_estimation_rms_after: vh.iter().map(|c| rms(t, from, c)).collect(),
-        velocity_estimation_peak_after: vh.iter().map(|c| peak(from, c)).collect(),
+        torque_rms: each(tq, &|c| rms(t, 0, c)),
+        torque_peak: each(tq, &|c| peak(0, c)),
+        velocity_estimation_rms_after: each(vh, &|c| rms(t, from, c)),
+        velocity_estimation_peak_after: each(vh, &|c| peak(from, c)),
         parameter_error: None,
         parameter_error_each: None,
         parameter_error_relative: None,
@@ -245,13 +264,13 @@ pub fn compute_metrics(run: &Run, options: MetricsOptions) -> Result<Metrics, Si
     for i in 0..n {
         let (lo, hi) = (0..rows).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), k| (lo.min(q_ref.data[k * n + i]), hi.max(q_ref.data[k * n + i])));
         if rows > 0 {
-            size = size.max(hi - lo).max(e[i][0].abs());
+            size = size.max(hi - lo).max(col(e, i)[0].abs());
         }
     }
     let band = options.band.resolve(size);
     m.settling_band = band;
     m.motion_size = size;
-    for ei in &e {
+    for ei in (0..n).map(|i| col(e, i)) {
         // the last row outside the band decides
         let settled = match ei.iter().rposition(|v| v.abs().is_nan() || v.abs() > band) {
             None => t.first().copied(),
