@@ -24,8 +24,9 @@ pub struct ControllerInfo {
     pub adaptation: String,
     /// Where the velocity comes from (`"measured"`, ...).
     pub velocity_source: String,
-    /// The estimated parameters' names.
-    pub parameter_names: Vec<String>,
+    /// The estimated parameters' names (shared with the controller's model where it keeps them
+    /// behind an `Arc`, see [`adaptarm_dynamics::Dynamics::shared_parameter_names`]).
+    pub parameter_names: std::sync::Arc<Vec<String>>,
 }
 
 /// A controller a closed loop can drive (see the module documentation). No per-step method may

@@ -908,7 +908,7 @@ impl LoopController for ControllerStack {
             controller: self.controller.name().to_string(),
             adaptation: self.law.as_ref().map_or("none".to_string(), |l| l.name().to_string()),
             velocity_source: self.velocity.name().to_string(),
-            parameter_names: self.model.parameter_names(),
+            parameter_names: self.model.shared_parameter_names(),
         }
     }
 

@@ -396,6 +396,9 @@ impl Dynamics for BaseParameterArm {
     fn parameter_names(&self) -> Vec<String> {
         self.base.names.to_vec()
     }
+    fn shared_parameter_names(&self) -> Arc<Vec<String>> {
+        self.base.names.clone()
+    }
     fn effort_limits(&self) -> Option<Vec<f64>> {
         self.inner.effort_limits()
     }

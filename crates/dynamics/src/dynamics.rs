@@ -38,6 +38,13 @@ pub trait Dynamics: Send + Sync + std::fmt::Debug {
     /// One name per parameter.
     fn parameter_names(&self) -> Vec<String>;
 
+    /// [`Dynamics::parameter_names`], shared: an arm that keeps its names behind an `Arc` (a
+    /// base-parameter arm) hands out that `Arc`, so every run of one robot carries one copy of
+    /// them (the Panda's 43 base names, each a sum of standard names).
+    fn shared_parameter_names(&self) -> std::sync::Arc<Vec<String>> {
+        std::sync::Arc::new(self.parameter_names())
+    }
+
     /// The joints' effort limits (N m or N) as the description gives them (`inf` where it gives
     /// none); `None` for an arm with no description of its actuators (the closed-form arms).
     fn effort_limits(&self) -> Option<Vec<f64>> {

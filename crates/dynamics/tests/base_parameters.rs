@@ -149,3 +149,19 @@ fn every_entry_point_gives_the_same_set() {
     let arm = BaseParameterArm::new(std::sync::Arc::new(tree.clone())).unwrap();
     assert_eq!(arm.base, base_parameters(&tree, DEFAULT_TOL).unwrap());
 }
+
+#[test]
+fn a_base_arm_shares_its_names_and_arms_of_one_set_share_them_too() {
+    // the shared names are the names, and the set's own Arc: copies of an arm with other
+    // parameters (as a batch's runs make them) hand out the same one
+    let tree: Model = random_tree(6, 3);
+    let arm = BaseParameterArm::new(std::sync::Arc::new(tree.clone())).unwrap();
+    let names = arm.shared_parameter_names();
+    assert_eq!(*names, arm.parameter_names());
+    assert!(std::sync::Arc::ptr_eq(&names, &arm.base.names));
+    let scaled: Vec<f64> = tree.parameters().iter().map(|x| 1.3 * x).collect();
+    let other = BaseParameterArm::with_base(std::sync::Arc::new(tree.with_parameters(&scaled).unwrap()), arm.base.clone()).unwrap();
+    assert!(std::sync::Arc::ptr_eq(&other.shared_parameter_names(), &names));
+    // an arm without shared names makes them afresh, equal to its names
+    assert_eq!(*tree.shared_parameter_names(), tree.parameter_names());
+}

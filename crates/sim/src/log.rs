@@ -364,8 +364,9 @@ pub struct RunInfo {
     pub plant: String,
     /// Joint names.
     pub joint_names: Vec<String>,
-    /// Parameter names of the controller's parameterisation.
-    pub parameter_names: Vec<String>,
+    /// Parameter names of the controller's parameterisation (shared between the runs of one
+    /// robot's base parameters, see [`adaptarm_dynamics::Dynamics::shared_parameter_names`]).
+    pub parameter_names: Arc<Vec<String>>,
     /// The base-parameter set the controller's model is parameterised by (`None` for a model in
     /// standard parameters): the same set, names and map as `base_parameters` of the arm.
     pub base_parameters: Option<RunBaseParameters>,

@@ -778,7 +778,7 @@ impl LoopController for CooperativeController {
         laws.push(self.object_law.as_ref().map_or("none".to_string(), |l| l.name().to_string()));
         let first = laws[0].clone();
         let adaptation = if laws.iter().all(|l| *l == first) { first } else { laws.join(", ") };
-        ControllerInfo { controller: "za91".into(), adaptation, velocity_source: "measured".into(), parameter_names: self.parameter_names() }
+        ControllerInfo { controller: "za91".into(), adaptation, velocity_source: "measured".into(), parameter_names: std::sync::Arc::new(self.parameter_names()) }
     }
 
     fn dof(&self) -> usize {
@@ -1014,7 +1014,7 @@ impl ZeroTorque {
 
 impl LoopController for ZeroTorque {
     fn info(&self) -> ControllerInfo {
-        ControllerInfo { controller: "none".into(), adaptation: "none".into(), velocity_source: "measured".into(), parameter_names: Vec::new() }
+        ControllerInfo { controller: "none".into(), adaptation: "none".into(), velocity_source: "measured".into(), parameter_names: std::sync::Arc::default() }
     }
 
     fn dof(&self) -> usize {
