@@ -1588,10 +1588,28 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
     if errors != "raise" && errors != "return" {
         return Err(to_py_err(py, CoreError::BadOption { name: "errors".into(), value: format!("{errors:?}"), allowed: "\"raise\" or \"return\"".into() }));
     }
-    let mut list: Vec<CoreScenario> = Vec::with_capacity(scenarios.len().unwrap_or(0));
-    for item in scenarios.try_iter()? {
-        list.push(Scenario::from_any(py, &item?)?);
+    // the scenarios read with the interpreter's lock held, and each Scenario's copy made over
+    // the batch's cores (copied one by one on this thread, they were a serial part of a batch
+    // of short runs); dicts and paths are read here
+    enum Given<'a> {
+        Shared(&'a CoreScenario),
+        Read(CoreScenario),
     }
+    let items: Vec<Bound<'_, PyAny>> = scenarios.try_iter()?.collect::<PyResult<_>>()?;
+    let mut given: Vec<Given<'_>> = Vec::with_capacity(items.len());
+    for item in &items {
+        given.push(match item.cast::<Scenario>() {
+            Ok(s) => Given::Shared(&s.get().inner),
+            Err(_) => Given::Read(Scenario::from_any(py, item)?),
+        });
+    }
+    let list: Vec<CoreScenario> = {
+        use rayon::prelude::*;
+        given.into_par_iter().map(|g| match g {
+            Given::Shared(s) => s.clone(),
+            Given::Read(s) => s,
+        }).collect()
+    };
     // MuJoCo plants are made here, with the GIL held; each run takes its own
     let plants: Vec<Mutex<Option<mujoco_plant::MujocoHandles>>> = list.iter().map(|s| mujoco_plant::prepare(py, s).map(Mutex::new)).collect::<PyResult<_>>()?;
     let total = list.len();

@@ -115,7 +115,8 @@ pub(crate) fn slotine_li_key(s: &Scenario) -> Option<Vec<u8>> {
         &s.trajectory,
         (s.duration, s.sampling.period, s.sampling.substeps.unwrap_or(1), s.output.decimation, s.output.monitors),
     );
-    let mut key = Vec::with_capacity(512);
+    // (room for a URDF arm's key, about 1 KB with its paths and a sinusoid's numbers)
+    let mut key = Vec::with_capacity(2048);
     // a field whose Serialize fails (none of the derived ones can) keeps the run alone
     crate::exact_key::write_key(&shared, &mut key).ok()?;
     Some(key)
@@ -871,7 +872,9 @@ struct RefTable {
 
 fn run_groups_of(scenarios: &[Scenario], groups: &[Vec<usize>], isa: Isa, arms: &ArmsMemo) -> Vec<(usize, Result<Run, SimError>)> {
     let mut kept = Kept::default();
-    let mut out = Vec::new();
+    // (sized for every run: a run's result is about 1.8 KB, and growing the list reallocated
+    // and copied them)
+    let mut out = Vec::with_capacity(groups.iter().map(Vec::len).sum());
     for list in groups {
         out.extend(run_group_of(scenarios, list, isa, arms, &mut kept));
     }
@@ -879,7 +882,7 @@ fn run_groups_of(scenarios: &[Scenario], groups: &[Vec<usize>], isa: Isa, arms: 
 }
 
 fn run_group_of(scenarios: &[Scenario], list: &[usize], isa: Isa, arms: &ArmsMemo, kept: &mut Kept) -> Vec<(usize, Result<Run, SimError>)> {
-    let mut out = Vec::new();
+    let mut out = Vec::with_capacity(list.len());
     // each member's robot from the plant's arms of the batch's first run with its robot section
     // (the URDF read and parsed, its joints locked once per batch, not once per run), with the
     // member's own model
