@@ -688,6 +688,8 @@ fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, me
     let grid = (k_end, n, settings.period.to_bits(), settings.duration.to_bits());
     if table.grid != Some(grid) {
         table.rows.clear();
+        // (one allocation: grown row by row, the table took fresh pages of memory several times)
+        table.rows.reserve_exact(3 * n * k_end);
         for k in 0..k_end {
             trajectory.evaluate(time(k), &mut r.q, &mut r.qd, &mut r.qdd);
             table.rows.extend(r.q.iter().chain(&r.qd).chain(&r.qdd));
