@@ -251,53 +251,50 @@ impl<'a, 'b> ser::Serializer for &'a mut KeyWriter<'b> {
     }
 }
 
-impl ser::SerializeSeq for &mut KeyWriter<'_> {
-    type Ok = ();
-    type Error = KeyError;
-    fn serialize_element<T: Serialize + ?Sized>(&mut self, value: &T) -> Result<(), KeyError> {
-        value.serialize(&mut **self)
-    }
-    fn end(self) -> Result<(), KeyError> {
-        self.tag(tag::END);
-        Ok(())
-    }
+/// The compound serializers whose parts are values one after another (`$method` each), closed
+/// by an END mark.
+macro_rules! sequence_of_values {
+    ($($trait:ident :: $method:ident),*) => {$(
+        impl ser::$trait for &mut KeyWriter<'_> {
+            type Ok = ();
+            type Error = KeyError;
+            fn $method<T: Serialize + ?Sized>(&mut self, value: &T) -> Result<(), KeyError> {
+                value.serialize(&mut **self)
+            }
+            fn end(self) -> Result<(), KeyError> {
+                self.tag(tag::END);
+                Ok(())
+            }
+        }
+    )*};
 }
 
-impl ser::SerializeTuple for &mut KeyWriter<'_> {
-    type Ok = ();
-    type Error = KeyError;
-    fn serialize_element<T: Serialize + ?Sized>(&mut self, value: &T) -> Result<(), KeyError> {
-        value.serialize(&mut **self)
-    }
-    fn end(self) -> Result<(), KeyError> {
-        self.tag(tag::END);
-        Ok(())
-    }
+sequence_of_values!(SerializeSeq::serialize_element, SerializeTuple::serialize_element, SerializeTupleStruct::serialize_field, SerializeTupleVariant::serialize_field);
+
+/// The struct serializers: each field by its name (a skipped one marked as such), closed by an
+/// END mark.
+macro_rules! named_fields {
+    ($($trait:ident),*) => {$(
+        impl ser::$trait for &mut KeyWriter<'_> {
+            type Ok = ();
+            type Error = KeyError;
+            fn serialize_field<T: Serialize + ?Sized>(&mut self, key: &'static str, value: &T) -> Result<(), KeyError> {
+                self.bytes(tag::FIELD, key.as_bytes());
+                value.serialize(&mut **self)
+            }
+            fn skip_field(&mut self, key: &'static str) -> Result<(), KeyError> {
+                self.bytes(tag::SKIPPED, key.as_bytes());
+                Ok(())
+            }
+            fn end(self) -> Result<(), KeyError> {
+                self.tag(tag::END);
+                Ok(())
+            }
+        }
+    )*};
 }
 
-impl ser::SerializeTupleStruct for &mut KeyWriter<'_> {
-    type Ok = ();
-    type Error = KeyError;
-    fn serialize_field<T: Serialize + ?Sized>(&mut self, value: &T) -> Result<(), KeyError> {
-        value.serialize(&mut **self)
-    }
-    fn end(self) -> Result<(), KeyError> {
-        self.tag(tag::END);
-        Ok(())
-    }
-}
-
-impl ser::SerializeTupleVariant for &mut KeyWriter<'_> {
-    type Ok = ();
-    type Error = KeyError;
-    fn serialize_field<T: Serialize + ?Sized>(&mut self, value: &T) -> Result<(), KeyError> {
-        value.serialize(&mut **self)
-    }
-    fn end(self) -> Result<(), KeyError> {
-        self.tag(tag::END);
-        Ok(())
-    }
-}
+named_fields!(SerializeStruct, SerializeStructVariant);
 
 impl ser::SerializeMap for &mut KeyWriter<'_> {
     type Ok = ();
@@ -307,40 +304,6 @@ impl ser::SerializeMap for &mut KeyWriter<'_> {
     }
     fn serialize_value<T: Serialize + ?Sized>(&mut self, value: &T) -> Result<(), KeyError> {
         value.serialize(&mut **self)
-    }
-    fn end(self) -> Result<(), KeyError> {
-        self.tag(tag::END);
-        Ok(())
-    }
-}
-
-impl ser::SerializeStruct for &mut KeyWriter<'_> {
-    type Ok = ();
-    type Error = KeyError;
-    fn serialize_field<T: Serialize + ?Sized>(&mut self, key: &'static str, value: &T) -> Result<(), KeyError> {
-        self.bytes(tag::FIELD, key.as_bytes());
-        value.serialize(&mut **self)
-    }
-    fn skip_field(&mut self, key: &'static str) -> Result<(), KeyError> {
-        self.bytes(tag::SKIPPED, key.as_bytes());
-        Ok(())
-    }
-    fn end(self) -> Result<(), KeyError> {
-        self.tag(tag::END);
-        Ok(())
-    }
-}
-
-impl ser::SerializeStructVariant for &mut KeyWriter<'_> {
-    type Ok = ();
-    type Error = KeyError;
-    fn serialize_field<T: Serialize + ?Sized>(&mut self, key: &'static str, value: &T) -> Result<(), KeyError> {
-        self.bytes(tag::FIELD, key.as_bytes());
-        value.serialize(&mut **self)
-    }
-    fn skip_field(&mut self, key: &'static str) -> Result<(), KeyError> {
-        self.bytes(tag::SKIPPED, key.as_bytes());
-        Ok(())
     }
     fn end(self) -> Result<(), KeyError> {
         self.tag(tag::END);

@@ -1432,6 +1432,39 @@ mod tests {
         }
     }
 
+    /// `run_batch_map` hands each result to `f` with its own position, once, and returns the
+    /// made values in input order: the same runs `run_batch_with` gives.
+    #[test]
+    fn a_mapped_batch_makes_each_result_once_in_input_order() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/kco89.toml");
+        let base = crate::load_scenario(std::path::Path::new(path)).expect("the KCO89 scenario");
+        // runs of several durations (groups of their own) and one of another mode among them
+        let scenarios: Vec<Scenario> = (0..7)
+            .map(|i| {
+                let mut s = base.clone();
+                s.duration = 0.2 + 0.05 * i as f64;
+                if i == 3 {
+                    s.sampling.mode = crate::registry::ModeKind::Continuous;
+                }
+                s
+            })
+            .collect();
+        let calls = AtomicUsize::new(0);
+        let (made, report) = run_batch_map(&scenarios, &BatchOptions::default(), |i, r| {
+            calls.fetch_add(1, Ordering::Relaxed);
+            (i, r.map(|run| run.log.get("t").map(|t| t.data.len())))
+        });
+        let (plain, _) = run_batch_with(&scenarios, &BatchOptions::default());
+        assert_eq!(calls.load(Ordering::Relaxed), scenarios.len());
+        assert_eq!(report.runs, scenarios.len());
+        for (i, (m, p)) in made.iter().zip(&plain).enumerate() {
+            let (at, rows) = m.as_ref().expect("every run made");
+            assert_eq!(*at, i, "made with its own position");
+            let want = p.as_ref().expect("every run").as_ref().map(|run| run.log.get("t").map(|t| t.data.len()));
+            assert_eq!(rows.as_ref().ok(), want.as_ref().ok(), "run {i}: the same run");
+        }
+    }
+
     /// Runs alone first, then lane jobs by runs times control steps, largest first, ties in
     /// the order made.
     #[test]
