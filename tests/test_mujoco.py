@@ -12,6 +12,7 @@ partial run. What MuJoCo cannot express is refused by scenario validation.
 
 from __future__ import annotations
 
+import faulthandler
 import math
 import runpy
 import subprocess
@@ -317,6 +318,28 @@ def test_a_batch_of_mujoco_runs_gives_the_single_runs_bit_for_bit(cases):
     seen: list[float] = []
     np.testing.assert_array_equal(adaptarm.simulate(s, progress=seen.append).q, adaptarm.simulate(s).q)
     assert seen[-1] == 1.0
+
+
+def test_a_progress_callback_may_run_a_batch_while_a_mujoco_batch_steps(cases):
+    # the MuJoCo runs step on the pool's threads and take the interpreter's lock every step; a
+    # callback (run with the lock held) that starts another batch must not wait on those threads
+    # while holding it (the inner batch copies its scenarios with the lock released)
+    s = _mujoco(cases["kco89"]).with_values({"duration": 2.0})
+    inner = cases["kco89"].with_values({"duration": 0.05, "output.metrics_after": 0.0})
+    made: list[adaptarm.Run] = []
+
+    def progress(done: int, total: int) -> None:
+        if not made:
+            made.extend(adaptarm.simulate_batch([inner, inner]))
+
+    # a deadlock ends the test process with every thread's traceback instead of hanging the suite
+    faulthandler.dump_traceback_later(120, exit=True)
+    try:
+        runs = adaptarm.simulate_batch(s.sweep("adaptation.gamma", [0.1, 0.2, 0.3, 0.4]), progress=progress)
+    finally:
+        faulthandler.cancel_dump_traceback_later()
+    assert [r.status for r in runs] == ["completed"] * 4
+    assert [r.status for r in made] == ["completed"] * 2
 
 
 # ---------------------------------------------------------------------------------------------

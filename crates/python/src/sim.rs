@@ -1588,28 +1588,35 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
     if errors != "raise" && errors != "return" {
         return Err(to_py_err(py, CoreError::BadOption { name: "errors".into(), value: format!("{errors:?}"), allowed: "\"raise\" or \"return\"".into() }));
     }
-    // the scenarios read with the interpreter's lock held, and each Scenario's copy made over
-    // the batch's cores (copied one by one on this thread, they were a serial part of a batch
-    // of short runs); dicts and paths are read here
-    enum Given<'a> {
-        Shared(&'a CoreScenario),
+    // the scenarios read in order with the interpreter's lock held (dicts and paths read here),
+    // and each Scenario's copy made over the batch's cores with the lock released (copied one
+    // by one on this thread, they were a serial part of a batch of short runs; made with the
+    // lock held, a worker waiting for it, as a MuJoCo run's does, would never finish)
+    enum Given {
+        Shared(Py<Scenario>),
         Read(CoreScenario),
     }
-    let items: Vec<Bound<'_, PyAny>> = scenarios.try_iter()?.collect::<PyResult<_>>()?;
-    let mut given: Vec<Given<'_>> = Vec::with_capacity(items.len());
-    for item in &items {
+    let mut given: Vec<Given> = Vec::with_capacity(scenarios.len().unwrap_or(0));
+    for item in scenarios.try_iter()? {
+        let item = item?;
         given.push(match item.cast::<Scenario>() {
-            Ok(s) => Given::Shared(&s.get().inner),
-            Err(_) => Given::Read(Scenario::from_any(py, item)?),
+            Ok(s) => Given::Shared(s.clone().unbind()),
+            Err(_) => Given::Read(Scenario::from_any(py, &item)?),
         });
     }
-    let list: Vec<CoreScenario> = {
+    let list: Vec<CoreScenario> = py.detach(|| {
         use rayon::prelude::*;
-        given.into_par_iter().map(|g| match g {
-            Given::Shared(s) => s.clone(),
-            Given::Read(s) => s,
-        }).collect()
-    };
+        // (a dict's or path's scenario is copied too: next to reading it, the copy is nothing)
+        given
+            .par_iter()
+            .map(|g| match g {
+                Given::Shared(s) => s.get().inner.clone(),
+                Given::Read(s) => s.clone(),
+            })
+            .collect()
+    });
+    // (the references go with the lock held)
+    drop(given);
     // MuJoCo plants are made here, with the GIL held; each run takes its own
     let plants: Vec<Mutex<Option<mujoco_plant::MujocoHandles>>> = list.iter().map(|s| mujoco_plant::prepare(py, s).map(Mutex::new)).collect::<PyResult<_>>()?;
     let total = list.len();
