@@ -1667,8 +1667,11 @@ impl HostedRun {
     /// engine's own outputs there are the ones logged. `lanes` as for `resume`.
     pub(crate) fn complete(self, k_end: usize, x: &[f64], lanes: usize) -> Run {
         let mut e = self.into_engine_at(k_end, x, lanes);
-        // (the outputs at the last step are one more evaluation, as in the engine's loop)
-        e.core.evaluations += 1;
+        // (in continuous time the outputs at the last step are one more evaluation of the
+        // derivative, as in the engine's loop; a sampled run's sample evaluates none)
+        if e.settings.mode == Mode::Continuous {
+            e.core.evaluations += 1;
+        }
         e.finish(RunStatus::Completed)
     }
 

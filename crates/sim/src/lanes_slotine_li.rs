@@ -328,10 +328,12 @@ fn check_finite<R: Real>(chk: &mut R, x: R) {
     *chk += x * R::zero();
 }
 
-/// One control step of every lane (see the module documentation); the lanes that passed every
-/// check of the engine's step and end finite and inside the bound.
+/// The controller stack's sample at `t_k` in every lane (the first half of [`step`]): the state
+/// and estimates before it kept in the `*0` buffers, then `theta^_k`, the sliding signals, the
+/// regressor products, `tau_k` and `theta^'_k`; returns a number that is finite in the lanes
+/// whose sample the engine's would pass.
 #[inline(always)]
-fn step<R: StepKernel>(st: &mut State<R>, sh: &Shared, r: &Ref, times: &StepTimes) -> R::Mask {
+fn sample<R: StepKernel>(st: &mut State<R>, sh: &Shared, r: &Ref, times: &StepTimes) -> R {
     let (n, p) = (sh.n, sh.p);
     st.q0.copy_from_slice(&st.q);
     st.qd0.copy_from_slice(&st.qd);
@@ -380,6 +382,30 @@ fn step<R: StepKernel>(st: &mut State<R>, sh: &Shared, r: &Ref, times: &StepTime
     for j in 0..p {
         st.dtheta[j] = -st.gamma[j] * st.y_t_s[j];
     }
+    chk
+}
+
+/// The sample at the last time `t_end` alone (no step follows it): [`sample`], with the checks
+/// of the estimates the engine makes after a step; the lanes whose sample and estimates are
+/// finite. Called once per group, so compiled for the baseline (the regressor products in it
+/// are the kernel's).
+#[inline(never)]
+fn last_sample<R: StepKernel>(st: &mut State<R>, sh: &Shared, r: &Ref, times: &StepTimes) -> R::Mask {
+    let mut chk = sample(st, sh, r, times);
+    for j in 0..sh.p {
+        check_finite(&mut chk, st.theta[j]);
+        check_finite(&mut chk, st.dtheta[j]);
+    }
+    chk.is_finite()
+}
+
+/// One control step of every lane (see the module documentation): [`sample`], then the monitor
+/// integrals and the plant's RK4 substeps; the lanes that passed every check of the engine's
+/// step and end finite and inside the bound.
+#[inline(always)]
+fn step<R: StepKernel>(st: &mut State<R>, sh: &Shared, r: &Ref, times: &StepTimes) -> R::Mask {
+    let (n, p) = (sh.n, sh.p);
+    let mut chk = sample(st, sh, r, times);
     if sh.monitors {
         // [v^T Phi theta~, ||v||^2] (Core::monitor_rates), then forward Euler over the period
         let mut supply = R::zero();
@@ -683,14 +709,14 @@ fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, me
     let mut slots: Vec<Option<Member>> = fitting.into_iter().map(Some).collect();
     let time = |k: usize| if k >= k_end { settings.duration } else { k as f64 * settings.period };
     let mut r = Ref { q: vec![0.0; n], qd: vec![0.0; n], qdd: vec![0.0; n] };
-    // the reference at every t_k, shared with the job's other groups (the same trajectory and
-    // time grid: the group key has them), evaluated by the first
+    // the reference at every t_k, k = 0..=k_end, shared with the job's other groups (the same
+    // trajectory and time grid: the group key has them), evaluated by the first
     let grid = (k_end, n, settings.period.to_bits(), settings.duration.to_bits());
     if table.grid != Some(grid) {
         table.rows.clear();
         // (one allocation: grown row by row, the table took fresh pages of memory several times)
-        table.rows.reserve_exact(3 * n * k_end);
-        for k in 0..k_end {
+        table.rows.reserve_exact(3 * n * (k_end + 1));
+        for k in 0..=k_end {
             trajectory.evaluate(time(k), &mut r.q, &mut r.qd, &mut r.qdd);
             table.rows.extend(r.q.iter().chain(&r.qd).chain(&r.qdd));
         }
@@ -703,8 +729,11 @@ fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, me
     let mut h_mat = DMatrix::<f64>::zeros(n, n);
     let mut plant_ws = plant.workspace();
     let mut alive = slots.len();
-    for k in 0..k_end {
-        let (t0, t1) = (time(k), time(k + 1));
+    // k = k_end: the sample at t_end alone, its row logged and the run finished here (as the
+    // engine's loop does after its last step)
+    for k in 0..=k_end {
+        let last = k == k_end;
+        let (t0, t1) = (time(k), if last { time(k) } else { time(k + 1) });
         let reference = &table.rows[3 * n * k..3 * n * (k + 1)];
         r.q.copy_from_slice(&reference[..n]);
         r.qd.copy_from_slice(&reference[n..2 * n]);
@@ -715,9 +744,9 @@ fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, me
             let tb = if j + 1 == substeps { t1 } else { t0 + (j + 1) as f64 * h };
             *sub = tb - ta;
         }
-        let times = StepTimes { first: k == 0, dt: if k == 0 { 0.0 } else { t0 - time(k - 1) }, h_period: t1 - t0, substeps: &subs };
-        let ok = R::step_fn(&mut st, &sh, &r, &times);
-        let logged = k % settings.decimation == 0;
+        let times = StepTimes { first: k == 0, dt: if k == 0 { 0.0 } else { t0 - time(k - 1) }, h_period: t1 - t0, substeps: if last { &[] } else { &subs } };
+        let ok = if last { last_sample(&mut st, &sh, &r, &times) } else { R::step_fn(&mut st, &sh, &r, &times) };
+        let logged = last || k % settings.decimation == 0;
         if !logged && !R::any(R::mask_not(ok)) {
             continue;
         }
@@ -758,7 +787,12 @@ fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, me
                 let h_ok = !sh.monitors || plant.mass_matrix(&mut plant_ws, &x[..n], &mut h_mat).is_ok();
                 h_ok && m.host.log_row_given(t0, &x, &row, h_mat.as_slice())
             };
-            if !lane_ok || !log_ok {
+            if last && lane_ok && log_ok {
+                // every row logged, the last one too: the engine finishes the run
+                let Some(m) = slots[lane].take() else { continue };
+                out.push((m.index, Ok(m.host.complete(k_end, &x, w))));
+                alive -= 1;
+            } else if !lane_ok || !log_ok {
                 // the engine redoes this step alone and ends the run as it would alone
                 let Some(m) = slots[lane].take() else { continue };
                 let state = (k > 0).then(|| {
@@ -775,20 +809,6 @@ fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, me
         }
         if alive == 0 {
             break;
-        }
-    }
-    for (lane, slot) in slots.into_iter().enumerate() {
-        if let Some(m) = slot {
-            for i in 0..n {
-                x[i] = st.q[i].lane(lane);
-                x[n + i] = st.qd[i].lane(lane);
-            }
-            if sh.monitors {
-                x[2 * n] = st.m[0].lane(lane);
-                x[2 * n + 1] = st.m[1].lane(lane);
-            }
-            stack_state(&mut saved, &st.theta, &st.dtheta, &st.tau, n, lane, time(k_end - 1));
-            out.push((m.index, hand_back(&scenarios[m.index], m.host, k_end, &x, Some(&saved), w)));
         }
     }
     *kept = Some(st);
