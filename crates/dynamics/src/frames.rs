@@ -246,7 +246,7 @@ impl Model {
             parent_frame: Some(parent_frame),
             placement: Transform::from_pose(rot, origin).compose(&parent.placement),
         };
-        self.frames.push(frame);
+        std::sync::Arc::make_mut(&mut self.frames).push(frame);
         Ok(self.frames.len() - 1)
     }
 

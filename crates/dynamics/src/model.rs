@@ -21,6 +21,8 @@
 //! the fixed joints and the links they merge (made by the URDF loader), and frames added with
 //! [`Model::add_frame`]. [`Model::locked`] and [`Model::with_parameters`] keep them all.
 
+use std::sync::Arc;
+
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
 use crate::error::DynamicsError;
@@ -52,10 +54,11 @@ pub enum AxisKind {
 /// A moving joint and the body that hangs from it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Joint {
-    /// The joint's name (URDF joint name).
-    pub name: String,
+    /// The joint's name (URDF joint name); shared by the model's copies (a copy with other
+    /// parameters, [`Model::with_parameters`], copies numbers only).
+    pub name: Arc<str>,
     /// The name of the body (URDF child link) it carries.
-    pub body_name: String,
+    pub body_name: Arc<str>,
     /// Revolute or prismatic.
     pub kind: JointKind,
     /// Index of the parent body, `None` for a joint on the fixed root.
@@ -213,14 +216,16 @@ pub struct Model {
     pub coulomb: Vec<f64>,
     /// Which per-joint blocks are part of the parameter vector.
     pub extras: ExtraParameters,
-    /// Joint names, in index order (kept for cheap borrowing).
-    pub joint_names: Vec<String>,
+    /// Joint names, in index order (kept for cheap borrowing; shared by the model's copies).
+    pub joint_names: Arc<Vec<String>>,
     /// How [`Model::add_joint`] checks a body's inertia.
     pub inertia_check: InertiaCheck,
-    /// For each body, the bodies from the root down to it (inclusive), root first.
-    pub(crate) ancestors: Vec<Vec<usize>>,
-    /// The named frames (see the module documentation), in the order they were added.
-    pub(crate) frames: Vec<Frame>,
+    /// For each body, the bodies from the root down to it (inclusive), root first (shared by the
+    /// model's copies).
+    pub(crate) ancestors: Arc<Vec<Vec<usize>>>,
+    /// The named frames (see the module documentation), in the order they were added (shared by
+    /// the model's copies; a change copies them first, `Arc::make_mut`).
+    pub(crate) frames: Arc<Vec<Frame>>,
 }
 
 /// How strictly a body's inertia is checked when it joins a model ([`Model::add_joint`], the URDF
@@ -272,16 +277,16 @@ impl Model {
             viscous: Vec::new(),
             coulomb: Vec::new(),
             extras: ExtraParameters::default(),
-            joint_names: Vec::new(),
+            joint_names: Arc::new(Vec::new()),
             inertia_check: InertiaCheck::Physical,
-            ancestors: Vec::new(),
-            frames: vec![Frame {
+            ancestors: Arc::new(Vec::new()),
+            frames: Arc::new(vec![Frame {
                 name: root_name.to_string(),
                 kind: FrameKind::Link,
                 body: None,
                 parent_frame: None,
                 placement: Transform::IDENTITY,
-            }],
+            }]),
         }
     }
 
@@ -342,10 +347,10 @@ impl Model {
             None => Vec::new(),
         };
         anc.push(index);
-        self.ancestors.push(anc);
+        Arc::make_mut(&mut self.ancestors).push(anc);
         self.joints.push(Joint {
-            name: name.to_string(),
-            body_name: body_name.to_string(),
+            name: name.into(),
+            body_name: body_name.into(),
             kind,
             parent,
             x_tree: Transform::from_pose(rot, pos),
@@ -356,7 +361,7 @@ impl Model {
             effort_limit: f64::INFINITY,
             velocity_limit: f64::INFINITY,
         });
-        self.joint_names.push(name.to_string());
+        Arc::make_mut(&mut self.joint_names).push(name.to_string());
         // the joint's and the body's frames; the joint's hangs from the parent body's link frame
         let parent_link = match parent {
             None => 0,
@@ -364,7 +369,7 @@ impl Model {
         };
         let joint_frame = self.frames.len();
         for (frame_name, kind, parent_frame) in [(name, FrameKind::Joint, parent_link), (body_name, FrameKind::Link, joint_frame)] {
-            self.frames.push(Frame {
+            Arc::make_mut(&mut self.frames).push(Frame {
                 name: frame_name.to_string(),
                 kind,
                 body: Some(index),
@@ -547,7 +552,7 @@ impl Model {
                 },
             };
             let x_tree = joint.x_tree.compose(&x_old_parent);
-            match joints.iter().find(|(name, _)| *name == joint.name) {
+            match joints.iter().find(|(name, _)| *name == &*joint.name) {
                 Some((_, q_lock)) => {
                     let x_body = joint.transform(*q_lock).compose(&x_old_parent);
                     if let Some(k) = parent {
@@ -573,8 +578,8 @@ impl Model {
             return Err(DynamicsError::NoJoints);
         }
         // frames: ^F X_new = ^F X_old ^old X_new for a merged body, the same placement on a kept one
-        out.frames = self
-            .frames
+        out.frames = Arc::new(
+            self.frames
             .iter()
             .map(|frame| {
                 let (body, placement) = match frame.body.map(|b| &placed[b]) {
@@ -586,7 +591,8 @@ impl Model {
                 let kind = if merged && frame.kind == FrameKind::Joint { FrameKind::FixedJoint } else { frame.kind };
                 Frame { name: frame.name.clone(), kind, body, parent_frame: frame.parent_frame, placement }
             })
-            .collect();
+            .collect(),
+        );
         Ok(out)
     }
 }
@@ -701,6 +707,29 @@ mod tests {
         assert_eq!((locked.dof(), locked.inertia_check), (1, InertiaCheck::Semidefinite));
         assert_eq!(InertiaCheck::from_name(InertiaCheck::Semidefinite.name()), Some(InertiaCheck::Semidefinite));
         assert_eq!(InertiaCheck::from_name("loose"), None);
+    }
+
+    /// A copy with other parameters shares the names, the tree and the frames (it copies numbers
+    /// only), and a change to a copy's frames or joints leaves the original as it was.
+    #[test]
+    fn a_copy_with_other_parameters_shares_the_names_and_frames() {
+        let body = SpatialInertia::from_com(1.0, Vector3::new(0.1, 0.0, 0.0), Matrix3::identity() * 0.01);
+        let pose = (Matrix3::identity(), Vector3::new(0.0, 0.0, 0.5));
+        let mut m = Model::new("t", "base");
+        m.add_joint("j1", "b1", JointKind::Revolute, None, pose, Vector3::z(), body).unwrap();
+        m.add_joint("j2", "b2", JointKind::Revolute, Some(0), pose, Vector3::y(), body).unwrap();
+        let theta: Vec<f64> = m.parameters().iter().map(|x| 1.5 * x).collect();
+        let mut c = m.with_parameters(&theta).unwrap();
+        assert_eq!(c.parameters(), theta);
+        assert!(Arc::ptr_eq(&m.joint_names, &c.joint_names) && Arc::ptr_eq(&m.ancestors, &c.ancestors) && Arc::ptr_eq(&m.frames, &c.frames));
+        assert!(m.joints.iter().zip(&c.joints).all(|(a, b)| Arc::ptr_eq(&a.name, &b.name) && Arc::ptr_eq(&a.body_name, &b.body_name)));
+        // a frame or a joint added to the copy is the copy's alone
+        let frames = m.frames().len();
+        c.add_frame("tool", frames - 1, pose).unwrap();
+        c.add_joint("j3", "b3", JointKind::Prismatic, Some(1), pose, Vector3::x(), body).unwrap();
+        assert_eq!((m.frames().len(), m.dof(), m.joint_names.len(), m.ancestors.len()), (frames, 2, 2, 2));
+        assert_eq!((c.frames().len(), c.dof(), c.joint_names.len(), c.ancestors_of(2)), (frames + 3, 3, 3, &[0, 1, 2][..]));
+        assert_eq!(&*c.joints[2].name, "j3");
     }
 
     #[test]

@@ -333,11 +333,11 @@ fn model_from_robot(robot: &urdf_rs::Robot, check: InertiaCheck) -> Result<Model
             let (body, (r, p)) = frame.get(l).copied().unwrap_or((None, (Matrix3::identity(), Vector3::zeros())));
             let placement = Transform::from_pose(r, p);
             let link = links.get(l).map_or("", |x| x.name.as_str());
-            model.frames.push(Frame { name: joint.name.clone(), kind: FrameKind::FixedJoint, body, parent_frame, placement });
-            model.frames.push(Frame { name: link.to_string(), kind: FrameKind::Link, body, parent_frame: Some(first), placement });
+            std::sync::Arc::make_mut(&mut model.frames).push(Frame { name: joint.name.clone(), kind: FrameKind::FixedJoint, body, parent_frame, placement });
+            std::sync::Arc::make_mut(&mut model.frames).push(Frame { name: link.to_string(), kind: FrameKind::Link, body, parent_frame: Some(first), placement });
         } else if let Some(record) = records.next() {
             add_body(&mut model, record)?;
-            if let Some(f) = model.frames.get_mut(first) {
+            if let Some(f) = std::sync::Arc::make_mut(&mut model.frames).get_mut(first) {
                 f.parent_frame = parent_frame;
             }
         }

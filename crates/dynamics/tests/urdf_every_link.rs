@@ -46,7 +46,7 @@ fn load(text: &str) -> Result<adaptarm_dynamics::Model, DynamicsError> {
 #[test]
 fn the_valid_arm_loads_and_its_fixed_links_do_not_move() {
     let m = load(&arm("4.0", GOOD, "0 0 0", "1 0 0", "")).unwrap();
-    assert_eq!(m.joint_names, ["shoulder", "elbow"]);
+    assert_eq!(*m.joint_names, ["shoulder", "elbow"]);
 }
 
 #[test]

@@ -85,9 +85,9 @@ fn two_link_chain_has_joints_placements_inertias_and_limits() {
     assert_eq!(m.name, "two_r");
     assert_eq!(m.root_name, "base");
     assert_eq!(m.dof(), 2);
-    assert_eq!(m.joint_names, vec!["j1", "j2"]);
+    assert_eq!(*m.joint_names, vec!["j1", "j2"]);
     let (j1, j2) = (&m.joints[0], &m.joints[1]);
-    assert_eq!((j1.body_name.as_str(), j2.body_name.as_str()), ("l1", "l2"));
+    assert_eq!((&*j1.body_name, &*j2.body_name), ("l1", "l2"));
     assert_eq!((j1.kind, j2.kind), (JointKind::Revolute, JointKind::Revolute));
     assert_eq!((j1.parent, j2.parent), (None, Some(0)));
     assert_close(j1.axis.as_slice(), &[0.0, 0.0, 1.0], 0.0, "axis 1");
@@ -169,7 +169,7 @@ fn tree_is_numbered_depth_first_with_siblings_in_joint_name_order() {
         ],
     );
     let m = load(&text);
-    assert_eq!(m.joint_names, vec!["torso_joint", "head_pan", "left_1", "left_2", "right_1", "right_2"]);
+    assert_eq!(*m.joint_names, vec!["torso_joint", "head_pan", "left_1", "left_2", "right_1", "right_2"]);
     let parents: Vec<Option<usize>> = m.joints.iter().map(|j| j.parent).collect();
     assert_eq!(parents, vec![None, Some(0), Some(0), Some(2), Some(0), Some(4)]);
     for (i, j) in m.joints.iter().enumerate() {
@@ -221,7 +221,7 @@ fn fixed_chain_is_merged_and_equals_the_pre_merged_model() {
         joint("j2", "revolute", "tool", "l2", &v(pc), &e(rc), "0 1 0"),
     ];
     let m = load(&robot("fixed", &parts));
-    assert_eq!(m.joint_names, vec!["j1", "j2"]);
+    assert_eq!(*m.joint_names, vec!["j1", "j2"]);
     assert_eq!(m.joints[1].parent, Some(0));
 
     // Expected body 0, by hand: every link's (mass, COM, inertia about COM) in l1's frame.
@@ -286,7 +286,7 @@ fn links_fixed_to_the_root_are_dropped_and_placements_compose() {
     );
     let m = load(&text);
     assert_eq!(m.root_name, "world");
-    assert_eq!(m.joint_names, vec!["j1"]);
+    assert_eq!(*m.joint_names, vec!["j1"]);
     assert_eq!(m.joints[0].parent, None);
     assert_eq!(m.joints[0].inertia.mass, 2.0);
     let (r, p) = m.joints[0].x_tree.pose();
@@ -553,7 +553,7 @@ fn rich_urdf() -> String {
 #[test]
 fn the_fuzzing_seed_is_valid() {
     let m = load(&rich_urdf());
-    assert_eq!(m.joint_names, vec!["j1", "j2", "finger1", "finger2"]);
+    assert_eq!(*m.joint_names, vec!["j1", "j2", "finger1", "finger2"]);
     assert_eq!(m.joints[0].inertia.mass, 2.7);
 }
 

@@ -125,6 +125,7 @@ pub fn sim_err(py: Python<'_>, e: SimError, scenario_toml: Option<&str>) -> PyEr
         SimError::PlantFailed { t, run, .. } => stopped(py, msg, "plant_failed", t, *run, scenario_toml),
         SimError::Cancelled { t, run } => stopped(py, msg, "cancelled", t, *run, scenario_toml),
         SimError::StreamFailed { t, run, .. } => stopped(py, msg, "stream_failed", t, *run, scenario_toml),
+        SimError::Internal { .. } => AdaptarmError::new_err(msg),
     }
 }
 
@@ -1569,6 +1570,10 @@ type Made = Option<std::thread::Result<Result<Run, SimError>>>;
 /// Raises
 /// ------
 /// SimulationError, ScenarioError
+/// AdaptarmError
+///     For a run whose own code panicked (a bug in adaptarm, "internal error ... please report
+///     it"); as for a failed run, ``errors="return"`` puts it in the list instead, and the batch's
+///     other runs keep their results (the runs that shared a lane job with it run again alone).
 /// KeyboardInterrupt
 ///     On Ctrl-C: runs not yet started are skipped, runs under way stop. The exception's ``runs``
 ///     holds what was done, in input order as for ``errors="return"``: a `Run` for each completed

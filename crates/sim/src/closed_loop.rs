@@ -241,9 +241,14 @@ impl ClosedLoop {
     /// A loop of `plant`, the controller with its `model`, following `trajectory`, with no
     /// adaptation, measured velocity, ideal sensors, no torque limit and [`Settings::default`].
     pub fn new(plant: impl Plant + 'static, model: Arc<dyn Dynamics>, controller: Arc<dyn Controller>, trajectory: Arc<dyn Trajectory>) -> Self {
+        Self::new_boxed(Box::new(plant), model, controller, trajectory)
+    }
+
+    /// [`ClosedLoop::new`] with the plant already boxed.
+    fn new_boxed(plant: Box<dyn Plant>, model: Arc<dyn Dynamics>, controller: Arc<dyn Controller>, trajectory: Arc<dyn Trajectory>) -> Self {
         ClosedLoop {
             name: String::new(),
-            plant: Box::new(plant),
+            plant,
             model,
             controller,
             adaptation: None,
@@ -263,8 +268,14 @@ impl ClosedLoop {
     /// A loop of `plant` and the controller stack made of `parts` (its `theta0` becomes
     /// `initial.theta_hat`).
     pub fn from_parts(plant: impl Plant + 'static, parts: StackParts) -> Self {
+        Self::from_boxed_parts(Box::new(plant), parts)
+    }
+
+    /// [`ClosedLoop::from_parts`] with the plant already boxed (an outside engine's plant, or
+    /// one chosen at run time).
+    pub fn from_boxed_parts(plant: Box<dyn Plant>, parts: StackParts) -> Self {
         let StackParts { model, controller, adaptation, velocity, trajectory, limits, theta0 } = parts;
-        let mut cl = ClosedLoop::new(plant, model, controller, trajectory);
+        let mut cl = ClosedLoop::new_boxed(plant, model, controller, trajectory);
         cl.adaptation = adaptation;
         cl.velocity = velocity;
         cl.limits = limits;

@@ -166,6 +166,15 @@ pub enum SimError {
         /// Everything logged up to `t`.
         run: Box<Run>,
     },
+    /// A bug in adaptarm: the run's code panicked (in a batch, caught so that the batch's other
+    /// runs keep their results). Please report it with the run's scenario.
+    #[error("internal error in {what} (please report it): {message}")]
+    Internal {
+        /// Where (the run it happened in).
+        what: String,
+        /// The panic's message.
+        message: String,
+    },
     /// The run was asked to stop ([`crate::RunProgress::cancel`], e.g. on Ctrl-C) and stopped at `t`.
     #[error("the run was cancelled at t = {t}; {} rows logged up to then", run.log.len())]
     Cancelled {

@@ -1199,6 +1199,42 @@ enum Job {
     Alone(usize),
 }
 
+impl Job {
+    /// The positions in the batch of the job's runs.
+    fn runs(&self) -> Vec<usize> {
+        match self {
+            Job::Group(_, list) => list.iter().map(|(i, _)| *i).collect(),
+            Job::SlotineLi(groups) => groups.iter().flatten().copied().collect(),
+            Job::Alone(i) => vec![*i],
+        }
+    }
+}
+
+/// The text of a caught panic's payload.
+fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
+    payload.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| payload.downcast_ref::<String>().cloned()).unwrap_or_else(|| "unknown panic".into())
+}
+
+/// Run `i` of a batch alone in the engine, a panic in it (a bug) caught as its
+/// [`SimError::Internal`].
+fn run_alone_caught(s: &Scenario, i: usize) -> Result<Run, SimError> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        #[cfg(test)]
+        test_panic(s, "alone");
+        run_in_engine(s)
+    }))
+    .unwrap_or_else(|p| Err(SimError::Internal { what: format!("run {i} of the batch"), message: panic_text(p.as_ref()) }))
+}
+
+/// Test only: panics where a run's name asks for it (`"panic in lanes"`, `"panic alone"`), so
+/// that the tests can check what a bug's panic costs a batch.
+#[cfg(test)]
+fn test_panic(s: &Scenario, place: &str) {
+    if s.name.contains(&format!("panic {place}")) {
+        panic!("a test panic {place}");
+    }
+}
+
 /// The order a batch's threads take its jobs in: largest first, so that the last jobs to start
 /// are the smallest and a core finishing early waits little for the others. Runs alone come
 /// first (their cost is not known before they run); lane jobs follow by runs times control
@@ -1308,8 +1344,12 @@ pub fn run_batch_map<T: Send>(scenarios: &[Scenario], opts: &BatchOptions, f: im
     let siblings = AtomicUsize::new(0);
     let arms = crate::lanes_slotine_li::ArmsMemo::default();
     let run_job = |job: &Job| -> Vec<(usize, Result<Run, SimError>)> {
+        #[cfg(test)]
+        for i in job.runs() {
+            test_panic(&scenarios[i], "in lanes");
+        }
         let out = match job {
-            Job::Alone(i) => vec![(*i, run_in_engine(&scenarios[*i]))],
+            Job::Alone(i) => vec![(*i, run_alone_caught(&scenarios[*i], *i))],
             Job::SlotineLi(groups) => crate::lanes_slotine_li::run_slotine_li_job(scenarios, groups, isa, &arms),
             Job::Group(key, list) => {
                 let table = &tables[&key.grid()];
@@ -1373,7 +1413,15 @@ pub fn run_batch_map<T: Send>(scenarios: &[Scenario], opts: &BatchOptions, f: im
                 if cancelled() {
                     break;
                 }
-                mine.push(run_job(&jobs[j]).into_iter().map(|(i, r)| (i, f(i, r))).collect::<Vec<_>>());
+                // a panic (a bug) in a job costs none of the batch's other results: the job's runs
+                // run again alone, each with its own catch, so that only a run whose own code
+                // panics gets an error (SimError::Internal)
+                let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_job(&jobs[j]))).unwrap_or_else(|_| {
+                    let out: Vec<_> = jobs[j].runs().into_iter().map(|i| (i, run_alone_caught(&scenarios[i], i))).collect();
+                    finished(out.len());
+                    out
+                });
+                mine.push(out.into_iter().map(|(i, r)| (i, f(i, r))).collect::<Vec<_>>());
             }
             mine
         })
@@ -1462,6 +1510,62 @@ mod tests {
             assert_eq!(*at, i, "made with its own position");
             let want = p.as_ref().expect("every run").as_ref().map(|run| run.log.get("t").map(|t| t.data.len()));
             assert_eq!(rows.as_ref().ok(), want.as_ref().ok(), "run {i}: the same run");
+        }
+    }
+
+    /// A panic (a bug) in a lane job costs no result: the job's runs run again alone and give
+    /// the runs alone's bits; a run whose own code panics alone gets `SimError::Internal`, and
+    /// the batch's other runs (its lane-mates too) keep their results.
+    #[test]
+    fn a_panic_in_a_batch_costs_only_the_run_it_happens_in() {
+        let kco89 = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/kco89.toml");
+        let base = crate::load_scenario(std::path::Path::new(kco89)).expect("the KCO89 scenario");
+        let data = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../python/adaptarm/data"));
+        // sampled Slotine-Li runs of the demo arm (the URDF lanes)
+        let urdf = |lambda: f64| {
+            let text = format!(
+                "duration = 0.01\n[robot]\nkind = \"urdf\"\nurdf = \"demo_arm.urdf\"\n[model]\nparameterisation = \"base\"\n[controller]\nkind = \"slotine_li\"\nlambda = {lambda:?}\nkd = 5\n\
+                 [adaptation]\nkind = \"gradient\"\ngamma = 0.5\n[trajectory]\nkind = \"sinusoid\"\noffset = 0.1\namplitude = 0.3\nfrequency = 0.5\n\
+                 [sampling]\nmode = \"sampled\"\nperiod = 0.001\n"
+            );
+            Scenario::from_toml_str(&text, data).expect("a valid scenario")
+        };
+        let mut scenarios: Vec<Scenario> = (0..6).map(|i| urdf(4.0 + i as f64)).collect();
+        scenarios.extend((0..6).map(|i| {
+            let mut s = base.clone();
+            s.duration = 0.2 + 0.01 * (i % 2) as f64;
+            s
+        }));
+        // a panic in the lane job of runs 1 and 7, and in run 8's own code alone too
+        let opts = BatchOptions::default();
+        let (plain, report) = run_batch_with(&scenarios, &opts);
+        assert!(report.lane_runs >= 10, "the runs share lanes: {report:?}");
+        scenarios[1].name = "panic in lanes".into();
+        scenarios[7].name = "panic in lanes".into();
+        scenarios[8].name = "panic in lanes, panic alone".into();
+        let (caught, _) = run_batch_with(&scenarios, &opts);
+        for (i, (c, p)) in caught.iter().zip(&plain).enumerate() {
+            let c = c.as_ref().expect("every run has a result");
+            if i == 8 {
+                match c {
+                    Err(SimError::Internal { what, message }) => assert!(what.contains("run 8") && message.contains("a test panic alone"), "{what}: {message}"),
+                    other => panic!("run 8: expected the internal error, got {:?}", other.as_ref().map(|_| "a run")),
+                }
+                continue;
+            }
+            let c = c.as_ref().unwrap_or_else(|e| panic!("run {i}: {e}"));
+            let p = p.as_ref().and_then(|p| p.as_ref().ok()).expect("the plain batch's run");
+            let last = |r: &Run| r.log.get("q").map(|q| q.data.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
+            // the runs of a caught job ran alone: the engine's bits (else the lanes', as before)
+            let alone = run_in_engine(&scenarios[i]).expect("the run alone");
+            assert!(last(c) == last(&alone) || last(c) == last(p), "run {i}: neither the run alone's nor the batch's values");
+            if c.info.lanes == 1 {
+                assert_eq!(last(c), last(&alone), "run {i}: run again alone");
+            }
+        }
+        // the jobs of runs 1 and 7 ran again alone
+        for i in [1, 7] {
+            assert_eq!(caught[i].as_ref().and_then(|r| r.as_ref().ok()).map(|r| r.info.lanes), Some(1), "run {i}");
         }
     }
 

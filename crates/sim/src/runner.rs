@@ -105,8 +105,7 @@ fn build_loop_of(s: &Scenario, robot: BuiltRobot, plant: impl FnOnce(&Scenario, 
     let arm = arm_plant(s, &robot)?;
 
     let (parts, gain_inv) = stack_parts(&StackSpec::of(s), &robot.model)?;
-    let mut cl = ClosedLoop::from_parts(arm.clone(), parts);
-    cl.plant = plant(s, arm)?;
+    let mut cl = ClosedLoop::from_boxed_parts(plant(s, arm)?, parts);
     cl.name = s.name.clone();
     cl.theta_true = robot.theta_true.clone();
 
