@@ -10,7 +10,7 @@
 use std::path::Path;
 use std::time::Instant;
 
-use adaptarm_sim::{load_scenario, run_batch_with, run_in_engine, BatchOptions, Isa, Scenario};
+use adaptarm_sim::{load_scenario, run_batch_with, run_in_engine, run_scenario, BatchOptions, Isa, Scenario};
 
 #[cfg(feature = "mimalloc")]
 #[global_allocator]
@@ -143,20 +143,27 @@ fn one_run_against_floor(base: &Scenario, reps: usize) {
     // the lane code and the floor in turn, the fastest of each: the machine's speed changes
     // within seconds, and timing one after the other would compare different speeds
     let mut log = Vec::with_capacity(2001 * floor::ROW);
-    let (mut t_lane, mut t_floor) = (f64::INFINITY, f64::INFINITY);
+    // the single run's entry (`run_scenario`: `adaptarm run`, Python's `simulate`), a batch of
+    // one (through the pool) and the floor in turn
+    let (mut t_lane, mut t_batch, mut t_floor) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
     let faults = minor_faults();
     for _ in 0..50 * reps {
         t_lane = t_lane.min(fastest(1, || {
-            let (out, _) = run_batch_with(&one, &BatchOptions { isa: Some(Isa::Scalar), ..BatchOptions::default() });
-            assert!(matches!(out[0], Some(Ok(_))));
+            run_scenario(base).expect("completes");
         }));
         t_floor = t_floor.min(fastest(4, || {
             std::hint::black_box(floor::run(&floor::Gains::paper(), &mut log));
         }));
     }
     let faults = (minor_faults() - faults) / (50 * reps) as f64;
+    for _ in 0..10 * reps {
+        t_batch = t_batch.min(fastest(1, || {
+            let (out, _) = run_batch_with(&one, &BatchOptions { isa: Some(Isa::Scalar), ..BatchOptions::default() });
+            assert!(matches!(out[0], Some(Ok(_))));
+        }));
+    }
     let t_engine = fastest(50 * reps, || {
         run_in_engine(base).expect("completes");
     });
-    println!("one KCO89 run (2 s, 1 kHz, monitors on, every row): lane code {:.3} ms, engine {:.3} ms, floor {:.3} ms; lane code / floor {:.2}; {faults:.0} page faults per lane-code run", t_lane * 1e3, t_engine * 1e3, t_floor * 1e3, t_lane / t_floor);
+    println!("one KCO89 run (2 s, 1 kHz, monitors on, every row): lane code (run_scenario) {:.3} ms, as a batch of one {:.3} ms, engine {:.3} ms, floor {:.3} ms; lane code / floor {:.2}; {faults:.0} page faults per lane-code run", t_lane * 1e3, t_batch * 1e3, t_engine * 1e3, t_floor * 1e3, t_lane / t_floor);
 }

@@ -1280,26 +1280,26 @@ pub fn run_batch_map<T: Send>(scenarios: &[Scenario], opts: &BatchOptions, f: im
         SlotineLi(Vec<u8>),
         Alone,
     }
-    let classes: Vec<Class> = scenarios
-        .par_iter()
-        .map(|s| {
-            if opts.no_lanes {
-                return Class::Alone;
-            }
-            if let Some(n) = kco89_numbers(s) {
-                let key = GroupKey {
-                    duration: s.duration.to_bits(),
-                    period: s.sampling.period.to_bits(),
-                    substeps: s.sampling.substeps.unwrap_or(1),
-                    decimation: s.output.decimation,
-                    monitors: s.output.monitors,
-                };
-                return Class::Kco89(key, n);
-            }
-            // the sampled Slotine-Li structure on a URDF arm, else alone
-            crate::lanes_slotine_li::slotine_li_key(s).map_or(Class::Alone, Class::SlotineLi)
-        })
-        .collect();
+    let classify = |s: &Scenario| {
+        if opts.no_lanes {
+            return Class::Alone;
+        }
+        if let Some(n) = kco89_numbers(s) {
+            let key = GroupKey {
+                duration: s.duration.to_bits(),
+                period: s.sampling.period.to_bits(),
+                substeps: s.sampling.substeps.unwrap_or(1),
+                decimation: s.output.decimation,
+                monitors: s.output.monitors,
+            };
+            return Class::Kco89(key, n);
+        }
+        // the sampled Slotine-Li structure on a URDF arm, else alone
+        crate::lanes_slotine_li::slotine_li_key(s).map_or(Class::Alone, Class::SlotineLi)
+    };
+    // (a batch of one stays on the calling thread: handing it to the pool and back was about a
+    // tenth of one KCO89 run's 0.5 ms, and more when the pool's threads slept)
+    let classes: Vec<Class> = if scenarios.len() < 2 { scenarios.iter().map(classify).collect() } else { scenarios.par_iter().map(classify).collect() };
     // group the lane runs by what they share, in input order within a group
     let mut keyed: Vec<(GroupKey, usize, Kco89Numbers)> = Vec::new();
     let mut jobs: Vec<Job> = Vec::new();
@@ -1405,27 +1405,26 @@ pub fn run_batch_map<T: Send>(scenarios: &[Scenario], opts: &BatchOptions, f: im
     };
     // each thread keeps its jobs' results as they come (one list of runs per job: gathering them
     // into one growing list per thread reallocated megabytes of fresh memory a batch)
-    let results: Vec<Vec<Vec<(usize, T)>>> = (0..rayon::current_num_threads().max(1))
-        .into_par_iter()
-        .map(|_| {
-            let mut mine = Vec::new();
-            while let Some(&j) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
-                if cancelled() {
-                    break;
-                }
-                // a panic (a bug) in a job costs none of the batch's other results: the job's runs
-                // run again alone, each with its own catch, so that only a run whose own code
-                // panics gets an error (SimError::Internal)
-                let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_job(&jobs[j]))).unwrap_or_else(|_| {
-                    let out: Vec<_> = jobs[j].runs().into_iter().map(|i| (i, run_alone_caught(&scenarios[i], i))).collect();
-                    finished(out.len());
-                    out
-                });
-                mine.push(out.into_iter().map(|(i, r)| (i, f(i, r))).collect::<Vec<_>>());
+    let worker = |_| {
+        let mut mine = Vec::new();
+        while let Some(&j) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
+            if cancelled() {
+                break;
             }
-            mine
-        })
-        .collect();
+            // a panic (a bug) in a job costs none of the batch's other results: the job's runs
+            // run again alone, each with its own catch, so that only a run whose own code
+            // panics gets an error (SimError::Internal)
+            let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_job(&jobs[j]))).unwrap_or_else(|_| {
+                let out: Vec<_> = jobs[j].runs().into_iter().map(|i| (i, run_alone_caught(&scenarios[i], i))).collect();
+                finished(out.len());
+                out
+            });
+            mine.push(out.into_iter().map(|(i, r)| (i, f(i, r))).collect::<Vec<_>>());
+        }
+        mine
+    };
+    // (one job runs on the calling thread, as a batch of one is classified there)
+    let results: Vec<Vec<Vec<(usize, T)>>> = if jobs.len() < 2 { vec![worker(0)] } else { (0..rayon::current_num_threads().max(1)).into_par_iter().map(worker).collect() };
     let mut ordered: Vec<Option<T>> = (0..scenarios.len()).map(|_| None).collect();
     for (i, r) in results.into_iter().flatten().flatten() {
         ordered[i] = Some(r);
@@ -1511,6 +1510,23 @@ mod tests {
             let want = p.as_ref().expect("every run").as_ref().map(|run| run.log.get("t").map(|t| t.data.len()));
             assert_eq!(rows.as_ref().ok(), want.as_ref().ok(), "run {i}: the same run");
         }
+    }
+
+    /// A batch of one job runs on the calling thread (no hand-off to the pool and back), and
+    /// gives the run `run_scenario` gives, bit for bit.
+    #[test]
+    fn a_batch_of_one_runs_on_the_calling_thread() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/kco89.toml");
+        let mut s = crate::load_scenario(std::path::Path::new(path)).expect("the KCO89 scenario");
+        s.duration = 0.3;
+        let caller = std::thread::current().id();
+        let (made, report) = run_batch_map(std::slice::from_ref(&s), &BatchOptions::default(), |_, r| (std::thread::current().id(), r));
+        let (thread, run) = made.into_iter().next().flatten().expect("the run");
+        assert_eq!(thread, caller, "made on the calling thread");
+        assert_eq!(report.lane_runs, 1);
+        let (run, alone) = (run.expect("completes"), crate::run_scenario(&s).expect("completes"));
+        let bits = |r: &Run| r.log.series.iter().flat_map(|x| x.data.iter().map(|v| v.to_bits())).collect::<Vec<_>>();
+        assert_eq!(bits(&run), bits(&alone));
     }
 
     /// A panic (a bug) in a lane job costs no result: the job's runs run again alone and give
