@@ -1348,7 +1348,7 @@ pub(crate) struct Sibling {
     info: RunInfo,
     settings: Settings,
     /// The integrated state at the start: the template's, which depends on none of the
-    /// numbers a sibling has of its own.
+    /// numbers a KCO89 sibling has of its own (a Slotine-Li sibling's own, `set_own`).
     x0: Vec<f64>,
     monitors: Option<SiblingMonitors>,
 }
@@ -1401,6 +1401,22 @@ impl Sibling {
         &self.settings
     }
 
+    /// Makes the sibling a run of its own scenario where it may differ from the template's beyond
+    /// the gains (a sampled Slotine-Li sibling, [`crate::lanes_slotine_li`]): its name, its
+    /// initial state `x0` (the template's layout) and its model's base-parameter values
+    /// (`base_parameters` where the controller's model is in base parameters, else the
+    /// identifiable set, as the engine fills its info).
+    pub(crate) fn set_own(&mut self, name: &str, x0: &[f64], base_parameters: Option<RunBaseParameters>, identifiable: Option<RunBaseParameters>) {
+        debug_assert_eq!(x0.len(), self.x0.len());
+        self.info.name = name.to_string();
+        self.x0.copy_from_slice(x0);
+        if self.info.base_parameters.is_some() {
+            self.info.base_parameters = base_parameters;
+        } else {
+            self.info.identifiable = identifiable;
+        }
+    }
+
     /// Finishes the run at its last step `k_end`, every row logged, as [`HostedRun::complete`]
     /// does.
     pub(crate) fn complete(mut self, k_end: usize, lanes: usize) -> Run {
@@ -1411,7 +1427,9 @@ impl Sibling {
         info.lanes = lanes;
         info.control_steps = k_end as u64;
         info.plant_steps = k_end as u64 * substeps;
-        info.evaluations = 4 * k_end as u64 * substeps + 1;
+        // (in continuous time the outputs at the last step are one more evaluation, as in the
+        // engine's loop; a sampled run's sample evaluates none)
+        info.evaluations = 4 * k_end as u64 * substeps + u64::from(self.settings.mode == Mode::Continuous);
         let mut run = Run { info, log: self.log, metrics: None, cooperative_metrics: None, certificate: None };
         run.metrics = compute_metrics(&run, self.settings.metrics).ok();
         if let Some(mo) = &self.monitors {

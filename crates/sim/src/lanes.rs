@@ -1350,7 +1350,7 @@ pub fn run_batch_map<T: Send>(scenarios: &[Scenario], opts: &BatchOptions, f: im
         }
         let out = match job {
             Job::Alone(i) => vec![(*i, run_alone_caught(&scenarios[*i], *i))],
-            Job::SlotineLi(groups) => crate::lanes_slotine_li::run_slotine_li_job(scenarios, groups, isa, &arms),
+            Job::SlotineLi(groups) => crate::lanes_slotine_li::run_slotine_li_job(scenarios, groups, isa, &arms, &siblings),
             Job::Group(key, list) => {
                 let table = &tables[&key.grid()];
                 let mut out = Vec::new();

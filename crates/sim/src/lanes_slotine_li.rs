@@ -67,13 +67,14 @@
 //! Carelli & Ortega 1989, eq. 3.2 (the structure); MuJoCo's `rollout` and Pinocchio's
 //! `abaInParallel` (many runs of one model at once).
 
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 use adaptarm_control::GainMatrix;
 use adaptarm_dynamics::{aba_real, base_column_map, slotine_li_products_real, BodyParameters, Dynamics, Lanes, Model, Real, RealWorkspace};
 use nalgebra::DMatrix;
 
-use crate::closed_loop::{HostedRun, Integrator};
+use crate::closed_loop::{HostedRun, Integrator, Sibling, SiblingGains};
 use crate::error::SimError;
 use crate::lanes::{plain_loop, Isa};
 use crate::log::Run;
@@ -81,6 +82,7 @@ use crate::registry::{each, gain_matrix, scaled_gain, ControllerKind, ModeKind, 
 use crate::robot::{build_robot_from, plant_arms, same_plant, BuiltRobot, PlantArms};
 use crate::runner::{build_loop, build_loop_given, run_in_engine};
 use crate::scenario::Scenario;
+use crate::toml_reader::{GainSpec, PerJoint};
 
 /// The numbers of one sampled Slotine-Li run that may differ within a lane group, from its
 /// scenario and its built controller stack.
@@ -90,6 +92,8 @@ struct SlotineLiNumbers {
     k_d: Vec<f64>,
     /// `diag(Gamma)`.
     gamma: Vec<f64>,
+    /// The initial estimate `theta^(0)` (the stack's).
+    theta0: Vec<f64>,
 }
 
 /// The group key of `s` when it is a run of the lane structure (see the module documentation),
@@ -126,15 +130,116 @@ pub(crate) fn slotine_li_key(s: &Scenario) -> Option<Vec<u8>> {
 /// relative), or `None` when they do not fit the lanes (a full `Gamma`).
 fn slotine_li_numbers(s: &Scenario, host: &HostedRun) -> Option<SlotineLiNumbers> {
     let stack = host.stack()?;
-    let (n, p) = (stack.dof(), stack.num_parameters());
+    numbers_of(s, stack.model().as_ref(), stack.theta0().to_vec())
+}
+
+/// The numbers of a run of `s` whose controller's model is `model` and initial estimate
+/// `theta0` (what its stack is built with: `initial.theta_hat`, else the model's parameters).
+fn numbers_of(s: &Scenario, model: &dyn Dynamics, theta0: Vec<f64>) -> Option<SlotineLiNumbers> {
+    let (n, p) = (model.dof(), model.num_parameters());
     let c = &s.controller;
-    let theta0 = s.initial.theta_hat.as_ref().and_then(|t| t.resolve(p));
-    let scale = if s.adaptation.gain_scale_relative() { crate::advice::relative_gain_scale(&stack.model().parameters(), theta0.as_deref()) } else { vec![1.0; p] };
+    let given = s.initial.theta_hat.as_ref().and_then(|t| t.resolve(p));
+    let scale = if s.adaptation.gain_scale_relative() { crate::advice::relative_gain_scale(&model.parameters(), given.as_deref()) } else { vec![1.0; p] };
     let gamma = match gain_matrix("gamma", &scaled_gain(s.adaptation.gamma.as_ref()?, &scale), p).ok()? {
         GainMatrix::Diagonal(d) => d,
         GainMatrix::Full { .. } => return None,
     };
-    Some(SlotineLiNumbers { lambda: each(&c.lambda, n, 0.0), k_d: each(&c.kd, n, 0.0), gamma })
+    Some(SlotineLiNumbers { lambda: each(&c.lambda, n, 0.0), k_d: each(&c.kd, n, 0.0), gamma, theta0 })
+}
+
+/// Whether the scenarios `a` and `b` differ at most in the numbers a sibling may have of its
+/// own: the name, `controller.lambda`, `controller.kd`, `adaptation.gamma`,
+/// `model.parameter_scale`, `model.parameters`, `initial.q`, `initial.qd`, `initial.theta_hat`
+/// (each of the same shape: one number, or a list of the same length). Every other field is
+/// compared as `Scenario`'s `==` does (the fields are named without `..`: a field added to
+/// `Scenario` must be placed here); the four sections with numbers are compared as copies with
+/// their numbers zeroed (a copy of the whole scenario per run was about 1 % of a batch of short
+/// Panda runs).
+fn same_but_numbers(a: &Scenario, b: &Scenario) -> bool {
+    let Scenario { name: _, description, duration, seed, robot, plant, model, controller, adaptation, observer, sensor, actuator, trajectory, sampling, initial, output, base_dir } = a;
+    let joint = |p: &Option<PerJoint>| {
+        p.as_ref().map(|p| match p {
+            PerJoint::One(_) => PerJoint::One(0.0),
+            PerJoint::Each(v) => PerJoint::Each(vec![0.0; v.len()]),
+        })
+    };
+    let blank_controller = |c: &crate::scenario::ControllerSpec| {
+        let mut c = c.clone();
+        c.lambda = joint(&c.lambda);
+        c.kd = joint(&c.kd);
+        c
+    };
+    let blank_adaptation = |x: &crate::scenario::AdaptationSpec| {
+        let mut x = x.clone();
+        x.gamma = x.gamma.as_ref().map(|g| match g {
+            GainSpec::Scalar(_) => GainSpec::Scalar(0.0),
+            GainSpec::Diagonal(d) => GainSpec::Diagonal(vec![0.0; d.len()]),
+            GainSpec::Full(m) => GainSpec::Full(m.iter().map(|r| vec![0.0; r.len()]).collect()),
+        });
+        x
+    };
+    let blank_model = |m: &crate::scenario::ModelSpec| {
+        let mut m = m.clone();
+        m.parameter_scale = 0.0;
+        m.parameters = m.parameters.as_ref().map(|v| vec![0.0; v.len()]);
+        m
+    };
+    let blank_initial = |x: &crate::scenario::InitialSpec| {
+        let mut x = x.clone();
+        x.q = joint(&x.q);
+        x.qd = joint(&x.qd);
+        x.theta_hat = joint(&x.theta_hat);
+        x
+    };
+    *duration == b.duration
+        && *seed == b.seed
+        && *sampling == b.sampling
+        && *output == b.output
+        && *robot == b.robot
+        && *trajectory == b.trajectory
+        && *plant == b.plant
+        && *observer == b.observer
+        && *sensor == b.sensor
+        && *actuator == b.actuator
+        && *base_dir == b.base_dir
+        && *description == b.description
+        && blank_controller(controller) == blank_controller(&b.controller)
+        && blank_adaptation(adaptation) == blank_adaptation(&b.adaptation)
+        && blank_model(model) == blank_model(&b.model)
+        && blank_initial(initial) == blank_initial(&b.initial)
+}
+
+/// Whether a sibling's numbers are ones its controller and law accept wherever its template's
+/// were (finite, gains positive) and its start is finite, so that it builds and starts wherever
+/// its template did.
+fn accepted(n: &SlotineLiNumbers, x0: &[f64]) -> bool {
+    n.lambda.iter().chain(&n.k_d).chain(&n.gamma).all(|x| x.is_finite() && *x > 0.0) && n.theta0.iter().chain(x0).all(|x| x.is_finite())
+}
+
+/// A sibling of `template` for the run of `s` with the robot `robot` (see [`Hosted::Sibling`]):
+/// its numbers, or `None` where it must be built as alone would (numbers the lanes or its
+/// builders may refuse, a start of another shape).
+fn sibling_of(s: &Scenario, template: &HostedRun, robot: &BuiltRobot) -> Option<(Sibling, SlotineLiNumbers)> {
+    let model = robot.model.as_ref();
+    let (n, p) = (model.dof(), model.num_parameters());
+    let theta0 = s.initial.theta_hat.as_ref().map_or_else(|| Some(model.parameters()), |t| t.resolve(p))?;
+    let numbers = numbers_of(s, model, theta0)?;
+    // the start: q(0), q'(0) as given (the template has them given too: equal blanks), else
+    // the template's (the trajectory's start, the same for both)
+    let mut x0 = template.state().to_vec();
+    for (given, at) in [(&s.initial.q, 0), (&s.initial.qd, n)] {
+        if let Some(v) = given {
+            x0[at..at + n].copy_from_slice(&v.resolve(n)?);
+        }
+    }
+    if !accepted(&numbers, &x0) {
+        return None;
+    }
+    let gain_inverse = (0..p * p).map(|k| if k / p == k % p { 1.0 / numbers.gamma[k / p] } else { 0.0 }).collect();
+    let strict = s.controller.kind.strict_passivity(&s.controller, n);
+    let mut sib = template.sibling(SiblingGains { gain_inverse, strict })?;
+    sib.set_own(&s.name, &x0, model.base_parameters().map(Into::into), robot.identifiable.as_ref().map(Into::into));
+    Some((sib, numbers))
 }
 
 /// Splits the keyed runs (any order) into lane groups of at most `w` runs sharing a key, each in
@@ -583,11 +688,58 @@ impl StepKernel for f64 {
     }
 }
 
-/// A run in a lane: its position in the batch, its engine and numbers.
+/// A run in a lane: its position in the batch, its engine (or sibling) and numbers.
 struct Member {
     index: usize,
-    host: HostedRun,
+    host: Hosted,
     numbers: SlotineLiNumbers,
+}
+
+/// How a lane run is held: its own engine, or a sibling of the group's first run (the same
+/// scenario but for its numbers, [`same_but_numbers`]): a log, an info and the monitors' gains of
+/// its own, no engine. A sibling that goes back to the engine (a failed step) has its engine
+/// built then, with the rows logged so far. Building each run's engine, stack and plant was about
+/// 5 % of a batch of short Panda runs.
+enum Hosted {
+    Engine(Box<HostedRun>),
+    Sibling(Box<Sibling>),
+}
+
+impl Hosted {
+    /// The integrated state at the start.
+    fn state(&self) -> &[f64] {
+        match self {
+            Hosted::Engine(h) => h.state(),
+            Hosted::Sibling(s) => s.state(),
+        }
+    }
+
+    /// The true parameters the monitors compare `theta^` with.
+    fn theta_true(&self) -> Option<&[f64]> {
+        match self {
+            Hosted::Engine(h) => h.theta_true(),
+            Hosted::Sibling(s) => s.theta_true(),
+        }
+    }
+
+    /// Logs a row (see [`HostedRun::log_row_given`]); `false` where the engine must log it.
+    fn log_row_given(&mut self, t: f64, x: &[f64], controller_row: &[f64], h: &[f64]) -> bool {
+        match self {
+            Hosted::Engine(e) => e.log_row_given(t, x, controller_row, h),
+            Hosted::Sibling(s) => {
+                s.log_row_given(t, x, controller_row, h);
+                true
+            }
+        }
+    }
+
+    /// Finishes the run at its last step `k_end` with the state `x` there, every row logged.
+    fn complete(self, k_end: usize, x: &[f64], lanes: usize) -> Run {
+        match self {
+            Hosted::Engine(h) => h.complete(k_end, x, lanes),
+            Hosted::Sibling(s) => s.complete(k_end, lanes),
+        }
+    }
 }
 
 /// The controller stack's saved state (`ControllerStack::state` layout: `z`, `z'`, `q_prev`,
@@ -620,7 +772,19 @@ fn stack_state<R: Real>(out: &mut [f64], theta: &[R], dtheta: &[R], tau: &[R], n
 /// Hands lane `lane`'s run back to the engine at step `k` with the plant state `x` and the
 /// stack's state `state` after step `k - 1` (`None` at `k = 0`); a run whose stack refuses the
 /// state runs again alone.
-fn hand_back(s: &Scenario, mut host: HostedRun, k: usize, x: &[f64], state: Option<&[f64]>, w: usize) -> Result<Run, SimError> {
+fn hand_back(s: &Scenario, host: Hosted, k: usize, x: &[f64], state: Option<&[f64]>, w: usize) -> Result<Run, SimError> {
+    let mut host = match host {
+        Hosted::Engine(h) => *h,
+        // a sibling's engine, built now, with the sibling's rows (one that does not build or
+        // start ran alone: that is its result)
+        Hosted::Sibling(sib) => match self::host(s, None) {
+            Ok(mut h) => {
+                h.adopt(*sib);
+                h
+            }
+            Err(result) => return result,
+        },
+    };
     if let Some(state) = state {
         if !host.set_stack_state(state) {
             return run_in_engine(s);
@@ -635,11 +799,14 @@ fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, me
     let w = R::LANES;
     debug_assert!(!members.is_empty() && members.len() <= w);
     let alone = |members: Vec<Member>| members.into_iter().map(|m| (m.index, run_in_engine(&scenarios[m.index]))).collect::<Vec<_>>();
-    let first = &members[0];
-    let settings = first.host.settings().clone();
-    let k_end = first.host.periods();
-    let monitors = first.host.monitors();
-    let Some((trajectory, p, state_len, model_arm)) = first.host.stack().map(|s| (s.trajectory().clone(), s.num_parameters(), s.state_len(), s.model().clone())) else {
+    // the group's first run has its engine (its siblings follow it)
+    let Hosted::Engine(first) = &members[0].host else {
+        return alone(members);
+    };
+    let settings = first.settings().clone();
+    let k_end = first.periods();
+    let monitors = first.monitors();
+    let Some((trajectory, p, state_len, model_arm)) = first.stack().map(|s| (s.trajectory().clone(), s.num_parameters(), s.state_len(), s.model().clone())) else {
         return alone(members);
     };
     let (Some(model), Some(plant)) = (model_arm.kinematics(), plant_arm.kinematics()) else {
@@ -662,14 +829,18 @@ fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, me
             st.lambda[i].set_lane(lane, nb.lambda[i]);
             st.k_d[i].set_lane(lane, nb.k_d[i]);
         }
-        let theta0 = m.host.stack().map(|s| s.theta0()).unwrap_or(&[]);
+        let theta0 = &nb.theta0;
         for j in 0..p {
             st.gamma[j].set_lane(lane, nb.gamma[j]);
             st.theta_true[j].set_lane(lane, m.host.theta_true().map_or(0.0, |t| t[j]));
             st.theta[j].set_lane(lane, theta0.get(j).copied().unwrap_or(0.0));
             st.dtheta[j].set_lane(lane, 0.0);
         }
-        st.bound.set_lane(lane, m.host.settings().divergence_bound);
+        // (a sibling's settings are its template's)
+        st.bound.set_lane(lane, match &m.host {
+            Hosted::Engine(h) => h.settings().divergence_bound,
+            Hosted::Sibling(s) => s.settings().divergence_bound,
+        });
         let x = m.host.state();
         for i in 0..n {
             st.q[i].set_lane(lane, x[i]);
@@ -684,15 +855,23 @@ fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, me
     let mut out = Vec::with_capacity(members.len());
     let mut fitting = Vec::with_capacity(members.len());
     for m in members {
-        let fits = m.host.stack().is_some_and(|s| s.num_parameters() == p && s.dof() == n && s.state_len() == state_len && s.theta0().len() == p)
+        // (a sibling has its template's structure: equal blanks)
+        let engine_fits = match &m.host {
+            Hosted::Engine(h) => {
+                h.stack().is_some_and(|s| s.num_parameters() == p && s.dof() == n && s.state_len() == state_len && s.theta0().len() == p)
+                    && h.monitors() == sh.monitors
+                    && h.stack().is_some_and(|s| s.model().kinematics().is_some_and(|k| k.joints.len() == n) && s.model().base_parameters().map(|b| &b.independent) == independent.as_ref())
+                    && h.periods() == k_end
+            }
+            Hosted::Sibling(_) => true,
+        };
+        let fits = engine_fits
             && m.host.state().len() == dim
-            && m.host.monitors() == sh.monitors
             && m.numbers.lambda.len() == n
             && m.numbers.k_d.len() == n
             && m.numbers.gamma.len() == p
-            && m.host.theta_true().is_none_or(|t| t.len() == p)
-            && m.host.stack().is_some_and(|s| s.model().kinematics().is_some_and(|k| k.joints.len() == n) && s.model().base_parameters().map(|b| &b.independent) == independent.as_ref())
-            && m.host.periods() == k_end;
+            && m.numbers.theta0.len() == p
+            && m.host.theta_true().is_none_or(|t| t.len() == p);
         if fits {
             fitting.push(m);
         } else {
@@ -857,13 +1036,13 @@ impl ArmsMemo {
 /// Runs the lane groups of one job of [`slotine_li_jobs`] in turn with the instruction set
 /// `isa` (the plant's arms from `arms`, one set of lane buffers for all of them); each result
 /// with its position in the batch.
-pub(crate) fn run_slotine_li_job(scenarios: &[Scenario], groups: &[Vec<usize>], isa: Isa, arms: &ArmsMemo) -> Vec<(usize, Result<Run, SimError>)> {
+pub(crate) fn run_slotine_li_job(scenarios: &[Scenario], groups: &[Vec<usize>], isa: Isa, arms: &ArmsMemo, siblings: &AtomicUsize) -> Vec<(usize, Result<Run, SimError>)> {
     if cfg!(debug_assertions) {
         // unoptimised, the step's inlined products and ABAs keep every temporary in its own
         // stack slot (megabytes for 8 lanes): an unoptimised build runs the groups on a thread
         // with room for them (an optimised build needs a few kilobytes)
         let spawned = std::thread::scope(|sc| {
-            std::thread::Builder::new().stack_size(512 << 20).spawn_scoped(sc, || run_groups_of(scenarios, groups, isa, arms)).map(|h| h.join())
+            std::thread::Builder::new().stack_size(512 << 20).spawn_scoped(sc, || run_groups_of(scenarios, groups, isa, arms, siblings)).map(|h| h.join())
         });
         match spawned {
             Ok(Ok(out)) => return out,
@@ -871,7 +1050,7 @@ pub(crate) fn run_slotine_li_job(scenarios: &[Scenario], groups: &[Vec<usize>], 
             Err(_) => {}
         }
     }
-    run_groups_of(scenarios, groups, isa, arms)
+    run_groups_of(scenarios, groups, isa, arms, siblings)
 }
 
 /// The lane buffers a job keeps from group to group, one per lane width, and its reference.
@@ -892,18 +1071,18 @@ struct RefTable {
     rows: Vec<f64>,
 }
 
-fn run_groups_of(scenarios: &[Scenario], groups: &[Vec<usize>], isa: Isa, arms: &ArmsMemo) -> Vec<(usize, Result<Run, SimError>)> {
+fn run_groups_of(scenarios: &[Scenario], groups: &[Vec<usize>], isa: Isa, arms: &ArmsMemo, siblings: &AtomicUsize) -> Vec<(usize, Result<Run, SimError>)> {
     let mut kept = Kept::default();
     // (sized for every run: a run's result is about 1.8 KB, and growing the list reallocated
     // and copied them)
     let mut out = Vec::with_capacity(groups.iter().map(Vec::len).sum());
     for list in groups {
-        out.extend(run_group_of(scenarios, list, isa, arms, &mut kept));
+        out.extend(run_group_of(scenarios, list, isa, arms, &mut kept, siblings));
     }
     out
 }
 
-fn run_group_of(scenarios: &[Scenario], list: &[usize], isa: Isa, arms: &ArmsMemo, kept: &mut Kept) -> Vec<(usize, Result<Run, SimError>)> {
+fn run_group_of(scenarios: &[Scenario], list: &[usize], isa: Isa, arms: &ArmsMemo, kept: &mut Kept, siblings: &AtomicUsize) -> Vec<(usize, Result<Run, SimError>)> {
     let mut out = Vec::with_capacity(list.len());
     // each member's robot from the plant's arms of the batch's first run with its robot section
     // (the URDF read and parsed, its joints locked once per batch, not once per run), with the
@@ -913,12 +1092,29 @@ fn run_group_of(scenarios: &[Scenario], list: &[usize], isa: Isa, arms: &ArmsMem
     let Some(plant_arm) = robots.first().and_then(|(_, r)| r.as_ref()).map(|r| r.plant.clone()).filter(|p| p.kinematics().is_some()) else {
         return list.iter().map(|&i| (i, run_in_engine(&scenarios[i]))).collect();
     };
-    let mut members = Vec::with_capacity(list.len());
+    let mut members: Vec<Member> = Vec::with_capacity(list.len());
+    // the group's first engine (its position in the batch and among the members): a later run
+    // whose scenario differs from its scenario in the numbers alone is its sibling
+    let mut template: Option<(usize, usize)> = None;
     for (i, robot) in robots {
         let s = &scenarios[i];
+        if let (Some((ti, t)), Some(robot)) = (template, &robot) {
+            if let Hosted::Engine(h) = &members[t].host {
+                if let Some((sib, numbers)) = same_but_numbers(s, &scenarios[ti]).then(|| sibling_of(s, h, robot)).flatten() {
+                    members.push(Member { index: i, host: Hosted::Sibling(Box::new(sib)), numbers });
+                    siblings.fetch_add(1, Ordering::Relaxed);
+                    continue;
+                }
+            }
+        }
         match host(s, robot) {
             Ok(host) => match slotine_li_numbers(&scenarios[i], &host) {
-                Some(numbers) => members.push(Member { index: i, host, numbers }),
+                Some(numbers) => {
+                    if template.is_none() {
+                        template = Some((i, members.len()));
+                    }
+                    members.push(Member { index: i, host: Hosted::Engine(Box::new(host)), numbers })
+                }
                 None => {
                     let x = host.state().to_vec();
                     out.push((i, host.resume(0, &x, 1)));
@@ -954,6 +1150,37 @@ mod tests {
 
     /// Runs share a key when only their own numbers differ, and not when anything the group
     /// shares does, to the bit (0 and -0 too).
+    /// Two runs are siblings when they differ in the numbers alone (of the same shape), and not
+    /// when anything else differs.
+    #[test]
+    fn siblings_differ_in_their_numbers_alone() {
+        let a = keyed(0.1, 4.0);
+        let v = |pairs: &[(&str, toml::Value)]| a.with_values(pairs).expect("valid values");
+        let list = |x: &[f64]| toml::Value::Array(x.iter().map(|v| toml::Value::Float(*v)).collect());
+        let num = toml::Value::Float;
+        let numbers = v(&[
+            ("name", toml::Value::String("another".into())),
+            ("controller.lambda", num(7.0)),
+            ("controller.kd", num(3.0)),
+            ("adaptation.gamma", num(0.2)),
+            ("model.parameter_scale", num(1.4)),
+        ]);
+        assert!(same_but_numbers(&a, &a) && same_but_numbers(&numbers, &a) && same_but_numbers(&a, &numbers));
+        let with_q = |q: f64| v(&[("initial.q", num(q))]);
+        assert!(same_but_numbers(&with_q(0.2), &with_q(-0.3)), "initial.q given in both");
+        for (what, other) in [
+            ("initial.q given in one", with_q(0.2)),
+            ("a per-joint list for one number", v(&[("controller.kd", list(&[5.0; 4]))])),
+            ("the bound", v(&[("output.divergence_bound", num(7.0))])),
+            ("the seed", v(&[("seed", toml::Value::Integer(3))])),
+            ("the trajectory", keyed(0.2, 4.0)),
+            ("the duration", v(&[("duration", num(0.02))])),
+            ("the metrics", v(&[("output.metrics_after", num(0.005))])),
+        ] {
+            assert!(!same_but_numbers(&other, &a), "{what}");
+        }
+    }
+
     #[test]
     fn the_group_key_holds_what_a_group_shares_to_the_bit() {
         let key = |s: &Scenario| slotine_li_key(s).expect("the lane structure");

@@ -150,6 +150,8 @@ fn every_panda_run_of_a_lane_batch_agrees_with_the_run_alone_to_1e_12() {
             assert_eq!(report.lane_runs, 11, "{parameterisation} {isa:?}");
             assert_eq!(report.isa, isa);
             assert_eq!(report.groups, 11usize.div_ceil(isa.width()), "{parameterisation} {isa:?}");
+            // every run but each group's first is a sibling of it (no engine of its own)
+            assert_eq!(report.siblings, 11 - report.groups, "{parameterisation} {isa:?}");
             let mut worst = 0.0f64;
             for (i, (r, e)) in runs.iter().zip(&engine).enumerate() {
                 let r = r.as_ref().unwrap();
@@ -229,7 +231,7 @@ fn panda_lanes_with_monitors_off_decimation_and_substeps_agree_with_the_runs_alo
 fn a_panda_run_that_stops_early_stops_as_alone_and_its_lane_mates_go_on() {
     let Some(urdf) = urdf() else { return };
     let base = panda(&urdf, "base").with_values(&[("duration", num(0.06))]).unwrap();
-    let mut scenarios: Vec<Scenario> = (0..9).map(|i| varied(&base, i)).collect();
+    let mut scenarios: Vec<Scenario> = (0..10).map(|i| varied(&base, i)).collect();
     // the wrist starts 0.4 rad off: its velocity peaks near 9 rad/s at step 11, past a bound of 5
     scenarios[2] = scenarios[2].with_values(&[("initial.q", list(&[0.3, -0.2, 0.3, -1.7, 0.3, 1.9, 1.5])), ("output.divergence_bound", num(5.0))]).unwrap();
     // a wrist damping RK4 at 1 kHz cannot integrate (h K_D / H_77 ~ 100), with no bound to speak
@@ -237,21 +239,29 @@ fn a_panda_run_that_stops_early_stops_as_alone_and_its_lane_mates_go_on() {
     scenarios[5] = scenarios[5].with_values(&[("controller.kd", list(&[20.0, 20.0, 10.0, 10.0, 2.0, 2.0, 700.0])), ("output.divergence_bound", num(1e300))]).unwrap();
     // a bound below the start: it stops after its first step
     scenarios[8] = scenarios[8].with_values(&[("output.divergence_bound", num(1.5))]).unwrap();
+    // the wrist's damping of run 5 with the others' bound: it differs from them in its numbers
+    // alone, so it is a sibling (no engine of its own) until its step fails and the engine,
+    // built then with its rows, stops it
+    // (lanes 0-3 of the second group of four: run 4 its first, with its engine)
+    scenarios[6] = scenarios[6].with_values(&[("controller.kd", list(&[20.0, 20.0, 10.0, 10.0, 2.0, 2.0, 700.0]))]).unwrap();
     let engine: Vec<_> = scenarios.iter().map(run_in_engine).collect();
     assert!(matches!(engine[2], Err(SimError::Diverged { .. })), "{:?}", engine[2].as_ref().err().map(|e| e.to_string()));
     assert!(matches!(engine[5], Err(SimError::Diverged { .. }) | Err(SimError::NonFinite { .. }) | Err(SimError::DynamicsFailed { .. })), "{:?}", engine[5].as_ref().err().map(|e| e.to_string()));
     assert!(matches!(engine[8], Err(SimError::Diverged { .. })), "{:?}", engine[8].as_ref().err().map(|e| e.to_string()));
+    assert!(matches!(engine[6], Err(SimError::Diverged { .. }) | Err(SimError::NonFinite { .. }) | Err(SimError::DynamicsFailed { .. })), "{:?}", engine[6].as_ref().err().map(|e| e.to_string()));
     for isa in isas() {
         let (runs, report) = run_batch_with(&scenarios, &BatchOptions { isa: Some(isa), ..BatchOptions::default() });
-        assert_eq!(report.lane_runs, 9, "{isa:?}: the stopped runs were lane runs");
+        assert_eq!(report.lane_runs, 10, "{isa:?}: the stopped runs were lane runs");
+        // (groups of one run with the scalar code: no siblings)
+        assert!(report.siblings > 0 || isa.width() == 1, "{isa:?}: {report:?}");
         for (i, (r, e)) in runs.iter().zip(&engine).enumerate() {
             let r = r.as_ref().unwrap();
-            if i == 5 {
+            if i == 5 || i == 6 {
                 assert_explosion_as_in_engine(r, e, &format!("{isa:?} run {i}"));
                 continue;
             }
             assert_close_to_engine(r, e, &format!("{isa:?} run {i}"));
-            if ![2, 8].contains(&i) {
+            if ![2, 6, 8].contains(&i) {
                 assert!(r.is_ok(), "{isa:?} run {i} completes");
             }
         }
