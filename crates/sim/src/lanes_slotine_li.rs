@@ -20,10 +20,12 @@
 //!
 //! # The same run as alone
 //!
-//! The engine builds each run, logs every row from the lanes' state and outputs
+//! The engine builds each group's first run (its later runs that differ from it in their numbers
+//! alone are its siblings, `Hosted::Sibling`: a log, a start, an info and monitor gains of their
+//! own, no engine), logs every row from the lanes' state and outputs
 //! (`HostedRun::log_row_given`, with the plant's mass matrix computed per logged row by the
-//! plant's own `f64` code) and finishes it. The lanes replicate one control step of
-//! `Engine::run_from` in sampled mode:
+//! plant's own `f64` code), the last one at `t_end` from the lanes' own last sample, and
+//! finishes it. The lanes replicate one control step of `Engine::run_from` in sampled mode:
 //!
 //! ```text
 //! theta^_k = theta^_{k-1} + (t_k - t_{k-1}) theta^'_{k-1}          (not at k = 0)
