@@ -143,13 +143,7 @@ fn set_last_error(function: &str, message: &str) {
 }
 
 fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
-    if let Some(s) = payload.downcast_ref::<&str>() {
-        (*s).to_string()
-    } else if let Some(s) = payload.downcast_ref::<String>() {
-        s.clone()
-    } else {
-        "(a panic with no message)".to_string()
-    }
+    adaptarm_sim::error::panic_message(payload).unwrap_or_else(|| "(a panic with no message)".to_string())
 }
 
 /// Runs the body of the entry point `function`: `Ok` gives `ADAPTARM_STATUS_OK`; a [`Failure`]

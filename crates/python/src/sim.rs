@@ -71,11 +71,7 @@ pub(crate) fn internal_error(what: &str, payload: Box<dyn std::any::Any + Send>)
 
 /// The message of [`internal_error`].
 fn internal_error_text(what: &str, payload: Box<dyn std::any::Any + Send>) -> String {
-    let text = payload
-        .downcast_ref::<&str>()
-        .map(|s| s.to_string())
-        .or_else(|| payload.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "unknown panic".into());
+    let text = adaptarm_sim::error::panic_message(payload.as_ref()).unwrap_or_else(|| "unknown panic".into());
     format!("internal error in {what} (please report it): {text}")
 }
 

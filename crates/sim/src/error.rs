@@ -270,3 +270,10 @@ pub enum StepError {
         message: String,
     },
 }
+
+/// The message of a caught panic's payload (`panic!` with a literal or a formatted message),
+/// `None` for a payload of another type. Shared by every `catch_unwind` that turns a panic into
+/// an error: the batch's (`SimError::Internal`), the Python module's and the C interface's.
+pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> Option<String> {
+    payload.downcast_ref::<&str>().map(|s| (*s).to_string()).or_else(|| payload.downcast_ref::<String>().cloned())
+}

@@ -857,37 +857,51 @@ struct Member<'a> {
     numbers: Kco89Numbers,
 }
 
-/// A member's run: hosted by an engine of its own, or a [`Sibling`] of another's (each boxed:
-/// a group's slots move them around, and both are large).
-enum Hosted {
+/// A lane run: hosted by an engine of its own, or a [`Sibling`] of its group's first run (each
+/// boxed: a group's slots move them around, and both are large). Shared by the KCO89 groups and
+/// the sampled Slotine-Li ones ([`crate::lanes_slotine_li`]), which log and hand back each in
+/// their own way.
+pub(crate) enum Hosted {
     Engine(Box<HostedRun>),
     Sibling(Box<Sibling>),
 }
 
-impl Member<'_> {
-    fn settings(&self) -> &crate::closed_loop::Settings {
-        match &self.run {
+impl Hosted {
+    /// The run's settings (a sibling's are its template's).
+    pub(crate) fn settings(&self) -> &crate::closed_loop::Settings {
+        match self {
             Hosted::Engine(h) => h.settings(),
             Hosted::Sibling(s) => s.settings(),
         }
     }
 
     /// The integrated state at the start.
-    fn state(&self) -> &[f64] {
-        match &self.run {
+    pub(crate) fn state(&self) -> &[f64] {
+        match self {
             Hosted::Engine(h) => h.state(),
             Hosted::Sibling(s) => s.state(),
         }
     }
 
     /// The true parameters the monitors compare `theta^` with.
-    fn theta_true(&self) -> Option<&[f64]> {
-        match &self.run {
+    pub(crate) fn theta_true(&self) -> Option<&[f64]> {
+        match self {
             Hosted::Engine(h) => h.theta_true(),
             Hosted::Sibling(s) => s.theta_true(),
         }
     }
 
+    /// Finishes the run at its last step `k_end` with the state `x` there, every row logged
+    /// (see [`HostedRun::complete`]).
+    pub(crate) fn complete(self, k_end: usize, x: &[f64], lanes: usize) -> Run {
+        match self {
+            Hosted::Engine(h) => (*h).complete(k_end, x, lanes),
+            Hosted::Sibling(s) => (*s).complete(k_end, lanes),
+        }
+    }
+}
+
+impl Member<'_> {
     fn progress(&self) -> Option<&Arc<RunProgress>> {
         match &self.run {
             Hosted::Engine(h) => h.progress(),
@@ -924,35 +938,37 @@ impl Member<'_> {
         }
     }
 
-    /// Finishes the run at its last step, every row logged (see [`HostedRun::complete`]).
-    fn complete(self, k_end: usize, x: &[f64], lanes: usize) -> Run {
-        match self.run {
-            Hosted::Engine(h) => (*h).complete(k_end, x, lanes),
-            Hosted::Sibling(s) => (*s).complete(k_end, lanes),
-        }
-    }
 }
 
 /// `s` with the numbers a sibling may have of its own (`controller.kv`, `controller.kp`,
 /// `controller.lambda`, `adaptation.gamma`) set to zeros of the same shape: two scenarios with
 /// equal blanks differ in those numbers alone.
 fn blank_numbers(s: &Scenario) -> Scenario {
-    let joint = |p: &Option<PerJoint>| {
-        p.as_ref().map(|p| match p {
-            PerJoint::One(_) => PerJoint::One(0.0),
-            PerJoint::Each(v) => PerJoint::Each(vec![0.0; v.len()]),
-        })
-    };
     let mut b = s.clone();
-    b.controller.kv = joint(&s.controller.kv);
-    b.controller.kp = joint(&s.controller.kp);
-    b.controller.lambda = joint(&s.controller.lambda);
-    b.adaptation.gamma = s.adaptation.gamma.as_ref().map(|g| match g {
+    b.controller.kv = zero_per_joint(&s.controller.kv);
+    b.controller.kp = zero_per_joint(&s.controller.kp);
+    b.controller.lambda = zero_per_joint(&s.controller.lambda);
+    b.adaptation.gamma = zero_gain(&s.adaptation.gamma);
+    b
+}
+
+/// A per-joint value as zeros of the same shape (one number, or a list of the same length): what
+/// a sibling's own numbers are compared as ([`blank_numbers`],
+/// `lanes_slotine_li::same_but_numbers`).
+pub(crate) fn zero_per_joint(p: &Option<PerJoint>) -> Option<PerJoint> {
+    p.as_ref().map(|p| match p {
+        PerJoint::One(_) => PerJoint::One(0.0),
+        PerJoint::Each(v) => PerJoint::Each(vec![0.0; v.len()]),
+    })
+}
+
+/// A gain as zeros of the same shape (scalar, diagonal or full), as [`zero_per_joint`].
+pub(crate) fn zero_gain(g: &Option<GainSpec>) -> Option<GainSpec> {
+    g.as_ref().map(|g| match g {
         GainSpec::Scalar(_) => GainSpec::Scalar(0.0),
         GainSpec::Diagonal(d) => GainSpec::Diagonal(vec![0.0; d.len()]),
         GainSpec::Full(m) => GainSpec::Full(m.iter().map(|r| vec![0.0; r.len()]).collect()),
-    });
-    b
+    })
 }
 
 /// A sibling's own gains for its monitors, as `build_loop` makes them: `Gamma^-1` of a scalar or
@@ -976,7 +992,7 @@ fn accepted(n: &Kco89Numbers) -> bool {
 fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTable>) -> Vec<(usize, Result<Run, SimError>)> {
     let w = R::LANES;
     debug_assert!(!members.is_empty() && members.len() <= w);
-    let settings = members[0].settings().clone();
+    let settings = members[0].run.settings().clone();
     let monitors = match &members[0].run {
         Hosted::Engine(h) => h.monitors(),
         Hosted::Sibling(_) => false,
@@ -1003,15 +1019,15 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
         for j in 0..4 {
             p.theta[j].set_lane(lane, n.theta[j]);
             p.gamma[j].set_lane(lane, n.gamma[j]);
-            p.theta_true[j].set_lane(lane, m.theta_true().map_or(0.0, |t| t[j]));
+            p.theta_true[j].set_lane(lane, m.run.theta_true().map_or(0.0, |t| t[j]));
         }
         for i in 0..2 {
             p.k_v[i].set_lane(lane, n.k_v[i]);
             p.k_p[i].set_lane(lane, n.k_p[i]);
         }
         p.lambda.set_lane(lane, n.lambda);
-        p.bound.set_lane(lane, m.settings().divergence_bound);
-        for (i, xi) in m.state().iter().enumerate() {
+        p.bound.set_lane(lane, m.run.settings().divergence_bound);
+        for (i, xi) in m.run.state().iter().enumerate() {
             x[i].set_lane(lane, *xi);
         }
     };
@@ -1113,7 +1129,7 @@ fn run_group<R: LaneKernel>(members: Vec<Member>, table: &OnceLock<ReferenceTabl
             let xi = lane_state(x, lane);
             let finite = row.tau.iter().chain(&row.v).chain([&row.m12]).chain(&dx).all(|v| v.lane(lane).is_finite());
             if chk.lane(lane) == 0.0 && finite && log_lane_row(&mut m, t_end, &xi[..dim], &row, &r_end, &p, lane) {
-                out.push((m.index, Ok(m.complete(k_end, &xi[..dim], w))));
+                out.push((m.index, Ok(m.run.complete(k_end, &xi[..dim], w))));
             } else {
                 out.push((m.index, m.resume(k_end, &xi[..dim], w)));
             }
@@ -1210,11 +1226,6 @@ impl Job {
     }
 }
 
-/// The text of a caught panic's payload.
-fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
-    payload.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| payload.downcast_ref::<String>().cloned()).unwrap_or_else(|| "unknown panic".into())
-}
-
 /// Run `i` of a batch alone in the engine, a panic in it (a bug) caught as its
 /// [`SimError::Internal`].
 fn run_alone_caught(s: &Scenario, i: usize) -> Result<Run, SimError> {
@@ -1223,7 +1234,7 @@ fn run_alone_caught(s: &Scenario, i: usize) -> Result<Run, SimError> {
         test_panic(s, "alone");
         run_in_engine(s)
     }))
-    .unwrap_or_else(|p| Err(SimError::Internal { what: format!("run {i} of the batch"), message: panic_text(p.as_ref()) }))
+    .unwrap_or_else(|p| Err(SimError::Internal { what: format!("run {i} of the batch"), message: crate::error::panic_message(p.as_ref()).unwrap_or_else(|| "unknown panic".into()) }))
 }
 
 /// Test only: panics where a run's name asks for it (`"panic in lanes"`, `"panic alone"`), so

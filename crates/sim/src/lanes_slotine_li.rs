@@ -78,13 +78,12 @@ use nalgebra::DMatrix;
 
 use crate::closed_loop::{HostedRun, Integrator, Sibling, SiblingGains};
 use crate::error::SimError;
-use crate::lanes::{plain_loop, Isa};
+use crate::lanes::{plain_loop, zero_gain, zero_per_joint, Hosted, Isa};
 use crate::log::Run;
 use crate::registry::{each, gain_matrix, scaled_gain, ControllerKind, ModeKind, Parameterisation, RobotKind};
 use crate::robot::{build_robot_from, plant_arms, same_plant, BuiltRobot, PlantArms};
 use crate::runner::{build_loop, build_loop_given, run_in_engine};
 use crate::scenario::Scenario;
-use crate::toml_reader::{GainSpec, PerJoint};
 
 /// The numbers of one sampled Slotine-Li run that may differ within a lane group, from its
 /// scenario and its built controller stack.
@@ -159,25 +158,15 @@ fn numbers_of(s: &Scenario, model: &dyn Dynamics, theta0: Vec<f64>) -> Option<Sl
 /// Panda runs).
 fn same_but_numbers(a: &Scenario, b: &Scenario) -> bool {
     let Scenario { name: _, description, duration, seed, robot, plant, model, controller, adaptation, observer, sensor, actuator, trajectory, sampling, initial, output, base_dir } = a;
-    let joint = |p: &Option<PerJoint>| {
-        p.as_ref().map(|p| match p {
-            PerJoint::One(_) => PerJoint::One(0.0),
-            PerJoint::Each(v) => PerJoint::Each(vec![0.0; v.len()]),
-        })
-    };
     let blank_controller = |c: &crate::scenario::ControllerSpec| {
         let mut c = c.clone();
-        c.lambda = joint(&c.lambda);
-        c.kd = joint(&c.kd);
+        c.lambda = zero_per_joint(&c.lambda);
+        c.kd = zero_per_joint(&c.kd);
         c
     };
     let blank_adaptation = |x: &crate::scenario::AdaptationSpec| {
         let mut x = x.clone();
-        x.gamma = x.gamma.as_ref().map(|g| match g {
-            GainSpec::Scalar(_) => GainSpec::Scalar(0.0),
-            GainSpec::Diagonal(d) => GainSpec::Diagonal(vec![0.0; d.len()]),
-            GainSpec::Full(m) => GainSpec::Full(m.iter().map(|r| vec![0.0; r.len()]).collect()),
-        });
+        x.gamma = zero_gain(&x.gamma);
         x
     };
     let blank_model = |m: &crate::scenario::ModelSpec| {
@@ -188,9 +177,9 @@ fn same_but_numbers(a: &Scenario, b: &Scenario) -> bool {
     };
     let blank_initial = |x: &crate::scenario::InitialSpec| {
         let mut x = x.clone();
-        x.q = joint(&x.q);
-        x.qd = joint(&x.qd);
-        x.theta_hat = joint(&x.theta_hat);
+        x.q = zero_per_joint(&x.q);
+        x.qd = zero_per_joint(&x.qd);
+        x.theta_hat = zero_per_joint(&x.theta_hat);
         x
     };
     *duration == b.duration
@@ -690,58 +679,15 @@ impl StepKernel for f64 {
     }
 }
 
-/// A run in a lane: its position in the batch, its engine (or sibling) and numbers.
+/// A run in a lane: its position in the batch, its engine (or, for a later run of its group that
+/// differs from the first in its numbers alone, [`same_but_numbers`], a sibling: a log, a start,
+/// an info and monitor gains of its own; building each run's engine, stack and plant was about
+/// 5 % of a batch of short Panda runs; one that goes back to the engine has its engine built
+/// then, with its rows) and numbers.
 struct Member {
     index: usize,
     host: Hosted,
     numbers: SlotineLiNumbers,
-}
-
-/// How a lane run is held: its own engine, or a sibling of the group's first run (the same
-/// scenario but for its numbers, [`same_but_numbers`]): a log, an info and the monitors' gains of
-/// its own, no engine. A sibling that goes back to the engine (a failed step) has its engine
-/// built then, with the rows logged so far. Building each run's engine, stack and plant was about
-/// 5 % of a batch of short Panda runs.
-enum Hosted {
-    Engine(Box<HostedRun>),
-    Sibling(Box<Sibling>),
-}
-
-impl Hosted {
-    /// The integrated state at the start.
-    fn state(&self) -> &[f64] {
-        match self {
-            Hosted::Engine(h) => h.state(),
-            Hosted::Sibling(s) => s.state(),
-        }
-    }
-
-    /// The true parameters the monitors compare `theta^` with.
-    fn theta_true(&self) -> Option<&[f64]> {
-        match self {
-            Hosted::Engine(h) => h.theta_true(),
-            Hosted::Sibling(s) => s.theta_true(),
-        }
-    }
-
-    /// Logs a row (see [`HostedRun::log_row_given`]); `false` where the engine must log it.
-    fn log_row_given(&mut self, t: f64, x: &[f64], controller_row: &[f64], h: &[f64]) -> bool {
-        match self {
-            Hosted::Engine(e) => e.log_row_given(t, x, controller_row, h),
-            Hosted::Sibling(s) => {
-                s.log_row_given(t, x, controller_row, h);
-                true
-            }
-        }
-    }
-
-    /// Finishes the run at its last step `k_end` with the state `x` there, every row logged.
-    fn complete(self, k_end: usize, x: &[f64], lanes: usize) -> Run {
-        match self {
-            Hosted::Engine(h) => h.complete(k_end, x, lanes),
-            Hosted::Sibling(s) => s.complete(k_end, lanes),
-        }
-    }
 }
 
 /// The controller stack's saved state (`ControllerStack::state` layout: `z`, `z'`, `q_prev`,
@@ -838,11 +784,7 @@ fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, me
             st.theta[j].set_lane(lane, theta0.get(j).copied().unwrap_or(0.0));
             st.dtheta[j].set_lane(lane, 0.0);
         }
-        // (a sibling's settings are its template's)
-        st.bound.set_lane(lane, match &m.host {
-            Hosted::Engine(h) => h.settings().divergence_bound,
-            Hosted::Sibling(s) => s.settings().divergence_bound,
-        });
+        st.bound.set_lane(lane, m.host.settings().divergence_bound);
         let x = m.host.state();
         for i in 0..n {
             st.q[i].set_lane(lane, x[i]);
@@ -966,7 +908,13 @@ fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, me
                 }
                 // the plant's mass matrix at q_k for the monitors' storage (the plant's own code)
                 let h_ok = !sh.monitors || plant.mass_matrix(&mut plant_ws, &x[..n], &mut h_mat).is_ok();
-                h_ok && m.host.log_row_given(t0, &x, &row, h_mat.as_slice())
+                h_ok && match &mut m.host {
+                    Hosted::Engine(e) => e.log_row_given(t0, &x, &row, h_mat.as_slice()),
+                    Hosted::Sibling(sib) => {
+                        sib.log_row_given(t0, &x, &row, h_mat.as_slice());
+                        true
+                    }
+                }
             };
             if last && lane_ok && log_ok {
                 // every row logged, the last one too: the engine finishes the run
