@@ -260,6 +260,13 @@ fn m3<R: Real>(f: impl Fn(usize, usize) -> R) -> M3<R> {
     M3([[f(0, 0), f(0, 1), f(0, 2)], [f(1, 0), f(1, 1), f(1, 2)], [f(2, 0), f(2, 1), f(2, 2)]])
 }
 
+/// `f` itself: a `let` of a closure passed as `#[inline(always)]` (an attribute on the closure
+/// itself is only allowed in argument position).
+#[inline(always)]
+fn inlined<F>(f: F) -> F {
+    f
+}
+
 /// A constant vector in every lane.
 #[inline(always)]
 pub fn splat3<R: Real>(v: &Vector3<f64>) -> V3<R> {
@@ -572,11 +579,14 @@ pub fn joint_transform<R: Real>(joint: &Joint, q: R) -> Transform<R> {
         JointKind::Revolute => {
             let (s, c) = q.sin_cos();
             let e = &t.rot;
-            let el = |i: usize, j: usize| R::splat(e[(i, j)]);
+            // (the closures passed as `#[inline(always)]`: left out of line, LLVM compiled them
+            // without the lane kernels' `#[target_feature]`, as SSE2 code called from the AVX2
+            // ABA, about 3 % of a batch of short Panda runs; see `v3`)
+            let el = inlined(#[inline(always)] |i: usize, j: usize| R::splat(e[(i, j)]));
             // row i of E times a, plus row k of E times b
-            let comb = |i: usize, a: R, k: usize, b: R| [el(i, 0) * a + el(k, 0) * b, el(i, 1) * a + el(k, 1) * b, el(i, 2) * a + el(k, 2) * b];
-            let diff = |i: usize, a: R, k: usize, b: R| [el(i, 0) * a - el(k, 0) * b, el(i, 1) * a - el(k, 1) * b, el(i, 2) * a - el(k, 2) * b];
-            let plain = |i: usize| [el(i, 0), el(i, 1), el(i, 2)];
+            let comb = inlined(#[inline(always)] |i: usize, a: R, k: usize, b: R| [el(i, 0) * a + el(k, 0) * b, el(i, 1) * a + el(k, 1) * b, el(i, 2) * a + el(k, 2) * b]);
+            let diff = inlined(#[inline(always)] |i: usize, a: R, k: usize, b: R| [el(i, 0) * a - el(k, 0) * b, el(i, 1) * a - el(k, 1) * b, el(i, 2) * a - el(k, 2) * b]);
+            let plain = inlined(#[inline(always)] |i: usize| [el(i, 0), el(i, 1), el(i, 2)]);
             let rows = match joint.axis_kind {
                 // Rot(x, q)^T = [[1, 0, 0], [0, c, s], [0, -s, c]]
                 AxisKind::X => [plain(0), comb(1, c, 2, s), diff(2, c, 1, s)],
