@@ -55,6 +55,6 @@ pub use workspace::Workspace;
 pub use real::{LaneMask, LaneWidth, Lanes, Real, Width};
 pub use aba_real::aba_real;
 pub use regressor_real::{base_column_map, project_real, slotine_li_real};
-pub use regressor_products_real::slotine_li_products_real;
+pub use regressor_products_real::{slotine_li_products_real, slotine_li_products_real_with, ProductColumns};
 pub use spatial_real::{BodyParameters, RealWorkspace};
 pub use closed_form::{Kco89Arm, Pt01Arm};

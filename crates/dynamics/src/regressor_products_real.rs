@@ -50,6 +50,51 @@ use crate::regressor::SKIP;
 use crate::regressor_real::{check_inputs, each_of, slotine_li_block, width, Block};
 use crate::spatial_real::{add_subspace, check_len, cross_subspace, gravity_motion, joint_transform, subspace_dot, Force, Motion, RealWorkspace, V3};
 
+/// A column map for [`slotine_li_products_real_with`], checked once: one entry per standard
+/// parameter of its model, the standard columns mapped to ascending columns (each column from at
+/// most one standard column, as [`crate::base_column_map`] gives) or [`SKIP`], and the number of
+/// columns it makes. A caller that computes the products at every step of a run checks its map
+/// here once instead of at every call (the check and the width were about 1 % of a batch of
+/// short Panda runs in lanes).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ProductColumns<'a> {
+    map: Option<&'a [usize]>,
+    p: usize,
+    width: usize,
+}
+
+impl<'a> ProductColumns<'a> {
+    /// `columns` checked for `model` (`None`: all standard columns).
+    ///
+    /// # Errors
+    ///
+    /// [`DynamicsError::Shape`] if `columns` is not one entry per standard parameter of `model`
+    /// or does not map the standard columns to ascending columns.
+    pub fn new(model: &Model, columns: Option<&'a [usize]>) -> Result<Self, DynamicsError> {
+        let p = model.num_parameters();
+        if let Some(map) = columns {
+            check_len("columns", map, p)?;
+            let mut last = None;
+            for &k in map.iter().filter(|&&k| k != SKIP) {
+                if last.is_some_and(|l| k <= l) {
+                    return Err(DynamicsError::Shape {
+                        argument: "columns".into(),
+                        expected: "standard columns mapped to ascending columns, each column from at most one (as base_column_map gives)".into(),
+                        actual: format!("column {k} after column {}", last.unwrap_or(0)),
+                    });
+                }
+                last = Some(k);
+            }
+        }
+        Ok(ProductColumns { map: columns, p, width: width(p, columns) })
+    }
+
+    /// The number of columns (`theta`'s and `Y^T s`'s length).
+    pub fn width(&self) -> usize {
+        self.width
+    }
+}
+
 /// `Y theta` into `y_theta` (`n` numbers) and `Y^T s` into `y_t_s` (one per column) for the
 /// Slotine-Li regressor `Y(q, q', q'_r, q''_r)` of [`crate::slotine_li_real`] with the same
 /// `columns` (`None`: all standard columns; `Some(map)`: standard column `k` is column `map[k]`,
@@ -80,29 +125,45 @@ pub fn slotine_li_products_real<R: Real>(
     y_theta: &mut [R],
     y_t_s: &mut [R],
 ) -> Result<(), DynamicsError> {
+    let columns = ProductColumns::new(model, columns)?;
+    slotine_li_products_real_with(model, ws, q, qd, qd_r, qdd_r, &columns, theta, s, y_theta, y_t_s)
+}
+
+/// [`slotine_li_products_real`] with a column map checked before ([`ProductColumns::new`]): only
+/// the lengths are checked here.
+///
+/// # Errors
+///
+/// [`DynamicsError::Shape`] if a vector is not `model.dof()` long, `columns` was checked for a
+/// model with another number of standard parameters, `theta` or `y_t_s` is not one entry per
+/// column, or `ws` was made for another number of bodies.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn slotine_li_products_real_with<R: Real>(
+    model: &Model,
+    ws: &mut RealWorkspace<R>,
+    q: &[R],
+    qd: &[R],
+    qd_r: &[R],
+    qdd_r: &[R],
+    columns: &ProductColumns<'_>,
+    theta: &[R],
+    s: &[R],
+    y_theta: &mut [R],
+    y_t_s: &mut [R],
+) -> Result<(), DynamicsError> {
     let n = model.dof();
     let p = model.num_parameters();
-    check_inputs(model, ws, q, qd, qd_r, qdd_r, columns)?;
+    if columns.p != p {
+        return Err(DynamicsError::Shape { argument: "columns".into(), expected: format!("a column map checked for a model of {p} standard parameters"), actual: format!("one checked for {}", columns.p) });
+    }
+    check_inputs(model, ws, q, qd, qd_r, qdd_r, None)?;
     check_len("s", s, n)?;
     check_len("y_theta", y_theta, n)?;
     check_len("workspace parameters", &ws.pi, p)?;
-    if let Some(map) = columns {
-        let mut last = None;
-        for &k in map.iter().filter(|&&k| k != SKIP) {
-            if last.is_some_and(|l| k <= l) {
-                return Err(DynamicsError::Shape {
-                    argument: "columns".into(),
-                    expected: "standard columns mapped to ascending columns, each column from at most one (as base_column_map gives)".into(),
-                    actual: format!("column {k} after column {}", last.unwrap_or(0)),
-                });
-            }
-            last = Some(k);
-        }
-    }
-    let r = width(p, columns);
-    check_len("theta", theta, r)?;
-    check_len("y_t_s", y_t_s, r)?;
-    slotine_li_products_real_into(model, ws, q, qd, qd_r, qdd_r, columns, theta, s, y_theta, y_t_s);
+    check_len("theta", theta, columns.width)?;
+    check_len("y_t_s", y_t_s, columns.width)?;
+    slotine_li_products_real_into(model, ws, q, qd, qd_r, qdd_r, columns.map, theta, s, y_theta, y_t_s);
     Ok(())
 }
 

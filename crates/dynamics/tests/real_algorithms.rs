@@ -17,7 +17,7 @@ use std::sync::Arc;
 use adaptarm_dynamics::base_parameters::{BaseParameterArm, SplitMix64};
 use adaptarm_dynamics::urdf::{model_from_urdf_file, model_from_urdf_str};
 use adaptarm_dynamics::{
-    aba_real, base_column_map, project_real, slotine_li_products_real, slotine_li_real, BodyParameters, Dynamics, DynamicsError, Lanes, Model, Real, RealWorkspace,
+    aba_real, base_column_map, project_real, slotine_li_products_real, slotine_li_products_real_with, slotine_li_real, ProductColumns, BodyParameters, Dynamics, DynamicsError, Lanes, Model, Real, RealWorkspace,
 };
 use common::{random_tree, random_vec};
 use nalgebra::DMatrix;
@@ -362,5 +362,50 @@ fn slotine_li_products_real_refuse_wrong_shapes_and_maps() {
     let err = slotine_li_products_real(&model, &mut ws, &x, &x, &x, &x, Some(&twice), &theta, &x, &mut yt, &mut yts).unwrap_err();
     assert!(matches!(&err, DynamicsError::Shape { argument, .. } if argument == "columns"), "{err}");
     assert!(err.to_string().contains("ascending"), "{err}");
+    assert!(yt.iter().chain(&yts).all(|&v| v == 5.0), "nothing written");
+}
+
+/// A column map checked once (`ProductColumns`) gives the products' bits at every call, and is
+/// refused where it does not fit: a map that is not ascending or not one entry per standard
+/// parameter when checked, a map checked for another model's parameters, and the lengths
+/// (`theta`, `y_t_s`) of its width when used; nothing is written on a refusal.
+#[test]
+fn product_columns_checked_once_give_the_products_bits() {
+    let model = random_tree(3, 78);
+    let other = random_tree(4, 79);
+    let (n, p) = (model.dof(), model.num_parameters());
+    let arm = BaseParameterArm::new(Arc::new(model.clone())).unwrap();
+    let map = base_column_map(&arm.base);
+    let r = arm.base.count();
+    let mut rng = SplitMix64::new(31);
+    let mut ws = RealWorkspace::<f64>::new(&model);
+    for (columns, width) in [(None, p), (Some(&map[..]), r)] {
+        let checked = ProductColumns::new(&model, columns).unwrap();
+        assert_eq!(checked.width(), width);
+        for _ in 0..3 {
+            let st: Vec<Vec<f64>> = [3.0, 2.0, 2.0, 5.0, 1.0].iter().map(|&a| random_vec(&mut rng, n, a)).collect();
+            let theta = random_vec(&mut rng, width, 1.0);
+            let (mut yt0, mut yts0) = (vec![0.0; n], vec![0.0; width]);
+            slotine_li_products_real(&model, &mut ws, &st[0], &st[1], &st[2], &st[3], columns, &theta, &st[4], &mut yt0, &mut yts0).unwrap();
+            let (mut yt1, mut yts1) = (vec![0.0; n], vec![0.0; width]);
+            slotine_li_products_real_with(&model, &mut ws, &st[0], &st[1], &st[2], &st[3], &checked, &theta, &st[4], &mut yt1, &mut yts1).unwrap();
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!((bits(&yt0), bits(&yts0)), (bits(&yt1), bits(&yts1)));
+        }
+    }
+    let mut twice: Vec<usize> = (0..p).collect();
+    twice[3] = 2;
+    let err = ProductColumns::new(&model, Some(&twice)).unwrap_err();
+    assert!(matches!(&err, DynamicsError::Shape { argument, .. } if argument == "columns") && err.to_string().contains("ascending"), "{err}");
+    let err = ProductColumns::new(&model, Some(&twice[..p - 1])).unwrap_err();
+    assert!(matches!(&err, DynamicsError::Shape { argument, .. } if argument == "columns"), "{err}");
+    let x = vec![0.1; n];
+    let (mut yt, mut yts) = (vec![5.0; n], vec![5.0; p]);
+    let foreign = ProductColumns::new(&other, None).unwrap();
+    let err = slotine_li_products_real_with(&model, &mut ws, &x, &x, &x, &x, &foreign, &vec![1.0; p], &x, &mut yt, &mut yts).unwrap_err();
+    assert!(matches!(&err, DynamicsError::Shape { argument, .. } if argument == "columns"), "{err}");
+    let base = ProductColumns::new(&model, Some(&map)).unwrap();
+    let err = slotine_li_products_real_with(&model, &mut ws, &x, &x, &x, &x, &base, &vec![1.0; p], &x, &mut yt, &mut yts).unwrap_err();
+    assert!(matches!(&err, DynamicsError::Shape { argument, .. } if argument == "theta"), "{err}");
     assert!(yt.iter().chain(&yts).all(|&v| v == 5.0), "nothing written");
 }

@@ -73,7 +73,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 use adaptarm_control::GainMatrix;
-use adaptarm_dynamics::{aba_real, base_column_map, slotine_li_products_real, BodyParameters, Dynamics, Lanes, Model, Real, RealWorkspace};
+use adaptarm_dynamics::{aba_real, base_column_map, slotine_li_products_real_with, BodyParameters, ProductColumns, Dynamics, Lanes, Model, Real, RealWorkspace};
 use nalgebra::DMatrix;
 
 use crate::closed_loop::{HostedRun, Integrator, Sibling, SiblingGains};
@@ -283,7 +283,9 @@ struct Shared<'a> {
     model: &'a Model,
     /// The plant (the ABA's tree and bodies).
     plant: &'a Model,
-    columns: Option<&'a [usize]>,
+    /// The base-column map of the controller model, checked when the group was made (`None`
+    /// where it was refused: then every lane's step fails and goes back to the engine).
+    columns: Option<ProductColumns<'a>>,
     n: usize,
     p: usize,
     monitors: bool,
@@ -464,7 +466,7 @@ fn sample<R: StepKernel>(st: &mut State<R>, sh: &Shared, r: &Ref, times: &StepTi
     }
     // Phi theta^ and Phi^T s with Phi = Y(q, q', f2, f1), without forming Phi
     // (regressor_products_real.rs; the shapes were checked when the group was made)
-    let refused = R::products_fn(sh.model, &mut st.model_ws, &st.q, &st.qd, &st.f2, &st.f1, sh.columns, &st.theta, &st.s, &mut st.y_theta, &mut st.y_t_s);
+    let refused = R::products_fn(sh.model, &mut st.model_ws, &st.q, &st.qd, &st.f2, &st.f1, sh.columns.as_ref(), &st.theta, &st.s, &mut st.y_theta, &mut st.y_t_s);
     if refused {
         chk = R::splat(f64::NAN);
     }
@@ -566,10 +568,10 @@ trait StepKernel: Real {
     /// is none).
     #[allow(clippy::too_many_arguments)]
     fn aba_fn(model: &Model, body: &BodyParameters<Self>, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], tau: &[Self], qdd: &mut [Self]) -> Self::Mask;
-    /// [`slotine_li_products_real`] (`Y theta` into `y_theta`, `Y^T s` into `y_t_s`), compiled and
+    /// [`slotine_li_products_real_with`] (`Y theta` into `y_theta`, `Y^T s` into `y_t_s`), compiled and
     /// called as [`StepKernel::aba_fn`] (its shapes were checked when the group was made).
     #[allow(clippy::too_many_arguments)]
-    fn products_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&[usize]>, theta: &[Self], s: &[Self], y_theta: &mut [Self], y_t_s: &mut [Self]) -> bool;
+    fn products_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&ProductColumns>, theta: &[Self], s: &[Self], y_theta: &mut [Self], y_t_s: &mut [Self]) -> bool;
 }
 
 /// [`aba_real`], every lane failed for a shape error.
@@ -578,13 +580,19 @@ fn aba_or_all<R: Real>(model: &Model, body: &BodyParameters<R>, ws: &mut RealWor
     aba_real(model, body, ws, q, qd, tau, qdd).unwrap_or_else(|_| R::mask_from_fn(|_| true))
 }
 
-/// [`slotine_li_products_real`]; whether it refused the shapes (the group was made with the
-/// model's shapes, so it does not: if it did, every lane's step fails and goes back to the
-/// engine, never a step on stale products).
+/// [`slotine_li_products_real_with`] with the group's column map, checked when the group was
+/// made (`None` where it was refused); whether it refused the shapes or the map (the group was
+/// made with the model's shapes, so it does not: if it did, every lane's step fails and goes
+/// back to the engine, never a step on stale products).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn products_into<R: Real>(model: &Model, ws: &mut RealWorkspace<R>, q: &[R], qd: &[R], qd_r: &[R], qdd_r: &[R], columns: Option<&[usize]>, theta: &[R], s: &[R], y_theta: &mut [R], y_t_s: &mut [R]) -> bool {
-    slotine_li_products_real(model, ws, q, qd, qd_r, qdd_r, columns, theta, s, y_theta, y_t_s).is_err()
+fn products_into<R: Real>(model: &Model, ws: &mut RealWorkspace<R>, q: &[R], qd: &[R], qd_r: &[R], qdd_r: &[R], columns: Option<&ProductColumns>, theta: &[R], s: &[R], y_theta: &mut [R], y_t_s: &mut [R]) -> bool {
+    // (a `match`, not a closure: a closure is compiled out of line, without the kernel's
+    // `#[target_feature]`, its multiply-adds calls of the software `fma`)
+    match columns {
+        Some(c) => slotine_li_products_real_with(model, ws, q, qd, qd_r, qdd_r, c, theta, s, y_theta, y_t_s).is_err(),
+        None => true,
+    }
 }
 
 /// The kernels of one SIMD lane width `$lanes` for the instruction set `$feature`: the step, its
@@ -610,7 +618,7 @@ macro_rules! simd_kernels {
         #[target_feature(enable = $feature)]
         #[inline(never)]
         #[allow(clippy::too_many_arguments)]
-        fn $products(model: &Model, ws: &mut RealWorkspace<$lanes>, q: &[$lanes], qd: &[$lanes], qd_r: &[$lanes], qdd_r: &[$lanes], columns: Option<&[usize]>, theta: &[$lanes], s: &[$lanes], y_theta: &mut [$lanes], y_t_s: &mut [$lanes]) -> bool {
+        fn $products(model: &Model, ws: &mut RealWorkspace<$lanes>, q: &[$lanes], qd: &[$lanes], qd_r: &[$lanes], qdd_r: &[$lanes], columns: Option<&ProductColumns>, theta: &[$lanes], s: &[$lanes], y_theta: &mut [$lanes], y_t_s: &mut [$lanes]) -> bool {
             products_into(model, ws, q, qd, qd_r, qdd_r, columns, theta, s, y_theta, y_t_s)
         }
 
@@ -640,7 +648,7 @@ macro_rules! simd_kernels {
             }
 
             #[inline(always)]
-            fn products_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&[usize]>, theta: &[Self], s: &[Self], y_theta: &mut [Self], y_t_s: &mut [Self]) -> bool {
+            fn products_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&ProductColumns>, theta: &[Self], s: &[Self], y_theta: &mut [Self], y_t_s: &mut [Self]) -> bool {
                 #[cfg(target_arch = "x86_64")]
                 {
                     if $detected {
@@ -674,7 +682,7 @@ impl StepKernel for f64 {
     }
 
     #[inline(always)]
-    fn products_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&[usize]>, theta: &[Self], s: &[Self], y_theta: &mut [Self], y_t_s: &mut [Self]) -> bool {
+    fn products_fn(model: &Model, ws: &mut RealWorkspace<Self>, q: &[Self], qd: &[Self], qd_r: &[Self], qdd_r: &[Self], columns: Option<&ProductColumns>, theta: &[Self], s: &[Self], y_theta: &mut [Self], y_t_s: &mut [Self]) -> bool {
         products_into(model, ws, q, qd, qd_r, qdd_r, columns, theta, s, y_theta, y_t_s)
     }
 }
@@ -762,7 +770,7 @@ fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, me
     };
     let independent = model_arm.base_parameters().map(|b| b.independent.clone());
     let map = model_arm.base_parameters().map(base_column_map);
-    let sh = Shared { model, plant, columns: map.as_deref(), n: plant.dof(), p, monitors, sum_start: std::iter::empty::<f64>().sum() };
+    let sh = Shared { model, plant, columns: ProductColumns::new(model, map.as_deref()).ok(), n: plant.dof(), p, monitors, sum_start: std::iter::empty::<f64>().sum() };
     let (n, p) = (sh.n, sh.p);
     let substeps = match settings.integrator {
         Integrator::Rk4 { substeps } => substeps,
