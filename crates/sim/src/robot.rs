@@ -18,7 +18,7 @@
 //!
 //! Featherstone 2008, section 2.13 (adding inertias); Gautier 1991 (base parameters).
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use adaptarm_dynamics::base_parameters::{BaseParameterArm, BaseParameters};
 use adaptarm_dynamics::spatial::SpatialInertia;
@@ -101,6 +101,20 @@ pub(crate) struct PlantArms {
     plant: Arm,
     after: Option<Arm>,
     key: Option<BaseKey>,
+    /// The true parameters' base values, made by the first run in base parameters built from
+    /// these arms or a copy of them, and shared by the others (see [`TrueBase`]).
+    true_base: Arc<OnceLock<TrueBase>>,
+}
+
+/// The plant's and the payload-changed plant's base values `map theta` for the base set whose
+/// map is `map`: the same for every run of one plant whose base set is the robot's cached one
+/// (the same `Arc`), so made once per plant, not once per run (two of the four `43 x 70`
+/// projections of each short Panda run in a batch).
+#[derive(Debug)]
+struct TrueBase {
+    map: Arc<nalgebra::DMatrix<f64>>,
+    plant: Option<Vec<f64>>,
+    after: Option<Vec<f64>>,
 }
 
 /// The plant's arms of `s` (see [`PlantArms`]).
@@ -173,7 +187,7 @@ pub(crate) fn plant_arms(s: &Scenario) -> Result<PlantArms, Vec<Mistake>> {
         },
     };
     if errors.is_empty() {
-        Ok(PlantArms { plant, after, key })
+        Ok(PlantArms { plant, after, key, true_base: Arc::default() })
     } else {
         Err(errors)
     }
@@ -205,7 +219,7 @@ pub fn build_robot(s: &Scenario) -> Result<BuiltRobot, Vec<Mistake>> {
 ///
 /// As [`build_robot`], for the mistakes of the `[model]` section.
 pub(crate) fn build_robot_from(s: &Scenario, arms: PlantArms) -> Result<BuiltRobot, Vec<Mistake>> {
-    let PlantArms { plant, after, key } = arms;
+    let PlantArms { plant, after, key, true_base } = arms;
     let theta_plant = plant.parameters();
     let theta_after = after.as_ref().map(Arm::parameters);
     let model_theta: Vec<f64> = match &s.model.parameters {
@@ -223,8 +237,17 @@ pub(crate) fn build_robot_from(s: &Scenario, arms: PlantArms) -> Result<BuiltRob
             None => BaseParameterArm::new(model_std),
         }
         .map_err(|e| vec![mistake("model.parameterisation", "\"base\"", format!("a robot whose base parameters can be computed ({e})"))])?;
-        let tt = base.base.project(&theta_plant).ok();
-        let ta = theta_after.as_ref().and_then(|t| base.base.project(t).ok());
+        // (the base values of the true parameters made before for the same plant and map, else
+        // made now and kept for the plant's later runs)
+        let (tt, ta) = match true_base.get().filter(|t| Arc::ptr_eq(&t.map, &base.base.map)) {
+            Some(t) => (t.plant.clone(), t.after.clone()),
+            None => {
+                let tt = base.base.project(&theta_plant).ok();
+                let ta = theta_after.as_ref().and_then(|t| base.base.project(t).ok());
+                let _ = true_base.set(TrueBase { map: base.base.map.clone(), plant: tt.clone(), after: ta.clone() });
+                (tt, ta)
+            }
+        };
         (Arc::new(base), tt, ta)
     } else {
         // the identifiable directions of a URDF arm's standard parameters (the same set the base
@@ -234,4 +257,41 @@ pub(crate) fn build_robot_from(s: &Scenario, arms: PlantArms) -> Result<BuiltRob
         (model_std, Some(theta_plant), theta_after)
     };
     Ok(BuiltRobot { plant: plant.dynamics(), plant_after: after.map(Arm::dynamics), model, theta_true, theta_true_after, identifiable })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A run in base parameters of the package's demo arm with `parameter_scale = scale`.
+    fn demo(scale: f64) -> Scenario {
+        let text = format!(
+            "duration = 0.01\n[robot]\nkind = \"urdf\"\nurdf = \"demo_arm.urdf\"\n[model]\nparameterisation = \"base\"\nparameter_scale = {scale:?}\n\
+             [controller]\nkind = \"slotine_li\"\nlambda = 4.0\nkd = 5\n[adaptation]\nkind = \"gradient\"\ngamma = 0.5\n\
+             [trajectory]\nkind = \"sinusoid\"\noffset = 0.1\namplitude = 0.3\nfrequency = 0.5\n"
+        );
+        Scenario::from_toml_str(&text, std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../python/adaptarm/data"))).expect("a valid scenario")
+    }
+
+    /// Robots built from copies of one plant's arms share the true parameters' base values: the
+    /// first build makes them, the later ones (other model parameters) take them, and every
+    /// build's `theta_true` has the bits of `map theta` of the plant, as a robot built alone.
+    #[test]
+    fn copies_of_a_plants_arms_share_the_true_base_values() {
+        let (a, b) = (demo(1.3), demo(0.7));
+        let arms = plant_arms(&a).expect("the demo arm's plant");
+        assert!(arms.true_base.get().is_none());
+        let first = build_robot_from(&a, arms.clone()).expect("a robot");
+        let made = arms.true_base.get().expect("made by the first build");
+        assert_eq!(made.plant, first.theta_true);
+        let second = build_robot_from(&b, arms.clone()).expect("a robot");
+        let alone = build_robot(&b).expect("a robot");
+        let bits = |v: &Option<Vec<f64>>| v.as_ref().map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
+        assert!(first.theta_true.is_some());
+        assert_eq!(bits(&second.theta_true), bits(&alone.theta_true));
+        assert_eq!(bits(&first.theta_true), bits(&alone.theta_true));
+        // the models differ (their own base values), the true values do not
+        assert_ne!(second.model.parameters(), first.model.parameters());
+        assert_eq!(second.model.parameters(), alone.model.parameters());
+    }
 }
