@@ -857,12 +857,17 @@ impl Run {
         }
     }
 
-    /// [`Run::from_core`] keeping the run's scenario, its TOML text made only when asked for.
-    pub(crate) fn from_core_keeping(run: CoreRun, scenario: CoreScenario) -> Self {
+    /// [`Run::from_core`] for a run whose scenario [`Run::keep_scenario`] gives it next (a
+    /// batch's run, made on the batch's threads, its scenario moved into it after the batch).
+    fn from_core_waiting(run: CoreRun) -> Self {
         let mut r = Run::from_core(run, None);
         r.scenario_toml = OnceLock::new();
-        r.scenario = Some(Box::new(scenario));
         r
+    }
+
+    /// Keeps `scenario` as the run's, its TOML text made only when asked for.
+    fn keep_scenario(&mut self, scenario: CoreScenario) {
+        self.scenario = Some(Box::new(scenario));
     }
 
     /// The scenario's TOML text (made on the first call for a run that keeps its scenario).
@@ -1639,9 +1644,12 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
                 // over the batch's cores, not one after another under the GIL (for a batch of
                 // short runs that was about half its time)
                 use rayon::prelude::*;
-                let make = |o: Outcome, s: &CoreScenario| -> Made {
+                // (its scenario is moved into it after the batch, `outcome_object`: a copy made
+                // here and the batch's list dropped after it were about 1.5 % of a batch of
+                // short Panda runs)
+                let make = |o: Outcome| -> Made {
                     match o {
-                        Some(Ok(Ok(run))) => Some(catch_unwind(AssertUnwindSafe(|| Ok(Run::from_core_keeping(run, s.clone()))))),
+                        Some(Ok(Ok(run))) => Some(catch_unwind(AssertUnwindSafe(|| Ok(Run::from_core_waiting(run))))),
                         Some(Ok(Err(e))) => Some(Ok(Err(e))),
                         Some(Err(p)) => Some(Err(p)),
                         None => None,
@@ -1660,12 +1668,12 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
                         done.fetch_add(1, Ordering::Relaxed);
                         Some(r)
                     });
-                    out.into_par_iter().zip(list.par_iter()).map(|(o, s)| make(o, s)).collect()
+                    out.into_par_iter().map(make).collect()
                 } else {
                     // runs of one structure share SIMD lanes (RunInfo.lanes says which did); each
                     // result made into its Python-side form by the thread that ran it
                     let opts = BatchOptions { done: Some(done), cancel: Some(cancel), ..BatchOptions::default() };
-                    match catch_unwind(AssertUnwindSafe(|| run_batch_map(list, &opts, |i, r| make(Some(Ok(r)), &list[i])))) {
+                    match catch_unwind(AssertUnwindSafe(|| run_batch_map(list, &opts, |_, r| make(Some(Ok(r)))))) {
                         Ok((made, _)) => made.into_iter().map(Option::flatten).collect(),
                         Err(p) => {
                             let mut v: Vec<Made> = (0..total).map(|_| None).collect();
@@ -1717,14 +1725,14 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
     if let Some(e) = interrupted {
         // Ctrl-C or a raising callback: every run that finished (or stopped) goes with the
         // exception, so nothing already computed is lost
-        let _ = e.value(py).setattr("runs", as_returned(py, outcomes, &list));
+        let _ = e.value(py).setattr("runs", as_returned(py, outcomes, list));
         return Err(e);
     }
     if outcomes.len() != total {
         return Err(AdaptarmError::new_err("internal error in simulate_batch: the batch thread ended without results"));
     }
     let mut out = Vec::with_capacity(total);
-    for (i, (o, s)) in outcomes.into_iter().zip(&list).enumerate() {
+    for (i, (o, s)) in outcomes.into_iter().zip(list).enumerate() {
         match outcome_object(py, i, o, s)? {
             Some((err, true)) if errors == "raise" => return Err(PyErr::from_value(err.into_bound(py))),
             Some((obj, _)) => out.push(obj),
@@ -1734,12 +1742,15 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
     Ok(out)
 }
 
-/// Run `i` of a batch as `simulate_batch` hands it out: its `Run`, or its `SimulationError` (with
-/// `index` and the partial run; `true` beside it), or `None` for a run never started; a panic (or
-/// a failed conversion) as the error.
-fn outcome_object(py: Python<'_>, i: usize, o: Made, scenario: &CoreScenario) -> PyResult<Option<(Py<PyAny>, bool)>> {
+/// Run `i` of a batch as `simulate_batch` hands it out: its `Run` (keeping `scenario`, moved
+/// into it), or its `SimulationError` (with `index` and the partial run; `true` beside it), or
+/// `None` for a run never started; a panic (or a failed conversion) as the error.
+fn outcome_object(py: Python<'_>, i: usize, o: Made, scenario: CoreScenario) -> PyResult<Option<(Py<PyAny>, bool)>> {
     match o {
-        Some(Ok(Ok(run))) => Ok(Some((Bound::new(py, run)?.into_any().unbind(), false))),
+        Some(Ok(Ok(mut run))) => {
+            run.keep_scenario(scenario);
+            Ok(Some((Bound::new(py, run)?.into_any().unbind(), false)))
+        }
         Some(Ok(Err(e))) => {
             // (a scenario that cannot be written as TOML, which cannot happen for a validated
             // one, leaves the error without its text rather than the batch without its results)
@@ -1757,7 +1768,7 @@ fn outcome_object(py: Python<'_>, i: usize, o: Made, scenario: &CoreScenario) ->
 /// stopped the batch: a `Run` for each completed run, its `SimulationError` (with `index` and the
 /// partial run) for each that stopped (a run cancelled mid-way stops as "cancelled"), and `None`
 /// for each that never started.
-fn as_returned(py: Python<'_>, outcomes: Vec<Made>, scenarios: &[CoreScenario]) -> Vec<Option<Py<PyAny>>> {
+fn as_returned(py: Python<'_>, outcomes: Vec<Made>, scenarios: Vec<CoreScenario>) -> Vec<Option<Py<PyAny>>> {
     outcomes
         .into_iter()
         .zip(scenarios)
