@@ -99,65 +99,76 @@ pub(crate) fn aba_real_into<R: Real>(
     qdd: &mut [R],
 ) -> R::Mask {
     let n = model.dof();
-    for (i, joint) in model.joints.iter().enumerate() {
+    // every array cut to the `n` bodies once, so that the passes' `[i]` (i < n) need no bounds
+    // check (the workspace was made for `n` bodies, the slices are `n` long: the checks of
+    // `aba_real`); a parent's `[p]` keeps its check
+    let joints = &model.joints[..n];
+    let (q, qd, tau, qdd) = (&q[..n], &qd[..n], &tau[..n], &mut qdd[..n]);
+    let (inertia, rotor, viscous, coulomb) = (&params.inertia[..n], &params.rotor_inertia[..n], &params.viscous[..n], &params.coulomb[..n]);
+    let RealWorkspace { x_world, v: ws_v, a: ws_a, f: ws_f, ia: ws_ia, u_aba, d_inv: ws_d_inv, proj, .. } = ws;
+    let (x_world, ws_v, ws_a, ws_f, ws_ia, u_aba, ws_d_inv, proj) =
+        (&mut x_world[..n], &mut ws_v[..n], &mut ws_a[..n], &mut ws_f[..n], &mut ws_ia[..n], &mut u_aba[..n], &mut ws_d_inv[..n], &mut proj[..n]);
+    for i in 0..n {
+        let joint = &joints[i];
         // ^iX_0 = X_J(q_i) X_T,i ^pX_0;  S_i = ^0X_i S_i,body
         let x_up = joint_transform(joint, q[i]);
-        let (x_world, v_p) = match joint.parent {
-            Some(p) => (x_up.compose(&ws.x_world[p]), ws.v[p]),
+        let (x_w, v_p) = match joint.parent {
+            Some(p) => (x_up.compose(&x_world[p]), ws_v[p]),
             None => (x_up, Motion::zero()),
         };
-        let s = world_subspace(joint, &x_world);
+        let s = world_subspace(joint, &x_w);
         // v_i = v_p + S_i q'_i;  c_i = v_i x S_i q'_i  (kept in `a` until the last pass)
         let s_qd = s.scale(qd[i]);
         let v = v_p + s_qd;
-        ws.a[i] = v.cross_motion(&s_qd);
+        ws_a[i] = v.cross_motion(&s_qd);
         // I^A_i = ^iX_0^T I_i ^iX_0;  p^A_i = v_i x* I^A_i v_i
-        let inertia = params.inertia[i].transform_to_parent(&x_world);
-        ws.f[i] = v.cross_force(&inertia.mul_motion(&v));
-        ws.ia[i] = ArticulatedInertia::from_rigid(&inertia);
-        ws.v[i] = v;
-        ws.proj[i] = s;
-        ws.x_world[i] = x_world;
+        let body = inertia[i].transform_to_parent(&x_w);
+        ws_f[i] = v.cross_force(&body.mul_motion(&v));
+        ws_ia[i] = ArticulatedInertia::from_rigid(&body);
+        ws_v[i] = v;
+        proj[i] = s;
+        x_world[i] = x_w;
     }
     let zero = R::zero();
     // 0 while every D_i > 0, NaN once one is not: 1 / sqrt(D_i) is finite exactly for
     // 0 < D_i <= inf (NaN below 0 and for NaN, infinite at +-0); one mask at the end
     let mut chk = zero;
     for i in (0..n).rev() {
-        let joint = &model.joints[i];
-        let s = ws.proj[i];
+        let joint = &joints[i];
+        let s = proj[i];
         // U_i = I^A_i S_i;  D_i = S_i^T U_i + I_a,i
-        let u_col = ws.ia[i].mul_motion(&s);
-        let d = s.dot(&u_col) + params.rotor_inertia[i];
+        let u_col = ws_ia[i].mul_motion(&s);
+        let d = s.dot(&u_col) + rotor[i];
         chk += (R::one() / d.sqrt()) * zero;
         let d_inv = R::one() / d;
         // u_i = tau_i - F_v,i q'_i - F_c,i sign(q'_i) - S_i^T p^A_i  (kept in `qdd` until the last pass)
-        let u = tau[i] - params.viscous[i] * qd[i] - params.coulomb[i] * qd[i].sign() - s.dot(&ws.f[i]);
+        let u = tau[i] - viscous[i] * qd[i] - coulomb[i] * qd[i].sign() - s.dot(&ws_f[i]);
         qdd[i] = u;
-        ws.d_inv[i] = d_inv;
-        ws.u_aba[i] = u_col;
+        ws_d_inv[i] = d_inv;
+        u_aba[i] = u_col;
         if let Some(p) = joint.parent {
             // I^a_i = I^A_i - U_i D_i^-1 U_i^T;  p^a_i = p^A_i + I^a_i c_i + U_i D_i^-1 u_i
-            let ia = ws.ia[i].sub_outer(&u_col, d_inv);
-            let pa = ws.f[i] + ia.mul_motion(&ws.a[i]) + u_col.scale(u * d_inv);
+            let ia = ws_ia[i].sub_outer(&u_col, d_inv);
+            let pa = ws_f[i] + ia.mul_motion(&ws_a[i]) + u_col.scale(u * d_inv);
             // I^A_p += I^a_i;  p^A_p += p^a_i
-            ws.ia[p] += ia;
-            ws.f[p] += pa;
+            ws_ia[p] += ia;
+            ws_f[p] += pa;
         }
     }
     let a_root = gravity_motion::<R>(model);
-    for (i, joint) in model.joints.iter().enumerate() {
+    for i in 0..n {
+        let joint = &joints[i];
         // a'_i = a_p + c_i
         let a_p = match joint.parent {
-            Some(p) => ws.a[p],
+            Some(p) => ws_a[p],
             None => a_root,
         };
-        let a = a_p + ws.a[i];
+        let a = a_p + ws_a[i];
         // q''_i = D_i^-1 (u_i - U_i^T a'_i)
-        let qdd_i = (qdd[i] - a.dot(&ws.u_aba[i])) * ws.d_inv[i];
+        let qdd_i = (qdd[i] - a.dot(&u_aba[i])) * ws_d_inv[i];
         qdd[i] = qdd_i;
         // a_i = a'_i + S_i q''_i
-        ws.a[i] = a + ws.proj[i].scale(qdd_i);
+        ws_a[i] = a + proj[i].scale(qdd_i);
     }
     R::mask_not(chk.is_finite())
 }
