@@ -15,6 +15,7 @@ one that has it) may.
 
 from __future__ import annotations
 
+import platform
 import re
 import shutil
 import subprocess
@@ -36,7 +37,8 @@ def run(*args: str) -> str:
     return subprocess.run(args, check=True, capture_output=True, text=True).stdout
 
 
-@pytest.mark.skipif(not TOOLS or sys.platform != "linux", reason="needs objdump, readelf and nm (binutils) on Linux")
+# (the lane kernels are x86-64 code, `#[cfg(target_arch = "x86_64")]`)
+@pytest.mark.skipif(not TOOLS or sys.platform != "linux" or platform.machine() != "x86_64", reason="needs objdump, readelf and nm (binutils) on x86-64 Linux")
 def test_no_lane_kernel_calls_the_software_fma():
     path = core.__file__
     # the functions by address, by their demangled names

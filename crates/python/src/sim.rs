@@ -857,16 +857,10 @@ impl Run {
         }
     }
 
-    /// [`Run::from_core`] for a run whose scenario [`Run::keep_scenario`] gives it next (a
-    /// batch's run, made on the batch's threads, its scenario moved into it after the batch).
-    fn from_core_waiting(run: CoreRun) -> Self {
-        let mut r = Run::from_core(run, None);
-        r.scenario_toml = OnceLock::new();
-        r
-    }
-
-    /// Keeps `scenario` as the run's, its TOML text made only when asked for.
+    /// Keeps `scenario` as the run's, its TOML text made only when asked for (a batch's run, made
+    /// by [`Run::from_core`] on the batch's threads, its scenario moved into it after the batch).
     fn keep_scenario(&mut self, scenario: CoreScenario) {
+        self.scenario_toml = OnceLock::new();
         self.scenario = Some(Box::new(scenario));
     }
 
@@ -1649,7 +1643,7 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
                 // short Panda runs)
                 let make = |o: Outcome| -> Made {
                     match o {
-                        Some(Ok(Ok(run))) => Some(catch_unwind(AssertUnwindSafe(|| Ok(Run::from_core_waiting(run))))),
+                        Some(Ok(Ok(run))) => Some(catch_unwind(AssertUnwindSafe(|| Ok(Run::from_core(run, None))))),
                         Some(Ok(Err(e))) => Some(Ok(Err(e))),
                         Some(Err(p)) => Some(Err(p)),
                         None => None,

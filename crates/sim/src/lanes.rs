@@ -937,7 +937,6 @@ impl Member<'_> {
             },
         }
     }
-
 }
 
 /// `s` with the numbers a sibling may have of its own (`controller.kv`, `controller.kp`,
