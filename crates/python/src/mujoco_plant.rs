@@ -374,7 +374,7 @@ pub(crate) fn prepare(py: Python<'_>, s: &CoreScenario) -> PyResult<Option<Mujoc
         return Ok(None);
     }
     let cls = py.import("adaptarm.mujoco_plant")?.getattr("MujocoArm")?;
-    let obj = cls.call_method1("from_scenario", (Scenario { inner: s.clone() },))?;
+    let obj = cls.call_method1("from_scenario", (Scenario { inner: Arc::new(s.clone()) },))?;
     MujocoHandles::new(&obj).map(Some)
 }
 

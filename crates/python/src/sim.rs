@@ -442,7 +442,11 @@ impl Mistake {
 #[pyclass(module = "adaptarm", frozen, eq)]
 #[derive(Clone, PartialEq)]
 pub struct Scenario {
-    pub(crate) inner: CoreScenario,
+    /// Shared: a batch's runs keep their scenario by a reference count, neither copied for
+    /// the batch nor each freed with its run (for a batch of short Panda runs from Python, each
+    /// scenario's copy was about seventy allocations made on the batch's threads and freed
+    /// one by one when its run was dropped).
+    pub(crate) inner: Arc<CoreScenario>,
 }
 
 impl Scenario {
@@ -451,7 +455,7 @@ impl Scenario {
     }
 
     /// A Scenario from a Python object: a Scenario, a mapping (as `from_dict`) or a path.
-    pub(crate) fn from_any(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<CoreScenario> {
+    pub(crate) fn from_any(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Arc<CoreScenario>> {
         if let Ok(s) = obj.cast::<Scenario>() {
             return Ok(s.get().inner.clone());
         }
@@ -498,7 +502,7 @@ impl Scenario {
     fn from_toml(py: Python<'_>, text: &str, base_dir: Option<PathBuf>) -> PyResult<Scenario> {
         let dir = self::base_dir(base_dir);
         let inner = guarded("Scenario.from_toml", || CoreScenario::from_toml_str(text, &dir))?.map_err(|e| sim_err(py, e, None))?;
-        Ok(Scenario { inner })
+        Ok(Scenario { inner: Arc::new(inner) })
     }
 
     /// Reads and validates a scenario from a dict of the same structure as the file (sections as
@@ -534,7 +538,7 @@ impl Scenario {
         let table = table_from_mapping(py, "", d)?;
         let dir = self::base_dir(base_dir);
         let inner = guarded("Scenario.from_dict", || CoreScenario::from_table(&table, &dir))?.map_err(|e| sim_err(py, e, None))?;
-        Ok(Scenario { inner })
+        Ok(Scenario { inner: Arc::new(inner) })
     }
 
     /// The scenario as nested dicts (the file's structure, every default filled in);
@@ -590,7 +594,7 @@ impl Scenario {
         }
         let dir = self.inner.base_dir.clone();
         let inner = guarded("Scenario.with_values", || CoreScenario::from_edited_table(table, &dir))?.map_err(|e| sim_err(py, e, None))?;
-        Ok(Scenario { inner })
+        Ok(Scenario { inner: Arc::new(inner) })
     }
 
     /// Copies with the field at `path` set to each of `values` (a sweep over one gain).
@@ -837,7 +841,7 @@ pub struct Run {
     /// keep their scenario and make the text only when it is asked for or saved: for 10,000 short
     /// runs the texts were about a twentieth of the batch); `Err` holds a failure to make it.
     scenario_toml: OnceLock<Result<Option<String>, String>>,
-    scenario: Option<Box<CoreScenario>>,
+    scenario: Option<Arc<CoreScenario>>,
     cache: Mutex<HashMap<String, Py<PyAny>>>,
 }
 
@@ -859,9 +863,9 @@ impl Run {
 
     /// Keeps `scenario` as the run's, its TOML text made only when asked for (a batch's run, made
     /// by [`Run::from_core`] on the batch's threads, its scenario moved into it after the batch).
-    fn keep_scenario(&mut self, scenario: CoreScenario) {
+    fn keep_scenario(&mut self, scenario: Arc<CoreScenario>) {
         self.scenario_toml = OnceLock::new();
-        self.scenario = Some(Box::new(scenario));
+        self.scenario = Some(scenario);
     }
 
     /// The scenario's TOML text (made on the first call for a run that keeps its scenario).
@@ -1353,7 +1357,7 @@ pub fn load_scenario(py: Python<'_>, path: PathBuf) -> PyResult<Scenario> {
         };
         sim_err(py, e, None)
     })?;
-    Ok(Scenario { inner })
+    Ok(Scenario { inner: Arc::new(inner) })
 }
 
 /// The text of a scenario file that ships with the package (see `builtin_scenarios`).
@@ -1588,35 +1592,13 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
     if errors != "raise" && errors != "return" {
         return Err(to_py_err(py, CoreError::BadOption { name: "errors".into(), value: format!("{errors:?}"), allowed: "\"raise\" or \"return\"".into() }));
     }
-    // the scenarios read in order with the interpreter's lock held (dicts and paths read here),
-    // and each Scenario's copy made over the batch's cores with the lock released (copied one
-    // by one on this thread, they were a serial part of a batch of short runs; made with the
-    // lock held, a worker waiting for it, as a MuJoCo run's does, would never finish)
-    enum Given {
-        Shared(Py<Scenario>),
-        Read(CoreScenario),
-    }
-    let mut given: Vec<Given> = Vec::with_capacity(scenarios.len().unwrap_or(0));
+    // the scenarios read in order with the interpreter's lock held (dicts and paths read here);
+    // a Scenario's is shared, not copied (the copies, made over the batch's cores, and their
+    // frees when the runs were dropped were about a twentieth of a batch of short Panda runs)
+    let mut list: Vec<Arc<CoreScenario>> = Vec::with_capacity(scenarios.len().unwrap_or(0));
     for item in scenarios.try_iter()? {
-        let item = item?;
-        given.push(match item.cast::<Scenario>() {
-            Ok(s) => Given::Shared(s.clone().unbind()),
-            Err(_) => Given::Read(Scenario::from_any(py, &item)?),
-        });
+        list.push(Scenario::from_any(py, &item?)?);
     }
-    let list: Vec<CoreScenario> = py.detach(|| {
-        use rayon::prelude::*;
-        // (a dict's or path's scenario is copied too: next to reading it, the copy is nothing)
-        given
-            .par_iter()
-            .map(|g| match g {
-                Given::Shared(s) => s.get().inner.clone(),
-                Given::Read(s) => s.clone(),
-            })
-            .collect()
-    });
-    // (the references go with the lock held)
-    drop(given);
     // MuJoCo plants are made here, with the GIL held; each run takes its own
     let plants: Vec<Mutex<Option<mujoco_plant::MujocoHandles>>> = list.iter().map(|s| mujoco_plant::prepare(py, s).map(Mutex::new)).collect::<PyResult<_>>()?;
     let total = list.len();
@@ -1739,7 +1721,7 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
 /// Run `i` of a batch as `simulate_batch` hands it out: its `Run` (keeping `scenario`, moved
 /// into it), or its `SimulationError` (with `index` and the partial run; `true` beside it), or
 /// `None` for a run never started; a panic (or a failed conversion) as the error.
-fn outcome_object(py: Python<'_>, i: usize, o: Made, scenario: CoreScenario) -> PyResult<Option<(Py<PyAny>, bool)>> {
+fn outcome_object(py: Python<'_>, i: usize, o: Made, scenario: Arc<CoreScenario>) -> PyResult<Option<(Py<PyAny>, bool)>> {
     match o {
         Some(Ok(Ok(mut run))) => {
             run.keep_scenario(scenario);
@@ -1762,7 +1744,7 @@ fn outcome_object(py: Python<'_>, i: usize, o: Made, scenario: CoreScenario) -> 
 /// stopped the batch: a `Run` for each completed run, its `SimulationError` (with `index` and the
 /// partial run) for each that stopped (a run cancelled mid-way stops as "cancelled"), and `None`
 /// for each that never started.
-fn as_returned(py: Python<'_>, outcomes: Vec<Made>, scenarios: Vec<CoreScenario>) -> Vec<Option<Py<PyAny>>> {
+fn as_returned(py: Python<'_>, outcomes: Vec<Made>, scenarios: Vec<Arc<CoreScenario>>) -> Vec<Option<Py<PyAny>>> {
     outcomes
         .into_iter()
         .zip(scenarios)

@@ -1656,18 +1656,24 @@ impl HostedRun {
     /// reporter, a streamed log, a plant that logs arrays of its own or switches its parameters,
     /// a controller that is not a stack, a plant whose state is not `[q, q']`, or a sibling
     /// `Gamma^-1` that is not this run's shape.
-    pub(crate) fn sibling(&self, gains: SiblingGains) -> Option<Sibling> {
+    pub(crate) fn sibling(&self, gains: impl FnOnce() -> SiblingGains) -> Option<Sibling> {
         let e = &self.engine;
         let c = &e.core;
         let n = c.ctrl.dof();
         let probe: Vec<f64> = (0..c.ns).map(|i| i as f64).collect();
         let plain_state = c.ns == 2 * n && c.plant.positions(&probe) == &probe[..n] && c.plant.velocities(&probe) == &probe[n..];
-        let gains_fit = c.gain_inverse.as_ref().is_none_or(|g| g.len() == gains.gain_inverse.len());
+        // the gains made only for the monitors, their one user (for the Panda's 70 parameters a
+        // `Gamma^-1` of 4,900 values a run, made and dropped with the monitors off)
+        let gains = c.monitors.then(gains);
+        let gains_fit = match (&c.gain_inverse, &gains) {
+            (Some(g), Some(own)) => g.len() == own.gain_inverse.len(),
+            _ => true,
+        };
         let eligible = e.progress.is_none() && e.stream.is_none() && e.channels.plant.is_empty() && e.switches.is_empty() && c.ctrl.as_stack().is_some() && plain_state && gains_fit && e.log.is_empty() && self.rows.is_empty();
         if !eligible {
             return None;
         }
-        let monitors = c.monitors.then(|| {
+        let monitors = gains.map(|gains| {
             let gain_inverse = c.gain_inverse.as_ref().map(|_| gains.gain_inverse.clone());
             SiblingMonitors {
                 gain_diagonal: gain_inverse.as_ref().is_some_and(|g| (0..g.len()).all(|k| k / c.ctrl.num_parameters() == k % c.ctrl.num_parameters() || g[k] == 0.0)),

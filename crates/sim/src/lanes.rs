@@ -51,6 +51,7 @@
 //! Kelly, Carelli & Ortega 1989, section 4.4 (the case); IEEE 754-2019, section 5.4; MuJoCo's
 //! `rollout` (many runs of one model); Intel's intrinsics guide for AVX-512F/AVX2.
 
+use std::borrow::Borrow;
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, OnceLock};
@@ -1249,7 +1250,7 @@ fn test_panic(s: &Scenario, place: &str) {
 /// are the smallest and a core finishing early waits little for the others. Runs alone come
 /// first (their cost is not known before they run); lane jobs follow by runs times control
 /// steps, descending, ties in the order made.
-fn job_order(jobs: &[Job], scenarios: &[Scenario]) -> Vec<usize> {
+fn job_order(jobs: &[Job], scenarios: &[&Scenario]) -> Vec<usize> {
     let steps = |i: usize| scenarios[i].duration / scenarios[i].sampling.period;
     let cost = |job: &Job| -> f64 {
         match job {
@@ -1276,7 +1277,16 @@ pub fn run_batch_with(scenarios: &[Scenario], opts: &BatchOptions) -> (Vec<Optio
 /// `simulate_batch`, its runs' Python-side form) is made over the batch's cores, and only the
 /// made values are put in input order (a batch's `Run`s, about 1.8 KB each, were moved into
 /// order on one thread while the other cores waited).
-pub fn run_batch_map<T: Send>(scenarios: &[Scenario], opts: &BatchOptions, f: impl Fn(usize, Result<Run, SimError>) -> T + Sync) -> (Vec<Option<T>>, BatchReport) {
+///
+/// The scenarios may be owned or shared (`Arc<Scenario>`: Python's batch, whose runs keep their
+/// scenario without a copy).
+pub fn run_batch_map<S: Borrow<Scenario> + Sync, T: Send>(scenarios: &[S], opts: &BatchOptions, f: impl Fn(usize, Result<Run, SimError>) -> T + Sync) -> (Vec<Option<T>>, BatchReport) {
+    let refs: Vec<&Scenario> = scenarios.iter().map(Borrow::borrow).collect();
+    run_batch_refs(&refs, opts, f)
+}
+
+/// [`run_batch_map`] of the scenarios `scenarios` refer to.
+fn run_batch_refs<T: Send>(scenarios: &[&Scenario], opts: &BatchOptions, f: impl Fn(usize, Result<Run, SimError>) -> T + Sync) -> (Vec<Option<T>>, BatchReport) {
     let isa = match opts.isa {
         Some(i) if i.available() => i,
         Some(_) => Isa::Scalar,
@@ -1290,7 +1300,7 @@ pub fn run_batch_map<T: Send>(scenarios: &[Scenario], opts: &BatchOptions, f: im
         SlotineLi(Vec<u8>),
         Alone,
     }
-    let classify = |s: &Scenario| {
+    let classify = |s: &&Scenario| {
         if opts.no_lanes {
             return Class::Alone;
         }
@@ -1373,7 +1383,7 @@ pub fn run_batch_map<T: Send>(scenarios: &[Scenario], opts: &BatchOptions, f: im
                     if let Some((blank, t)) = &template {
                         let sibling = match &members[*t].run {
                             Hosted::Engine(h) if n.theta[0] > 0.0 && accepted(n) && matches!(s.adaptation.gamma, Some(GainSpec::Scalar(_) | GainSpec::Diagonal(_))) => {
-                                h.sibling(sibling_gains(n)).filter(|_| blank_numbers(s) == *blank)
+                                h.sibling(|| sibling_gains(n)).filter(|_| blank_numbers(s) == *blank)
                             }
                             _ => None,
                         };

@@ -226,9 +226,11 @@ fn sibling_of(s: &Scenario, template: &HostedRun, robot: &BuiltRobot) -> Option<
     if !accepted(&numbers, &x0) {
         return None;
     }
-    let gain_inverse = (0..p * p).map(|k| if k / p == k % p { 1.0 / numbers.gamma[k / p] } else { 0.0 }).collect();
-    let strict = s.controller.kind.strict_passivity(&s.controller, n);
-    let mut sib = template.sibling(SiblingGains { gain_inverse, strict })?;
+    let gains = || SiblingGains {
+        gain_inverse: (0..p * p).map(|k| if k / p == k % p { 1.0 / numbers.gamma[k / p] } else { 0.0 }).collect(),
+        strict: s.controller.kind.strict_passivity(&s.controller, n),
+    };
+    let mut sib = template.sibling(gains)?;
     sib.set_own(&s.name, &x0, model.base_parameters().map(Into::into), robot.identifiable.as_ref().map(Into::into));
     Some((sib, numbers))
 }
@@ -751,7 +753,7 @@ fn hand_back(s: &Scenario, host: Hosted, k: usize, x: &[f64], state: Option<&[f6
 
 /// Steps the members (at most `R::LANES`, of one group) in lanes to the end; each result with
 /// its position in the batch.
-fn run_group<R: StepKernel>(scenarios: &[Scenario], plant_arm: &dyn Dynamics, members: Vec<Member>, kept: &mut Option<State<R>>, table: &mut RefTable) -> Vec<(usize, Result<Run, SimError>)> {
+fn run_group<R: StepKernel>(scenarios: &[&Scenario], plant_arm: &dyn Dynamics, members: Vec<Member>, kept: &mut Option<State<R>>, table: &mut RefTable) -> Vec<(usize, Result<Run, SimError>)> {
     let w = R::LANES;
     debug_assert!(!members.is_empty() && members.len() <= w);
     let alone = |members: Vec<Member>| members.into_iter().map(|m| (m.index, run_in_engine(&scenarios[m.index]))).collect::<Vec<_>>();
@@ -976,7 +978,7 @@ pub(crate) struct ArmsMemo(Mutex<Vec<(usize, PlantArms)>>);
 impl ArmsMemo {
     /// The plant's arms of run `i`: those made for a run with the same plant
     /// ([`crate::robot::same_plant`]), else made now (and kept).
-    fn get(&self, scenarios: &[Scenario], i: usize) -> Option<PlantArms> {
+    fn get(&self, scenarios: &[&Scenario], i: usize) -> Option<PlantArms> {
         let s = &scenarios[i];
         // a poisoned lock only means another group panicked while holding it; the entries are whole
         let known = self.0.lock().unwrap_or_else(|p| p.into_inner()).iter().find(|(j, _)| same_plant(&scenarios[*j], s)).map(|(_, a)| a.clone());
@@ -994,7 +996,7 @@ impl ArmsMemo {
 /// Runs the lane groups of one job of [`slotine_li_jobs`] in turn with the instruction set
 /// `isa` (the plant's arms from `arms`, one set of lane buffers for all of them); each result
 /// with its position in the batch.
-pub(crate) fn run_slotine_li_job(scenarios: &[Scenario], groups: &[Vec<usize>], isa: Isa, arms: &ArmsMemo, siblings: &AtomicUsize) -> Vec<(usize, Result<Run, SimError>)> {
+pub(crate) fn run_slotine_li_job(scenarios: &[&Scenario], groups: &[Vec<usize>], isa: Isa, arms: &ArmsMemo, siblings: &AtomicUsize) -> Vec<(usize, Result<Run, SimError>)> {
     if cfg!(debug_assertions) {
         // unoptimised, the step's inlined products and ABAs keep every temporary in its own
         // stack slot (megabytes for 8 lanes): an unoptimised build runs the groups on a thread
@@ -1029,7 +1031,7 @@ struct RefTable {
     rows: Vec<f64>,
 }
 
-fn run_groups_of(scenarios: &[Scenario], groups: &[Vec<usize>], isa: Isa, arms: &ArmsMemo, siblings: &AtomicUsize) -> Vec<(usize, Result<Run, SimError>)> {
+fn run_groups_of(scenarios: &[&Scenario], groups: &[Vec<usize>], isa: Isa, arms: &ArmsMemo, siblings: &AtomicUsize) -> Vec<(usize, Result<Run, SimError>)> {
     let mut kept = Kept::default();
     // (sized for every run: a run's result is about 1.8 KB, and growing the list reallocated
     // and copied them)
@@ -1040,7 +1042,7 @@ fn run_groups_of(scenarios: &[Scenario], groups: &[Vec<usize>], isa: Isa, arms: 
     out
 }
 
-fn run_group_of(scenarios: &[Scenario], list: &[usize], isa: Isa, arms: &ArmsMemo, kept: &mut Kept, siblings: &AtomicUsize) -> Vec<(usize, Result<Run, SimError>)> {
+fn run_group_of(scenarios: &[&Scenario], list: &[usize], isa: Isa, arms: &ArmsMemo, kept: &mut Kept, siblings: &AtomicUsize) -> Vec<(usize, Result<Run, SimError>)> {
     let mut out = Vec::with_capacity(list.len());
     // each member's robot from the plant's arms of the batch's first run with its robot section
     // (the URDF read and parsed, its joints locked once per batch, not once per run), with the

@@ -8,7 +8,7 @@ mod common;
 
 use std::path::Path;
 
-use adaptarm_sim::{load_scenario, run_batch_with, run_in_engine, run_scenario, BatchOptions, Isa, Run, Scenario, SimError};
+use adaptarm_sim::{load_scenario, run_batch_map, run_batch_with, run_in_engine, run_scenario, BatchOptions, Isa, Run, Scenario, SimError};
 
 fn num(x: f64) -> toml::Value {
     toml::Value::Float(x)
@@ -183,6 +183,33 @@ fn groups_stepped_in_turn_in_one_set_of_buffers_agree_with_the_runs_alone() {
         assert_eq!(report.groups, runs.div_ceil(isa.width()), "{isa:?}");
         for (i, (r, s)) in batch.iter().zip(&scenarios).enumerate() {
             assert_close_to_engine(r.as_ref().unwrap(), &run_in_engine(s), &format!("{isa:?} run {i}"));
+        }
+    }
+}
+
+#[test]
+fn a_batch_of_shared_scenarios_gives_the_bits_of_a_batch_of_owned_ones() {
+    // Python's batch hands the engine its scenarios shared (`Arc`), not copied: the same runs,
+    // bit for bit in every logged array, with the same report
+    let Some(urdf) = urdf() else { return };
+    let mut base = panda(&urdf, "base");
+    base.duration = 0.01;
+    let owned: Vec<Scenario> = (0..9).map(|i| varied(&base, i)).collect();
+    let shared: Vec<std::sync::Arc<Scenario>> = owned.iter().cloned().map(std::sync::Arc::new).collect();
+    for isa in isas() {
+        let opts = BatchOptions { isa: Some(isa), ..BatchOptions::default() };
+        let (a, ra) = run_batch_with(&owned, &opts);
+        let (b, rb) = run_batch_map(&shared, &opts, |_, r| r);
+        assert_eq!((ra.lane_runs, ra.groups), (rb.lane_runs, rb.groups), "{isa:?}");
+        assert_eq!(rb.lane_runs, 9, "{isa:?}");
+        for (i, (x, y)) in a.iter().zip(&b).enumerate() {
+            let (x, y) = (x.as_ref().unwrap().as_ref().unwrap(), y.as_ref().unwrap().as_ref().unwrap());
+            assert_eq!(x.info.name, y.info.name, "{isa:?} run {i}");
+            assert_eq!(x.log.series.len(), y.log.series.len(), "{isa:?} run {i}");
+            for (sx, sy) in x.log.series.iter().zip(&y.log.series) {
+                let bits = |d: &[f64]| d.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&sx.data), bits(&sy.data), "{isa:?} run {i}: {}", sx.name);
+            }
         }
     }
 }
