@@ -279,31 +279,29 @@ impl SpatialInertia {
     /// ```text
     /// h_A = E^T h + m r
     /// I_A = E^T I_o E + 2 (r . h') 1 - h' r^T - r h'^T + m (|r|^2 1 - r r^T),   h' = E^T h
+    ///     = E^T I_o E + 2 (r . g) 1 - g r^T - r g^T,                           g = h' + (m / 2) r
     /// ```
+    ///
+    /// (the second form, with `g r^T + r g^T = h' r^T + r h'^T + m r r^T` and
+    /// `2 r . g = 2 r . h' + m |r|^2`: two multiply-adds an entry for the shift instead of five
+    /// operations; it holds for any `m`, `h`, physical or not)
     #[inline(always)]
     pub fn transform_to_parent(&self, x: &Transform) -> SpatialInertia {
         let e = &x.rot;
         let r = &x.trans;
         let h_rot = e.tr_mul(&self.h);
-        // E^T I_o E, symmetric: the lower triangle from the upper
+        // E^T I_o E, symmetric: the upper triangle, then the shift, mirrored
         let ie = self.i_o * e;
+        let g = h_rot + r * (0.5 * self.mass);
+        let diag = 2.0 * r.dot(&g);
         let mut i_a = Matrix3::zeros();
         for a in 0..3 {
             for b in a..3 {
-                let v = e[(0, a)] * ie[(0, b)] + e[(1, a)] * ie[(1, b)] + e[(2, a)] * ie[(2, b)];
+                let rotated = e[(0, a)] * ie[(0, b)] + e[(1, a)] * ie[(1, b)] + e[(2, a)] * ie[(2, b)];
+                let shifted = rotated - g[a] * r[b] - r[a] * g[b];
+                let v = if a == b { shifted + diag } else { shifted };
                 i_a[(a, b)] = v;
                 i_a[(b, a)] = v;
-            }
-        }
-        // + 2 (r . h') 1 - h' r^T - r h'^T + m (|r|^2 1 - r r^T)
-        let diag = 2.0 * r.dot(&h_rot) + self.mass * r.norm_squared();
-        for a in 0..3 {
-            for b in a..3 {
-                let v = -(h_rot[a] * r[b] + r[a] * h_rot[b]) - self.mass * r[a] * r[b] + if a == b { diag } else { 0.0 };
-                i_a[(a, b)] += v;
-                if a != b {
-                    i_a[(b, a)] += v;
-                }
             }
         }
         SpatialInertia { mass: self.mass, h: h_rot + r * self.mass, i_o: i_a }

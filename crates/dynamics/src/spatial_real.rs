@@ -483,33 +483,28 @@ impl<R: Real> SpatialInertia<R> {
     ///
     /// ```text
     /// h_A = E^T h + m r
-    /// I_A = E^T I_o E + 2 (r . h') 1 - h' r^T - r h'^T + m (|r|^2 1 - r r^T),   h' = E^T h
+    /// I_A = E^T I_o E + 2 (r . g) 1 - g r^T - r g^T,   h' = E^T h,  g = h' + (m / 2) r
     /// ```
     #[inline(always)]
     pub fn transform_to_parent(&self, x: &Transform<R>) -> SpatialInertia<R> {
         let e = &x.rot;
         let r = &x.trans;
         let h_rot = e.tr_mul_inlined(&self.h);
-        // E^T I_o E, symmetric: the lower triangle from the upper
+        // E^T I_o E, symmetric: the upper triangle, then the shift, mirrored
         let ie = self.i_o.mul_m(e);
+        // g = h' + r (m / 2);  2 r . g   (nalgebra's `h + r * k` and `dot` orders; the shift's
+        // products rounded, not fused, as before: fused, the lanes' ABA was further from the
+        // f64 one's than 1e-12 on the Baxter)
+        let g = h_rot + r.scale(R::splat(0.5) * self.mass);
+        let diag = R::splat(2.0) * r.dot(&g);
         let mut i_a = M3::<R>::zeros();
         for a in 0..3 {
             for b in a..3 {
-                let v = e.0[2][a].mul_add(ie.0[2][b], e.0[1][a].mul_add(ie.0[1][b], e.0[0][a] * ie.0[0][b]));
+                let rotated = e.0[2][a].mul_add(ie.0[2][b], e.0[1][a].mul_add(ie.0[1][b], e.0[0][a] * ie.0[0][b]));
+                let shifted = rotated - g[a] * r[b] - r[a] * g[b];
+                let v = if a == b { shifted + diag } else { shifted };
                 i_a.0[a][b] = v;
                 i_a.0[b][a] = v;
-            }
-        }
-        // + 2 (r . h') 1 - h' r^T - r h'^T + m (|r|^2 1 - r r^T)   (|r|^2 = r . r, as norm_squared)
-        let diag = R::splat(2.0) * r.dot(&h_rot) + self.mass * r.dot(r);
-        for a in 0..3 {
-            for b in a..3 {
-                let off = -(h_rot[a] * r[b] + r[a] * h_rot[b]) - self.mass * r[a] * r[b];
-                let v = off + if a == b { diag } else { R::zero() };
-                i_a.0[a][b] += v;
-                if a != b {
-                    i_a.0[b][a] += v;
-                }
             }
         }
         SpatialInertia { mass: self.mass, h: h_rot + r.scale(self.mass), i_o: i_a }

@@ -83,6 +83,18 @@ fn assert_close(name: &str, what: &str, got: &[f64], want: &[f64]) {
     }
 }
 
+/// Every value to 1e-12 relative to `max(1, max_k |want_k|)`: for an ABA's `q''`, whose rounding
+/// is relative to the whole vector (H^-1 mixes the joints), not to each entry (at the Panda's
+/// random states of `lanes_aba_is_f64_aba` an entry of about 1 beside one of 1.4e3 was 2e-12 from
+/// the `f64` ABA's, 1.5e-15 of the vector, after a reordering of the inertia transform's shift).
+fn assert_close_normwise(name: &str, what: &str, got: &[f64], want: &[f64]) {
+    assert_eq!(got.len(), want.len(), "{name}: {what} length");
+    let scale = want.iter().fold(1.0f64, |m, w| m.max(w.abs()));
+    for (k, (g, w)) in got.iter().zip(want).enumerate() {
+        assert!((g - w).abs() <= 1e-12 * scale, "{name}: {what}[{k}] = {g:e}, f64 algorithm {w:e} (differ by {:e}; largest |{what}| {scale:e})", g - w);
+    }
+}
+
 fn assert_same(name: &str, what: &str, got: &[f64], want: &[f64]) {
     assert_eq!(got.len(), want.len(), "{name}: {what} length");
     for (k, (g, w)) in got.iter().zip(want).enumerate() {
@@ -113,7 +125,7 @@ fn aba_real_on_f64_is_aba_to_1e_12() {
 }
 
 /// Lane `k` of `aba_real` on `Lanes<W>` is the `f64` instance of `aba_real` on arm `k` (its own
-/// inertias and friction) at state `k`, to 1e-12 (the lanes fuse the spatial algebra's
+/// inertias and friction) at state `k`, to 1e-12 of its largest `|q''|` (the lanes fuse the spatial algebra's
 /// multiply-adds, `Real::mul_add`; the `f64` instance rounds each product).
 fn lanes_aba_is_f64_aba<const W: usize>()
 where
@@ -142,7 +154,7 @@ where
             for (k, arm) in arms.iter().enumerate() {
                 aba_real(arm, &BodyParameters::<f64>::splat(arm), &mut ws, &states[k][0], &states[k][1], &states[k][2], &mut want).unwrap();
                 let got: Vec<f64> = qdd.iter().map(|x| x.lane(k)).collect();
-                assert_close(&format!("{name}, lane {k} of {W}"), "qdd", &got, &want);
+                assert_close_normwise(&format!("{name}, lane {k} of {W}"), "qdd", &got, &want);
             }
         }
     }

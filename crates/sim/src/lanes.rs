@@ -1627,7 +1627,7 @@ mod tests {
             Job::Alone(5),
             Job::SlotineLi(vec![vec![4]]), // 2 s, after the group made before it
         ];
-        assert_eq!(job_order(&jobs, &scenarios), vec![3, 2, 1, 4, 0]);
+        assert_eq!(job_order(&jobs, &scenarios.iter().collect::<Vec<_>>()), vec![3, 2, 1, 4, 0]);
     }
 
     #[test]
