@@ -377,14 +377,24 @@ impl ArticulatedInertia {
     }
 
     /// `I - k U U^T` for a force-like column `U` (the articulated inertia passed across a joint).
+    /// `A` and `C` from their upper triangles, mirrored: exactly symmetric (each lower entry of a
+    /// full `A - u (k u)^T` is its upper one but for rounding), as the lanes' ABA keeps them
+    /// (spatial_real.rs's `S3`).
     #[inline]
     pub fn sub_outer(&self, u: &Force, k: f64) -> ArticulatedInertia {
         let ku = u.scale(k);
-        ArticulatedInertia {
-            ang: self.ang - u.ang * ku.ang.transpose(),
-            coupling: self.coupling - u.ang * ku.lin.transpose(),
-            lin: self.lin - u.lin * ku.lin.transpose(),
-        }
+        let upper = |m: &Matrix3<f64>, u: &Vector3<f64>, ku: &Vector3<f64>| {
+            let mut out = *m;
+            for a in 0..3 {
+                for b in a..3 {
+                    let v = m[(a, b)] - u[a] * ku[b];
+                    out[(a, b)] = v;
+                    out[(b, a)] = v;
+                }
+            }
+            out
+        };
+        ArticulatedInertia { ang: upper(&self.ang, &u.ang, &ku.ang), coupling: self.coupling - u.ang * ku.lin.transpose(), lin: upper(&self.lin, &u.lin, &ku.lin) }
     }
 }
 

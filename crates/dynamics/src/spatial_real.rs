@@ -511,22 +511,82 @@ impl<R: Real> SpatialInertia<R> {
     }
 }
 
-/// An articulated-body inertia `[[A, B], [B^T, C]]` over `R` (spatial.rs's `ArticulatedInertia`).
+/// A symmetric 3 x 3 matrix over `R` by its upper triangle, `[xx, xy, xz, yy, yz, zz]`: an
+/// articulated inertia's `A` and `C`, 6 numbers each to load, reduce and add per body instead of
+/// 9 (spatial.rs's `ArticulatedInertia` computes the same upper triangle and mirrors it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct S3<R: Real>(pub [R; 6]);
+
+impl<R: Real> S3<R> {
+    /// The upper triangle of `m` (symmetric).
+    #[inline(always)]
+    pub fn from_upper(m: &M3<R>) -> Self {
+        let m = &m.0;
+        S3([m[0][0], m[0][1], m[0][2], m[1][1], m[1][2], m[2][2]])
+    }
+
+    /// `x 1`.
+    #[inline(always)]
+    pub fn from_diagonal_element(x: R) -> Self {
+        let z = R::zero();
+        S3([x, z, z, x, z, x])
+    }
+
+    /// `S v` in [`M3::mul_v`]'s order: `(S_i0 v_0 + S_i1 v_1) + S_i2 v_2`.
+    #[inline(always)]
+    pub fn mul_v(&self, v: &V3<R>) -> V3<R> {
+        let [xx, xy, xz, yy, yz, zz] = self.0;
+        let v = &v.0;
+        V3([
+            xz.mul_add(v[2], xy.mul_add(v[1], xx * v[0])),
+            yz.mul_add(v[2], yy.mul_add(v[1], xy * v[0])),
+            zz.mul_add(v[2], yz.mul_add(v[1], xz * v[0])),
+        ])
+    }
+
+    /// `S - u v^T` on the upper triangle (`-u_i v_j + S_ij` for `i <= j`, fused in lanes; the
+    /// lower triangle of a full `S - u v^T` is not kept: for an articulated inertia's
+    /// `A - k u u^T` it is the upper one but for rounding).
+    #[inline(always)]
+    pub fn sub_outer_upper(&self, u: &V3<R>, v: &V3<R>) -> S3<R> {
+        let (s, u, v) = (&self.0, &u.0, &v.0);
+        S3([
+            (-u[0]).mul_add(v[0], s[0]),
+            (-u[0]).mul_add(v[1], s[1]),
+            (-u[0]).mul_add(v[2], s[2]),
+            (-u[1]).mul_add(v[1], s[3]),
+            (-u[1]).mul_add(v[2], s[4]),
+            (-u[2]).mul_add(v[2], s[5]),
+        ])
+    }
+
+    /// `S += T`.
+    #[inline(always)]
+    pub fn add_assign_s(&mut self, t: &S3<R>) {
+        for k in 0..6 {
+            self.0[k] += t.0[k];
+        }
+    }
+}
+
+/// An articulated-body inertia `[[A, B], [B^T, C]]` over `R` (spatial.rs's `ArticulatedInertia`),
+/// `A` and `C` by their upper triangles.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ArticulatedInertia<R: Real> {
     /// `A` (symmetric).
-    pub ang: M3<R>,
+    pub ang: S3<R>,
     /// `B`.
     pub coupling: M3<R>,
     /// `C` (symmetric).
-    pub lin: M3<R>,
+    pub lin: S3<R>,
 }
 
 impl<R: Real> ArticulatedInertia<R> {
     /// The zero inertia.
     #[inline(always)]
     pub fn zero() -> Self {
-        ArticulatedInertia { ang: M3::zeros(), coupling: M3::zeros(), lin: M3::zeros() }
+        let z = R::zero();
+        ArticulatedInertia { ang: S3([z; 6]), coupling: M3::zeros(), lin: S3([z; 6]) }
     }
 
     /// The rigid body as an articulated inertia: `A = I_o`, `B = [h]x`, `C = m 1`.
@@ -535,7 +595,7 @@ impl<R: Real> ArticulatedInertia<R> {
         let z = R::zero();
         let h = &i.h;
         let coupling = M3([[z, -h[2], h[1]], [h[2], z, -h[0]], [-h[1], h[0], z]]);
-        ArticulatedInertia { ang: i.i_o, coupling, lin: M3::from_diagonal_element(i.mass) }
+        ArticulatedInertia { ang: S3::from_upper(&i.i_o), coupling, lin: S3::from_diagonal_element(i.mass) }
     }
 
     /// `I m = (A w + B v, B^T w + C v)`.
@@ -544,14 +604,14 @@ impl<R: Real> ArticulatedInertia<R> {
         Force { ang: self.ang.mul_v(&m.ang) + self.coupling.mul_v(&m.lin), lin: self.coupling.tr_mul(&m.ang) + self.lin.mul_v(&m.lin) }
     }
 
-    /// `I - k U U^T` for a force-like column `U`.
+    /// `I - k U U^T` for a force-like column `U` (`A` and `C` on their upper triangles).
     #[inline(always)]
     pub fn sub_outer(&self, u: &Force<R>, k: R) -> ArticulatedInertia<R> {
         let ku = u.scale(k);
         ArticulatedInertia {
-            ang: self.ang.sub_outer_m(&u.ang, &ku.ang),
+            ang: self.ang.sub_outer_upper(&u.ang, &ku.ang),
             coupling: self.coupling.sub_outer_m(&u.ang, &ku.lin),
-            lin: self.lin.sub_outer_m(&u.lin, &ku.lin),
+            lin: self.lin.sub_outer_upper(&u.lin, &ku.lin),
         }
     }
 }
@@ -559,9 +619,9 @@ impl<R: Real> ArticulatedInertia<R> {
 impl<R: Real> std::ops::AddAssign for ArticulatedInertia<R> {
     #[inline(always)]
     fn add_assign(&mut self, o: ArticulatedInertia<R>) {
-        self.ang.add_assign_m(&o.ang);
+        self.ang.add_assign_s(&o.ang);
         self.coupling.add_assign_m(&o.coupling);
-        self.lin.add_assign_m(&o.lin);
+        self.lin.add_assign_s(&o.lin);
     }
 }
 
