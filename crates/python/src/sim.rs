@@ -862,7 +862,7 @@ impl Run {
     }
 
     /// Keeps `scenario` as the run's, its TOML text made only when asked for (a batch's run, made
-    /// by [`Run::from_core`] on the batch's threads, its scenario moved into it after the batch).
+    /// by [`Run::from_core`] on the batch's threads, sharing its scenario after the batch).
     fn keep_scenario(&mut self, scenario: Arc<CoreScenario>) {
         self.scenario_toml = OnceLock::new();
         self.scenario = Some(scenario);
@@ -1620,9 +1620,7 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
                 // over the batch's cores, not one after another under the GIL (for a batch of
                 // short runs that was about half its time)
                 use rayon::prelude::*;
-                // (its scenario is moved into it after the batch, `outcome_object`: a copy made
-                // here and the batch's list dropped after it were about 1.5 % of a batch of
-                // short Panda runs)
+                // (its scenario's `Arc` is given to it after the batch, `outcome_object`)
                 let make = |o: Outcome| -> Made {
                     match o {
                         Some(Ok(Ok(run))) => Some(catch_unwind(AssertUnwindSafe(|| Ok(Run::from_core(run, None))))),
@@ -1718,9 +1716,9 @@ pub fn simulate_batch(py: Python<'_>, scenarios: &Bound<'_, PyAny>, progress: Op
     Ok(out)
 }
 
-/// Run `i` of a batch as `simulate_batch` hands it out: its `Run` (keeping `scenario`, moved
-/// into it), or its `SimulationError` (with `index` and the partial run; `true` beside it), or
-/// `None` for a run never started; a panic (or a failed conversion) as the error.
+/// Run `i` of a batch as `simulate_batch` hands it out: its `Run` (keeping `scenario`, shared),
+/// or its `SimulationError` (with `index` and the partial run; `true` beside it), or `None` for a
+/// run never started; a panic (or a failed conversion) as the error.
 fn outcome_object(py: Python<'_>, i: usize, o: Made, scenario: Arc<CoreScenario>) -> PyResult<Option<(Py<PyAny>, bool)>> {
     match o {
         Some(Ok(Ok(mut run))) => {
