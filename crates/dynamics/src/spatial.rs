@@ -383,16 +383,12 @@ impl ArticulatedInertia {
     #[inline]
     pub fn sub_outer(&self, u: &Force, k: f64) -> ArticulatedInertia {
         let ku = u.scale(k);
+        // entry (a, b) from the upper one, (min, max)
         let upper = |m: &Matrix3<f64>, u: &Vector3<f64>, ku: &Vector3<f64>| {
-            let mut out = *m;
-            for a in 0..3 {
-                for b in a..3 {
-                    let v = m[(a, b)] - u[a] * ku[b];
-                    out[(a, b)] = v;
-                    out[(b, a)] = v;
-                }
-            }
-            out
+            Matrix3::from_fn(|a, b| {
+                let (i, j) = (a.min(b), a.max(b));
+                m[(i, j)] - u[i] * ku[j]
+            })
         };
         ArticulatedInertia { ang: upper(&self.ang, &u.ang, &ku.ang), coupling: self.coupling - u.ang * ku.lin.transpose(), lin: upper(&self.lin, &u.lin, &ku.lin) }
     }

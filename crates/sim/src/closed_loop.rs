@@ -1674,7 +1674,7 @@ impl HostedRun {
             return None;
         }
         let monitors = gains.map(|gains| {
-            let gain_inverse = c.gain_inverse.as_ref().map(|_| gains.gain_inverse.clone());
+            let gain_inverse = c.gain_inverse.as_ref().map(|_| gains.gain_inverse);
             SiblingMonitors {
                 gain_diagonal: gain_inverse.as_ref().is_some_and(|g| (0..g.len()).all(|k| k / c.ctrl.num_parameters() == k % c.ctrl.num_parameters() || g[k] == 0.0)),
                 config: MonitorConfig { gain_inverse: gain_inverse.clone(), strict: gains.strict, ..e.monitors_config.clone() },
